@@ -1,0 +1,211 @@
+"""The control law of Ding, Baghbahari & Behal as small pure functions (numpy only).
+
+Conventions (fixed for the whole package, see README "Frames and signs"):
+
+* The end-effector frame of the paper is the F/T sensor frame ``ft_sensor``; its z axis is
+  the tool's approach axis and points *into* the surface when aligned.
+* ``f``, ``tau`` are the wrench the environment exerts on the tool, in the sensor frame,
+  about the sensor origin (eq. 13). Pressing on a surface therefore reads f_z < 0.
+* The commanded pressing force ``f_d >= 0`` is the force the tool applies to the person
+  along +z. In the paper's notation the desired environment force on the tool is
+  f_dz = -f_d, so the force error of eq. (23) is e_f,z = f_z - f_dz = f_z + f_d: positive
+  when pressing too little, which accelerates the tool towards the surface.
+* Misalignment quaternions use the rotation axis of eq. (27), n = -tau/|tau| (the tool
+  attitude relative to a surface-aligned frame, whose kinematics are eq. 29). The text of
+  eq. (55) writes +tau/|tau|; with our sign of z that would rotate away from the surface.
+  The same axis convention is used for q and q_d of eqs. (55)-(57), (69), (70).
+
+All vectors are numpy arrays; quaternions are (w, x, y, z) scalar-first tuples (q0, q).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+_EPS = 1e-12
+
+
+def skew(v: np.ndarray) -> np.ndarray:
+    """[v]x, the cross-product matrix."""
+    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+
+
+def right_pseudoinverse(J: np.ndarray, damping: float = 0.0) -> np.ndarray:
+    """J+ = J^T (J J^T)^-1 (Property 1), damped: J^T (J J^T + damping^2 I)^-1.
+
+    With ``damping = 0`` this is the exact right inverse (J J+ = I) where J has full row
+    rank; a positive damping keeps it bounded near singularities (where Property 1 fails).
+    """
+    JJt = J @ J.T
+    if damping > 0.0:
+        JJt = JJt + (damping * damping) * np.eye(J.shape[0])
+    return np.linalg.solve(JJt, J).T
+
+
+def singularity_damping(J: np.ndarray, sigma_min: float, damping_max: float) -> float:
+    """Damping for :func:`right_pseudoinverse`: zero while the smallest singular value of J
+    stays above ``sigma_min``, rising smoothly to ``damping_max`` at a singularity."""
+    smallest = float(np.linalg.svd(J, compute_uv=False)[-1])
+    if smallest >= sigma_min:
+        return 0.0
+    return damping_max * float(np.sqrt(1.0 - (smallest / sigma_min) ** 2))
+
+
+def force_error(f_z: float, f_d: float) -> np.ndarray:
+    """e_f of eq. (23) in our sign convention: [0, 0, f_z + f_d] (see module docstring)."""
+    return np.array([0.0, 0.0, f_z + f_d])
+
+
+def translational_acceleration(
+    e_v: np.ndarray,
+    e_v_integral: np.ndarray,
+    e_f: np.ndarray,
+    M_d: np.ndarray,
+    B_d: np.ndarray,
+    K_d: np.ndarray,
+) -> np.ndarray:
+    """Desired d(e_v)/dt in the tool frame from the target dynamics (23):
+    M_d e_v' + B_d e_v + K_d int(e_v) = e_f. Eq. (24) is R times this. Diagonal gains as vectors."""
+    return (-B_d * e_v - K_d * e_v_integral + e_f) / M_d
+
+
+def translational_eigenvalues(m: float, b: float, k: float) -> np.ndarray:
+    """Eigenvalues of the x-y target dynamics (41): (-b +- sqrt(b^2 - 4 k m)) / (2 m)."""
+    return np.roots([m, b, k])
+
+
+def _axis_angle_quaternion(axis_vector: np.ndarray, sin_angle: float) -> tuple[float, np.ndarray]:
+    """Unit quaternion of a rotation about -axis_vector/|axis_vector| (eq. 27's sign) by the
+    angle whose sine is ``sin_angle``, clamped to [0, 1] (angle in [0, pi/2], eqs. 28, 69, 70)."""
+    norm = float(np.linalg.norm(axis_vector))
+    if norm < _EPS:
+        return 1.0, np.zeros(3)
+    s = min(max(sin_angle, 0.0), 1.0)
+    half = 0.5 * float(np.arcsin(s))
+    return float(np.cos(half)), (-np.sin(half) / norm) * axis_vector
+
+
+def misalignment_quaternion(f: np.ndarray, tau: np.ndarray, lever: float, f_min: float) -> tuple[float, np.ndarray]:
+    """Quaternion (q0, q) between the tool axis and the force direction from one wrench.
+
+    Frictionless surface, eqs. (25)-(28): with ``lever = |r_off|``, |tau| = |f| |r_off| sin(theta_m)
+    and the axis is n = -tau/|tau| (27), so this is the tool-surface misalignment.
+    Frictional surface, eq. (69): with ``lever = r_m`` (a known bound on |r_e|) the same formula
+    gives q' of the rotation between r_e and f. Below ``f_min`` (no contact) there is nothing to
+    align to: the identity is returned (no rotation command, never NaN). The arcsin argument is
+    clamped to 1.
+    """
+    f_norm = float(np.linalg.norm(f))
+    if f_norm < f_min:
+        return 1.0, np.zeros(3)
+    return _axis_angle_quaternion(tau, float(np.linalg.norm(tau)) / (f_norm * lever))
+
+
+def desired_torque(f: np.ndarray, tip_offset: float) -> np.ndarray:
+    """tau_d = r_d x f with the desired lever r_d = (|r_R| - |r_off|) z_e (Sec. V-A)."""
+    return np.array([-tip_offset * f[1], tip_offset * f[0], 0.0])
+
+
+def desired_quaternion(f: np.ndarray, tip_offset: float, lever_bound: float, f_min: float) -> tuple[float, np.ndarray]:
+    """q'_d of eq. (70): the rotation between r_d and f, angle from sin = |tau_d| / (r_m |f|)."""
+    f_norm = float(np.linalg.norm(f))
+    if f_norm < f_min:
+        return 1.0, np.zeros(3)
+    tau_d = desired_torque(f, tip_offset)
+    return _axis_angle_quaternion(tau_d, float(np.linalg.norm(tau_d)) / (f_norm * lever_bound))
+
+
+def quaternion_error(qd0: float, qd: np.ndarray, q0: float, q: np.ndarray) -> tuple[float, np.ndarray]:
+    """e = q_d^-1 o q, eq. (57): e0 = q0 qd0 + q.qd, e = qd0 q - q0 qd + q x qd."""
+    e0 = q0 * qd0 + float(q @ qd)
+    e = qd0 * q - q0 * qd + np.cross(q, qd)
+    return e0, e
+
+
+def rotational_acceleration(
+    q0: float, q: np.ndarray, w_e: np.ndarray, I_d: np.ndarray, K1: np.ndarray, P: np.ndarray
+) -> np.ndarray:
+    """Desired angular acceleration in the tool frame, eqs. (33)-(36) (and (59)-(61) with q := e):
+    I_d w' + B_dw w = tau_a, B_dw = (q0 I_d K1 + 2 P + [q]x) / 2, tau_a = -(P K1 + 1) q.
+    Eq. (36) is R times this. Diagonal gains as vectors."""
+    tau_a = -(P * K1 + 1.0) * q
+    B_dw_w = 0.5 * (q0 * I_d * K1 * w_e + 2.0 * P * w_e + np.cross(q, w_e))
+    return (tau_a - B_dw_w) / I_d
+
+
+def rotational_acceleration_experimental(
+    tau_e: np.ndarray, tau_d: np.ndarray, w_e: np.ndarray, I_d: np.ndarray, B_dw: np.ndarray
+) -> np.ndarray:
+    """Eq. (72) in the tool frame: I_d^-1 (-B_dw w_e + e_tau), e_tau = tau_e - tau_d."""
+    return (-B_dw * w_e + (tau_e - tau_d)) / I_d
+
+
+def joint_acceleration_reference(
+    J_pinv: np.ndarray,
+    a_x: np.ndarray,
+    vd_dot_base: np.ndarray,
+    v_b: np.ndarray,
+    w_b: np.ndarray,
+    Jdot_qdot: np.ndarray,
+) -> np.ndarray:
+    """The joint acceleration the inner loop tracks: the integrand of the sliding surface (18),
+    with DESIGN.md's correction, so that dS/dt = qddot - this (eq. 19):
+
+        J+ (a_x + Rbar d(vbar_d)/dt + Rbardot (e + vbar_d) - Jdot qdot),
+
+    where Rbardot (e + vbar_d) = Rbardot Rbar^T xdot = [w_b x v_b; 0] and Jdot J+ xdot = Jdot qdot
+    (b = 0 in eq. 2). This is also the bracket of the computed torque (14)."""
+    task = a_x.copy()
+    task[:3] += vd_dot_base + np.cross(w_b, v_b)
+    task -= Jdot_qdot
+    return J_pinv @ task
+
+
+def smc_acceleration(qddot_ref: np.ndarray, S: np.ndarray, Q: np.ndarray, K: np.ndarray, boundary: float) -> np.ndarray:
+    """a_j of eq. (16) with tanh instead of sign (Sec. V-C), plus the K S term of eq. (71):
+    a_j = J+ a_x (...) - K S - Q tanh(S / boundary). ``K = 0`` gives the simulation law (16)."""
+    return qddot_ref - K * S - Q * np.tanh(S / boundary)
+
+
+def computed_torque(M_hat: np.ndarray, a_j: np.ndarray, nle_hat: np.ndarray, J: np.ndarray, wrench_base: np.ndarray) -> np.ndarray:
+    """Eq. (14): tau = M^ a_j + (C^ qdot + G^) - tau_env, tau_env = J^T F_e with F_e expressed
+    in J's frame (base-aligned, about the sensor origin). The -U^ xdot and M^ J+ Rbar vd' terms
+    are inside a_j (see :func:`joint_acceleration_reference`)."""
+    return M_hat @ a_j + nle_hat - J.T @ wrench_base
+
+
+def nullspace_acceleration(
+    J: np.ndarray, J_pinv: np.ndarray, q: np.ndarray, qdot: np.ndarray, q_rest: np.ndarray, k: float, d: float
+) -> np.ndarray:
+    """(I - J+ J) b, the secondary objective of eq. (2)-(3): a posture spring-damper in the
+    null space, so the redundant joint does not drift (the paper takes b = 0)."""
+    b = -k * (q - q_rest) - d * qdot
+    return b - J_pinv @ (J @ b)
+
+
+def wrench_to_base(R: np.ndarray, wrench_sensor: np.ndarray) -> np.ndarray:
+    """Re-express a wrench from the sensor frame in base axes (same reference point)."""
+    out = np.empty(6)
+    out[:3] = R @ wrench_sensor[:3]
+    out[3:] = R @ wrench_sensor[3:]
+    return out
+
+
+def interaction_power(wrench_on_tool: np.ndarray, v_e: np.ndarray, w_e: np.ndarray) -> float:
+    """F_env^T [v_e; w_e] of Theorem 5: power the robot delivers to the environment, with
+    F_env = -(wrench the environment exerts on the tool), all in the sensor frame."""
+    return -float(wrench_on_tool[:3] @ v_e + wrench_on_tool[3:] @ w_e)
+
+
+def essential_dissipation_power(v_d: np.ndarray, b_e: float) -> float:
+    """v_d^T B_e v_d of Theorem 9 with B_e = diag(b_e, b_e, 0)."""
+    return b_e * float(v_d[0] ** 2 + v_d[1] ** 2)
+
+
+def equivalent_lever(wrench: np.ndarray, f_min: float) -> float:
+    """sqrt(tau_x^2 + tau_y^2) / |f_z| in metres (DESIGN.md's dimensionally right form of
+    Sec. IV-C's r_tan); NaN-free: 0 below ``f_min``."""
+    fz = abs(float(wrench[2]))
+    if fz < f_min:
+        return 0.0
+    return float(np.hypot(wrench[3], wrench[4])) / fz

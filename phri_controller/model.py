@@ -1,0 +1,119 @@
+"""The controller's rigid-body model of the arm (Pinocchio), Sec. III-A.
+
+One :class:`RobotModel` evaluates, for a joint state (q, qdot), everything the law needs in
+one pass: the inertia matrix M (eq. 1), the nonlinear effects C(q, qdot) qdot + G(q), the
+gravity vector G, the 6x7 Jacobian J of the sensor frame, the product Jdot qdot, and the
+sensor frame's pose R, p. Twists and Jacobians are *base-aligned at the sensor origin*
+(Pinocchio's LOCAL_WORLD_ALIGNED), i.e. xdot = [v_b; w_b] of eq. (2)-(6).
+
+The best-guess model of Sec. V-C (M^, G^, U^) is the same URDF with configurable errors:
+the inertia of the last three links scaled (20 % in the paper) and gravity scaled (3 %).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+from phri_controller.robot_description import JOINT_NAMES, SENSOR_FRAME, TOOL_FRAME, ToolGeometry, write_urdf
+
+
+@dataclass(frozen=True)
+class ModelErrors:
+    """Deliberate model errors of the controller's estimate (Sec. V-C).
+
+    ``gravity_scale``: G^ = gravity_scale * G (0.97 = the paper's 3 % error).
+    ``inertia_scale_last3``: mass and rotational inertia of the links moved by the last three
+    joints (w0, w1, w2, including the tool) scaled by this factor (1.2 = the paper's 20 %).
+    """
+
+    gravity_scale: float = 1.0
+    inertia_scale_last3: float = 1.0
+
+    def __post_init__(self) -> None:
+        for name in ("gravity_scale", "inertia_scale_last3"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and 0.1 <= value <= 10.0):
+                raise ValueError(f"model error {name} must be in [0.1, 10], got {value}")
+
+
+@dataclass
+class Kinematics:
+    """What the law needs from the model at one joint state (arrays reused between calls)."""
+
+    M: np.ndarray = field(default_factory=lambda: np.zeros((7, 7)))
+    nle: np.ndarray = field(default_factory=lambda: np.zeros(7))  # C qdot + G
+    G: np.ndarray = field(default_factory=lambda: np.zeros(7))
+    J: np.ndarray = field(default_factory=lambda: np.zeros((6, 7)))  # sensor frame, base-aligned
+    Jdot_qdot: np.ndarray = field(default_factory=lambda: np.zeros(6))
+    R: np.ndarray = field(default_factory=lambda: np.eye(3))  # sensor (= tool) axes in base
+    p_sensor: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    p_tool: np.ndarray = field(default_factory=lambda: np.zeros(3))
+
+
+class RobotModel:
+    """Pinocchio model of Baxter's right arm with the paper's tool, optionally with errors."""
+
+    def __init__(self, tool: ToolGeometry = ToolGeometry(), errors: ModelErrors = ModelErrors()) -> None:
+        self.tool = tool
+        self.errors = errors
+        model = pin.buildModelFromUrdf(str(write_urdf(tool)))
+        names = tuple(model.names[i] for i in range(1, model.njoints))
+        if names != JOINT_NAMES:
+            raise RuntimeError(f"URDF joints {names} are not the expected {JOINT_NAMES}")
+        _apply_errors(model, errors)
+        self.model = model
+        self.data = model.createData()
+        self.sensor_id = model.getFrameId(SENSOR_FRAME)
+        self.tool_id = model.getFrameId(TOOL_FRAME)
+        self.effort_limits = np.array(model.effortLimit, dtype=float)
+        self.position_lower = np.array(model.lowerPositionLimit, dtype=float)
+        self.position_upper = np.array(model.upperPositionLimit, dtype=float)
+        self.velocity_limits = np.array(model.velocityLimit, dtype=float)
+        self._zero = np.zeros(model.nv)
+        self.out = Kinematics()
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        return JOINT_NAMES
+
+    def evaluate(self, q: np.ndarray, qdot: np.ndarray) -> Kinematics:
+        """Fill and return :attr:`out` for the joint state (q, qdot)."""
+        model, data, out = self.model, self.data, self.out
+        pin.forwardKinematics(model, data, q, qdot, self._zero)
+        pin.updateFramePlacements(model, data)
+        pin.computeJointJacobians(model, data, q)
+        out.J[:] = pin.getFrameJacobian(model, data, self.sensor_id, pin.LOCAL_WORLD_ALIGNED)
+        acc = pin.getFrameClassicalAcceleration(model, data, self.sensor_id, pin.LOCAL_WORLD_ALIGNED)
+        out.Jdot_qdot[:3] = acc.linear
+        out.Jdot_qdot[3:] = acc.angular
+        pin.crba(model, data, q)
+        M = data.M
+        out.M[:] = np.triu(M) + np.triu(M, 1).T
+        out.nle[:] = pin.nonLinearEffects(model, data, q, qdot)
+        out.G[:] = pin.computeGeneralizedGravity(model, data, q)
+        placement = data.oMf[self.sensor_id]
+        out.R[:] = placement.rotation
+        out.p_sensor[:] = placement.translation
+        out.p_tool[:] = data.oMf[self.tool_id].translation
+        return out
+
+    def forward_dynamics(self, q: np.ndarray, qdot: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """qddot = M^-1 (tau - C qdot - G), eq. (1) with no environment or friction (ABA)."""
+        return np.array(pin.aba(self.model, self.data, q, qdot, tau))
+
+
+def _apply_errors(model: pin.Model, errors: ModelErrors) -> None:
+    model.gravity.linear = model.gravity.linear * errors.gravity_scale
+    if errors.inertia_scale_last3 == 1.0:
+        return
+    first = model.getJointId(JOINT_NAMES[4])
+    for joint_id in range(first, model.njoints):
+        inertia = model.inertias[joint_id]
+        model.inertias[joint_id] = pin.Inertia(
+            inertia.mass * errors.inertia_scale_last3,
+            inertia.lever.copy(),
+            inertia.inertia * errors.inertia_scale_last3,
+        )

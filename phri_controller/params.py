@@ -1,0 +1,144 @@
+"""The controller's parameters: declared, defaulted (Table I) and validated in this one place.
+
+:class:`ControllerParams` is a frozen dataclass; each field's metadata carries its
+description, which the ROS node turns into a ParameterDescriptor. ``ControllerParams.from_dict``
+and ``replace`` validate and raise ``ValueError`` naming the offending parameter, so a bad
+value is refused with a reason both at start and on a runtime change.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from typing import Any, Mapping
+
+import numpy as np
+
+from phri_controller.robot_description import JOINT_NAMES
+
+ATTITUDE_LAWS = ("frictionless", "frictional", "experimental")
+
+
+def _p(default: Any, description: str, *, vector: int | None = None, positive: bool = False,
+       nonnegative: bool = False, minimum: float | None = None, maximum: float | None = None,
+       choices: tuple[str, ...] | None = None, integer: bool = False) -> Any:
+    meta = dict(description=description, vector=vector, positive=positive, nonnegative=nonnegative,
+                minimum=minimum, maximum=maximum, choices=choices, integer=integer)
+    if isinstance(default, (list, tuple)):
+        return field(default_factory=lambda d=tuple(default): d, metadata=meta)
+    return field(default=default, metadata=meta)
+
+
+@dataclass(frozen=True)
+class ControllerParams:
+    # --- law variant -------------------------------------------------------------------
+    attitude_law: str = _p("frictional", "attitude law: 'frictionless' (eqs. 25-36), 'frictional' "
+                           "(eqs. 54-61 with the bound r_m, eqs. 69-70) or 'experimental' (eq. 72)",
+                           choices=ATTITUDE_LAWS)
+    joints: tuple = _p(JOINT_NAMES, "joint names, in the order of /effort_commands")
+    # --- target dynamics, Table I --------------------------------------------------------
+    M_d: tuple = _p((1.0, 1.0, 10.0), "desired mass diag(m_xy, m_xy, m_z), kg (eq. 23)", vector=3, positive=True)
+    B_d: tuple = _p((10.0, 10.0, 70.0), "desired damping diag(b_xy, b_xy, b_z), N*s/m (eq. 23)", vector=3, positive=True)
+    K_d: tuple = _p((30.0, 30.0, 0.0), "desired tangential stiffness diag(k_xy, k_xy, 0), N/m (eq. 23)", vector=3, nonnegative=True)
+    I_d: tuple = _p((0.3, 0.3, 0.3), "desired rotational inertia, kg*m^2 (eqs. 30, 59, 72)", vector=3, positive=True)
+    K1: tuple = _p((10.0, 10.0, 10.0), "quaternion gain K_1 of r = w + K_1 q (eq. 31)", vector=3, positive=True)
+    P: tuple = _p((4.0, 4.0, 4.0), "gain P-bar of eqs. (33)-(36)", vector=3, positive=True)
+    B_dw: tuple = _p((0.4, 0.4, 0.4), "rotational damping of the experimental law (72), N*m*s/rad", vector=3, positive=True)
+    # --- inner loop ------------------------------------------------------------------------
+    Q: tuple = _p((24.0, 48.0, 48.0, 60.0, 72.0, 72.0, 84.0), "sliding-mode gain Q (eqs. 16-17), rad/s^2", vector=7, positive=True)
+    K: tuple = _p((0.0,) * 7, "linear sliding-surface gain K of eq. (71), 1/s (0 = simulation law 16)", vector=7, nonnegative=True)
+    smc_boundary: float = _p(1.0, "tanh(S / boundary) replaces sign(S) (Sec. V-C), rad/s", positive=True)
+    nullspace_stiffness: float = _p(10.0, "null-space posture stiffness (the b of eq. 2), 1/s^2", nonnegative=True)
+    nullspace_damping: float = _p(5.0, "null-space posture damping, 1/s", nonnegative=True)
+    pinv_sigma_min: float = _p(0.02, "smallest singular value of J below which J+ is damped", positive=True)
+    pinv_damping_max: float = _p(0.05, "damping of J+ at a singularity", nonnegative=True)
+    # --- model errors (Sec. V-C) -------------------------------------------------------------
+    gravity_scale: float = _p(1.0, "G^ = gravity_scale * G (0.97 = the paper's 3 % error)", minimum=0.1, maximum=10.0)
+    inertia_scale_last3: float = _p(1.0, "inertia of the last three links scaled (1.2 = the paper's 20 %)", minimum=0.1, maximum=10.0)
+    # --- sensor side and commands ------------------------------------------------------------------
+    ft_filter_window: int = _p(45, "moving-average window of the F/T signal, samples (Sec. VI: 45 at 1 kHz)", integer=True, minimum=1, maximum=10000)
+    contact_force_min: float = _p(0.5, "|f| below this is no contact: no rotation command, N", positive=True)
+    force_ramp_rate: float = _p(0.2, "desired force follows commands as f_d (1 - exp(-rate t)), 1/s (Sec. VI: 0.2)", positive=True)
+    max_tangential_accel: float = _p(0.05, "rate limit on the desired tangential velocity, m/s^2", positive=True)
+    max_desired_force: float = _p(40.0, "largest accepted desired pressing force, N", positive=True)
+    max_tangential_speed: float = _p(0.05, "largest accepted desired tangential speed, m/s", positive=True)
+    velocity_timeout: float = _p(0.5, "desired velocity not refreshed for this long goes to zero (deadman), s; 0 = off", nonnegative=True)
+    environment_damping: float = _p(100.0, "b_e assumed for the essential dissipation of Theorem 9, N*s/m", nonnegative=True)
+    joint_damping: tuple = _p((4.0, 4.0, 4.0, 4.0, 1.0, 1.0, 1.0), "joint damping of the passive hold when disengaged, N*m*s/rad", vector=7, nonnegative=True)
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            _validate(f, getattr(self, f.name))
+        if len(set(self.joints)) != 7 or set(self.joints) != set(JOINT_NAMES):
+            raise ValueError(f"joints: must be a permutation of {list(JOINT_NAMES)}, got {list(self.joints)}")
+
+    @classmethod
+    def from_dict(cls, values: Mapping[str, Any]) -> "ControllerParams":
+        """Build from a flat mapping (YAML section or ROS parameters); unknown keys are refused."""
+        names = {f.name for f in dataclasses.fields(cls)}
+        unknown = set(values) - names
+        if unknown:
+            raise ValueError(f"unknown controller parameter(s) {sorted(unknown)}")
+        return cls(**{k: _coerce(cls, k, v) for k, v in values.items()})
+
+    def replace(self, **changes: Any) -> "ControllerParams":
+        return self.from_dict({**self.as_dict(), **changes})
+
+    def as_dict(self) -> dict[str, Any]:
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+
+    def vec(self, name: str) -> np.ndarray:
+        return np.asarray(getattr(self, name), dtype=float)
+
+
+def _field(cls: type, name: str) -> dataclasses.Field:
+    return next(f for f in dataclasses.fields(cls) if f.name == name)
+
+
+def _coerce(cls: type, name: str, value: Any) -> Any:
+    f = _field(cls, name)
+    if f.metadata.get("vector") or name == "joints":
+        if isinstance(value, (str, bytes)) or not hasattr(value, "__len__"):
+            raise ValueError(f"{name}: expected a list, got {value!r}")
+        return tuple(str(v) for v in value) if name == "joints" else tuple(_number(name, v) for v in value)
+    if f.metadata.get("choices"):
+        return str(value)
+    if f.metadata.get("integer"):
+        if isinstance(value, bool) or not float(value).is_integer():
+            raise ValueError(f"{name}: expected an integer, got {value!r}")
+        return int(value)
+    return _number(name, value)
+
+
+def _number(name: str, value: Any) -> float:
+    if isinstance(value, bool):
+        raise ValueError(f"{name}: expected a number, got {value!r}")
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}: expected a number, got {value!r}") from None
+
+
+def _validate(f: dataclasses.Field, value: Any) -> None:
+    meta, name = f.metadata, f.name
+    if meta.get("choices") is not None:
+        if value not in meta["choices"]:
+            raise ValueError(f"{name}: must be one of {list(meta['choices'])}, got {value!r}")
+        return
+    if name == "joints":
+        return
+    values = value if meta.get("vector") else (value,)
+    if meta.get("vector") and len(values) != meta["vector"]:
+        raise ValueError(f"{name}: expected {meta['vector']} values, got {len(values)}")
+    for v in values:
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            raise ValueError(f"{name}: expected finite numbers, got {value!r}")
+        if meta.get("positive") and not v > 0:
+            raise ValueError(f"{name}: must be > 0, got {value!r}")
+        if meta.get("nonnegative") and not v >= 0:
+            raise ValueError(f"{name}: must be >= 0, got {value!r}")
+        if meta.get("minimum") is not None and v < meta["minimum"]:
+            raise ValueError(f"{name}: must be >= {meta['minimum']}, got {value!r}")
+        if meta.get("maximum") is not None and v > meta["maximum"]:
+            raise ValueError(f"{name}: must be <= {meta['maximum']}, got {value!r}")

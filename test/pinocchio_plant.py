@@ -1,0 +1,65 @@
+"""A small truth plant for controller tests, independent of PyBullet: the same URDF in
+Pinocchio (forward dynamics by ABA, semi-implicit Euler at 1 kHz) pressing on an analytic
+spring-damper plane (eq. 12). Used where a test needs a closed loop in milliseconds."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from phri_controller.model import RobotModel
+from phri_controller.robot_description import ToolGeometry
+
+START_Q = np.array([-0.155, 0.318, 0.466, 1.907, 0.638, -0.799, 1.567])  # tool z pointing down
+
+
+def rotation_about(axis: np.ndarray, angle: float) -> np.ndarray:
+    return pin.exp3(np.asarray(axis, float) / np.linalg.norm(axis) * angle)
+
+
+class PlanePlant:
+    def __init__(self, tool: ToolGeometry = ToolGeometry(), *, tilt_deg: float = 10.0, k_e: float = 506.0,
+                 b_e: float = 0.0, depth: float = 0.0, q0: np.ndarray = START_Q, dt: float = 1e-3) -> None:
+        self.tool = tool
+        self.robot = RobotModel(tool)
+        self.dt = dt
+        self.q = q0.copy()
+        self.qdot = np.zeros(7)
+        self.t = 0.0
+        self.k_e, self.b_e = k_e, b_e
+        kin = self.robot.evaluate(self.q, self.qdot)
+        z = kin.R[:, 2]
+        # the plane's outward normal is -z tilted by tilt_deg about the tool x axis
+        self.normal = rotation_about(kin.R[:, 0], np.radians(tilt_deg)) @ (-z)
+        self.point = kin.p_tool + depth * (-self.normal)  # plane through the tool tip (+depth inside)
+        self.contact_wrench = np.zeros(6)
+
+    def misalignment_deg(self) -> float:
+        kin = self.robot.evaluate(self.q, self.qdot)
+        return float(np.degrees(np.arccos(np.clip(-kin.R[:, 2] @ self.normal, -1, 1))))
+
+    def _contact(self, kin, qdot):
+        c = kin.p_sensor - self.tool.r_off * kin.R[:, 2]
+        depth = self.tool.r_R - (c - self.point) @ self.normal
+        if depth <= 0.0:
+            return np.zeros(6), np.zeros(7)
+        pc = c - self.tool.r_R * self.normal
+        xdot = kin.J @ qdot
+        v_c = xdot[:3] + np.cross(xdot[3:], pc - kin.p_sensor)
+        v_t = v_c - (v_c @ self.normal) * self.normal
+        f = self.k_e * depth * self.normal - self.b_e * v_t
+        torque = np.cross(pc - kin.p_sensor, f)
+        tau_env = kin.J.T @ np.concatenate([f, torque])
+        R = kin.R
+        return np.concatenate([R.T @ f, R.T @ torque]), tau_env
+
+    def sense(self) -> np.ndarray:
+        kin = self.robot.evaluate(self.q, self.qdot)
+        self.contact_wrench, self._tau_env = self._contact(kin, self.qdot)
+        return self.contact_wrench.copy()
+
+    def step(self, tau: np.ndarray) -> None:
+        qdd = self.robot.forward_dynamics(self.q, self.qdot, tau + self._tau_env)
+        self.qdot = self.qdot + qdd * self.dt
+        self.q = self.q + self.qdot * self.dt
+        self.t += self.dt
