@@ -31,7 +31,7 @@ class PlanePlant:
         z = kin.R[:, 2]
         # the plane's outward normal is -z tilted by tilt_deg about the tool x axis
         self.normal = rotation_about(kin.R[:, 0], np.radians(tilt_deg)) @ (-z)
-        self.point = kin.p_tool + depth * (-self.normal)  # plane through the tool tip (+depth inside)
+        self.point = kin.p_tool + depth * self.normal  # depth > 0: the tip starts that far inside
         self.contact_wrench = np.zeros(6)
 
     def misalignment_deg(self) -> float:

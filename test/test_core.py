@@ -1,0 +1,117 @@
+"""The controller core in closed loop with a Pinocchio truth plant (fast, no PyBullet, no ROS)."""
+
+import numpy as np
+import pytest
+
+from phri_controller.core import HybridController
+from phri_controller.params import ControllerParams
+from pinocchio_plant import PlanePlant
+
+
+def run(plant, ctl, seconds, on_step=None):
+    for _ in range(int(round(seconds / plant.dt))):
+        w = plant.sense()
+        tau = ctl.update(plant.t, plant.q, plant.qdot, w)
+        if on_step:
+            tau = on_step(plant, ctl, tau)
+        plant.step(tau)
+
+
+@pytest.mark.parametrize("attitude_law,b_e", [("frictionless", 0.0), ("frictional", 100.0), ("experimental", 100.0)])
+def test_presses_with_the_commanded_force_and_aligns(attitude_law, b_e):
+    plant = PlanePlant(tilt_deg=15.0, b_e=b_e, depth=0.002)
+    ctl = HybridController(ControllerParams(attitude_law=attitude_law, force_ramp_rate=2.0))
+    ctl.set_desired_force(10.0)
+    ctl.engage(True)
+    run(plant, ctl, 8.0 if attitude_law == "experimental" else 5.0)
+    assert -plant.contact_wrench[2] == pytest.approx(10.0, abs=0.1)
+    assert plant.misalignment_deg() < 0.5
+    assert np.all(np.isfinite(ctl.telemetry.effort))
+
+
+def test_slides_at_the_commanded_velocity_on_a_frictional_plane():
+    plant = PlanePlant(tilt_deg=10.0, b_e=100.0, depth=0.002)
+    ctl = HybridController(ControllerParams(force_ramp_rate=2.0, velocity_timeout=0.0))
+    ctl.set_desired_force(10.0)
+    ctl.engage(True)
+    run(plant, ctl, 3.0)
+    ctl.set_desired_velocity(0.0, 0.015)
+    run(plant, ctl, 1.0)
+    tm = ctl.telemetry
+    work0, excess0 = tm.work, tm.excess_work
+    run(plant, ctl, 2.0)
+    assert tm.v_e[1] == pytest.approx(0.015, abs=1e-3)
+    assert abs(tm.v_e[0]) < 1e-3
+    assert -plant.contact_wrench[2] == pytest.approx(10.0, abs=0.3)
+    assert plant.misalignment_deg() < 1.0
+    # Theorem 9's bookkeeping: while sliding steadily, the work done on the environment is the
+    # essential dissipation b_e |v_d|^2; the excess over it stops growing
+    assert tm.work - work0 > 0.03
+    assert abs(tm.excess_work - excess0) < 0.05 * (tm.work - work0)
+
+
+def test_deadman_stops_the_slide_when_commands_stop():
+    plant = PlanePlant(tilt_deg=0.0, b_e=100.0, depth=0.002)
+    ctl = HybridController(ControllerParams(force_ramp_rate=2.0, velocity_timeout=0.5))
+    ctl.set_desired_force(10.0)
+    ctl.engage(True)
+    run(plant, ctl, 1.0)
+    ctl.set_desired_velocity(0.0, 0.02)
+    run(plant, ctl, 0.4)
+    assert ctl.telemetry.v_d[1] > 0.015
+    run(plant, ctl, 1.5)  # no refresh: past the 0.5 s deadman
+    assert ctl.telemetry.v_d[1] == 0.0
+    assert abs(ctl.telemetry.v_e[1]) < 2e-3
+
+
+def test_disengaged_is_a_passive_hold_and_engaging_does_not_jerk():
+    plant = PlanePlant(tilt_deg=0.0, depth=-0.05)  # surface 5 cm away: free space
+    ctl = HybridController(ControllerParams())
+    q_start = plant.q.copy()
+    run(plant, ctl, 1.0)
+    assert np.abs(plant.qdot).max() < 1e-3  # gravity compensated
+    assert np.abs(plant.q - q_start).max() < 1e-3
+    ctl.engage(True)
+    efforts = []
+    run(plant, ctl, 0.05, on_step=lambda p, c, tau: efforts.append(tau.copy()) or tau)
+    jumps = np.abs(np.diff(np.array(efforts), axis=0)).max()
+    assert jumps < 0.5  # N*m per step: no jerk at the switch
+
+
+def test_sliding_surface_obeys_eq_19_after_a_disturbance():
+    """With an exact model, dS/dt = -D - Q tanh(S) reduces to S' = -Q tanh(S): a torque pulse
+    on the plant kicks S, which then decays at the rate Q per joint."""
+    plant = PlanePlant(tilt_deg=0.0, depth=-0.05)
+    ctl = HybridController(ControllerParams(force_ramp_rate=2.0, nullspace_stiffness=0.0, nullspace_damping=0.0))
+    ctl.engage(True)
+    run(plant, ctl, 0.2)
+    pulse = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.3])
+    run(plant, ctl, 0.01, on_step=lambda p, c, tau: tau + pulse)
+    S_log = []
+    run(plant, ctl, 0.05, on_step=lambda p, c, tau: S_log.append(c.telemetry.S.copy()) or tau)
+    S = np.array(S_log)[:, 6]
+    Q = ctl.params.Q[6]
+    assert abs(S[0]) > 1e-3
+    predicted = [S[0]]
+    for _ in range(len(S) - 1):  # integrate S' = -Q tanh(S) (eq. 19 with D = 0, tanh of Sec. V-C)
+        predicted.append(predicted[-1] - plant.dt * Q * np.tanh(predicted[-1]))
+    np.testing.assert_allclose(S, predicted, atol=0.03 * abs(S[0]))
+    assert abs(S[-1]) < 0.2 * abs(S[0])
+
+
+def test_bad_parameters_and_commands_are_refused_with_the_name():
+    with pytest.raises(ValueError, match="Q"):
+        ControllerParams(Q=(1.0, 2.0))
+    with pytest.raises(ValueError, match="M_d"):
+        ControllerParams.from_dict({"M_d": [1.0, -1.0, 1.0]})
+    with pytest.raises(ValueError, match="attitude_law"):
+        ControllerParams(attitude_law="magic")
+    with pytest.raises(ValueError, match="unknown"):
+        ControllerParams.from_dict({"gain": 1})
+    ctl = HybridController(ControllerParams())
+    with pytest.raises(ValueError):
+        ctl.set_desired_force(-1.0)
+    with pytest.raises(ValueError):
+        ctl.set_desired_force(float("nan"))
+    with pytest.raises(ValueError):
+        ctl.set_desired_velocity(1.0, 0.0)
