@@ -1,0 +1,564 @@
+"""``sim_bridge_node``: the ROS face of the simulated Baxter (node name ``sim_bridge``).
+
+A thin adapter around :class:`sim_bridge.world.SimWorld`: it steps the world at 1 kHz, publishes
+``/clock``, ``/wrist_ft`` (+ the ground truth ``/sim/contact_wrench``, ``/sim/surface_normal``)
+and ``/joint_states`` (in that order, every step), applies ``/effort_commands``, serves
+``/sim/reset`` and reports on ``/diagnostics``. The full behaviour is documented in
+``docs/sim_node.md``; in short:
+
+* ``lockstep:=true`` (default): after publishing state k the sim waits for the effort command
+  that answers it and then steps with it, so time only moves with the controller. If no valid
+  command arrives within ``command_timeout`` seconds of *wall* time, the sim falls back to
+  Baxter's position hold and keeps stepping at the real-time pace (``realtime_factor``),
+  publishing every state and a WARN on ``/diagnostics``. The first command after a hold (or
+  after start/reset) starts a short *resync*: the sim waits until the command stream has been
+  quiet for ``resync_window`` s (at most ``command_timeout``), then steps with the newest
+  command, which answers the newest state; from then on it is one command -> one step again.
+* ``lockstep:=false``: the sim steps on the wall clock (period ``dt / realtime_factor``) with
+  the latest command, and holds position once the latest command is older than
+  ``command_timeout`` seconds of *sim* time.
+
+Bad commands (wrong length, NaN, inf) are rejected with a throttled log, counted on
+``/diagnostics`` and never reach the physics.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from enum import Enum
+from typing import Any
+
+import numpy as np
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import Vector3Stamped, WrenchStamped
+from rclpy.context import Context
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.utilities import remove_ros_args
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import Float64MultiArray
+from std_srvs.srv import Trigger
+
+from phri_controller import topics
+from phri_controller.robot_description import JOINT_NAMES, SENSOR_FRAME, TOOL_FRAME
+from phri_controller.ros_common import (
+    JointStateBuffer,
+    ParameterError,
+    ParamSpec,
+    ThrottledLog,
+    declare_parameters,
+    fill_stamp,
+    fill_vector3,
+    fill_wrench,
+    require_parameter_value,
+    run_node,
+)
+from phri_controller.scenario import load_scenario, scenario_path, tool_geometry
+
+NODE_NAME = "sim_bridge"
+STATE_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+COMMAND_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+REJECT_LOG_PERIOD = 1.0  # s of wall time between two logs of the same rejection reason
+MAX_STEPS_PER_TICK = 20  # catch-up bound of the wall-clock pacing, so callbacks keep being served
+MAX_LAG = 0.05  # s: further behind than this, the pacing drops the backlog instead of racing
+
+
+def _check_scenario(value: str) -> str | None:
+    try:
+        scenario_path(value)
+    except ValueError as err:
+        return str(err)
+    return None
+
+
+PARAMETERS: tuple[ParamSpec, ...] = (
+    ParamSpec("scenario", "plane_friction",
+              "scenario name (a file config/scenarios/NAME.yaml) or path to a scenario YAML file; "
+              "the sim reads its sim_bridge and tool sections", check=_check_scenario),
+    ParamSpec("lockstep", True,
+              "true: each physics step waits for the effort command answering the latest state; "
+              "false: step on the wall clock with the latest command"),
+    ParamSpec("command_timeout", 0.2,
+              "s; without a valid effort command for this long (wall time in lockstep, sim time "
+              "otherwise) the arm holds its position", minimum=0.0, min_exclusive=True, runtime=True),
+    ParamSpec("publish_rate", 1000.0,
+              "Hz of /joint_states, /wrist_ft and the ground truth; must divide the physics rate "
+              "(1/dt); /clock is published every physics step", minimum=0.0, min_exclusive=True),
+    ParamSpec("seed", 0, "seed of the sensor noise generator", minimum=0),
+    ParamSpec("gui", False, "open the PyBullet GUI (needs a display)"),
+    ParamSpec("publish_ground_truth", True,
+              "publish /sim/contact_wrench and /sim/surface_normal", runtime=True),
+    ParamSpec("realtime_factor", 1.0,
+              "target sim seconds per wall second when stepping on the wall clock (lockstep:=false, "
+              "and lockstep's position-hold fallback)", minimum=0.0, min_exclusive=True, maximum=100.0,
+              runtime=True),
+    ParamSpec("resync_window", 0.02,
+              "s of wall time the command stream must be quiet before lockstep resumes after a "
+              "hold, start or reset (drops commands that answered older states)",
+              minimum=0.0, maximum=1.0, runtime=True),
+    ParamSpec("diagnostics_rate", 2.0, "Hz (wall clock) of /diagnostics", minimum=0.0,
+              min_exclusive=True, maximum=100.0, runtime=True),
+)
+
+
+def publish_decimation(publish_rate: float, dt: float) -> int:
+    """Physics steps per published state; ParameterError unless ``publish_rate`` divides 1/dt."""
+    steps = 1.0 / (publish_rate * dt)
+    n = round(steps)
+    if n < 1 or abs(steps - n) > 1e-6 * steps:
+        raise ParameterError("publish_rate", f"must divide the physics rate {1.0 / dt:g} Hz "
+                                             f"(e.g. {1.0 / dt:g}, {0.5 / dt:g}, {0.1 / dt:g}), got {publish_rate:g}")
+    return n
+
+
+# --------------------------------------------------------------------------- stepping policy
+# Pure logic (no ROS, no physics): when to step and with what. Times are wall seconds.
+
+
+class Phase(Enum):
+    WAIT = "waiting for the effort command answering the latest state"
+    RESYNC = "resynchronising with the effort command stream"
+    HOLD = "holding position"
+
+
+class Action(Enum):
+    NONE = 0
+    STEP_COMMAND = 1  # step with the latest valid command
+    STEP_HOLD = 2  # step with the position hold (no command)
+
+
+@dataclass
+class LockstepPolicy:
+    """Lockstep with a position-hold fallback; see the module docstring and docs/sim_node.md."""
+
+    command_timeout: float
+    resync_window: float
+    hold_period: float  # wall s per hold step (dt / realtime_factor)
+    phase: Phase = Phase.WAIT
+    sync_needed: bool = True
+    wait_since: float = 0.0
+    resync_since: float = 0.0
+    last_command: float = -math.inf
+    next_hold_step: float = 0.0
+
+    def start(self, now: float) -> None:
+        """After start or reset: the next command first resynchronises."""
+        self.phase = Phase.WAIT
+        self.sync_needed = True
+        self.wait_since = now
+
+    def on_command(self, now: float) -> Action:
+        """A valid command arrived: STEP_COMMAND to step with it now, else NONE."""
+        self.last_command = now
+        if self.phase is Phase.WAIT and not self.sync_needed:
+            self.wait_since = now
+            return Action.STEP_COMMAND
+        if self.phase is not Phase.RESYNC:
+            self.phase = Phase.RESYNC
+            self.resync_since = now
+        return Action.NONE
+
+    def poll(self, now: float) -> Action:
+        """What is due at ``now``; call again after a step until it returns NONE."""
+        if self.phase is Phase.WAIT and now - self.wait_since >= self.command_timeout:
+            self.phase = Phase.HOLD
+            self.next_hold_step = now
+        if self.phase is Phase.RESYNC and (now - self.last_command >= self.resync_window
+                                           or now - self.resync_since >= self.command_timeout):
+            self.phase = Phase.WAIT
+            self.sync_needed = False
+            self.wait_since = now
+            return Action.STEP_COMMAND
+        if self.phase is Phase.HOLD and now >= self.next_hold_step:
+            self.next_hold_step = max(self.next_hold_step + self.hold_period, now - MAX_LAG)
+            return Action.STEP_HOLD
+        return Action.NONE
+
+    def next_deadline(self) -> float:
+        """Wall time of the next thing :meth:`poll` may do by itself."""
+        if self.phase is Phase.WAIT:
+            return self.wait_since + self.command_timeout
+        if self.phase is Phase.RESYNC:
+            return min(self.last_command + self.resync_window, self.resync_since + self.command_timeout)
+        return self.next_hold_step
+
+    def holding(self) -> bool:
+        return self.phase is Phase.HOLD
+
+
+@dataclass
+class RealtimePolicy:
+    """Steps on the wall clock every ``period`` s; the node decides command vs hold by sim age."""
+
+    period: float
+    next_step: float = 0.0
+
+    def start(self, now: float) -> None:
+        self.next_step = now
+
+    def poll(self, now: float) -> bool:
+        """True when a step is due (call again after stepping)."""
+        if now < self.next_step:
+            return False
+        self.next_step = max(self.next_step + self.period, now - MAX_LAG)
+        return True
+
+    def next_deadline(self) -> float:
+        return self.next_step
+
+
+def reject_reason(values: np.ndarray, n: int) -> str | None:
+    """Why an effort command must not reach the physics, or None when it is fine."""
+    if values.shape != (n,):
+        return "length"
+    if not np.isfinite(values).all():
+        return "nonfinite"
+    return None
+
+
+# --------------------------------------------------------------------------- the node
+
+
+@dataclass
+class Counters:
+    commands: int = 0
+    rejected_length: int = 0
+    rejected_nonfinite: int = 0
+    saturated: int = 0
+    hold_steps: int = 0
+    steps_total: int = 0
+
+
+class SimBridge:
+    """The sim_bridge node: owns the SimWorld, the publishers and the stepping policy."""
+
+    def __init__(self, context: Context, *, world_factory: Any = None) -> None:
+        self.node = Node(NODE_NAME, context=context)
+        self.log = self.node.get_logger()
+        self.params = declare_parameters(self.node, PARAMETERS, on_change=self._on_parameter_change)
+        require_parameter_value(self.node, "use_sim_time", False, "the simulator is the source of /clock")
+
+        try:
+            scenario = load_scenario(self.params["scenario"])
+            tool = tool_geometry(scenario)
+            from sim_bridge.world import SimConfig, SimWorld  # PyBullet only once parameters are good
+
+            config = SimConfig.from_dict(scenario["sim_bridge"])
+        except ValueError as err:
+            raise ParameterError("scenario", f"{self.params['scenario']!r}: {err}") from err
+        self.scenario_name = str(scenario["name"])
+        self.world = SimWorld(config, tool, seed=self.params["seed"], gui=self.params["gui"])
+        self.dt = float(self.world.dt)
+        self.dt_ns = round(self.dt * 1e9)
+        try:
+            self.decimation = publish_decimation(self.params["publish_rate"], self.dt)
+        except ParameterError:
+            self.world.close()
+            raise
+        self.n_joints = len(self.world.joint_names)
+        if tuple(self.world.joint_names) != JOINT_NAMES:
+            raise RuntimeError(f"SimWorld joints {self.world.joint_names} differ from JOINT_NAMES {JOINT_NAMES}")
+        self.effort_limits = np.asarray(self.world.effort_limits, dtype=np.float64)
+
+        self.lockstep = bool(self.params["lockstep"])
+        self.command_timeout = float(self.params["command_timeout"])
+        self.publish_ground_truth = bool(self.params["publish_ground_truth"])
+        self.lockstep_policy = LockstepPolicy(self.command_timeout, self.params["resync_window"],
+                                              self.dt / self.params["realtime_factor"])
+        self.realtime_policy = RealtimePolicy(self.dt / self.params["realtime_factor"])
+        self.diagnostics_period = 1.0 / self.params["diagnostics_rate"]
+
+        # state, preallocated
+        self.steps = 0  # physics steps since start/reset; sim time = steps * dt
+        self.command = np.zeros(self.n_joints)
+        self.have_command = False
+        self.command_step = 0  # step count when the latest valid command arrived (realtime mode)
+        self.holding = False
+        self.hold_since_wall = time.monotonic()
+        self.last_command_wall = -math.inf
+        self.counters = Counters()
+        self.reject_log = ThrottledLog(self.log, REJECT_LOG_PERIOD)
+
+        # messages, reused every step; every header shares one stamp object
+        self.stamp = Time()
+        self.clock_msg = Clock()
+        self.clock_msg.clock = self.stamp
+        self.joint_state = JointStateBuffer(self.world.joint_names)
+        self.joint_state.msg.header.stamp = self.stamp
+        self.wrist_ft = WrenchStamped()
+        self.wrist_ft.header.frame_id = SENSOR_FRAME
+        self.wrist_ft.header.stamp = self.stamp
+        self.contact_wrench = WrenchStamped()
+        self.contact_wrench.header.frame_id = SENSOR_FRAME
+        self.contact_wrench.header.stamp = self.stamp
+        self.surface_normal = Vector3Stamped()
+        self.surface_normal.header.frame_id = TOOL_FRAME
+        self.surface_normal.header.stamp = self.stamp
+        self.zero3 = np.zeros(3)
+
+        n = self.node
+        self.pub_clock = n.create_publisher(Clock, topics.CLOCK, STATE_QOS)
+        self.pub_wrist_ft = n.create_publisher(WrenchStamped, topics.WRIST_FT, STATE_QOS)
+        self.pub_contact = n.create_publisher(WrenchStamped, topics.CONTACT_WRENCH, STATE_QOS)
+        self.pub_normal = n.create_publisher(Vector3Stamped, topics.SURFACE_NORMAL, STATE_QOS)
+        self.pub_joint_states = n.create_publisher(type(self.joint_state.msg), topics.JOINT_STATES, STATE_QOS)
+        self.pub_diagnostics = n.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10)
+        self.sub_effort = n.create_subscription(Float64MultiArray, topics.EFFORT_COMMANDS, self._on_effort, COMMAND_QOS)
+        self.srv_reset = n.create_service(Trigger, topics.SIM_RESET, self._on_reset)
+
+        # diagnostics bookkeeping
+        now = time.monotonic()
+        self.diag_next = now
+        self.diag_last_wall = now
+        self.diag_last_steps = 0
+        self.diag_step_time = 0.0
+        self.diag_step_max = 0.0
+        self.diag_steps = 0
+        self.last_status: tuple[int, str] | None = None
+
+        self.log.info(
+            f"scenario {self.scenario_name!r}, {'lockstep' if self.lockstep else 'real-time'} mode, "
+            f"dt {self.dt * 1e3:g} ms, states every {self.decimation} step(s), command_timeout "
+            f"{self.command_timeout:g} s")
+        self._start(now)
+
+    # ------------------------------------------------------------------ stepping
+
+    def _start(self, now: float) -> None:
+        """Publish state 0 and arm the policies (start and reset)."""
+        self.steps = 0
+        self.have_command = False
+        self.holding = False
+        self.hold_since_wall = now
+        self.lockstep_policy.start(now)
+        self.realtime_policy.start(now)
+        self._publish(state=True)
+
+    def _step(self, effort: np.ndarray | None) -> None:
+        t0 = time.perf_counter()
+        self.world.step(effort)
+        elapsed = time.perf_counter() - t0
+        self.diag_step_time += elapsed
+        if elapsed > self.diag_step_max:
+            self.diag_step_max = elapsed
+        self.diag_steps += 1
+        self.steps += 1
+        self.counters.steps_total += 1
+        if effort is None:
+            self.counters.hold_steps += 1
+        self._publish(state=self.steps % self.decimation == 0)
+
+    def _publish(self, *, state: bool) -> None:
+        """/clock, then /wrist_ft (+ ground truth), then /joint_states last."""
+        fill_stamp(self.stamp, self.steps * self.dt_ns)
+        self.pub_clock.publish(self.clock_msg)
+        if not state:
+            return
+        self.pub_wrist_ft.publish(fill_wrench(self.wrist_ft, self.world.measured_wrench()))
+        if self.publish_ground_truth:
+            self.pub_contact.publish(fill_wrench(self.contact_wrench, self.world.contact_wrench()))
+            normal = self.world.surface_normal()
+            self.pub_normal.publish(fill_vector3(self.surface_normal, self.zero3 if normal is None else normal))
+        q, qdot, effort = self.world.joint_state()
+        self.pub_joint_states.publish(self.joint_state.fill(q, qdot, effort))
+
+    def _set_holding(self, holding: bool, now: float) -> None:
+        if holding == self.holding:
+            return
+        self.holding = holding
+        if holding:
+            self.hold_since_wall = now
+            self.log.warning(f"no effort command for {self.command_timeout:g} s: holding position")
+        else:
+            self.log.info("effort commands resumed: leaving position hold")
+        self._publish_diagnostics(now)
+
+    # ------------------------------------------------------------------ callbacks
+
+    def _on_effort(self, msg: Float64MultiArray) -> None:
+        values = np.frombuffer(msg.data, dtype=np.float64) if len(msg.data) else np.zeros(0)
+        reason = reject_reason(values, self.n_joints)
+        if reason is not None:
+            self._reject(reason, values)
+            return
+        self.command[:] = values
+        self.have_command = True
+        self.counters.commands += 1
+        if np.any(np.abs(values) > self.effort_limits):
+            self.counters.saturated += 1
+        now = time.monotonic()
+        self.last_command_wall = now
+        self.command_step = self.steps
+        if self.lockstep:
+            if self.lockstep_policy.on_command(now) is Action.STEP_COMMAND:
+                self._step(self.command)
+        else:
+            self._set_holding(False, now)
+
+    def _reject(self, reason: str, values: np.ndarray) -> None:
+        if reason == "length":
+            self.counters.rejected_length += 1
+            self.reject_log.warn("length", f"rejected effort command with {values.size} values: expected "
+                                           f"{self.n_joints}, in the order {list(JOINT_NAMES)}; not applied "
+                                           f"({self.counters.rejected_length} rejected so far)")
+        else:
+            self.counters.rejected_nonfinite += 1
+            bad = [JOINT_NAMES[i] for i in np.flatnonzero(~np.isfinite(values))]
+            self.reject_log.warn("nonfinite", f"rejected effort command with NaN/inf for {bad}; not applied "
+                                              f"({self.counters.rejected_nonfinite} rejected so far)")
+
+    def _on_reset(self, _request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        self.world.reset()
+        now = time.monotonic()
+        self._start(now)
+        self.log.info("reset: time back to 0")
+        self._publish_diagnostics(now)
+        response.success = True
+        response.message = f"scenario {self.scenario_name!r} reset, sim time 0"
+        return response
+
+    def _on_parameter_change(self, name: str, value: Any) -> None:
+        if name == "command_timeout":
+            self.command_timeout = value
+            self.lockstep_policy.command_timeout = value
+        elif name == "publish_ground_truth":
+            self.publish_ground_truth = value
+        elif name == "realtime_factor":
+            self.lockstep_policy.hold_period = self.dt / value
+            self.realtime_policy.period = self.dt / value
+        elif name == "resync_window":
+            self.lockstep_policy.resync_window = value
+        elif name == "diagnostics_rate":
+            self.diagnostics_period = 1.0 / value
+
+    # ------------------------------------------------------------------ loop
+
+    def loop_tick(self) -> float:
+        """Steps that are due now; returns how long the loop may block (s)."""
+        now = time.monotonic()
+        if self.lockstep:
+            policy = self.lockstep_policy
+            for _ in range(MAX_STEPS_PER_TICK):
+                action = policy.poll(now)
+                if action is Action.NONE:
+                    break
+                self._set_holding(action is Action.STEP_HOLD, now)
+                self._step(self.command if action is Action.STEP_COMMAND else None)
+                now = time.monotonic()
+            deadline = policy.next_deadline()
+        else:
+            for _ in range(MAX_STEPS_PER_TICK):
+                if not self.realtime_policy.poll(now):
+                    break
+                fresh = self.have_command and (self.steps - self.command_step) * self.dt < self.command_timeout
+                if not fresh:
+                    self._set_holding(True, now)
+                self._step(self.command if fresh else None)
+                now = time.monotonic()
+            deadline = self.realtime_policy.next_deadline()
+        if now >= self.diag_next:
+            self._publish_diagnostics(now)
+        return max(0.0, min(deadline, self.diag_next) - now)
+
+    # ------------------------------------------------------------------ diagnostics
+
+    def command_status(self, now: float) -> tuple[int, str]:
+        """(level, message) of the effort command status."""
+        if self.holding:
+            if self.lockstep:
+                age = now - (self.last_command_wall if self.have_command else self.hold_since_wall
+                             - self.command_timeout)
+            else:
+                age = (self.steps - self.command_step) * self.dt if self.have_command else self.steps * self.dt
+            return DiagnosticStatus.WARN, f"no effort command for {age:.2f} s: holding position"
+        if self.lockstep:
+            return DiagnosticStatus.OK, f"lockstep: {self.lockstep_policy.phase.value}"
+        return DiagnosticStatus.OK, "real-time: applying the latest effort command"
+
+    def _publish_diagnostics(self, now: float) -> None:
+        wall = now - self.diag_last_wall
+        sim = (self.counters.steps_total - self.diag_last_steps) * self.dt
+        rtf = sim / wall if wall > 0 else 0.0
+        mean_step = self.diag_step_time / self.diag_steps if self.diag_steps else 0.0
+        level, message = self.command_status(now)
+        c = self.counters
+
+        sim_status = DiagnosticStatus(
+            level=DiagnosticStatus.OK, name=f"{NODE_NAME}: simulation", hardware_id="pybullet",
+            message=f"{'lockstep' if self.lockstep else 'real-time'}, t = {self.steps * self.dt:.3f} s",
+            values=[
+                KeyValue(key="mode", value="lockstep" if self.lockstep else "realtime"),
+                KeyValue(key="scenario", value=self.scenario_name),
+                KeyValue(key="sim_time", value=f"{self.steps * self.dt:.6f}"),
+                KeyValue(key="steps", value=str(self.steps)),
+                KeyValue(key="real_time_factor", value=f"{rtf:.3f}"),
+                KeyValue(key="step_time_mean_ms", value=f"{mean_step * 1e3:.4f}"),
+                KeyValue(key="step_time_max_ms", value=f"{self.diag_step_max * 1e3:.4f}"),
+            ])
+        cmd_status = DiagnosticStatus(
+            level=level, name=f"{NODE_NAME}: effort commands", hardware_id="pybullet", message=message,
+            values=[
+                KeyValue(key="holding", value=str(self.holding).lower()),
+                KeyValue(key="commands_received", value=str(c.commands)),
+                KeyValue(key="commands_rejected", value=str(c.rejected_length + c.rejected_nonfinite)),
+                KeyValue(key="rejected_wrong_length", value=str(c.rejected_length)),
+                KeyValue(key="rejected_non_finite", value=str(c.rejected_nonfinite)),
+                KeyValue(key="commands_over_effort_limit", value=str(c.saturated)),
+                KeyValue(key="hold_steps", value=str(c.hold_steps)),
+                KeyValue(key="command_timeout", value=f"{self.command_timeout:g}"),
+            ])
+        msg = DiagnosticArray(status=[sim_status, cmd_status])
+        msg.header.stamp = Time(sec=self.stamp.sec, nanosec=self.stamp.nanosec)
+        self.pub_diagnostics.publish(msg)
+        self.last_status = (level, message)
+        self.diag_last_wall = now
+        self.diag_last_steps = c.steps_total
+        self.diag_step_time = 0.0
+        self.diag_step_max = 0.0
+        self.diag_steps = 0
+        self.diag_next = now + self.diagnostics_period
+
+    def close(self) -> None:
+        try:
+            self.world.close()
+        finally:
+            self.node.destroy_node()
+
+
+# --------------------------------------------------------------------------- entry point
+
+
+def _help_text() -> str:
+    lines = ["parameters (-p NAME:=VALUE after --ros-args, or --params-file config/sim_bridge.yaml):"]
+    for spec in PARAMETERS:
+        default = str(spec.default).lower() if isinstance(spec.default, bool) else repr(spec.default)
+        lines.append(f"  {spec.name} (default {default}): {spec.description}")
+    lines.append("  use_sim_time must stay false: this node is the source of /clock")
+    return "\n".join(lines)
+
+
+def parse_args(argv: Sequence[str]) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(
+        prog="sim_bridge_node",
+        description="Simulated Baxter right arm with wrist F/T sensor (PyBullet), node 'sim_bridge'. "
+                    "Publishes /clock, /wrist_ft, /sim/contact_wrench, /sim/surface_normal, "
+                    "/joint_states and /diagnostics; subscribes /effort_commands; serves /sim/reset.",
+        epilog=_help_text() + "\n\nexample: sim_bridge_node --ros-args -p scenario:=ball_align -p lockstep:=false",
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    return parser.parse_args(list(argv))
+
+
+def main(args: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv if args is None else args)
+    parse_args(remove_ros_args(argv)[1:])  # --help, and refuses unknown non-ROS arguments
+    return run_node(lambda context: SimBridge(context), argv, program="sim_bridge_node")
+
+
+if __name__ == "__main__":
+    sys.exit(main())
