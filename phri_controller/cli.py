@@ -1,0 +1,32 @@
+"""``phri``: the umbrella CLI. A dispatcher only: each subcommand lives in its own module, which
+provides ``add_parser(subparsers)`` (adding its parser and ``set_defaults(_run=run)``) and
+``run(args) -> int`` (the exit code). To add a subcommand, add its module to ``COMMAND_MODULES``."""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+COMMAND_MODULES = (
+    "phri_controller.recorder_node",  # record
+    "phri_controller.replay",  # replay
+    "phri_controller.bag",  # bag info | bag repair
+)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="phri", description="phri_controller: run, record, replay and report")
+    subparsers = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for name in COMMAND_MODULES:
+        importlib.import_module(name).add_parser(subparsers)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    return int(args._run(args) or 0)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,288 @@
+"""``recorder_node`` (node name ``recorder``): records topics to a rosbag2-layout MCAP bag.
+
+Parameters
+- ``output`` (string): bag directory, default ``runs/rec_<YYYYmmdd_HHMMSS>``; must not exist (or be
+  empty), must be writable with ``min_free_mb`` free, else the node exits at once with code 2.
+- ``topics`` (string array): topics to record; empty = every topic discovered (graph polled every
+  ``poll_period`` s, new topics are added on the fly).
+- ``compression`` (``zstd`` | ``lz4`` | ``none``), ``chunk_size`` (bytes), ``max_chunk_interval``
+  (s: a chunk is written at least this often, bounding the loss on a crash), ``queue_depth``,
+  ``min_free_mb``, ``executor`` (``events`` | ``single``).
+- ``use_sim_time``: receive times (the bag's log times) from /clock instead of the system clock.
+
+Subscriptions are ``raw=True`` (the exact bytes on the wire are stored), with reliability and
+durability matched to the publishers (as rosbag2 adapts them); the publishers' offered QoS are
+stored in the channel metadata / metadata.yaml. SIGINT/SIGTERM finalize the bag; exit code 0.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import signal
+import sys
+import time
+from datetime import datetime
+from pathlib import Path
+from typing import Any
+
+import rclpy
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
+
+from phri_controller.bag import BagError, BagWriter, QosProfileDescription, check_writable, normalize_type
+
+NODE_NAME = "recorder"
+EXIT_OK, EXIT_WRITE_ERROR, EXIT_BAD_CONFIG = 0, 1, 2
+
+
+def message_class(msg_type: str) -> Any:
+    """The Python class of ``pkg/msg/Type`` (raises ImportError/AttributeError if not installed)."""
+    package, namespace, name = normalize_type(msg_type).split("/")
+    return getattr(importlib.import_module(f"{package}.{namespace}"), name)
+
+
+def _duration_pair(duration: Any) -> tuple[int, int]:
+    ns = int(duration.nanoseconds)
+    return ns // 1_000_000_000, ns % 1_000_000_000
+
+
+def describe_qos(qos: QoSProfile) -> QosProfileDescription:
+    """rclpy QoSProfile -> the rosbag2 metadata description."""
+    return QosProfileDescription(
+        history=qos.history.name.lower(),
+        depth=int(qos.depth),
+        reliability=qos.reliability.name.lower(),
+        durability=qos.durability.name.lower(),
+        deadline=_duration_pair(qos.deadline),
+        lifespan=_duration_pair(qos.lifespan),
+        liveliness=qos.liveliness.name.lower(),
+        liveliness_lease_duration=_duration_pair(qos.liveliness_lease_duration),
+        avoid_ros_namespace_conventions=bool(qos.avoid_ros_namespace_conventions),
+    )
+
+
+def subscription_qos(offers: list[QoSProfile], depth: int) -> QoSProfile:
+    """A request compatible with every offer: reliable only if all publishers are reliable,
+    transient-local only if all are (rosbag2's adapt_request_to_offers)."""
+    reliable = bool(offers) and all(o.reliability == ReliabilityPolicy.RELIABLE for o in offers)
+    latched = bool(offers) and all(o.durability == DurabilityPolicy.TRANSIENT_LOCAL for o in offers)
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=depth,
+        reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
+    )
+
+
+def default_output() -> Path:
+    return Path("runs") / datetime.now().strftime("rec_%Y%m%d_%H%M%S")
+
+
+class Recorder(Node):
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(NODE_NAME, **kwargs)
+        self.declare_parameter("output", "")
+        self.declare_parameter("topics", Parameter.Type.STRING_ARRAY)
+        self.declare_parameter("compression", "zstd")
+        self.declare_parameter("chunk_size", 1024 * 1024)
+        self.declare_parameter("max_chunk_interval", 1.0)
+        self.declare_parameter("queue_depth", 1000)
+        self.declare_parameter("poll_period", 0.5)
+        self.declare_parameter("min_free_mb", 100)
+        self.declare_parameter("executor", "events")
+        output = self.get_parameter("output").value or str(default_output())
+        topics_param = self.get_parameter("topics")
+        topics = list(topics_param.value) if topics_param.type_ != Parameter.Type.NOT_SET and topics_param.value else []
+        compression = str(self.get_parameter("compression").value)
+        chunk_size = int(self.get_parameter("chunk_size").value)
+        interval = float(self.get_parameter("max_chunk_interval").value)
+        self.queue_depth = int(self.get_parameter("queue_depth").value)
+        poll = float(self.get_parameter("poll_period").value)
+        min_free = int(float(self.get_parameter("min_free_mb").value) * 1e6)
+        if self.queue_depth <= 0:
+            raise BagError(f"parameter queue_depth must be > 0, got {self.queue_depth}")
+        if poll <= 0 or interval <= 0:
+            raise BagError(f"parameters poll_period ({poll}) and max_chunk_interval ({interval}) must be > 0")
+        bad = [t for t in topics if not isinstance(t, str) or not t.startswith("/")]
+        if bad:
+            raise BagError(f"parameter topics: names must be absolute (start with '/'): {bad}")
+        self.output = Path(output)
+        self.wanted = set(topics)
+        self.max_chunk_interval = interval
+        self.writer = BagWriter(
+            self.output,
+            compression=compression,
+            chunk_size=chunk_size,
+            max_chunk_interval_s=interval,
+            min_free_bytes=min_free,
+        )
+        self.use_sim_time = bool(self.get_parameter("use_sim_time").value)
+        self._last_log_time = 0
+        self._subscriptions: dict[str, Any] = {}
+        self._skipped: set[str] = set()
+        self.error: Exception | None = None
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._poll_timer = self.create_timer(poll, self.poll_graph, clock=steady)
+        self.get_logger().info(
+            f"recording {'all topics' if not topics else sorted(topics)} to {self.output} ({compression})"
+        )
+        self.poll_graph()
+
+    def receive_time_ns(self) -> int:
+        """Receive time (node clock under use_sim_time, else system time), never decreasing so the
+        bag is in log-time order."""
+        now = self.get_clock().now().nanoseconds if self.use_sim_time else time.time_ns()
+        if now < self._last_log_time:
+            now = self._last_log_time
+        self._last_log_time = now
+        return now
+
+    def poll_graph(self) -> None:
+        """Subscribe to new topics that have publishers; flush an idle chunk."""
+        if self.error is not None:
+            return
+        try:
+            for topic, types in self.get_topic_names_and_types():
+                if topic in self._subscriptions or topic in self._skipped:
+                    continue
+                if self.wanted and topic not in self.wanted:
+                    continue
+                self._try_subscribe(topic, types)
+            self.writer.flush_if_older_than(self.max_chunk_interval)
+        except (OSError, BagError) as exc:
+            self._fail(exc)
+
+    def _try_subscribe(self, topic: str, types: list[str]) -> None:
+        if len(types) != 1:
+            self.get_logger().warn(f"not recording {topic}: several types {types}")
+            self._skipped.add(topic)
+            return
+        msg_type = types[0]
+        infos = self.get_publishers_info_by_topic(topic)
+        if not infos:
+            return  # only subscribers so far: look again at the next poll
+        try:
+            cls = message_class(msg_type)
+        except (ImportError, AttributeError, BagError):
+            self.get_logger().warn(f"not recording {topic}: message type {msg_type} is not installed")
+            self._skipped.add(topic)
+            return
+        offers = [info.qos_profile for info in infos]
+        self.writer.add_topic(topic, msg_type, [describe_qos(q) for q in offers])
+        writer = self.writer
+
+        def on_message(data: bytes, _topic: str = topic) -> None:
+            if self.error is not None:
+                return
+            try:
+                writer.write(_topic, data, self.receive_time_ns())
+            except (OSError, BagError) as exc:
+                self._fail(exc)
+
+        self._subscriptions[topic] = self.create_subscription(
+            cls, topic, on_message, subscription_qos(offers, self.queue_depth), raw=True
+        )
+        self.get_logger().info(f"recording {topic} [{msg_type}]")
+
+    def _fail(self, exc: Exception) -> None:
+        if self.error is None:
+            self.error = exc
+            self.get_logger().error(f"recording stopped: cannot write {self.output}: {exc}")
+
+    def finish(self) -> None:
+        try:
+            self.writer.close()
+        except (OSError, BagError) as exc:
+            self._fail(exc)
+        counts = {t: self.writer.message_count(t) for t in self.writer.topics}
+        self.get_logger().info(f"bag {self.output} closed: {sum(counts.values())} messages {counts}")
+
+
+def main(args: list[str] | None = None) -> int:
+    """Entry point of ``recorder_node``; returns (and exits with) the process exit code."""
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stop = {"flag": False}
+
+    def on_signal(_signum: int, _frame: Any) -> None:
+        stop["flag"] = True
+
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+    code = EXIT_OK
+    node: Recorder | None = None
+    try:
+        try:
+            node = Recorder()
+        except (BagError, OSError) as exc:
+            print(f"recorder: cannot record: {exc}", file=sys.stderr, flush=True)
+            return EXIT_BAD_CONFIG
+        kind = str(node.get_parameter("executor").value)
+        if kind == "events":
+            from rclpy.experimental import EventsExecutor
+
+            executor: Any = EventsExecutor()
+        elif kind == "single":
+            executor = rclpy.executors.SingleThreadedExecutor()
+        else:
+            print(f"recorder: parameter executor must be 'events' or 'single', not {kind!r}", file=sys.stderr)
+            node.finish()
+            return EXIT_BAD_CONFIG
+        executor.add_node(node)
+        while not stop["flag"] and node.error is None:
+            executor.spin_once(timeout_sec=0.1)
+        node.finish()
+        if node.error is not None:
+            code = EXIT_WRITE_ERROR
+        executor.shutdown(timeout_sec=1.0)
+    finally:
+        if node is not None:
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+    return code
+
+
+# -- `phri record` ----------------------------------------------------------------------------
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser("record", help="record topics to a bag (runs the recorder node)")
+    parser.add_argument("-o", "--output", type=Path, default=None, help="bag directory (default runs/rec_<time>)")
+    parser.add_argument("--compression", choices=("zstd", "lz4", "none"), default="zstd")
+    parser.add_argument("--use-sim-time", action="store_true", help="log times from /clock")
+    parser.add_argument("topics", nargs="*", help="topics to record (default: all)")
+    parser.set_defaults(_run=run)
+
+
+def ros_arguments(args: argparse.Namespace) -> list[str]:
+    """The recorder node's ROS arguments for a ``phri record`` command line."""
+    out = ["--ros-args", "-p", f"compression:={args.compression}"]
+    if args.output is not None:
+        out += ["-p", f"output:={args.output}"]
+    if args.topics:
+        out += ["-p", "topics:=[" + ",".join(args.topics) + "]"]
+    if args.use_sim_time:
+        out += ["-p", "use_sim_time:=true"]
+    return out
+
+
+def run(args: argparse.Namespace) -> int:
+    bad = [t for t in args.topics if not t.startswith("/")]
+    if bad:
+        print(f"phri record: topics must be absolute (start with '/'): {bad}", file=sys.stderr)
+        return EXIT_BAD_CONFIG
+    if args.output is not None:
+        try:
+            check_writable(args.output)
+        except BagError as exc:
+            print(f"phri record: cannot record: {exc}", file=sys.stderr)
+            return EXIT_BAD_CONFIG
+    return main(["phri_record", *ros_arguments(args)])
+
+
+if __name__ == "__main__":
+    sys.exit(main())
