@@ -89,6 +89,11 @@ class HybridController:
         return self._model
 
     @property
+    def command_order(self) -> np.ndarray:
+        """Index array: model-order vector[command_order] is in the order of ``params.joints``."""
+        return self._command_order
+
+    @property
     def effort_limits(self) -> np.ndarray:
         return self.model.effort_limits
 

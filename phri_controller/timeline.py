@@ -1,0 +1,109 @@
+"""A scenario's command timeline (its ``runner`` section): what a user would command, when.
+
+```yaml
+runner:
+  duration: 40.0          # s of sim time
+  engage_at: 0.0          # s; contact control starts here (the arm is held passively before)
+  zero_ft_at: null        # s or null: take the sensor bias (out of contact!) before engaging
+  timeline:               # each entry holds from its t until the next entry's t
+    - {t: 0.0,  phase: align,  force: 10.0, velocity: [0.0, 0.0]}
+    - {t: 5.0,  phase: slide+, velocity: [0.0, 0.015]}
+```
+An entry that omits ``force`` or ``velocity`` keeps the previous value. Pure Python, no ROS.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from typing import Any, Mapping
+
+
+@dataclass(frozen=True)
+class Segment:
+    t: float
+    phase: str
+    force: float
+    velocity: tuple[float, float]
+
+
+@dataclass(frozen=True)
+class Timeline:
+    duration: float
+    engage_at: float
+    zero_ft_at: float | None
+    segments: tuple[Segment, ...]
+
+    @classmethod
+    def from_dict(cls, runner: Mapping[str, Any]) -> "Timeline":
+        allowed = {"duration", "engage_at", "zero_ft_at", "timeline"}
+        unknown = set(runner) - allowed
+        if unknown:
+            raise ValueError(f"runner: unknown key(s) {sorted(unknown)}; allowed: {sorted(allowed)}")
+        duration = _finite("runner.duration", runner.get("duration", 10.0))
+        if duration <= 0:
+            raise ValueError(f"runner.duration: must be > 0, got {duration}")
+        engage_at = _finite("runner.engage_at", runner.get("engage_at", 0.0))
+        zero_ft_at = runner.get("zero_ft_at")
+        if zero_ft_at is not None:
+            zero_ft_at = _finite("runner.zero_ft_at", zero_ft_at)
+            if zero_ft_at >= engage_at:
+                raise ValueError("runner.zero_ft_at: must be before engage_at (zero the sensor out of contact)")
+        entries = runner.get("timeline") or [{"t": 0.0, "phase": "hold", "force": 0.0, "velocity": [0.0, 0.0]}]
+        segments: list[Segment] = []
+        force, velocity = 0.0, (0.0, 0.0)
+        for i, entry in enumerate(entries):
+            where = f"runner.timeline[{i}]"
+            if not isinstance(entry, Mapping):
+                raise ValueError(f"{where}: expected a mapping")
+            extra = set(entry) - {"t", "phase", "force", "velocity"}
+            if extra:
+                raise ValueError(f"{where}: unknown key(s) {sorted(extra)}")
+            t = _finite(f"{where}.t", entry.get("t"))
+            if segments and t <= segments[-1].t:
+                raise ValueError(f"{where}.t: times must increase, got {t} after {segments[-1].t}")
+            if "force" in entry:
+                force = _finite(f"{where}.force", entry["force"])
+                if force < 0:
+                    raise ValueError(f"{where}.force: a pressing force is >= 0, got {force}")
+            if "velocity" in entry:
+                v = entry["velocity"]
+                if not isinstance(v, (list, tuple)) or len(v) != 2:
+                    raise ValueError(f"{where}.velocity: expected [vx, vy] in m/s, got {v!r}")
+                velocity = (_finite(f"{where}.velocity[0]", v[0]), _finite(f"{where}.velocity[1]", v[1]))
+            segments.append(Segment(t, str(entry.get("phase", f"phase{i}")), force, velocity))
+        return cls(duration, engage_at, zero_ft_at, tuple(segments))
+
+    def at(self, t: float) -> Segment:
+        """The segment in force at time ``t`` (the first one before it starts)."""
+        current = self.segments[0]
+        for segment in self.segments:
+            if segment.t <= t:
+                current = segment
+            else:
+                break
+        return current
+
+    def phases(self) -> list[tuple[str, float, float]]:
+        """(name, start, end) of each segment, the last one ending at ``duration``."""
+        ends = [s.t for s in self.segments[1:]] + [self.duration]
+        return [(s.phase, s.t, end) for s, end in zip(self.segments, ends)]
+
+    def to_json(self) -> str:
+        return json.dumps({
+            "duration": self.duration, "engage_at": self.engage_at, "zero_ft_at": self.zero_ft_at,
+            "timeline": [{"t": s.t, "phase": s.phase, "force": s.force, "velocity": list(s.velocity)} for s in self.segments],
+        })
+
+
+def _finite(name: str, value: Any) -> float:
+    if isinstance(value, bool) or value is None:
+        raise ValueError(f"{name}: expected a number, got {value!r}")
+    try:
+        out = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}: expected a number, got {value!r}") from None
+    if not math.isfinite(out):
+        raise ValueError(f"{name}: must be finite, got {value!r}")
+    return out
