@@ -1,0 +1,29 @@
+name: ball_align
+description: >
+  Sec. VI, experiment 1: align with a 0.65 m yoga ball from a 25 deg misalignment, no sliding.
+  Frictional contact (b_e = 100 N*s/m), joint friction and F/T noise on.
+tool: {r_off: 0.03, r_R: 0.05, mass: 0.3}
+sim_bridge:
+  # `python -m sim_bridge.pose_search ball --tilt 25 --axis y`: max |G_i| = 30 % of the
+  # limit; the +/-15 cm arc over the ball is reachable with joint-limit margin.
+  start_joints:
+    right_s0: -0.4845
+    right_s1: -1.5635
+    right_e0: 0.4638
+    right_e1: 2.1718
+    right_w0: 0.9241
+    right_w1: 0.9149
+    right_w2: -2.4593
+  surface:
+    type: ball
+    size: {radius: 0.325}
+    placement:
+      tilt_deg: 25.0
+      tilt_axis: [0.0, 1.0, 0.0]
+      depth: 0.001
+    contact: {k_e: 506.0, b_e: 100.0}
+  joint_friction:            # eq. (68), Table I coefficients (the defaults)
+    enabled: true
+  sensor:
+    noise: true                # N(-0.0001, 0.0315) per axis (Sec. V-C)
+    bias: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]

@@ -1,0 +1,31 @@
+name: mannequin
+description: >
+  Sec. VI, experiment 3: a mannequin back (spine groove, shoulder blades with sharp rims).
+  The tool starts beside the spine, 10 deg misaligned, and moves ~3 cm across the back
+  (towards the left shoulder blade's rim), then ~1 cm along the spine, and back.
+tool: {r_off: 0.03, r_R: 0.05, mass: 0.3}
+sim_bridge:
+  # `python -m sim_bridge.pose_search mannequin --tilt 10 --axis x`: max |G_i| = 25 % of limit.
+  start_joints:
+    right_s0: -0.6790
+    right_s1: -0.9705
+    right_e0: 2.0430
+    right_e1: 2.0352
+    right_w0: -0.7084
+    right_w1: 1.4468
+    right_w2: 0.0220
+  surface:
+    type: mannequin
+    size: {length: 0.56, width: 0.44, resolution: 0.0025}
+    placement:
+      tilt_deg: 10.0
+      tilt_axis: [1.0, 0.0, 0.0]
+      depth: 0.001
+      yaw_deg: 0.0             # spine (local x) along the tool x axis
+      anchor: [0.11, 0.0]      # start in the spine groove, level with the shoulder blades
+    contact: {k_e: 506.0, b_e: 100.0}
+  joint_friction:            # eq. (68), Table I coefficients (the defaults)
+    enabled: true
+  sensor:
+    noise: true                # N(-0.0001, 0.0315) per axis (Sec. V-C)
+    bias: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]

@@ -1,0 +1,27 @@
+name: plane_friction
+description: >
+  Sec. V-C: the tilted plane with tangential damping b_e = 100 N*s/m, joint friction of
+  eq. (68) and F/T noise. Align for 5 s, then slide +/-22.5 cm along the tool y axis.
+tool: {r_off: 0.03, r_R: 0.05, mass: 0.3}
+sim_bridge:
+  start_joints:                # same pose as plane_frictionless
+    right_s0: -0.6790
+    right_s1: -0.9705
+    right_e0: 2.0430
+    right_e1: 2.0352
+    right_w0: -0.7084
+    right_w1: 1.4468
+    right_w2: 0.0220
+  surface:
+    type: plane
+    size: {length: 1.2, width: 1.2, thickness: 0.05}
+    placement:
+      tilt_deg: 15.0
+      tilt_axis: [1.0, 0.0, 0.0]
+      depth: 0.001
+    contact: {k_e: 506.0, b_e: 100.0}
+  joint_friction:            # eq. (68), Table I coefficients (the defaults)
+    enabled: true
+  sensor:
+    noise: true                # N(-0.0001, 0.0315) per axis (Sec. V-C)
+    bias: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]

@@ -1,0 +1,343 @@
+"""The simulated world's configuration: the ``sim_bridge`` section of a scenario file, validated.
+
+Every value is checked once, here, and a bad or unknown key raises :class:`ValueError` naming its
+full dotted path (``sim_bridge.surface.contact.k_e``), so the rest of the simulator can trust its
+inputs. Pure Python + numpy, no ROS, no physics.
+
+Schema (defaults in brackets)::
+
+    sim_bridge:
+      start_joints: {right_s0: rad, ..., right_w2: rad}   # required, all seven arm joints
+      surface:
+        type: plane | ball | mannequin                     # required
+        size: {...}                                        # per type, see PlaneSize/BallSize/MannequinSize
+        placement:                                         # surface pose RELATIVE to the tool at start_joints
+          tilt_deg: [0]     # angle between the tool z axis and the inward surface normal, deg
+          tilt_axis: [[1, 0, 0]]  # tool-frame axis the inward normal is rotated about (from +z_tool)
+          depth: [0.001]    # start penetration of the tool sphere into the surface, m (< 0: a gap)
+          yaw_deg: [0]      # turn of the surface about its normal (its local x vs. the tool's x)
+          anchor: [[0, 0]]  # plane/mannequin: local (x, y) of the surface point touched at start
+        contact:            # eq. (12), spring-damper
+          k_e: [506]        # normal stiffness, N/m (Table I)
+          b_e: [100]        # tangential viscous damping, N*s/m (Table I)
+          d_n: [0]          # optional normal damping, N*s/m (not in the paper)
+          mu: [0]           # optional Coulomb friction coefficient (smoothed)
+          mu_v_eps: [0.001] # Coulomb smoothing velocity, m/s
+      joint_friction:       # eq. (68), Table I defaults
+        enabled: [false]
+        F_c: [[0.07, 0.07, 0.07, 0.07, 0.014, 0.014, 0.0035]]   # N*m
+        F_s: [[0.14, 0.14, 0.14, 0.14, 0.028, 0.028, 0.007]]    # N*m
+        F_v: [[0.13, 0.13, 0.13, 0.13, 0.026, 0.026, 0.013]]    # N*m*s/rad
+        v_s: [[0.01, 0.01, 0.01, 0.01, 0.01, 0.005, 0.005]]     # (rad/s)^2
+        sign_eps: [0]       # 0: exact sgn() of eq. (68); > 0: tanh(qd/sign_eps), rad/s
+      sensor:
+        noise: [false]      # add N(noise_mean, noise_sigma) per axis to the measured wrench
+        noise_mean: [-0.0001]
+        noise_sigma: [0.0315]
+        bias: [[0, 0, 0, 0, 0, 0]]   # constant offset [N, N, N, N*m, N*m, N*m]
+      hold:                 # Baxter-like position hold when no effort command is given
+        kp: [[...]]         # N*m/rad, 7 values
+        kd: [[...]]         # N*m*s/rad, 7 values
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from phri_controller.robot_description import JOINT_NAMES
+
+ROOT = "sim_bridge"
+SURFACE_TYPES = ("plane", "ball", "mannequin")
+
+# Table I of the paper (joint friction of eq. 68, environment of eq. 12).
+TABLE_I_F_C = (0.07, 0.07, 0.07, 0.07, 0.014, 0.014, 0.0035)
+TABLE_I_F_S = (0.14, 0.14, 0.14, 0.14, 0.028, 0.028, 0.007)
+TABLE_I_F_V = (0.13, 0.13, 0.13, 0.13, 0.026, 0.026, 0.013)
+TABLE_I_V_S = (0.01, 0.01, 0.01, 0.01, 0.01, 0.005, 0.005)
+TABLE_I_K_E = 506.0
+TABLE_I_B_E = 100.0
+# Sec. V-C: F/T measurement noise.
+PAPER_NOISE_MEAN = -0.0001
+PAPER_NOISE_SIGMA = 0.0315
+# Position-hold PD gains (stable at 1 kHz with the arm's inertia, see docs/sim.md).
+DEFAULT_HOLD_KP = (300.0, 300.0, 200.0, 200.0, 40.0, 40.0, 10.0)
+DEFAULT_HOLD_KD = (15.0, 15.0, 8.0, 8.0, 1.0, 1.0, 0.2)
+
+
+# ---------------------------------------------------------------------------------------------
+# small validators; each names the full dotted path of the value it rejects
+
+
+def _mapping(value: Any, path: str, allowed: set[str] | tuple[str, ...], required: tuple[str, ...] = ()) -> Mapping[str, Any]:
+    if value is None:
+        value = {}
+    if not isinstance(value, Mapping):
+        raise ValueError(f"{path}: must be a mapping, got {type(value).__name__}")
+    for key in value:
+        if key not in allowed:
+            raise ValueError(f"{path}.{key}: unknown key; allowed: {sorted(allowed)}")
+    for key in required:
+        if key not in value:
+            raise ValueError(f"{path}.{key}: missing (required)")
+    return value
+
+
+def _float(value: Any, path: str, *, lo: float | None = None, hi: float | None = None, lo_open: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ValueError(f"{path}: must be a number, got {value!r}")
+    x = float(value)
+    if not math.isfinite(x):
+        raise ValueError(f"{path}: must be finite, got {value!r}")
+    if lo is not None and (x <= lo if lo_open else x < lo):
+        raise ValueError(f"{path}: must be {'>' if lo_open else '>='} {lo}, got {x}")
+    if hi is not None and x > hi:
+        raise ValueError(f"{path}: must be <= {hi}, got {x}")
+    return x
+
+
+def _bool(value: Any, path: str) -> bool:
+    if not isinstance(value, bool):
+        raise ValueError(f"{path}: must be true or false, got {value!r}")
+    return value
+
+
+def _vector(value: Any, path: str, n: int, *, lo: float | None = None) -> tuple[float, ...]:
+    if isinstance(value, (str, bytes, Mapping)) or not hasattr(value, "__len__"):
+        raise ValueError(f"{path}: must be a list of {n} numbers, got {value!r}")
+    if len(value) != n:
+        raise ValueError(f"{path}: must have {n} elements, got {len(value)}")
+    return tuple(_float(v, f"{path}[{i}]", lo=lo) for i, v in enumerate(value))
+
+
+def _get(d: Mapping[str, Any], key: str, default: Any) -> Any:
+    value = d.get(key, default)
+    return default if value is None else value
+
+
+# ---------------------------------------------------------------------------------------------
+# sections
+
+
+@dataclass(frozen=True)
+class PlaneSize:
+    """A flat rectangular slab; its top face is the surface. m."""
+
+    length: float = 1.0  # along the plane's local x
+    width: float = 1.0  # along the plane's local y
+    thickness: float = 0.05
+
+    @classmethod
+    def from_dict(cls, d: Any, path: str) -> "PlaneSize":
+        d = _mapping(d, path, ("length", "width", "thickness"))
+        return cls(**{k: _float(v, f"{path}.{k}", lo=0.0, lo_open=True) for k, v in d.items()})
+
+
+@dataclass(frozen=True)
+class BallSize:
+    """A yoga ball (rigid sphere + the contact spring of eq. 12). m."""
+
+    radius: float = 0.325
+
+    @classmethod
+    def from_dict(cls, d: Any, path: str) -> "BallSize":
+        d = _mapping(d, path, ("radius",))
+        return cls(**{k: _float(v, f"{path}.{k}", lo=0.0, lo_open=True) for k, v in d.items()})
+
+
+@dataclass(frozen=True)
+class MannequinSize:
+    """An analytic human back (see :mod:`sim_bridge.surfaces`), meshed at ``resolution``. m.
+
+    Local frame: x along the spine (towards the head), y across, z out of the back.
+    """
+
+    length: float = 0.56  # extent along the spine
+    width: float = 0.44  # extent across the back
+    resolution: float = 0.0025  # mesh spacing
+    torso_height: float = 0.08  # rise of the back's cross-section at the spine over its edges
+    spine_depth: float = 0.010  # depth of the spine groove
+    spine_width: float = 0.025  # Gaussian sigma of the groove across the back
+    scapula_height: float = 0.018  # height of each shoulder-blade plateau
+    scapula_x: float = 0.12  # centre of the shoulder blades along the spine
+    scapula_y: float = 0.095  # lateral offset of each shoulder blade from the spine
+    scapula_half_length: float = 0.075  # plateau semi-axis along the spine
+    scapula_half_width: float = 0.055  # plateau semi-axis across
+    scapula_edge: float = 0.25  # edge softness (fraction of the semi-axes); smaller = sharper
+
+    @classmethod
+    def from_dict(cls, d: Any, path: str) -> "MannequinSize":
+        d = _mapping(d, path, tuple(cls.__dataclass_fields__))
+        values = {k: _float(v, f"{path}.{k}", lo=0.0) for k, v in d.items()}
+        for k in ("length", "width", "resolution", "spine_width", "scapula_half_length", "scapula_half_width", "scapula_edge"):
+            if k in values and values[k] <= 0.0:
+                raise ValueError(f"{path}.{k}: must be > 0, got {values[k]}")
+        out = cls(**values)
+        if out.resolution > min(out.length, out.width) / 8:
+            raise ValueError(f"{path}.resolution: {out.resolution} m is too coarse for a {out.length} x {out.width} m back")
+        return out
+
+
+@dataclass(frozen=True)
+class Placement:
+    """The surface pose relative to the tool at the start configuration (see module doc)."""
+
+    tilt_deg: float = 0.0
+    tilt_axis: tuple[float, float, float] = (1.0, 0.0, 0.0)
+    depth: float = 0.001
+    yaw_deg: float = 0.0
+    anchor: tuple[float, float] = (0.0, 0.0)
+
+    @classmethod
+    def from_dict(cls, d: Any, path: str, surface_type: str) -> "Placement":
+        d = _mapping(d, path, ("tilt_deg", "tilt_axis", "depth", "yaw_deg", "anchor"))
+        kw: dict[str, Any] = {}
+        if "tilt_deg" in d:
+            kw["tilt_deg"] = _float(d["tilt_deg"], f"{path}.tilt_deg", lo=-80.0, hi=80.0)
+        if "tilt_axis" in d:
+            axis = np.array(_vector(d["tilt_axis"], f"{path}.tilt_axis", 3))
+            axis[2] = 0.0  # only the part perpendicular to the tool axis tilts it
+            if np.linalg.norm(axis) < 1e-9:
+                raise ValueError(f"{path}.tilt_axis: needs a component perpendicular to the tool z axis")
+            kw["tilt_axis"] = tuple(float(v) for v in axis / np.linalg.norm(axis))
+        if "depth" in d:
+            kw["depth"] = _float(d["depth"], f"{path}.depth", lo=-0.05, hi=0.04)
+        if "yaw_deg" in d:
+            kw["yaw_deg"] = _float(d["yaw_deg"], f"{path}.yaw_deg", lo=-360.0, hi=360.0)
+        if "anchor" in d:
+            if surface_type == "ball":
+                raise ValueError(f"{path}.anchor: a ball has no anchor (it is symmetric)")
+            kw["anchor"] = _vector(d["anchor"], f"{path}.anchor", 2)
+        return cls(**kw)
+
+
+@dataclass(frozen=True)
+class ContactParams:
+    """Eq. (12): f = k_e * penetration * n - d_n * v_n * n - b_e * v_t (+ smoothed Coulomb)."""
+
+    k_e: float = TABLE_I_K_E
+    b_e: float = TABLE_I_B_E
+    d_n: float = 0.0
+    mu: float = 0.0
+    mu_v_eps: float = 1e-3
+
+    @classmethod
+    def from_dict(cls, d: Any, path: str) -> "ContactParams":
+        d = _mapping(d, path, ("k_e", "b_e", "d_n", "mu", "mu_v_eps"))
+        kw = {k: _float(v, f"{path}.{k}", lo=0.0) for k, v in d.items()}
+        if "k_e" in kw and kw["k_e"] <= 0.0:
+            raise ValueError(f"{path}.k_e: must be > 0, got {kw['k_e']}")
+        if "mu_v_eps" in kw and kw["mu_v_eps"] <= 0.0:
+            raise ValueError(f"{path}.mu_v_eps: must be > 0, got {kw['mu_v_eps']}")
+        return cls(**kw)
+
+
+@dataclass(frozen=True)
+class SurfaceConfig:
+    type: str
+    size: PlaneSize | BallSize | MannequinSize
+    placement: Placement
+    contact: ContactParams
+
+    @classmethod
+    def from_dict(cls, d: Any, path: str) -> "SurfaceConfig":
+        d = _mapping(d, path, ("type", "size", "placement", "contact"), required=("type",))
+        kind = d["type"]
+        if kind not in SURFACE_TYPES:
+            raise ValueError(f"{path}.type: must be one of {list(SURFACE_TYPES)}, got {kind!r}")
+        size_cls = {"plane": PlaneSize, "ball": BallSize, "mannequin": MannequinSize}[kind]
+        return cls(
+            type=kind,
+            size=size_cls.from_dict(d.get("size"), f"{path}.size"),
+            placement=Placement.from_dict(d.get("placement"), f"{path}.placement", kind),
+            contact=ContactParams.from_dict(d.get("contact"), f"{path}.contact"),
+        )
+
+
+@dataclass(frozen=True)
+class JointFrictionConfig:
+    """Eq. (68) per joint, JOINT_NAMES order."""
+
+    enabled: bool = False
+    F_c: tuple[float, ...] = TABLE_I_F_C
+    F_s: tuple[float, ...] = TABLE_I_F_S
+    F_v: tuple[float, ...] = TABLE_I_F_V
+    v_s: tuple[float, ...] = TABLE_I_V_S
+    sign_eps: float = 0.0
+
+    @classmethod
+    def from_dict(cls, d: Any, path: str) -> "JointFrictionConfig":
+        d = _mapping(d, path, ("enabled", "F_c", "F_s", "F_v", "v_s", "sign_eps"))
+        kw: dict[str, Any] = {}
+        for k, v in d.items():
+            if k == "enabled":
+                kw[k] = _bool(v, f"{path}.{k}")
+            elif k == "sign_eps":
+                kw[k] = _float(v, f"{path}.{k}", lo=0.0)
+            else:
+                kw[k] = _vector(v, f"{path}.{k}", len(JOINT_NAMES), lo=0.0)
+        if "v_s" in kw:
+            for i, v in enumerate(kw["v_s"]):
+                if v <= 0.0:
+                    raise ValueError(f"{path}.v_s[{i}]: must be > 0, got {v}")
+        return cls(**kw)
+
+
+@dataclass(frozen=True)
+class SensorConfig:
+    noise: bool = False
+    noise_mean: float = PAPER_NOISE_MEAN
+    noise_sigma: float = PAPER_NOISE_SIGMA
+    bias: tuple[float, ...] = (0.0,) * 6
+
+    @classmethod
+    def from_dict(cls, d: Any, path: str) -> "SensorConfig":
+        d = _mapping(d, path, ("noise", "noise_mean", "noise_sigma", "bias"))
+        kw: dict[str, Any] = {}
+        if "noise" in d:
+            kw["noise"] = _bool(d["noise"], f"{path}.noise")
+        if "noise_mean" in d:
+            kw["noise_mean"] = _float(d["noise_mean"], f"{path}.noise_mean")
+        if "noise_sigma" in d:
+            kw["noise_sigma"] = _float(d["noise_sigma"], f"{path}.noise_sigma", lo=0.0)
+        if "bias" in d:
+            kw["bias"] = _vector(d["bias"], f"{path}.bias", 6)
+        return cls(**kw)
+
+
+@dataclass(frozen=True)
+class HoldConfig:
+    kp: tuple[float, ...] = DEFAULT_HOLD_KP
+    kd: tuple[float, ...] = DEFAULT_HOLD_KD
+
+    @classmethod
+    def from_dict(cls, d: Any, path: str) -> "HoldConfig":
+        d = _mapping(d, path, ("kp", "kd"))
+        return cls(**{k: _vector(v, f"{path}.{k}", len(JOINT_NAMES), lo=0.0) for k, v in d.items()})
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """Everything in a scenario's ``sim_bridge`` section, validated (see the module doc)."""
+
+    start_joints: tuple[float, ...]  # JOINT_NAMES order, rad
+    surface: SurfaceConfig
+    joint_friction: JointFrictionConfig = field(default_factory=JointFrictionConfig)
+    sensor: SensorConfig = field(default_factory=SensorConfig)
+    hold: HoldConfig = field(default_factory=HoldConfig)
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> "SimConfig":
+        d = _mapping(d, ROOT, ("start_joints", "surface", "joint_friction", "sensor", "hold"), required=("start_joints", "surface"))
+        joints = _mapping(d["start_joints"], f"{ROOT}.start_joints", JOINT_NAMES, required=JOINT_NAMES)
+        return cls(
+            start_joints=tuple(_float(joints[n], f"{ROOT}.start_joints.{n}") for n in JOINT_NAMES),
+            surface=SurfaceConfig.from_dict(d["surface"], f"{ROOT}.surface"),
+            joint_friction=JointFrictionConfig.from_dict(d.get("joint_friction"), f"{ROOT}.joint_friction"),
+            sensor=SensorConfig.from_dict(d.get("sensor"), f"{ROOT}.sensor"),
+            hold=HoldConfig.from_dict(d.get("hold"), f"{ROOT}.hold"),
+        )

@@ -1,0 +1,74 @@
+"""The simulator's force models as small pure functions (numpy only, no PyBullet, no ROS).
+
+* :func:`joint_friction_torque`: eq. (68), the joint friction of Sec. V-C.
+* :func:`contact_force`: eq. (12), the environment's spring-damper, plus optional normal damping
+  and smoothed Coulomb friction.
+* :func:`wrench_in_frame`: a force at a point, moved to a frame's origin and axes (eq. 13).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def joint_friction_torque(
+    qd: np.ndarray,
+    F_c: np.ndarray,
+    F_s: np.ndarray,
+    F_v: np.ndarray,
+    v_s: np.ndarray,
+    sign_eps: float = 0.0,
+) -> np.ndarray:
+    """Eq. (68): tau_f = F_c sgn(qd) (1 - exp(-qd^2/v_s)) + F_s sgn(qd) exp(-qd^2/v_s) + F_v qd.
+
+    The paper prints ``sng(q_i)`` in the Coulomb term; that is a typo for sgn(qd_i) (friction
+    depends on the direction of motion, not on the position). ``sign_eps > 0`` replaces sgn by
+    tanh(qd/sign_eps). The result opposes motion: the simulator applies ``-tau_f``.
+    """
+    qd = np.asarray(qd, dtype=float)
+    s = np.tanh(qd / sign_eps) if sign_eps > 0.0 else np.sign(qd)
+    stribeck = np.exp(-(qd**2) / np.asarray(v_s, dtype=float))
+    return np.asarray(F_c) * s * (1.0 - stribeck) + np.asarray(F_s) * s * stribeck + np.asarray(F_v) * qd
+
+
+def contact_force(
+    penetration: float,
+    normal: np.ndarray,
+    velocity: np.ndarray,
+    k_e: float,
+    b_e: float,
+    d_n: float = 0.0,
+    mu: float = 0.0,
+    mu_v_eps: float = 1e-3,
+) -> np.ndarray:
+    """Force of the environment on the tool, eq. (12), in the frame of ``normal``/``velocity``.
+
+    ``penetration`` > 0 m inside the surface, ``normal`` the unit outward surface normal,
+    ``velocity`` the tool's contact-point velocity relative to the surface. The normal part is
+    the spring ``k_e * penetration`` (minus optional damping ``d_n * v_n``, never pulling);
+    the tangential part is the viscous ``-b_e * v_t`` of Table I's B_e = diag(b_e, b_e, 0)
+    (written ``+B_e v_o`` in eq. 12 with the opposite sign convention for v_o; here it opposes
+    the sliding, i.e. it dissipates as Theorem 9 assumes) plus an optional Coulomb
+    ``-mu f_n v_t / sqrt(|v_t|^2 + mu_v_eps^2)``. No penetration gives zero force.
+    """
+    if penetration <= 0.0:
+        return np.zeros(3)
+    n = np.asarray(normal, dtype=float)
+    v = np.asarray(velocity, dtype=float)
+    v_n = float(n @ v)
+    v_t = v - v_n * n
+    f_n = max(0.0, k_e * penetration - d_n * v_n)
+    f = f_n * n - b_e * v_t
+    if mu > 0.0:
+        f = f - mu * f_n * v_t / np.sqrt(v_t @ v_t + mu_v_eps**2)
+    return f
+
+
+def wrench_in_frame(force: np.ndarray, point: np.ndarray, origin: np.ndarray, rotation: np.ndarray) -> np.ndarray:
+    """[f; tau] of a force acting at ``point`` (all in the world), expressed in a frame with
+    ``origin`` and ``rotation`` (world_R_frame), torque about the frame origin: tau = r x f with
+    r from the origin to the point (eq. 13)."""
+    f_w = np.asarray(force, dtype=float)
+    tau_w = np.cross(np.asarray(point, dtype=float) - np.asarray(origin, dtype=float), f_w)
+    rt = np.asarray(rotation, dtype=float).T
+    return np.concatenate([rt @ f_w, rt @ tau_w])

@@ -1,0 +1,138 @@
+"""Search for scenario start poses (a developer tool, not used at run time).
+
+``python -m sim_bridge.pose_search plane|ball|mannequin [--tilt DEG] [--axis x|y] [--seed N]``
+samples right-arm configurations with Pinocchio and keeps those where
+
+* the tool tip is in front of the robot (base x > 0.45 m) and points roughly down at a surface in front of the robot (plane, mannequin) or
+  forward/down (ball),
+* gravity leaves every joint a margin (max |G_i| / limit_i small),
+* the scenario's motion (plane: +/-22.5 cm along the aligned tool y; ball: +/-15 cm along the
+  aligned tool x over the ball; mannequin: +/-4 cm in x and y) is reachable by damped
+  least-squares IK with joint-limit margin and no near-singularity (sigma_min of J),
+
+and prints the best as a ``start_joints`` mapping.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+import pinocchio as pin
+
+from phri_controller.robot_description import JOINT_NAMES, SENSOR_FRAME, TOOL_FRAME, ToolGeometry, write_urdf
+from sim_bridge.surfaces import rotation_about
+
+LIMIT_MARGIN = 0.15  # rad
+
+
+class Arm:
+    def __init__(self, tool: ToolGeometry):
+        self.model = pin.buildModelFromUrdf(str(write_urdf(tool)))
+        self.data = self.model.createData()
+        self.fid = self.model.getFrameId(TOOL_FRAME)
+        self.sid = self.model.getFrameId(SENSOR_FRAME)
+        self.lo, self.hi = self.model.lowerPositionLimit, self.model.upperPositionLimit
+        self.lim = self.model.effortLimit
+        self.tool = tool
+
+    def pose(self, q: np.ndarray, frame: int | None = None) -> pin.SE3:
+        pin.framesForwardKinematics(self.model, self.data, q)
+        return self.data.oMf[self.fid if frame is None else frame].copy()
+
+    def gravity_ratio(self, q: np.ndarray) -> float:
+        return float(np.max(np.abs(pin.computeGeneralizedGravity(self.model, self.data, q)) / self.lim))
+
+    def sigma_min(self, q: np.ndarray) -> float:
+        j = pin.computeFrameJacobian(self.model, self.data, q, self.fid, pin.LOCAL_WORLD_ALIGNED)
+        return float(np.linalg.svd(j, compute_uv=False)[-1])
+
+    def ik(self, q0: np.ndarray, target: pin.SE3, iters: int = 60) -> np.ndarray | None:
+        q = q0.copy()
+        for _ in range(iters):
+            cur = self.pose(q)
+            err = pin.log6(cur.inverse() * target).vector
+            if np.linalg.norm(err) < 1e-5:
+                return q
+            j = pin.computeFrameJacobian(self.model, self.data, q, self.fid, pin.LOCAL)
+            dq = j.T @ np.linalg.solve(j @ j.T + 1e-4 * np.eye(6), err)
+            q = np.clip(q + dq, self.lo, self.hi)
+        return q if np.linalg.norm(pin.log6(self.pose(q).inverse() * target).vector) < 1e-4 else None
+
+    def path_ok(self, q0: np.ndarray, targets: list[pin.SE3]) -> tuple[bool, float]:
+        """Follow the targets from q0; (reachable with margins, worst margin score)."""
+        q, worst = q0.copy(), np.inf
+        for t in targets:
+            q = self.ik(q, t)
+            if q is None:
+                return False, 0.0
+            margin = float(np.min(np.minimum(q - self.lo, self.hi - q)))
+            if margin < LIMIT_MARGIN or self.gravity_ratio(q) > 0.6:
+                return False, 0.0
+            worst = min(worst, self.sigma_min(q))
+        return worst > 0.05, worst
+
+
+def motion_targets(arm: Arm, q0: np.ndarray, kind: str, tilt: float, axis: np.ndarray) -> list[list[pin.SE3]]:
+    """Tool poses along the scenario's motion, from the aligned start pose, both directions."""
+    start = arm.pose(q0)
+    aligned = pin.SE3(start.rotation @ rotation_about(axis, np.radians(tilt)), start.translation)
+    paths = []
+    if kind == "plane":
+        for sign in (1.0, -1.0):
+            paths.append([pin.SE3(aligned.rotation, aligned.translation + sign * s * aligned.rotation[:, 1]) for s in np.linspace(0, 0.225, 10)])
+    elif kind == "ball":
+        radius = 0.325 + arm.tool.r_R
+        centre = aligned.translation + radius * aligned.rotation[:, 2]
+        for sign in (1.0, -1.0):
+            path = []
+            for s in np.linspace(0, 0.15, 8):
+                r = rotation_about(aligned.rotation[:, 1], -sign * s / 0.325)
+                path.append(pin.SE3(r @ aligned.rotation, centre + r @ (aligned.translation - centre)))
+            paths.append(path)
+    else:
+        for d in ([1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0]):
+            off = aligned.rotation @ np.array(d, dtype=float)
+            paths.append([pin.SE3(aligned.rotation, aligned.translation + s * off) for s in np.linspace(0, 0.04, 4)])
+    return paths
+
+
+def search(kind: str, tilt: float, axis: np.ndarray, seed: int, samples: int) -> None:
+    arm = Arm(ToolGeometry())
+    rng = np.random.default_rng(seed)
+    want = np.array([0.0, 0.0, -1.0]) if kind != "ball" else np.array([0.7, 0.0, -0.7]) / np.sqrt(0.98)
+    cands = []
+    for _ in range(samples):
+        q = rng.uniform(arm.lo + 0.3, arm.hi - 0.3)
+        z = arm.pose(q).rotation[:, 2]
+        if z @ want < 0.93 or arm.pose(q).translation[0] < 0.45:
+            continue  # in front of the robot, pointing the right way
+        g = arm.gravity_ratio(q)
+        if g > 0.45:
+            continue
+        cands.append((g - 0.5 * arm.sigma_min(q), q))
+    cands.sort(key=lambda c: c[0])
+    print(f"{len(cands)} candidates pass orientation/gravity")
+    for score, q in cands[:60]:
+        results = [arm.path_ok(q, path) for path in motion_targets(arm, q, kind, tilt, axis)]
+        if all(ok for ok, _ in results):
+            tip = arm.pose(q).translation
+            print(f"gravity ratio {arm.gravity_ratio(q):.2f}, sigma_min {arm.sigma_min(q):.3f}, worst on path {min(w for _, w in results):.3f}, tip {np.round(tip, 3)}")
+            print("start_joints: {" + ", ".join(f"{n}: {v:.4f}" for n, v in zip(JOINT_NAMES, q)) + "}")
+            return
+    print("nothing found; raise --samples")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("kind", choices=("plane", "ball", "mannequin"))
+    ap.add_argument("--tilt", type=float, default=15.0)
+    ap.add_argument("--axis", choices=("x", "y"), default="x")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--samples", type=int, default=20000)
+    a = ap.parse_args()
+    search(a.kind, a.tilt, np.array([1.0, 0, 0]) if a.axis == "x" else np.array([0, 1.0, 0]), a.seed, a.samples)
+
+
+if __name__ == "__main__":
+    main()

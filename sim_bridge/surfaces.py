@@ -1,0 +1,176 @@
+"""The surfaces the tool touches: their shape in a local frame, their PyBullet body, and where
+they are put relative to the tool at the scenario start (the ``placement`` of a scenario).
+
+Local frames: every surface has its outward side towards local +z at its anchor point.
+
+* plane: a slab whose top face is local z = 0 (``length`` x ``width``, ``thickness`` deep);
+* ball: a sphere of ``radius`` centred at the local origin; its anchor is the top (0, 0, R);
+* mannequin: the height field z = :func:`mannequin_height` (x along the spine towards the head,
+  y across the back), meshed as a fine triangle mesh (OBJ in a cache folder) and loaded as a
+  static concave mesh.
+
+Only the geometry lives here; the contact force is computed from PyBullet's closest-point
+queries in :mod:`sim_bridge.world`. No ROS.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from sim_bridge.config import BallSize, MannequinSize, Placement, PlaneSize, SurfaceConfig
+
+
+def mannequin_height(x: np.ndarray, y: np.ndarray, s: MannequinSize) -> np.ndarray:
+    """Height of the mannequin's back over its local (x, y), m.
+
+    A torso cross-section (parabolic, ``torso_height`` over the half width, slightly curved
+    along the spine too), minus a Gaussian spine groove (``spine_depth``, sigma ``spine_width``,
+    fading towards the ends) plus two shoulder-blade plateaus of ``scapula_height`` whose rims
+    (softness ``scapula_edge``) are the regions of sharp curvature.
+    """
+    x = np.asarray(x, dtype=float)
+    y = np.asarray(y, dtype=float)
+    half_w = 0.5 * s.width
+    half_l = 0.5 * s.length
+    torso = s.torso_height * (1.0 - 0.55 * (y / half_w) ** 2) + 0.25 * s.torso_height * np.cos(np.pi * x / (2.2 * half_l))
+    taper = 1.0 - 0.4 * (x / half_l) ** 2
+    groove = -s.spine_depth * taper * np.exp(-0.5 * (y / s.spine_width) ** 2)
+    blades = np.zeros_like(x + y)
+    for side in (-1.0, 1.0):
+        rho = np.sqrt(((x - s.scapula_x) / s.scapula_half_length) ** 2 + ((y - side * s.scapula_y) / s.scapula_half_width) ** 2)
+        blades = blades + s.scapula_height * 0.5 * (1.0 + np.tanh((1.0 - rho) / s.scapula_edge))
+    return torso + groove + blades
+
+
+def mannequin_normal(x: float, y: float, s: MannequinSize, h: float = 1e-6) -> np.ndarray:
+    """Unit outward normal of the analytic back at local (x, y) (central differences)."""
+    hx = (mannequin_height(x + h, y, s) - mannequin_height(x - h, y, s)) / (2 * h)
+    hy = (mannequin_height(x, y + h, s) - mannequin_height(x, y - h, s)) / (2 * h)
+    n = np.array([-float(hx), -float(hy), 1.0])
+    return n / np.linalg.norm(n)
+
+
+def mannequin_mesh(s: MannequinSize) -> tuple[np.ndarray, np.ndarray]:
+    """Vertices (N, 3) and triangles (M, 3) of the back on a grid of spacing ``resolution``,
+    wound counter-clockwise seen from +z (outward normals up)."""
+    nx = int(np.ceil(s.length / s.resolution)) + 1
+    ny = int(np.ceil(s.width / s.resolution)) + 1
+    xs = np.linspace(-0.5 * s.length, 0.5 * s.length, nx)
+    ys = np.linspace(-0.5 * s.width, 0.5 * s.width, ny)
+    gx, gy = np.meshgrid(xs, ys, indexing="ij")
+    verts = np.stack([gx, gy, mannequin_height(gx, gy, s)], axis=-1).reshape(-1, 3)
+    idx = np.arange(nx * ny).reshape(nx, ny)
+    a, b, c, d = idx[:-1, :-1], idx[1:, :-1], idx[1:, 1:], idx[:-1, 1:]
+    tris = np.concatenate([np.stack([a, b, c], -1).reshape(-1, 3), np.stack([a, c, d], -1).reshape(-1, 3)])
+    return verts, tris
+
+
+def write_mannequin_obj(s: MannequinSize) -> Path:
+    """The mannequin mesh as an OBJ file in the cache folder (named by its parameters)."""
+    verts, tris = mannequin_mesh(s)
+    key = hashlib.sha1(repr(s).encode()).hexdigest()[:12]
+    folder = Path(os.environ.get("PHRI_CACHE_DIR", Path(tempfile.gettempdir()) / "phri_controller"))
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / f"mannequin_{key}.obj"
+    if not path.exists():
+        lines = [f"v {v[0]:.7f} {v[1]:.7f} {v[2]:.7f}" for v in verts]
+        lines += [f"f {t[0] + 1} {t[1] + 1} {t[2] + 1}" for t in tris]
+        tmp = path.with_suffix(f".{os.getpid()}.tmp")
+        tmp.write_text("\n".join(lines) + "\n")
+        tmp.replace(path)
+    return path
+
+
+def local_anchor(surface: SurfaceConfig) -> tuple[np.ndarray, np.ndarray]:
+    """The surface point touched at the start and its outward normal, in the surface frame."""
+    size, (ax, ay) = surface.size, surface.placement.anchor
+    if isinstance(size, PlaneSize):
+        return np.array([ax, ay, 0.0]), np.array([0.0, 0.0, 1.0])
+    if isinstance(size, BallSize):
+        return np.array([0.0, 0.0, size.radius]), np.array([0.0, 0.0, 1.0])
+    if isinstance(size, MannequinSize):
+        if abs(ax) > 0.5 * size.length or abs(ay) > 0.5 * size.width:
+            raise ValueError(f"sim_bridge.surface.placement.anchor: {(ax, ay)} lies outside the {size.length} x {size.width} m back")
+        return np.array([ax, ay, float(mannequin_height(ax, ay, size))]), mannequin_normal(ax, ay, size)
+    raise TypeError(f"unknown surface size {size!r}")
+
+
+def rotation_about(axis: np.ndarray, angle: float) -> np.ndarray:
+    """Rodrigues' rotation matrix about a unit ``axis`` by ``angle`` rad."""
+    a = np.asarray(axis, dtype=float) / np.linalg.norm(axis)
+    k = np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
+    return np.eye(3) + np.sin(angle) * k + (1.0 - np.cos(angle)) * (k @ k)
+
+
+def _tangent_frame(normal: np.ndarray, hint: np.ndarray) -> np.ndarray:
+    """[t1 t2 n] with t1 the projection of ``hint`` on the plane normal to ``normal``."""
+    n = normal / np.linalg.norm(normal)
+    t1 = hint - (hint @ n) * n
+    if np.linalg.norm(t1) < 1e-6:
+        t1 = np.cross(n, [0.0, 1.0, 0.0]) if abs(n[1]) < 0.9 else np.cross(n, [1.0, 0.0, 0.0])
+    t1 = t1 / np.linalg.norm(t1)
+    return np.column_stack([t1, np.cross(n, t1), n])
+
+
+def inward_normal_in_tool(placement: Placement) -> np.ndarray:
+    """The start inward surface normal in the tool frame: +z_tool turned by tilt about tilt_axis."""
+    return rotation_about(np.array(placement.tilt_axis), np.radians(placement.tilt_deg)) @ np.array([0.0, 0.0, 1.0])
+
+
+@dataclass(frozen=True)
+class SurfacePose:
+    position: np.ndarray  # world position of the surface frame origin
+    rotation: np.ndarray  # world_R_surface
+
+
+def place_surface(surface: SurfaceConfig, sphere_centre: np.ndarray, tool_rotation: np.ndarray, r_R: float) -> SurfacePose:
+    """Where the surface goes so that, at the start pose, the tool sphere (``sphere_centre``,
+    radius ``r_R``, tool axes ``tool_rotation`` = world_R_tool) touches its anchor with
+    penetration ``depth`` and the angle between z_tool and the inward normal is ``tilt_deg``."""
+    pl = surface.placement
+    n_in = tool_rotation @ inward_normal_in_tool(pl)
+    n_out = -n_in
+    contact = np.asarray(sphere_centre) + (r_R - pl.depth) * n_in
+    world = _tangent_frame(n_out, tool_rotation[:, 0])
+    world = rotation_about(n_out, np.radians(pl.yaw_deg)) @ world
+    p_l, n_l = local_anchor(surface)
+    local = _tangent_frame(n_l, np.array([1.0, 0.0, 0.0]))
+    rot = world @ local.T
+    return SurfacePose(position=contact - rot @ p_l, rotation=rot)
+
+
+class MannequinNormals:
+    """Smooth normals of the mannequin mesh: per-vertex normals of the height grid (central
+    differences of the vertex heights), interpolated bilinearly inside each grid cell. Facet
+    normals of a fine mesh still jump by (spacing / curvature radius) at every edge (~12 deg on
+    the shoulder-blade rims at 2.5 mm); interpolated vertex normals are continuous."""
+
+    def __init__(self, s: MannequinSize):
+        verts, _ = mannequin_mesh(s)
+        self.nx = int(np.ceil(s.length / s.resolution)) + 1
+        self.ny = int(np.ceil(s.width / s.resolution)) + 1
+        self.xs = np.linspace(-0.5 * s.length, 0.5 * s.length, self.nx)
+        self.ys = np.linspace(-0.5 * s.width, 0.5 * s.width, self.ny)
+        heights = verts[:, 2].reshape(self.nx, self.ny)
+        hx, hy = np.gradient(heights, self.xs, self.ys)
+        n = np.stack([-hx, -hy, np.ones_like(hx)], axis=-1)
+        self.normals = n / np.linalg.norm(n, axis=-1, keepdims=True)
+        self.z_range = (float(heights.min()), float(heights.max()))
+
+    def inside(self, x: float, y: float) -> bool:
+        return self.xs[0] <= x <= self.xs[-1] and self.ys[0] <= y <= self.ys[-1]
+
+    def normal_at(self, x: float, y: float) -> np.ndarray:
+        fx = (min(max(x, self.xs[0]), self.xs[-1]) - self.xs[0]) / (self.xs[1] - self.xs[0])
+        fy = (min(max(y, self.ys[0]), self.ys[-1]) - self.ys[0]) / (self.ys[1] - self.ys[0])
+        i, j = min(int(fx), self.nx - 2), min(int(fy), self.ny - 2)
+        u, v = fx - i, fy - j
+        n = self.normals
+        m = (1 - u) * (1 - v) * n[i, j] + u * (1 - v) * n[i + 1, j] + u * v * n[i + 1, j + 1] + (1 - u) * v * n[i, j + 1]
+        return m / np.linalg.norm(m)

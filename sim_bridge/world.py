@@ -1,0 +1,401 @@
+"""The simulated Baxter, its wrist F/T sensor and a human-like surface: a pure PyBullet world.
+
+No ROS here: :class:`SimWorld` is stepped by the ROS node (``sim_bridge.node``), by headless
+loops, benchmarks and tests alike. One world owns one PyBullet client (``BulletClient``), so
+several worlds can live in one process.
+
+Physics (DESIGN.md, issue 2):
+
+* the URDF of :func:`phri_controller.robot_description.write_urdf` with its inertias, fixed
+  base, no link damping, default velocity motors off, torque control of the 7 right-arm
+  joints, gravity -9.81 m/s^2 along base z, 1 kHz fixed step (semi-implicit Euler);
+* joint friction of eq. (68) (:func:`sim_bridge.models.joint_friction_torque`) opposing motion;
+* contact: the spring-damper of eq. (12) between the tool's sphere and the surface, its
+  geometry (deepest point, outward normal, penetration) from PyBullet's ``getClosestPoints``
+  while PyBullet's own contact solver is switched off for the pair; the force is applied to
+  the tool link at the contact point every step;
+* the F/T sensor reads that contact wrench in the ``ft_sensor`` frame about its origin, plus a
+  constant bias and seeded Gaussian noise. It does not see the tool's own weight (like a real
+  sensor whose tool load is compensated).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pybullet as p
+from pybullet_utils.bullet_client import BulletClient
+
+from phri_controller.robot_description import JOINT_NAMES, SENSOR_FRAME, TOOL_FRAME, ToolGeometry, write_urdf
+from sim_bridge.config import BallSize, MannequinSize, PlaneSize, SimConfig
+from sim_bridge.models import contact_force, joint_friction_torque, wrench_in_frame
+from sim_bridge.surfaces import MannequinNormals, SurfacePose, place_surface, write_mannequin_obj
+
+DT = 1e-3
+GRAVITY = (0.0, 0.0, -9.81)
+TOOL_BODY_LINK = "phri_tool_body"
+# Closest points are searched this far outside the surface (only penetration makes force).
+QUERY_MARGIN = 0.005
+# Mannequin: Gauss-Newton closest-point iterations per step (warm-started) and tolerance, m.
+MESH_ITERATIONS = 8
+MESH_TOLERANCE = 1e-8
+
+
+@dataclass(frozen=True)
+class ContactState:
+    """Ground truth of the tool/surface contact at the current state (all in the base frame)."""
+
+    in_contact: bool
+    penetration: float  # m, > 0 inside the surface (negative: the gap, if within QUERY_MARGIN)
+    point: np.ndarray | None  # the tool's deepest point, where the force acts
+    normal: np.ndarray | None  # unit outward surface normal
+    velocity: np.ndarray | None  # tool contact-point velocity relative to the surface
+    force: np.ndarray  # (3,) environment on tool
+
+
+def quaternion_from_matrix(r: np.ndarray) -> np.ndarray:
+    """Unit quaternion [x, y, z, w] of a rotation matrix (Shepperd's method), w >= 0."""
+    m = np.asarray(r, dtype=float)
+    tr = np.trace(m)
+    if tr > 0.0:
+        s = 2.0 * np.sqrt(tr + 1.0)
+        q = np.array([(m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s, 0.25 * s])
+    else:
+        i = int(np.argmax(np.diag(m)))
+        j, k = (i + 1) % 3, (i + 2) % 3
+        s = 2.0 * np.sqrt(1.0 + m[i, i] - m[j, j] - m[k, k])
+        q = np.zeros(4)
+        q[i] = 0.25 * s
+        q[j] = (m[j, i] + m[i, j]) / s
+        q[k] = (m[k, i] + m[i, k]) / s
+        q[3] = (m[k, j] - m[j, k]) / s
+    q = q / np.linalg.norm(q)
+    return q if q[3] >= 0.0 else -q
+
+
+class SimWorld:
+    """Baxter's right arm under torque control touching one surface; see the module doc."""
+
+    def __init__(self, config: SimConfig, tool: ToolGeometry, *, seed: int = 0, gui: bool = False):
+        if not isinstance(config, SimConfig):
+            raise TypeError(f"config must be a SimConfig, got {type(config).__name__}")
+        self.config = config
+        self.tool = tool
+        self.seed = int(seed)
+        self.joint_names: tuple[str, ...] = JOINT_NAMES
+        self.dt: float = DT
+        self._client = BulletClient(connection_mode=p.GUI if gui else p.DIRECT)
+        self._geometry: BulletClient | None = None
+        c = self._client
+        c.setGravity(*GRAVITY)
+        c.setPhysicsEngineParameter(fixedTimeStep=DT, numSubSteps=0)
+        self.robot = c.loadURDF(str(write_urdf(tool)), useFixedBase=True, flags=p.URDF_USE_INERTIA_FROM_FILE)
+        self._links = {c.getJointInfo(self.robot, j)[12].decode(): j for j in range(c.getNumJoints(self.robot))}
+        by_joint = {c.getJointInfo(self.robot, j)[1].decode(): j for j in range(c.getNumJoints(self.robot))}
+        self._joints = [by_joint[n] for n in JOINT_NAMES]
+        self.effort_limits: np.ndarray = np.array([c.getJointInfo(self.robot, j)[10] for j in self._joints], dtype=float)
+        self._tool_link = self._links[TOOL_BODY_LINK]
+        for link in range(-1, c.getNumJoints(self.robot)):
+            c.changeDynamics(self.robot, link, linearDamping=0.0, angularDamping=0.0, jointDamping=0.0)
+        c.setJointMotorControlArray(self.robot, self._joints, p.VELOCITY_CONTROL, forces=[0.0] * len(self._joints))
+
+        jf = config.joint_friction
+        self._friction = (np.array(jf.F_c), np.array(jf.F_s), np.array(jf.F_v), np.array(jf.v_s), jf.sign_eps)
+        self._kp = np.array(config.hold.kp)
+        self._kd = np.array(config.hold.kd)
+        self._bias = np.array(config.sensor.bias, dtype=float)
+        contact = config.surface.contact
+        self._contact_params = (contact.k_e, contact.b_e, contact.d_n, contact.mu, contact.mu_v_eps)
+
+        self._set_joints(np.array(config.start_joints), np.zeros(7))
+        centre, rot = self._sphere_centre_and_rotation()
+        self.surface_pose: SurfacePose = place_surface(config.surface, centre, rot, tool.r_R)
+        self.surface = self._create_surface()
+        # PyBullet's own solver must not also push the tool: the spring-damper is the contact.
+        for link in range(-1, c.getNumJoints(self.robot)):
+            c.setCollisionFilterPair(self.robot, self.surface, link, -1, enableCollision=0)
+        self.reset()
+
+    # -- construction -------------------------------------------------------------------------
+
+    def _create_surface(self) -> int:
+        c, s = self._client, self.config.surface.size
+        if isinstance(s, PlaneSize):
+            half = [0.5 * s.length, 0.5 * s.width, 0.5 * s.thickness]
+            offset = [0.0, 0.0, -0.5 * s.thickness]
+            col = c.createCollisionShape(p.GEOM_BOX, halfExtents=half, collisionFramePosition=offset)
+            vis = c.createVisualShape(p.GEOM_BOX, halfExtents=half, visualFramePosition=offset, rgbaColor=[0.55, 0.7, 0.85, 1])
+        elif isinstance(s, BallSize):
+            col = c.createCollisionShape(p.GEOM_SPHERE, radius=s.radius)
+            vis = c.createVisualShape(p.GEOM_SPHERE, radius=s.radius, rgbaColor=[0.35, 0.6, 0.95, 1])
+        elif isinstance(s, MannequinSize):
+            # The mesh is queried by rays in a client of its own (nothing else there for a ray
+            # to hit); the main client shows it (visual only, the tool never collides with it).
+            obj = str(write_mannequin_obj(s))
+            quat = list(quaternion_from_matrix(self.surface_pose.rotation))
+            self._geometry = BulletClient(connection_mode=p.DIRECT)
+            mesh = self._geometry.createCollisionShape(p.GEOM_MESH, fileName=obj, flags=p.GEOM_FORCE_CONCAVE_TRIMESH)
+            self._mesh_body = self._geometry.createMultiBody(0.0, mesh, -1, basePosition=list(self.surface_pose.position), baseOrientation=quat)
+            self._mesh_normals = MannequinNormals(s)
+            vis = c.createVisualShape(p.GEOM_MESH, fileName=obj, rgbaColor=[0.93, 0.78, 0.68, 1])
+            return c.createMultiBody(0.0, -1, vis, basePosition=list(self.surface_pose.position), baseOrientation=quat)
+        else:
+            raise TypeError(f"unknown surface size {s!r}")
+        quat = quaternion_from_matrix(self.surface_pose.rotation)
+        return c.createMultiBody(0.0, col, vis, basePosition=list(self.surface_pose.position), baseOrientation=list(quat))
+
+    # -- state --------------------------------------------------------------------------------
+
+    def _set_joints(self, q: np.ndarray, qd: np.ndarray) -> None:
+        for j, qi, vi in zip(self._joints, q, qd):
+            self._client.resetJointState(self.robot, j, float(qi), float(vi))
+
+    def _read_joints(self) -> tuple[np.ndarray, np.ndarray]:
+        states = self._client.getJointStates(self.robot, self._joints)
+        return np.array([s[0] for s in states]), np.array([s[1] for s in states])
+
+    def _link_frame(self, link: int) -> tuple[np.ndarray, np.ndarray]:
+        ls = self._client.getLinkState(self.robot, link, computeForwardKinematics=1)
+        return np.array(ls[4]), np.array(self._client.getMatrixFromQuaternion(ls[5])).reshape(3, 3)
+
+    def _sphere_centre_and_rotation(self) -> tuple[np.ndarray, np.ndarray]:
+        pos, rot = self._link_frame(self._links[SENSOR_FRAME])
+        return pos - self.tool.r_off * rot[:, 2], rot
+
+    def _mesh_height(self, x: float, y: float) -> np.ndarray | None:
+        """The mannequin's surface point over its local (x, y), from a PyBullet ray cast down
+        through the mesh (local frame), or None off the mesh."""
+        lo, hi = self._mesh_normals.z_range
+        pos, rot = self.surface_pose.position, self.surface_pose.rotation
+        start = pos + rot @ np.array([x, y, hi + 0.01])
+        end = pos + rot @ np.array([x, y, lo - 0.01])
+        hit = self._geometry.rayTest(list(start), list(end))[0]
+        if hit[0] != self._mesh_body:
+            return None
+        return rot.T @ (np.array(hit[3]) - pos)
+
+    def _mesh_closest_point(self, centre: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+        """Closest point of the mannequin mesh to the tool sphere's centre and the smooth
+        outward normal there, local frame: Gauss-Newton projection on the surface (heights by
+        ray casts, tangents from the interpolated vertex normals), warm-started."""
+        pos, rot = self.surface_pose.position, self.surface_pose.rotation
+        c_l = rot.T @ (centre - pos)
+        x, y = self._mesh_guess if self._mesh_guess is not None else (c_l[0], c_l[1])
+        for _ in range(MESH_ITERATIONS):
+            if not self._mesh_normals.inside(x, y):
+                return None
+            point = self._mesh_height(x, y)
+            if point is None:
+                return None
+            n = self._mesh_normals.normal_at(x, y)
+            tangents = np.array([[1.0, 0.0, -n[0] / n[2]], [0.0, 1.0, -n[1] / n[2]]])
+            step = np.linalg.solve(tangents @ tangents.T, tangents @ (c_l - point))
+            x, y = x + step[0], y + step[1]
+            if step @ step < MESH_TOLERANCE**2:
+                break
+        if not self._mesh_normals.inside(x, y):
+            return None
+        point = self._mesh_height(x, y)
+        if point is None:
+            return None
+        self._mesh_guess = (x, y)
+        return point, self._mesh_normals.normal_at(x, y)
+
+    def _closest_on_surface(self, centre: np.ndarray) -> tuple[float, np.ndarray, np.ndarray] | None:
+        """(penetration, tool point, outward normal) of the sphere against the surface, world
+        frame, or None when farther than QUERY_MARGIN or off the surface."""
+        if self._geometry is not None:
+            found = self._mesh_closest_point(centre)
+            if found is None:
+                return None
+            rot = self.surface_pose.rotation
+            point_l, normal_l = found
+            normal = rot @ normal_l
+            penetration = self.tool.r_R - float(normal @ (centre - (self.surface_pose.position + rot @ point_l)))
+            if penetration < -QUERY_MARGIN:
+                return None
+            return penetration, centre - self.tool.r_R * normal, normal
+        points = self._client.getClosestPoints(self.robot, self.surface, QUERY_MARGIN, linkIndexA=self._tool_link, linkIndexB=-1)
+        if not points:
+            return None
+        deepest = min(points, key=lambda pt: pt[8])
+        normal = np.array(deepest[7])
+        return -float(deepest[8]), np.array(deepest[5]), normal / np.linalg.norm(normal)
+
+    def _compute_contact(self) -> ContactState:
+        c = self._client
+        centre = self._sensor_pos - self.tool.r_off * self._sensor_rot[:, 2]
+        found = self._closest_on_surface(centre)
+        if found is None:
+            return ContactState(False, -QUERY_MARGIN, None, None, None, np.zeros(3))
+        penetration, point, normal = found
+        ls = c.getLinkState(self.robot, self._tool_link, computeLinkVelocity=1, computeForwardKinematics=1)
+        velocity = np.array(ls[6]) + np.cross(np.array(ls[7]), point - np.array(ls[0]))
+        force = contact_force(penetration, normal, velocity, *self._contact_params)
+        return ContactState(penetration > 0.0, penetration, point, normal, velocity, force)
+
+    def _refresh(self) -> None:
+        """Everything derived from the current physics state (after each step or reset)."""
+        self._q, self._qd = self._read_joints()
+        self._sensor_pos, self._sensor_rot = self._link_frame(self._links[SENSOR_FRAME])
+        self._contact = self._compute_contact()
+        if self._contact.in_contact:
+            self._contact_wrench = wrench_in_frame(self._contact.force, self._contact.point, self._sensor_pos, self._sensor_rot)
+        else:
+            self._contact_wrench = np.zeros(6)
+        sensor = self.config.sensor
+        self._noise = self._rng.normal(sensor.noise_mean, sensor.noise_sigma, 6) if sensor.noise else np.zeros(6)
+
+    def reset(self) -> None:
+        """Back to the scenario start: start joints at rest, time 0, no hold, noise stream restarted."""
+        self._rng = np.random.default_rng(self.seed)
+        self._mesh_guess: tuple[float, float] | None = None
+        self._steps = 0
+        self._holding = False
+        self._hold_q = np.array(self.config.start_joints)
+        self._effort = np.zeros(7)
+        self._friction_torque = np.zeros(7)
+        self._set_joints(np.array(self.config.start_joints), np.zeros(7))
+        self._refresh()
+
+    def set_joint_state(self, q: np.ndarray, qdot: np.ndarray | None = None) -> None:
+        """Teleport the arm (tests, tools): joint positions/velocities in JOINT_NAMES order.
+        Time is unchanged; a running position hold re-latches at the next ``step(None)``."""
+        q = self._validated(q, "q")
+        qd = np.zeros(7) if qdot is None else self._validated(qdot, "qdot")
+        self._set_joints(q, qd)
+        self._holding = False
+        self._mesh_guess = None
+        self._refresh()
+
+    @staticmethod
+    def _validated(value: np.ndarray, name: str) -> np.ndarray:
+        try:
+            arr = np.asarray(value, dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"{name}: not numeric ({exc})") from None
+        if arr.shape != (len(JOINT_NAMES),):
+            raise ValueError(f"{name}: expected {len(JOINT_NAMES)} values in order {list(JOINT_NAMES)}, got shape {arr.shape}")
+        if not np.all(np.isfinite(arr)):
+            bad = [JOINT_NAMES[i] for i in np.flatnonzero(~np.isfinite(arr))]
+            raise ValueError(f"{name}: non-finite value(s) for {bad}")
+        return arr
+
+    # -- stepping -----------------------------------------------------------------------------
+
+    def gravity_torque(self, q: np.ndarray | None = None) -> np.ndarray:
+        """G(q) of the simulated arm (PyBullet inverse dynamics at zero velocity/acceleration)."""
+        q = self._q if q is None else np.asarray(q, dtype=float)
+        return np.array(self._client.calculateInverseDynamics(self.robot, list(map(float, q)), [0.0] * 7, [0.0] * 7))
+
+    def hold_torque(self) -> np.ndarray:
+        """Position hold: PD around the position latched when the hold began, plus G(q)."""
+        return self.gravity_torque() + self._kp * (self._hold_q - self._q) - self._kd * self._qd
+
+    def step(self, effort: np.ndarray | None) -> None:
+        """One 1 ms physics step with joint torques ``effort`` (JOINT_NAMES order, N*m, saturated
+        to the URDF limits) or, for ``None``, the position hold. Bad input raises ValueError
+        and leaves the state untouched."""
+        if effort is None:
+            if not self._holding:
+                self._hold_q = self._q.copy()
+                self._holding = True
+            command = self.hold_torque()
+        else:
+            command = self._validated(effort, "effort")
+            self._holding = False
+        self._effort = np.clip(command, -self.effort_limits, self.effort_limits)
+        if self.config.joint_friction.enabled:
+            self._friction_torque = joint_friction_torque(self._qd, *self._friction)
+        else:
+            self._friction_torque = np.zeros(7)
+        c = self._client
+        c.setJointMotorControlArray(self.robot, self._joints, p.TORQUE_CONTROL, forces=list(self._effort - self._friction_torque))
+        if self._contact.in_contact:
+            c.applyExternalForce(self.robot, self._tool_link, list(self._contact.force), list(self._contact.point), p.WORLD_FRAME)
+        c.stepSimulation()
+        self._steps += 1
+        self._refresh()
+
+    # -- readings -----------------------------------------------------------------------------
+
+    @property
+    def time(self) -> float:
+        """Simulation time since reset, s."""
+        return self._steps * DT
+
+    @property
+    def steps(self) -> int:
+        return self._steps
+
+    @property
+    def holding(self) -> bool:
+        """True while the arm holds its position (last step had no effort command)."""
+        return self._holding
+
+    def joint_state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """q (rad), qdot (rad/s), applied motor effort (N*m, after saturation, incl. the hold
+        torque; joint friction is not part of it)."""
+        return self._q.copy(), self._qd.copy(), self._effort.copy()
+
+    def friction_torque(self) -> np.ndarray:
+        """The eq. (68) torque that opposed motion in the last step, N*m."""
+        return self._friction_torque.copy()
+
+    def contact(self) -> ContactState:
+        return self._contact
+
+    def contact_wrench(self) -> np.ndarray:
+        """Ground truth [f; tau], environment on tool, ft_sensor frame, about its origin."""
+        return self._contact_wrench.copy()
+
+    def measured_wrench(self) -> np.ndarray:
+        """What the F/T sensor reads: contact wrench + bias + this step's N(mean, sigma) noise."""
+        return self._contact_wrench + self._bias + self._noise
+
+    def surface_normal(self) -> np.ndarray | None:
+        """Unit outward surface normal at the contact in the tool frame; None without contact."""
+        if not self._contact.in_contact:
+            return None
+        return self._sensor_rot.T @ self._contact.normal
+
+    def misalignment_deg(self) -> float | None:
+        """Ground truth angle between the tool z axis and the inward surface normal, deg."""
+        n = self.surface_normal()
+        return None if n is None else float(np.degrees(np.arccos(np.clip(-n[2], -1.0, 1.0))))
+
+    def frame_pose(self, frame: str) -> tuple[np.ndarray, np.ndarray]:
+        """Position (3,) and quaternion xyzw (4,) of a robot frame ("ft_sensor", "tool", any
+        URDF link) in the base frame."""
+        if frame not in self._links:
+            raise ValueError(f"frame_pose: unknown frame {frame!r}; try {SENSOR_FRAME!r} or {TOOL_FRAME!r}")
+        ls = self._client.getLinkState(self.robot, self._links[frame], computeForwardKinematics=1)
+        q = np.array(ls[5])
+        return np.array(ls[4]), (q if q[3] >= 0.0 else -q)
+
+    def render(self, width: int = 640, height: int = 480) -> np.ndarray:
+        """An RGB image (height, width, 3) uint8 of the scene, looking at the tool (headless)."""
+        c = self._client
+        target, _ = self.frame_pose(TOOL_FRAME)
+        view = c.computeViewMatrixFromYawPitchRoll(list(target), 1.1, 50.0, -30.0, 0.0, 2)
+        proj = c.computeProjectionMatrixFOV(60.0, width / height, 0.05, 10.0)
+        img = c.getCameraImage(width, height, view, proj, renderer=p.ER_TINY_RENDERER)
+        rgba = np.reshape(np.asarray(img[2], dtype=np.uint8), (height, width, 4))
+        return rgba[:, :, :3].copy()
+
+    def close(self) -> None:
+        if self._geometry is not None:
+            self._geometry.disconnect()
+            self._geometry = None
+        if self._client is not None:
+            try:
+                self._client.disconnect()
+            finally:
+                self._client = None
+
+    def __enter__(self) -> "SimWorld":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
