@@ -1,0 +1,320 @@
+"""Metrics of a recorded run, as small pure functions on numpy arrays (no ROS, no I/O).
+
+Conventions (see docs/report.md):
+
+* time ``t`` is sim time in seconds, increasing; a signal sampled at ``t`` is an array whose
+  first axis has ``len(t)`` entries;
+* wrenches are "environment on tool" in the sensor/tool frame (DESIGN.md), so the pressing
+  force is ``-f_z``;
+* a reference signal is compared with a measured one by holding the reference's latest value
+  at or before each measurement time (zero-order hold), which is exact when both are stamped
+  with the same control step and right for the paper's piecewise constant commands;
+* empty inputs give ``None`` statistics, never an exception or a NaN in the output.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+# ----------------------------------------------------------------------------- basics
+
+
+def _finite(x: np.ndarray) -> np.ndarray:
+    x = np.asarray(x, dtype=float)
+    return x[np.isfinite(x)]
+
+
+def rms(x: np.ndarray) -> float | None:
+    """Root mean square of the finite samples of ``x`` (``None`` if there are none)."""
+    x = _finite(x)
+    return float(np.sqrt(np.mean(x**2))) if x.size else None
+
+
+def max_abs(x: np.ndarray) -> float | None:
+    """Largest absolute value of the finite samples of ``x`` (``None`` if there are none)."""
+    x = _finite(x)
+    return float(np.max(np.abs(x))) if x.size else None
+
+
+def mean(x: np.ndarray) -> float | None:
+    x = _finite(x)
+    return float(np.mean(x)) if x.size else None
+
+
+def median(x: np.ndarray) -> float | None:
+    x = _finite(x)
+    return float(np.median(x)) if x.size else None
+
+
+def percentile(x: np.ndarray, q: float) -> float | None:
+    """The ``q``-th percentile (0..100, linear interpolation) of the finite samples."""
+    x = _finite(x)
+    return float(np.percentile(x, q)) if x.size else None
+
+
+def row_norm(v: np.ndarray) -> np.ndarray:
+    """Euclidean norm of each row of an (N, k) array."""
+    v = np.asarray(v, dtype=float)
+    return np.linalg.norm(v, axis=1) if v.ndim == 2 else np.abs(v)
+
+
+# ----------------------------------------------------------------------------- resampling
+
+
+def hold_at(t_ref: np.ndarray, v_ref: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """Zero-order hold: the last ``v_ref`` sample stamped at or before each time in ``t``.
+
+    Times before the first reference sample get NaN (no reference existed yet)."""
+    t_ref = np.asarray(t_ref, dtype=float)
+    v_ref = np.asarray(v_ref, dtype=float)
+    t = np.asarray(t, dtype=float)
+    out_shape = (t.size,) + v_ref.shape[1:]
+    if t_ref.size == 0:
+        return np.full(out_shape, np.nan)
+    idx = np.searchsorted(t_ref, t, side="right") - 1
+    out = v_ref[np.clip(idx, 0, None)].astype(float, copy=True)
+    out[idx < 0] = np.nan
+    return out
+
+
+def log_to_sim_time(log_ns: np.ndarray, ref_log_ns: np.ndarray, ref_sim_s: np.ndarray) -> np.ndarray:
+    """Sim time of messages without a header (``/effort_commands``): the sim time of the
+    nearest preceding reference message (``/clock`` or ``/joint_states``) by receive (log)
+    time. A command logged before any reference gets NaN."""
+    order = np.argsort(ref_log_ns, kind="stable")
+    return hold_at(np.asarray(ref_log_ns, dtype=float)[order], np.asarray(ref_sim_s, dtype=float)[order],
+                   np.asarray(log_ns, dtype=float))
+
+
+def window_mask(t: np.ndarray, start: float, end: float) -> np.ndarray:
+    """Samples with ``start <= t < end`` (``end`` may be ``inf``)."""
+    t = np.asarray(t, dtype=float)
+    return (t >= start) & (t < end)
+
+
+# ----------------------------------------------------------------------------- physics of the task
+
+
+def pressing_force(force_z: np.ndarray) -> np.ndarray:
+    """Pressing force along the tool axis from the measured ``f_z`` (environment on tool: -f_z)."""
+    return -np.asarray(force_z, dtype=float)
+
+
+def force_error(f_press: np.ndarray, f_desired: np.ndarray) -> np.ndarray:
+    """Normal-force error ``f_press - f_d`` (N); positive = pressing harder than desired."""
+    return np.asarray(f_press, dtype=float) - np.asarray(f_desired, dtype=float)
+
+
+def misalignment_angle_deg(normal_tool: np.ndarray) -> np.ndarray:
+    """Angle between the tool z axis and the inward surface normal, degrees.
+
+    ``normal_tool`` (N, 3) is the outward unit normal in the tool frame; aligned means the
+    tool z axis points straight into the surface, n = (0, 0, -1): angle = arccos(-n_z / |n|),
+    computed as atan2(|n_xy|, -n_z), which is the same angle but accurate near 0. A zero
+    normal (no contact) gives NaN."""
+    n = np.asarray(normal_tool, dtype=float)
+    angle = np.degrees(np.arctan2(np.hypot(n[:, 0], n[:, 1]), -n[:, 2]))
+    angle[~(np.linalg.norm(n, axis=1) > 0)] = np.nan
+    return angle
+
+
+def equivalent_lever(torque: np.ndarray, force: np.ndarray, min_force: float) -> np.ndarray:
+    """Equivalent lever r_tan = sqrt(tau_x^2 + tau_y^2) / |F_z| in metres (Sec. IV-C, in the
+    dimensionally right form of DESIGN.md), NaN where |F_z| < ``min_force`` (no contact)."""
+    tau = np.asarray(torque, dtype=float)
+    fz = np.abs(np.asarray(force, dtype=float)[:, 2])
+    lever = np.full(fz.shape, np.nan)
+    contact = fz >= min_force
+    lever[contact] = np.hypot(tau[contact, 0], tau[contact, 1]) / fz[contact]
+    return lever
+
+
+def quaternion_vector_norm(q_xyzw: np.ndarray) -> np.ndarray:
+    """||q|| of the vector part of a quaternion (x, y, z, w): the paper's ||q|| / ||e||."""
+    q = np.asarray(q_xyzw, dtype=float)
+    return np.linalg.norm(q[:, :3], axis=1)
+
+
+def cumulative_integral(t: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Trapezoidal running integral of ``v`` over ``t``, starting at 0 (same shape as v).
+
+    NaN samples count as zero (a reference that did not exist yet moves nothing)."""
+    t = np.asarray(t, dtype=float)
+    v = np.nan_to_num(np.asarray(v, dtype=float), nan=0.0)
+    out = np.zeros_like(v)
+    if t.size > 1:
+        dt = np.diff(t).reshape((-1,) + (1,) * (v.ndim - 1))
+        out[1:] = np.cumsum(0.5 * (v[1:] + v[:-1]) * dt, axis=0)
+    return out
+
+
+def path_displacement_in_tool_frame(position: np.ndarray, q_xyzw: np.ndarray) -> np.ndarray:
+    """Distance travelled along the path, in the tool frame of each step: the sum over steps of
+    R_k^T (p_{k+1} - p_k), with R_k the tool orientation (base frame) at step k. This is
+    the pose-based counterpart of integrating the tool-frame velocity v_e."""
+    p = np.asarray(position, dtype=float)
+    out = np.zeros_like(p)
+    if p.shape[0] < 2:
+        return out
+    rot = rotation_matrices(np.asarray(q_xyzw, dtype=float)[:-1])
+    dp = np.diff(p, axis=0)
+    out[1:] = np.cumsum(np.einsum("nji,nj->ni", rot, dp), axis=0)
+    return out
+
+
+def rotation_matrices(q_xyzw: np.ndarray) -> np.ndarray:
+    """(N, 3, 3) rotation matrices of unit quaternions (x, y, z, w) (normalised first)."""
+    q = np.asarray(q_xyzw, dtype=float)
+    q = q / np.linalg.norm(q, axis=1, keepdims=True)
+    x, y, z, w = q.T
+    return np.stack(
+        [
+            np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], axis=-1),
+            np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], axis=-1),
+            np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], axis=-1),
+        ],
+        axis=-2,
+    )
+
+
+def effort_ratio(effort: np.ndarray, limits: np.ndarray) -> np.ndarray:
+    """|tau_i| / tau_max,i per sample and joint (1.0 = at the URDF effort limit)."""
+    return np.abs(np.asarray(effort, dtype=float)) / np.asarray(limits, dtype=float)
+
+
+# ----------------------------------------------------------------------------- time-domain statistics
+
+
+def time_to_settle(t: np.ndarray, x: np.ndarray, threshold: float) -> float | None:
+    """First sample time after which every remaining sample of ``x`` is below ``threshold``.
+
+    ``None`` if the last sample is not below it (never settled) or there are no samples.
+    NaN samples (no measurement) count as not settled."""
+    t = np.asarray(t, dtype=float)
+    below = np.asarray(x, dtype=float) < threshold
+    if below.size == 0 or not below[-1]:
+        return None
+    not_below = np.flatnonzero(~below)
+    first = 0 if not_below.size == 0 else not_below[-1] + 1
+    return float(t[first])
+
+
+def steady_window_mask(t: np.ndarray, end: float, window: float) -> np.ndarray:
+    """Samples of the last ``window`` seconds before ``end``: ``end - window <= t <= end``
+    (with 1 ns slack, since stamps are whole nanoseconds)."""
+    t = np.asarray(t, dtype=float)
+    return (t >= end - window - 1e-9) & (t <= end)
+
+
+def steady_state_mean(t: np.ndarray, x: np.ndarray, end: float, window: float) -> float | None:
+    """Mean of ``x`` over the last ``window`` seconds before ``end``."""
+    return mean(np.asarray(x, dtype=float)[steady_window_mask(t, end, window)])
+
+
+def longest_excursion(t: np.ndarray, x: np.ndarray, threshold: float) -> float:
+    """Longest run of consecutive samples with ``x > threshold``, in seconds: the run's sample
+    count times the median sample period (0.0 if ``x`` never exceeds the threshold)."""
+    t = np.asarray(t, dtype=float)
+    above = np.asarray(x, dtype=float) > threshold
+    if t.size < 2 or not above.any():
+        return 0.0
+    padded = np.concatenate([[False], above, [False]]).astype(np.int8)
+    edges = np.flatnonzero(np.diff(padded))
+    longest = int(np.max(edges[1::2] - edges[0::2]))
+    return float(longest * np.median(np.diff(t)))
+
+
+def error_stats(e: np.ndarray) -> dict[str, float | int | None]:
+    """RMS, max |.|, mean and sample count of an error signal (1-D, or rows: their norm)."""
+    e = np.asarray(e, dtype=float)
+    if e.ndim == 2:
+        e = row_norm(e)
+    return {"rms": rms(e), "max_abs": max_abs(e), "mean": mean(e), "n": int(np.isfinite(e).sum())}
+
+
+# ----------------------------------------------------------------------------- phases
+
+
+@dataclass(frozen=True)
+class Phase:
+    """One segment of the command timeline: ``start <= t < end`` (seconds since the timeline's
+    t = 0), with the commanded tangential velocity (tool x, y; m/s) and force (N, if known)."""
+
+    name: str
+    start: float
+    end: float
+    velocity: tuple[float, float]
+    force: float | None = None
+
+    @property
+    def moving(self) -> bool:
+        return bool(np.hypot(*self.velocity) > 0.0)
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"name": self.name, "start": self.start, "end": self.end,
+                "velocity": list(self.velocity), "force": self.force}
+
+
+def phases_from_timeline(runner: dict[str, Any], data_end: float) -> list[Phase]:
+    """Phases of a scenario's ``runner`` section: ``{"duration": D, "timeline": [{"t": .., "force":
+    .., "velocity": [vx, vy], "phase": name}, ...]}``. Each entry starts a phase that lasts
+    until the next one; the last until ``duration`` (else ``data_end``). ``force`` and
+    ``velocity`` carry over from the previous entry when an entry omits them."""
+    timeline = runner.get("timeline")
+    if not isinstance(timeline, list) or not timeline:
+        raise ValueError("runner.timeline: must be a non-empty list of {t, force, velocity, phase}")
+    entries = []
+    for i, entry in enumerate(timeline):
+        if not isinstance(entry, dict) or "t" not in entry:
+            raise ValueError(f"runner.timeline[{i}]: must be a mapping with a 't' key")
+        entries.append(entry)
+    entries.sort(key=lambda e: float(e["t"]))
+    duration = runner.get("duration")
+    end_all = float(duration) if duration is not None else float(data_end)
+    phases: list[Phase] = []
+    velocity: tuple[float, float] = (0.0, 0.0)
+    force: float | None = None
+    for i, entry in enumerate(entries):
+        if "velocity" in entry and entry["velocity"] is not None:
+            v = [float(c) for c in entry["velocity"]]
+            if len(v) != 2:
+                raise ValueError(f"runner.timeline[{i}].velocity: expected [vx, vy], got {entry['velocity']!r}")
+            velocity = (v[0], v[1])
+        if entry.get("force") is not None:
+            force = float(entry["force"])
+        start = float(entry["t"])
+        end = float(entries[i + 1]["t"]) if i + 1 < len(entries) else max(end_all, start)
+        phases.append(Phase(str(entry.get("phase", f"phase{i}")), start, end, velocity, force))
+    return phases
+
+
+def phases_from_velocity(t: np.ndarray, v_xy: np.ndarray, tolerance: float = 1e-6,
+                         min_duration: float = 0.1) -> list[Phase]:
+    """Phases inferred from a piecewise constant desired velocity (used when the bag carries no
+    timeline): a new phase starts where the velocity differs from the current phase's by more
+    than ``tolerance``; segments shorter than ``min_duration`` merge into the one before."""
+    t = np.asarray(t, dtype=float)
+    v = np.asarray(v_xy, dtype=float)
+    if t.size == 0:
+        return []
+    # segments [start index, value]: split where the value leaves the current one
+    segments: list[list[Any]] = [[0, v[0]]]
+    for k in range(1, t.size):
+        if np.max(np.abs(v[k] - segments[-1][1])) > tolerance:
+            segments.append([k, v[k]])
+    ends = [segments[i + 1][0] for i in range(len(segments) - 1)] + [t.size - 1]
+    merged: list[list[Any]] = []
+    for (k, value), k_end in zip(segments, ends):
+        short = t[k_end] - t[k] < min_duration and k_end != t.size - 1
+        if merged and (short or np.max(np.abs(value - merged[-1][1])) <= tolerance):
+            continue  # absorbed by the phase before
+        merged.append([k, value])
+    phases = []
+    for i, (k, value) in enumerate(merged):
+        end = float(t[merged[i + 1][0]]) if i + 1 < len(merged) else float(t[-1])
+        vel = (float(value[0]), float(value[1]))
+        phases.append(Phase(f"{i}: v=({vel[0]:+.4g}, {vel[1]:+.4g}) m/s", float(t[k]), end, vel))
+    return phases
