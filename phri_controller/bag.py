@@ -528,7 +528,11 @@ class BagWriter:
             from mcap_ros2._dynamic import serialize_dynamic
 
             schema_text = _schema_text(self._schemas[info.msg_type][1])
-            info.encoder = serialize_dynamic(info.msg_type, schema_text)[info.msg_type]
+            encode = serialize_dynamic(info.msg_type, schema_text)[info.msg_type]
+            if _BYTE_FIELD.search(schema_text):  # rclpy holds `byte` fields as bytes objects
+                info.encoder = lambda m, _encode=encode: _encode(plain_message(m))
+            else:
+                info.encoder = encode
         self.write(topic, info.encoder(msg), log_time_ns, publish_time_ns)
 
     def add_metadata(self, name: str, data: dict[str, str]) -> None:
@@ -693,6 +697,23 @@ class BagWriter:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+_BYTE_FIELD = re.compile(r"(?:^|\n)\s*byte(?:\[[^\]]*\])?\s+")
+
+
+def plain_message(value: Any, field_type: str = "") -> Any:
+    """An rclpy message as nested dicts/lists/numbers, ``byte`` (``octet``) fields as ints (what
+    mcap_ros2's encoder expects)."""
+    if hasattr(value, "get_fields_and_field_types"):
+        return {name: plain_message(getattr(value, name), t) for name, t in value.get_fields_and_field_types().items()}
+    if field_type == "octet":
+        return value[0] if isinstance(value, (bytes, bytearray)) else int(value)
+    if field_type.startswith(("sequence<octet", "octet[")):
+        return [x[0] if isinstance(x, (bytes, bytearray)) else int(x) for x in value] if not isinstance(value, (bytes, bytearray)) else list(value)
+    if isinstance(value, (list, tuple)) and value and hasattr(value[0], "get_fields_and_field_types"):
+        return [plain_message(v) for v in value]
+    return value
 
 
 def _definition_has_leading_header(text: str) -> bool:

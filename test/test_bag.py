@@ -1,0 +1,336 @@
+"""BagWriter / reader / repair without a ROS graph: what rosbags, mcap and mcap_ros2 see."""
+
+from __future__ import annotations
+
+import json
+import random
+import shutil
+from pathlib import Path
+
+import pytest
+import yaml
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import TwistStamped, WrenchStamped
+from rclpy.serialization import deserialize_message
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+
+from phri_controller import bag
+from phri_controller.bag import BagError, BagWriter, QosProfileDescription
+
+JOINTS = ["right_s0", "right_s1", "right_e0", "right_e1", "right_w0", "right_w1", "right_w2"]
+N = 400  # messages per topic: several chunks with the small chunk size below
+TYPES = {
+    "/joint_states": JointState,
+    "/wrist_ft": WrenchStamped,
+    "/clock": Clock,
+    "/effort_commands": Float64MultiArray,
+    "/phri_controller/tool_twist": TwistStamped,
+    "/diagnostics": DiagnosticArray,
+}
+
+
+def stamp(i: int) -> Time:
+    return Time(sec=100 + i // 1000, nanosec=(i % 1000) * 1_000_000)
+
+
+def make_messages(rng: random.Random) -> dict[str, list]:
+    out: dict[str, list] = {t: [] for t in TYPES}
+    for i in range(N):
+        js = JointState()
+        js.header.stamp, js.header.frame_id = stamp(i), "base"
+        js.name = list(JOINTS)
+        js.position = [rng.uniform(-2, 2) for _ in JOINTS]
+        js.velocity = [rng.uniform(-1, 1) for _ in JOINTS]
+        js.effort = [] if i % 7 == 0 else [rng.uniform(-50, 50) for _ in JOINTS]  # empty list too
+        out["/joint_states"].append(js)
+        ft = WrenchStamped()
+        ft.header.stamp, ft.header.frame_id = stamp(i), "ft_sensor"
+        ft.wrench.force.x, ft.wrench.force.z, ft.wrench.torque.y = rng.gauss(0, 1), -10 + rng.gauss(0, 1), rng.gauss(0, 0.1)
+        out["/wrist_ft"].append(ft)
+        out["/clock"].append(Clock(clock=stamp(i)))
+        cmd = Float64MultiArray(data=[rng.uniform(-5, 5) for _ in JOINTS])
+        cmd.layout.dim = [MultiArrayDimension(label="joints", size=7, stride=7)]
+        out["/effort_commands"].append(cmd)
+        tw = TwistStamped()
+        tw.header.stamp, tw.header.frame_id = stamp(i), "tool"
+        tw.twist.linear.x = rng.uniform(-0.02, 0.02)
+        out["/phri_controller/tool_twist"].append(tw)
+        if i % 20 == 0:
+            diag = DiagnosticArray()
+            diag.header.stamp = stamp(i)
+            diag.status = [DiagnosticStatus(level=b"\x01", name="phri_controller", message=f"tick {i}",
+                                            hardware_id="sim", values=[KeyValue(key="state", value="contact")])]
+            out["/diagnostics"].append(diag)
+    return out
+
+
+def type_name(cls: type) -> str:
+    module = cls.__module__.split(".")[0]
+    return f"{module}/msg/{cls.__name__}"
+
+
+@pytest.fixture
+def written(tmp_path: Path) -> tuple[Path, dict[str, list], dict[str, list[int]]]:
+    rng = random.Random(4)
+    msgs = make_messages(rng)
+    directory = tmp_path / "runs" / "headless"
+    log_times: dict[str, list[int]] = {t: [] for t in TYPES}
+    qos = QosProfileDescription(reliability="best_effort", depth=5)
+    with BagWriter(directory, chunk_size=16 * 1024, compression="zstd") as writer:
+        for topic, cls in TYPES.items():
+            writer.add_topic(topic, type_name(cls), qos if topic == "/wrist_ft" else None)
+        bag.write_run_metadata(writer, "plane_friction", {"phases": [{"t": 0.0, "force": 10.0}]})
+        for i in range(N):
+            for topic in TYPES:
+                if topic == "/diagnostics" and i % 20:
+                    continue
+                t = 1_000_000_000 + i * 1_000_000 + list(TYPES).index(topic)
+                writer.write_msg(topic, msgs[topic][len(log_times[topic])], t)
+                log_times[topic].append(t)
+    return directory, msgs, log_times
+
+
+def test_layout_and_metadata_yaml(written):
+    directory, msgs, log_times = written
+    assert sorted(p.name for p in directory.iterdir()) == ["headless_0.mcap", "metadata.yaml"]
+    info = yaml.safe_load((directory / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert info["version"] == 9 and info["storage_identifier"] == "mcap"
+    assert info["relative_file_paths"] == ["headless_0.mcap"]
+    assert info["message_count"] == sum(len(v) for v in msgs.values())
+    counts = {t["topic_metadata"]["name"]: t["message_count"] for t in info["topics_with_message_count"]}
+    assert counts == {t: len(v) for t, v in msgs.items()}
+    first = min(v[0] for v in log_times.values())
+    last = max(v[-1] for v in log_times.values())
+    assert info["starting_time"]["nanoseconds_since_epoch"] == first
+    assert info["duration"]["nanoseconds"] == last - first
+    ft = next(t for t in info["topics_with_message_count"] if t["topic_metadata"]["name"] == "/wrist_ft")
+    assert ft["topic_metadata"]["offered_qos_profiles"][0]["reliability"] == "best_effort"
+    assert ft["topic_metadata"]["type_description_hash"].startswith("RIHS01_")
+
+
+def test_rosbags_reads_directory_and_lone_file(written):
+    from rosbags.highlevel import AnyReader
+    from rosbags.rosbag2 import Reader
+
+    directory, msgs, log_times = written
+    for path in (directory, directory / "headless_0.mcap"):
+        with Reader(path) as reader:
+            assert reader.message_count == sum(len(v) for v in msgs.values())
+            assert {c.topic: c.msgcount for c in reader.connections} == {t: len(v) for t, v in msgs.items()}
+            got: dict[str, list[tuple[int, bytes]]] = {}
+            for conn, t, raw in reader.messages():
+                got.setdefault(conn.topic, []).append((t, raw))
+        for topic, cls in TYPES.items():
+            assert [t for t, _ in got[topic]] == log_times[topic]
+            assert [deserialize_message(raw, cls) for _, raw in got[topic]] == msgs[topic], topic
+    with AnyReader([directory]) as reader:  # rosbags' own CDR decoder from the bag's schemas
+        decoded = [reader.deserialize(raw, c.msgtype) for c, _, raw in reader.messages()
+                   if c.topic == "/joint_states"]
+    assert [list(m.name) for m in decoded] == [list(m.name) for m in msgs["/joint_states"]]
+    assert [list(m.position) for m in decoded] == [list(m.position) for m in msgs["/joint_states"]]
+
+
+def test_mcap_ros2_decoder_and_crcs(written):
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    directory, msgs, log_times = written
+    with open(directory / "headless_0.mcap", "rb") as fh:
+        reader = make_reader(fh, decoder_factories=[DecoderFactory()], validate_crcs=True)
+        summary = reader.get_summary()
+        assert summary is not None and summary.statistics.message_count == sum(len(v) for v in msgs.values())
+        assert summary.statistics.chunk_count > 3
+        assert reader.get_header().profile == "ros2"
+        per_topic: dict[str, list] = {}
+        for schema, channel, message, decoded in reader.iter_decoded_messages(log_time_order=False):
+            assert schema.encoding == "ros2msg" and channel.message_encoding == "cdr"
+            assert set(channel.metadata) == {"offered_qos_profiles", "topic_type_hash"}
+            per_topic.setdefault(channel.topic, []).append((message, decoded))
+        metadata = {m.name: m.metadata for m in reader.iter_metadata()}
+    assert json.loads(metadata["phri_run"]["timeline"]) == {"phases": [{"t": 0.0, "force": 10.0}]}
+    wrenches = per_topic["/wrist_ft"]
+    assert [d.wrench.force.z for _, d in wrenches] == [m.wrench.force.z for m in msgs["/wrist_ft"]]
+    # publish time = header stamp for stamped types, = log time otherwise
+    assert [m.publish_time for m, _ in wrenches] == [
+        s.header.stamp.sec * 10**9 + s.header.stamp.nanosec for s in msgs["/wrist_ft"]]
+    clocks = per_topic["/clock"]
+    assert [m.publish_time for m, _ in clocks] == [m.log_time for m, _ in clocks]
+    for topic, items in per_topic.items():
+        times = [m.log_time for m, _ in items]
+        assert times == sorted(times) and times == log_times[topic]
+
+
+def test_schema_text_is_rosbag2_full_definition(written):
+    directory, _, _ = written
+    scan = bag.scan_mcap(directory / "headless_0.mcap", with_data=False)
+    schemas = {c.msg_type: c.schema_text for c in scan.channels.values()}
+    assert set(schemas) == {type_name(c) for c in TYPES.values()}
+    js = schemas["sensor_msgs/msg/JointState"]
+    share = bag.interface_file("sensor_msgs/msg/JointState").parent
+    parts = js.split("\n" + "=" * 80 + "\n")
+    assert parts[0] == (share / "JointState.msg").read_text()
+    assert [p.splitlines()[0] for p in parts[1:]] == ["MSG: std_msgs/Header", "MSG: builtin_interfaces/Time"]
+    assert parts[1].split("\n", 1)[1] == bag.interface_file("std_msgs/msg/Header").read_text()
+    diag = schemas["diagnostic_msgs/msg/DiagnosticArray"]
+    heads = [line for line in diag.splitlines() if line.startswith("MSG: ")]
+    assert heads == ["MSG: diagnostic_msgs/DiagnosticStatus", "MSG: diagnostic_msgs/KeyValue",
+                     "MSG: std_msgs/Header", "MSG: builtin_interfaces/Time"]
+
+
+def test_reader_helpers(written):
+    directory, msgs, log_times = written
+    run = bag.read_run_metadata(directory)
+    assert run["scenario"] == "plane_friction" and run["timeline"]["phases"][0]["force"] == 10.0
+    by_topic = bag.messages_by_topic(directory, ["/joint_states", "/clock"])
+    assert set(by_topic) == {"/joint_states", "/clock"}
+    assert [t for t, _ in by_topic["/joint_states"]] == log_times["/joint_states"]
+    assert [list(m.effort) for _, m in by_topic["/joint_states"]] == [list(m.effort) for m in msgs["/joint_states"]]
+    assert [m.clock.sec * 10**9 + m.clock.nanosec for _, m in by_topic["/clock"]] == [
+        c.clock.sec * 10**9 + c.clock.nanosec for c in msgs["/clock"]]
+    text = bag.bag_info(directory)
+    assert "finalized" in text and "/joint_states | Type: sensor_msgs/msg/JointState | Count: 400" in text
+
+
+def test_write_msg_serializes_like_rclpy_even_with_empty_lists():
+    """write_msg's CDR (mcap_ros2's encoder) deserializes in rclpy to the same message, including
+    the JointState with an empty list that rclpy's own serializer gets wrong."""
+    import tempfile
+
+    js = JointState(name=list(JOINTS), position=[0.1] * 7, velocity=[], effort=[1.0] * 7)
+    js.header.frame_id = "base"
+    with tempfile.TemporaryDirectory() as tmp:
+        with BagWriter(Path(tmp) / "b", min_free_bytes=0) as writer:
+            writer.add_topic("/js", "sensor_msgs/msg/JointState")
+            writer.write_msg("/js", js, 5)
+        (raw,) = bag.iter_raw(Path(tmp) / "b")
+    assert deserialize_message(raw.data, JointState) == js
+
+
+def snapshot_writes(tmp_path: Path) -> tuple[list[bytes], list[int], Path]:
+    """Write a bag chunk by chunk and keep a copy of the file after each flush: what a SIGKILL
+    between writes leaves on disk. Returns the snapshots and the message count in each."""
+    directory = tmp_path / "crash"
+    snapshots, counts = [], []
+    writer = BagWriter(directory, chunk_size=1 << 30, min_free_bytes=0, fsync=False)
+    writer.add_topic("/joint_states", "sensor_msgs/msg/JointState")
+    writer.add_metadata("phri_run", {"scenario": "x", "timeline": "{}"})
+    msgs = make_messages(random.Random(1))["/joint_states"]
+    for i, msg in enumerate(msgs):
+        writer.write_msg("/joint_states", msg, 10**9 + i * 10**6)
+        if i % 50 == 49:
+            writer.flush()
+            snapshots.append(writer.path.read_bytes())
+            counts.append(i + 1)
+    writer.write_msg("/joint_states", msgs[0], 10**9 + N * 10**6)  # in memory only when "killed"
+    return snapshots, counts, writer.path
+
+
+def test_killed_writer_leaves_an_openable_bag(tmp_path):
+    from rosbags.rosbag2 import Reader
+
+    snapshots, counts, path = snapshot_writes(tmp_path)
+    directory = path.parent
+    meta = yaml.safe_load((directory / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert meta["message_count"] == counts[-1]  # metadata.yaml follows the last finalized chunk
+    for snap, count in zip(snapshots, counts):
+        path.write_bytes(snap)
+        with Reader(path) as reader:  # no summary, still a valid MCAP file
+            assert reader.message_count == count
+            assert len(list(reader.messages())) == count
+    with Reader(directory) as reader:
+        assert reader.message_count == counts[-1]
+    result = bag.repair_bag(directory)
+    assert result.messages == counts[-1] and not result.was_finalized
+    scan = bag.scan_mcap(path)
+    assert scan.finalized and scan.complete and len(scan.messages) == counts[-1]
+    assert bag.read_run_metadata(directory)["scenario"] == "x"
+
+
+def test_repair_recovers_a_write_cut_in_the_middle(tmp_path):
+    """A SIGKILL during a chunk's pwrite leaves a prefix of the chunk over the old trailer:
+    repair keeps every earlier chunk (loses at most the chunk being written)."""
+    from rosbags.rosbag2 import Reader
+
+    snapshots, counts, path = snapshot_writes(tmp_path)
+    previous_end = len(snapshots[-2]) - len(bag.PROVISIONAL_TRAILER)
+    rng = random.Random(7)
+    for cut in sorted(rng.sample(range(previous_end + 1, len(snapshots[-1]) - 1), 5)):
+        directory = tmp_path / f"cut{cut}"
+        shutil.copytree(path.parent, directory)
+        (directory / path.name).write_bytes(snapshots[-1][:cut])
+        with pytest.raises(Exception):
+            Reader(directory / path.name).open()  # no footer: only repair can open it
+        result = bag.repair_bag(directory)
+        assert not result.was_complete
+        assert result.messages == counts[-2]
+        with Reader(directory) as reader:
+            assert reader.message_count == counts[-2]
+            assert len(list(reader.messages())) == counts[-2]
+
+
+def test_damaged_chunk_is_skipped_not_fatal(tmp_path):
+    snapshots, counts, path = snapshot_writes(tmp_path)
+    data = bytearray(snapshots[-1])
+    start = len(snapshots[0]) - len(bag.PROVISIONAL_TRAILER)  # the second chunk record starts here
+    assert data[start] == 0x06
+    data[start + 200] ^= 0xFF  # flip a byte inside its compressed data
+    path.write_bytes(bytes(data))
+    result = bag.repair_bag(path.parent)
+    assert not result.was_complete and result.messages == counts[-1] - 50
+
+
+def test_unwritable_and_existing_outputs_are_clear_errors(tmp_path):
+    existing = tmp_path / "taken"
+    existing.mkdir()
+    (existing / "metadata.yaml").write_text("x")
+    with pytest.raises(BagError, match="already exists"):
+        BagWriter(existing)
+    locked = tmp_path / "locked"
+    locked.mkdir()
+    locked.chmod(0o500)
+    try:
+        import os
+
+        if os.geteuid() != 0:  # root ignores permission bits
+            with pytest.raises(BagError, match="no write permission"):
+                BagWriter(locked / "bag")
+    finally:
+        locked.chmod(0o700)
+    with pytest.raises(BagError, match="not a directory"):
+        (tmp_path / "file").write_text("")
+        BagWriter(tmp_path / "file" / "bag")
+    with pytest.raises(BagError, match="MB free"):
+        BagWriter(tmp_path / "huge", min_free_bytes=1 << 62)
+    with BagWriter(tmp_path / "ok", min_free_bytes=0) as writer:
+        with pytest.raises(BagError, match="add_topic"):
+            writer.write("/nope", b"\x00\x01\x00\x00", 1)
+        with pytest.raises(BagError, match="pkg/msg/Type"):
+            writer.add_topic("/x", "JointState")
+        with pytest.raises(BagError, match="no .msg file"):
+            writer.add_topic("/x", "no_such_msgs/msg/Thing")
+
+
+def test_qos_description_round_trip():
+    profiles = [QosProfileDescription(), QosProfileDescription(reliability="best_effort", durability="transient_local",
+                                                               depth=1, deadline=(0, 5_000_000))]
+    text = bag.offered_qos_yaml(profiles)
+    assert text.startswith("- history: keep_last\n  depth: 10\n  reliability: reliable\n")
+    assert bag.parse_offered_qos(text) == profiles
+    # metadata version <= 8 stored enum numbers
+    assert bag.parse_offered_qos("- history: 1\n  depth: 3\n  reliability: 2\n  durability: 1\n  liveliness: 1\n") == [
+        QosProfileDescription(depth=3, reliability="best_effort", durability="transient_local")]
+
+
+def test_lz4_and_uncompressed(tmp_path):
+    from rosbags.rosbag2 import Reader
+
+    for compression in ("lz4", "none"):
+        with BagWriter(tmp_path / compression, compression=compression, chunk_size=2048, min_free_bytes=0) as writer:
+            writer.add_topic("/clock", "rosgraph_msgs/msg/Clock")
+            for i in range(300):
+                writer.write_msg("/clock", Clock(clock=stamp(i)), 10**9 + i)
+        with Reader(tmp_path / compression) as reader:
+            assert len([deserialize_message(raw, Clock) for _, _, raw in reader.messages()]) == 300
