@@ -12,6 +12,7 @@ COMMAND_MODULES = (
     "phri_controller.recorder_node",  # record
     "phri_controller.replay",  # replay
     "phri_controller.bag",  # bag info | bag repair
+    "phri_controller.report",  # report
 )
 
 

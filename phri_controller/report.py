@@ -784,17 +784,15 @@ def figure_quaternion(s: Signals, phases: list[mx.Phase], path: Path) -> Path | 
     """Figs. 7/11: misalignment quaternion q (eq. 27/28) or error e (eq. 57), and its norm."""
     if s.get("quaternion") is None:
         return None
-    fig, (a0, a1) = _figure(2, "Misalignment quaternion (q of eq. 27/28, or e of eq. 57)")
+    fig, (a0, a1, a2) = _figure(3, "Misalignment quaternion (q of eq. 27/28, or e of eq. 57)", height=2.0)
     for i, (axis, color) in enumerate(zip("xyz", ("tab:red", "tab:purple", "tab:blue"))):
         _plot(a0, s.get("quaternion"), f"q_{axis}", column=i, color=color)
     a0.set_ylabel("vector part")
-    a1.plot([], [])
-    _plot(a1, s.get("quaternion_norm"), "||q|| (vector part)", color="tab:orange")
-    a1.set_ylabel("norm")
-    ax_w = a0.twinx()
-    _plot(ax_w, s.get("quaternion"), "q_0 (scalar, right axis)", column=3, color="0.4", linewidth=0.8)
-    ax_w.set_ylabel("q_0")
-    _mark_phases([a0, a1], phases)
+    _plot(a1, s.get("quaternion"), "q_0", column=3, color="0.3")
+    a1.set_ylabel("scalar part")
+    _plot(a2, s.get("quaternion_norm"), "||q|| (vector part)", color="tab:orange")
+    a2.set_ylabel("norm")
+    _mark_phases([a0, a1, a2], phases)
     return _save(fig, path)
 
 
@@ -1020,8 +1018,9 @@ def _json_default(value: Any) -> Any:
 def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     """Register ``phri report`` on the umbrella CLI's subparsers."""
     parser = subparsers.add_parser("report", help="bag -> metrics.json, PNG figures, report.md",
-                                   description=__doc__.split("\n\n")[0])
+                                   description="From a recorded run (bag) alone: metrics.json, PNG figures like the paper's and report.md with the paper's numbers beside this run's.")
     configure_parser(parser)
+    parser.set_defaults(_run=run)
     return parser
 
 
@@ -1063,7 +1062,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="phri report", description=__doc__.split("\n\n")[0])
+    parser = argparse.ArgumentParser(prog="phri report", description="From a recorded run (bag) alone: metrics.json, PNG figures like the paper's and report.md with the paper's numbers beside this run's.")
     configure_parser(parser)
     return run(parser.parse_args(argv))
 
