@@ -27,3 +27,14 @@ sim_bridge:
   sensor:
     noise: true                # N(-0.0001, 0.0315) per axis (Sec. V-C)
     bias: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+phri_controller:              # Sec. VI: the experimental laws (71)/(72), 45-sample F/T average
+  attitude_law: experimental
+  K: [5.0, 5.0, 5.0, 5.0, 5.0, 5.0, 5.0]
+  force_ramp_rate: 0.2        # 10 (1 - exp(-0.2 t)) N
+  gravity_scale: 0.97
+  inertia_scale_last3: 1.2
+runner:                       # Sec. VI-B, experiment 1: align and hold on the yoga ball
+  duration: 20.0
+  engage_at: 0.0
+  timeline:
+    - {t: 0.0, phase: align, force: 10.0, velocity: [0.0, 0.0]}

@@ -27,3 +27,17 @@ sim_bridge:
   sensor:
     noise: true                # N(-0.0001, 0.0315) per axis (Sec. V-C)
     bias: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+phri_controller:
+  attitude_law: experimental
+  K: [5.0, 5.0, 5.0, 5.0, 5.0, 5.0, 5.0]
+  force_ramp_rate: 0.2
+  gravity_scale: 0.97
+  inertia_scale_last3: 1.2
+runner:                       # Sec. VI-B, experiment 2: align 10 s, then +/-1.5 cm/s along tool x
+  duration: 35.0
+  engage_at: 0.0
+  timeline:
+    - {t: 0.0,  phase: align,  force: 10.0, velocity: [0.0, 0.0]}
+    - {t: 10.0, phase: slide+, velocity: [0.015, 0.0]}
+    - {t: 20.0, phase: slide-, velocity: [-0.015, 0.0]}
+    - {t: 30.0, phase: stop,   velocity: [0.0, 0.0]}

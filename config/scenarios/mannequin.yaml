@@ -29,3 +29,20 @@ sim_bridge:
   sensor:
     noise: true                # N(-0.0001, 0.0315) per axis (Sec. V-C)
     bias: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+phri_controller:
+  attitude_law: experimental
+  K: [5.0, 5.0, 5.0, 5.0, 5.0, 5.0, 5.0]
+  force_ramp_rate: 0.2
+  gravity_scale: 0.97
+  inertia_scale_last3: 1.2
+runner:                       # Sec. VI-B, experiment 3 (velocities as in the paper)
+  duration: 100.0
+  engage_at: 0.0
+  timeline:
+    - {t: 0.0,  phase: align,  force: 10.0, velocity: [0.0, 0.0]}
+    - {t: 10.0, phase: y+,     velocity: [0.0, 0.0015]}
+    - {t: 30.0, phase: x+,     velocity: [0.0005, 0.0]}
+    - {t: 50.0, phase: stop1,  velocity: [0.0, 0.0]}
+    - {t: 55.0, phase: y-,     velocity: [0.0, -0.0015]}
+    - {t: 75.0, phase: x-,     velocity: [-0.0005, 0.0]}
+    - {t: 95.0, phase: stop2,  velocity: [0.0, 0.0]}

@@ -25,3 +25,16 @@ sim_bridge:
   sensor:
     noise: true                # N(-0.0001, 0.0315) per axis (Sec. V-C)
     bias: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+phri_controller:              # Sec. V-C: the frictional law (eqs. 54-61, 69-70), Table I gains
+  attitude_law: frictional
+  force_ramp_rate: 2.0
+  gravity_scale: 0.97         # 3 % imperfect gravity compensation
+  inertia_scale_last3: 1.2    # 20 % inertia error on the last three joints
+runner:                       # the same timeline as Sec. IV-C
+  duration: 40.0
+  engage_at: 0.0
+  timeline:
+    - {t: 0.0,  phase: align,  force: 10.0, velocity: [0.0, 0.0]}
+    - {t: 5.0,  phase: slide+, velocity: [0.0, 0.015]}
+    - {t: 20.0, phase: slide-, velocity: [0.0, -0.015]}
+    - {t: 35.0, phase: stop,   velocity: [0.0, 0.0]}

@@ -25,3 +25,14 @@ sim_bridge:
     contact: {k_e: 506.0, b_e: 0.0}
   joint_friction: {enabled: false}
   sensor: {noise: false}
+phri_controller:              # Sec. IV-C: the frictionless law (eqs. 25-36), Table I gains, exact model
+  attitude_law: frictionless
+  force_ramp_rate: 2.0        # 1/s: the desired force reaches 10 N within the 5 s alignment phase
+runner:                       # Sec. IV-C timeline
+  duration: 40.0
+  engage_at: 0.0
+  timeline:
+    - {t: 0.0,  phase: align,  force: 10.0, velocity: [0.0, 0.0]}
+    - {t: 5.0,  phase: slide+, velocity: [0.0, 0.015]}
+    - {t: 20.0, phase: slide-, velocity: [0.0, -0.015]}
+    - {t: 35.0, phase: stop,   velocity: [0.0, 0.0]}
