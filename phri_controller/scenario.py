@@ -33,7 +33,7 @@ def config_dir() -> Path:
             share = Path(get_package_share_directory(PACKAGE)) / "config"
             if share.is_dir():
                 return share
-        except (PackageNotFoundError, ValueError, KeyError):
+        except (PackageNotFoundError, ValueError, KeyError, OSError):  # OSError: AMENT_PREFIX_PATH unset
             pass
     except ImportError:
         pass
