@@ -47,6 +47,8 @@ USED_TOPICS: dict[str, str] = {
 }
 
 RUN_METADATA = "phri_run"  # MCAP metadata record written by the runner
+DESCRIPTION = ("From a recorded run (bag) alone: metrics.json, PNG figures like the paper's and "
+               "report.md with the paper's numbers beside this run's.")
 
 
 @dataclass(frozen=True)
@@ -909,6 +911,11 @@ def _fmt(value: Any, scale: float = 1.0, digits: int = 4) -> str:
     return f"{float(value) * scale:.{digits}g}"
 
 
+def _cell(text: str) -> str:
+    """Text safe inside a markdown table cell (a bare '|' would split the cell)."""
+    return text.replace("|", "&#124;")
+
+
 def claims_table(metrics: dict[str, Any]) -> list[str]:
     claims = paper_results.claims_for(metrics.get("scenario"))
     if not claims:
@@ -922,7 +929,8 @@ def claims_table(metrics: dict[str, Any]) -> list[str]:
         paper = c.paper_text()
         if c.relation == "->0":
             paper += f" (we require <= {c.threshold:g} {c.unit})".replace(" )", ")")
-        lines.append(f"| {c.quantity}: {c.text} | {c.figure}, {c.section} | {paper} | {ours} | {verdict} |")
+        lines.append(f"| {_cell(c.quantity)}: {_cell(c.text)} | {c.figure}, {c.section} | {_cell(paper)} "
+                     f"| {_cell(ours)} | {verdict} |")
     return lines
 
 
@@ -962,9 +970,10 @@ def render_report(metrics: dict[str, Any], figures: dict[str, Path], out_dir: Pa
               f"| max joint effort / limit | {_fmt(ev['effort_ratio_max'], 100)} % |", ""]
     lines += ["## Per phase", "",
               "Force error = f_press - f_d (N); velocity error RMS (cm/s); position error max (cm); "
-              "misalignment = mean over the last second (deg); ||q|| max; lever median (mm).", "",
+              "misalignment = mean over the last second (deg); norm(q) = max of the quaternion's vector-part "
+              "norm; lever median (mm).", "",
               "| window | f err RMS (filt.) | f err max (filt.) | f err RMS (truth) | v err RMS | p err max "
-              "| misalign. steady | ||q|| max | lever median |",
+              "| misalign. steady | norm(q) max | lever median |",
               "|---|---|---|---|---|---|---|---|---|"]
     for p in metrics["phases"]:
         end = "end" if p["end"] is None else f"{p['end']:g}"
@@ -1018,7 +1027,7 @@ def _json_default(value: Any) -> Any:
 def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     """Register ``phri report`` on the umbrella CLI's subparsers."""
     parser = subparsers.add_parser("report", help="bag -> metrics.json, PNG figures, report.md",
-                                   description="From a recorded run (bag) alone: metrics.json, PNG figures like the paper's and report.md with the paper's numbers beside this run's.")
+                                   description=DESCRIPTION)
     configure_parser(parser)
     parser.set_defaults(_run=run)
     return parser
@@ -1062,7 +1071,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="phri report", description="From a recorded run (bag) alone: metrics.json, PNG figures like the paper's and report.md with the paper's numbers beside this run's.")
+    parser = argparse.ArgumentParser(prog="phri report", description=DESCRIPTION)
     configure_parser(parser)
     return run(parser.parse_args(argv))
 

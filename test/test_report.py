@@ -380,3 +380,16 @@ def test_rosbags_written_directory_bag(tmp_path: Path) -> None:
     assert m["phases_source"] == "none" and len(m["phases"]) == 1
     assert m["overall"]["force_error_filtered"]["rms"] == pytest.approx(_rms(err), abs=1e-9)
     assert m["overall"]["force_error_filtered"]["max_abs"] == pytest.approx(0.2, abs=1e-9)
+
+
+def test_every_claim_names_a_metric_the_report_computes(full_report: tuple[Path, dict], sig: Signals) -> None:
+    """A typo in a claim's metric path would silently show "not measured": the full synthetic
+    bag must give every claim of every scenario a number."""
+    _, m = full_report
+    for claim in paper_results.CLAIMS:
+        value = paper_results.lookup(m, claim.metric)
+        assert isinstance(value, (int, float)), (claim.scenario, claim.figure, claim.metric, value)
+    moving = _window(sig, 3.0, 10.0)  # slide+ and slide-
+    assert m["moving"]["velocity_error"]["rms"] == pytest.approx(
+        _rms(0.001 * np.sin(sig.t[moving])), abs=1e-12)
+    assert m["moving"]["intervals"] == [[3.0, 7.0], [7.0, 10.0]]
