@@ -268,6 +268,7 @@ class SimBridge:
 
         self.lockstep = bool(self.params["lockstep"])
         self.command_timeout = float(self.params["command_timeout"])
+        self.timeout_steps = self._timeout_steps(self.command_timeout)
         self.publish_ground_truth = bool(self.params["publish_ground_truth"])
         self.lockstep_policy = LockstepPolicy(self.command_timeout, self.params["resync_window"],
                                               self.dt / self.params["realtime_factor"])
@@ -426,6 +427,7 @@ class SimBridge:
     def _on_parameter_change(self, name: str, value: Any) -> None:
         if name == "command_timeout":
             self.command_timeout = value
+            self.timeout_steps = self._timeout_steps(value)
             self.lockstep_policy.command_timeout = value
         elif name == "publish_ground_truth":
             self.publish_ground_truth = value
@@ -436,6 +438,10 @@ class SimBridge:
             self.lockstep_policy.resync_window = value
         elif name == "diagnostics_rate":
             self.diagnostics_period = 1.0 / value
+
+    def _timeout_steps(self, timeout: float) -> int:
+        """command_timeout in whole physics steps (real-time mode counts sim time in steps)."""
+        return max(1, round(timeout / self.dt))
 
     # ------------------------------------------------------------------ loop
 
@@ -456,7 +462,7 @@ class SimBridge:
             for _ in range(MAX_STEPS_PER_TICK):
                 if not self.realtime_policy.poll(now):
                     break
-                fresh = self.have_command and (self.steps - self.command_step) * self.dt < self.command_timeout
+                fresh = self.have_command and self.steps - self.command_step < self.timeout_steps
                 if not fresh:
                     self._set_holding(True, now)
                 self._step(self.command if fresh else None)
