@@ -28,6 +28,7 @@ from typing import Any
 
 import rclpy
 from rclpy.clock import Clock, ClockType
+from rclpy.exceptions import ParameterUninitializedException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -95,8 +96,10 @@ class Recorder(Node):
         self.declare_parameter("min_free_mb", 100)
         self.declare_parameter("executor", "events")
         output = self.get_parameter("output").value or str(default_output())
-        topics_param = self.get_parameter("topics")
-        topics = list(topics_param.value) if topics_param.type_ != Parameter.Type.NOT_SET and topics_param.value else []
+        try:
+            topics = list(self.get_parameter("topics").value or [])
+        except ParameterUninitializedException:  # not given: record everything
+            topics = []
         compression = str(self.get_parameter("compression").value)
         chunk_size = int(self.get_parameter("chunk_size").value)
         interval = float(self.get_parameter("max_chunk_interval").value)
@@ -122,7 +125,7 @@ class Recorder(Node):
         )
         self.use_sim_time = bool(self.get_parameter("use_sim_time").value)
         self._last_log_time = 0
-        self._subscriptions: dict[str, Any] = {}
+        self._recorded: dict[str, Any] = {}
         self._skipped: set[str] = set()
         self.error: Exception | None = None
         steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -147,7 +150,7 @@ class Recorder(Node):
             return
         try:
             for topic, types in self.get_topic_names_and_types():
-                if topic in self._subscriptions or topic in self._skipped:
+                if topic in self._recorded or topic in self._skipped:
                     continue
                 if self.wanted and topic not in self.wanted:
                     continue
@@ -183,7 +186,7 @@ class Recorder(Node):
             except (OSError, BagError) as exc:
                 self._fail(exc)
 
-        self._subscriptions[topic] = self.create_subscription(
+        self._recorded[topic] = self.create_subscription(
             cls, topic, on_message, subscription_qos(offers, self.queue_depth), raw=True
         )
         self.get_logger().info(f"recording {topic} [{msg_type}]")
@@ -232,8 +235,11 @@ def main(args: list[str] | None = None) -> int:
             node.finish()
             return EXIT_BAD_CONFIG
         executor.add_node(node)
-        while not stop["flag"] and node.error is None:
-            executor.spin_once(timeout_sec=0.1)
+        try:
+            while not stop["flag"] and node.error is None:
+                executor.spin_once(timeout_sec=0.1)
+        except Exception as exc:  # never leave the bag unfinalized
+            node._fail(exc)
         node.finish()
         if node.error is not None:
             code = EXIT_WRITE_ERROR
