@@ -428,6 +428,17 @@ class SpinLoop:
         """Dispatch at most one ready callback, waiting at most ``min(timeout, max_wait)``."""
         self.executor.spin_once(timeout_sec=max(0.0, min(timeout, self.max_wait)))
 
+    def spin_until(self, predicate: Callable[[], Any], timeout: float) -> bool:
+        """Dispatch callbacks until ``predicate()`` is truthy (True), ``timeout`` s pass or the
+        loop is stopped (False)."""
+        deadline = time.monotonic() + timeout
+        while not predicate():
+            remaining = deadline - time.monotonic()
+            if remaining <= 0 or not self.ok():
+                return bool(predicate())
+            self.spin_once(remaining)
+        return True
+
     def run(self, tick: Callable[[], float] | None = None) -> None:
         """Until stopped: ``tick()`` returns how long (s) the loop may block before the next
         tick; without ``tick`` the loop only dispatches callbacks."""

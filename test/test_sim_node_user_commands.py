@@ -1,0 +1,115 @@
+"""The user-side ROS commands of ``phri`` (pub force/velocity, engage, zero-ft, reset), each run as
+its own process against real DDS peers: the sim for ``reset``, test-side subscribers/services
+standing in for the controller's for the others."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import pytest
+from geometry_msgs.msg import TwistStamped
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import Float64
+from std_srvs.srv import SetBool, Trigger
+
+from phri_controller import topics
+from phri_controller.robot_description import TOOL_FRAME
+
+pytestmark = pytest.mark.ros
+
+WAIT = 60.0
+
+
+class Command:
+    """``python -m phri_controller.user_commands ARGS`` as a subprocess, spun alongside the client."""
+
+    def __init__(self, ros_env, *args: str) -> None:
+        self.proc = subprocess.Popen([sys.executable, "-m", "phri_controller.user_commands", *args], env=ros_env,
+                                     stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+    def finish(self, client) -> tuple[int, str, str]:
+        assert client.spin_until(lambda: self.proc.poll() is not None, WAIT), "user command did not finish"
+        out, err = self.proc.communicate()
+        return self.proc.returncode, out, err
+
+
+def test_pub_force_and_velocity_reach_a_subscriber(ros_env, ros_client):
+    forces: list[float] = []
+    twists: list[TwistStamped] = []
+    ros_client.node.create_subscription(Float64, topics.DESIRED_FORCE, lambda m: forces.append(m.data), 10)
+    ros_client.node.create_subscription(TwistStamped, topics.DESIRED_VELOCITY, twists.append, 10)
+    code, out, err = Command(ros_env, "pub", "force", "5.5").finish(ros_client)
+    assert code == 0, err
+    assert ros_client.spin_until(lambda: forces, 10.0)
+    assert forces == [5.5]
+    assert "5.5 N" in out
+    code, out, err = Command(ros_env, "pub", "velocity", "-0.02", "0.01").finish(ros_client)
+    assert code == 0, err
+    assert ros_client.spin_until(lambda: twists, 10.0)
+    twist = twists[0]
+    assert twist.header.frame_id == TOOL_FRAME
+    assert (twist.twist.linear.x, twist.twist.linear.y, twist.twist.linear.z) == (-0.02, 0.01, 0.0)
+    assert (twist.twist.angular.x, twist.twist.angular.y, twist.twist.angular.z) == (0.0, 0.0, 0.0)
+
+
+@pytest.mark.parametrize("args, needle", [
+    (["pub", "force", "-1"], "must be >= 0"),
+    (["pub", "force", "nan"], "must be finite"),
+    (["pub", "velocity", "0.1"], "VY"),
+    (["pub", "force", "1", "--timeout", "0"], "must be > 0"),
+])
+def test_bad_arguments_exit_2_with_reason(ros_env, args, needle):
+    result = subprocess.run([sys.executable, "-m", "phri_controller.user_commands", *args], env=ros_env,
+                            capture_output=True, text=True, timeout=WAIT)
+    assert result.returncode == 2
+    assert needle in result.stderr
+
+
+def test_no_controller_exits_1_and_says_so(ros_env, ros_client):
+    code, _, err = Command(ros_env, "pub", "force", "1", "--timeout", "1").finish(ros_client)
+    assert code == 1
+    assert "no subscriber on /phri_controller/desired_force" in err
+    code, _, err = Command(ros_env, "zero-ft", "--timeout", "1").finish(ros_client)
+    assert code == 1
+    assert "service /phri_controller/zero_ft not available" in err
+
+
+def test_engage_off_and_zero_ft_call_the_services(ros_env, ros_client):
+    requests: list[bool] = []
+
+    def on_engage(request, response):
+        requests.append(request.data)
+        response.success = request.data  # refuse --off, to see the refusal path too
+        response.message = "engaged" if request.data else "cannot disengage now"
+        return response
+
+    def on_zero(_request, response):
+        response.success = True
+        response.message = "bias taken"
+        return response
+
+    ros_client.node.create_service(SetBool, topics.ENGAGE, on_engage)
+    ros_client.node.create_service(Trigger, topics.ZERO_FT, on_zero)
+    code, out, err = Command(ros_env, "engage").finish(ros_client)
+    assert code == 0, err
+    assert "engaged" in out
+    code, out, err = Command(ros_env, "engage", "--off").finish(ros_client)
+    assert code == 1
+    assert "refused: cannot disengage now" in err
+    assert requests == [True, False]
+    code, out, err = Command(ros_env, "zero-ft").finish(ros_client)
+    assert code == 0, err
+    assert "bias taken" in out
+
+
+def test_reset_puts_the_sim_clock_back_to_zero(ros_env, ros_process, ros_client):
+    clock: list[int] = []
+    ros_client.node.create_subscription(Clock, topics.CLOCK, lambda m: clock.append(m.clock.sec * 10**9 + m.clock.nanosec), 100)
+    sim = ros_process("sim_bridge_node", "-p", "lockstep:=false")
+    assert ros_client.spin_until(lambda: clock and clock[-1] > 100_000_000, WAIT), sim.failure_report()
+    n = len(clock)
+    code, out, err = Command(ros_env, "reset").finish(ros_client)
+    assert code == 0, err + sim.failure_report()
+    assert "sim time 0" in out
+    assert ros_client.spin_until(lambda: 0 in clock[n:], 10.0), "no /clock 0 after the reset"
