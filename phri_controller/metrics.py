@@ -44,6 +44,11 @@ def mean(x: np.ndarray) -> float | None:
     return float(np.mean(x)) if x.size else None
 
 
+def min_finite(x: np.ndarray) -> float | None:
+    x = _finite(x)
+    return float(np.min(x)) if x.size else None
+
+
 def median(x: np.ndarray) -> float | None:
     x = _finite(x)
     return float(np.median(x)) if x.size else None

@@ -406,6 +406,13 @@ def _phase_reference(phases: list[mx.Phase], t: np.ndarray, what: str) -> np.nda
     return mx.hold_at(starts, values, t)
 
 
+def _rowwise_nanmax(x: np.ndarray) -> np.ndarray:
+    """Max of each row's finite entries (NaN for a row without any)."""
+    x = np.where(np.isfinite(x), x, -np.inf)
+    out = np.max(x, axis=1) if x.shape[1] else np.full(x.shape[0], -np.inf)
+    return np.where(np.isfinite(out), out, np.nan)
+
+
 def derive_signals(bag: Bag, t0: float, phases: list[mx.Phase], th: Thresholds) -> Signals:
     """Everything the metrics and figures use, from whatever topics the bag holds."""
     s = Signals()
@@ -493,7 +500,7 @@ def derive_signals(bag: Bag, t0: float, phases: list[mx.Phase], th: Thresholds) 
     if sliding is not None and sliding["velocity"].size:
         t = _times(sliding, t0)
         s.put("sliding_surface_joints", t, sliding["velocity"])
-        s.put("sliding_surface", t, np.nanmax(np.abs(sliding["velocity"]), axis=1))
+        s.put("sliding_surface", t, _rowwise_nanmax(np.abs(sliding["velocity"])))
     passivity = series.get(topics.PASSIVITY)
     if passivity is not None:
         s.put("passivity", _times(passivity, t0), passivity["vector"])
@@ -516,7 +523,7 @@ def derive_signals(bag: Bag, t0: float, phases: list[mx.Phase], th: Thresholds) 
             eff = efforts["data"][good][order]
             s.put("efforts", t[good][order], eff)
             if eff.shape[1] == len(JOINT_NAMES):
-                s.put("effort_ratio", t[good][order], np.nanmax(mx.effort_ratio(eff, effort_limits()), axis=1))
+                s.put("effort_ratio", t[good][order], _rowwise_nanmax(mx.effort_ratio(eff, effort_limits())))
     return s
 
 
@@ -605,7 +612,7 @@ def event_metrics(s: Signals, phases: list[mx.Phase], th: Thresholds) -> dict[st
         last = passivity[1][-1]
         out.update(final_W=float(last[0]), final_W_excess=float(last[1]), final_tank=float(last[2]),
                    max_W_excess=mx.max_abs(np.maximum(passivity[1][:, 1], 0.0)),
-                   min_tank=float(np.nanmin(passivity[1][:, 2])))
+                   min_tank=mx.min_finite(passivity[1][:, 2]))
     else:
         out.update(final_W=None, final_W_excess=None, final_tank=None, max_W_excess=None, min_tank=None)
     ratio = s.get("effort_ratio")
@@ -1009,16 +1016,28 @@ def make_report(bag_path: Path | str, out_dir: Path | str | None = None,
     figures, problems = make_figures(signals, phases, out, thresholds)
     metrics["notes"] += problems
     metrics["figures"] = {k: p.name for k, p in figures.items()}
-    (out / "metrics.json").write_text(json.dumps(metrics, indent=2, allow_nan=False, default=_json_default))
+    metrics = json_safe(metrics)
+    (out / "metrics.json").write_text(json.dumps(metrics, indent=2, allow_nan=False))
     report = out / "report.md"
     report.write_text(render_report(metrics, figures, out))
     return report
 
 
-def _json_default(value: Any) -> Any:
-    if isinstance(value, (np.floating, np.integer)):
-        return value.item()
-    raise TypeError(f"not JSON serializable: {type(value).__name__}")
+def json_safe(value: Any) -> Any:
+    """Plain JSON types; NaN/inf (a non-finite sample in the bag) become null."""
+    if isinstance(value, dict):
+        return {str(k): json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [json_safe(v) for v in value]
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    if isinstance(value, (int, np.integer)):
+        return int(value)
+    if isinstance(value, (float, np.floating)):
+        return float(value) if math.isfinite(value) else None
+    if value is None or isinstance(value, str):
+        return value
+    return str(value)
 
 
 # ============================================================================ CLI

@@ -393,3 +393,17 @@ def test_every_claim_names_a_metric_the_report_computes(full_report: tuple[Path,
     assert m["moving"]["velocity_error"]["rms"] == pytest.approx(
         _rms(0.001 * np.sin(sig.t[moving])), abs=1e-12)
     assert m["moving"]["intervals"] == [[3.0, 7.0], [7.0, 10.0]]
+
+
+def test_non_finite_samples_never_break_the_report(tmp_path: Path) -> None:
+    bad = Signals()
+    bad.f_filt[100:110] = np.nan
+    bad.S[:, :] = np.nan
+    bad.theta[-1] = np.nan
+    md = report.make_report(write_bag(tmp_path / "nan.mcap", bad))
+    m = json.loads((md.parent / "metrics.json").read_text())  # strict JSON: no NaN tokens
+    assert "NaN" not in (md.parent / "metrics.json").read_text()
+    good = _window(bad, 0.0, 3.0) & np.isfinite(bad.f_filt)
+    assert m["phases"][0]["force_error_filtered"]["n"] == int(good.sum())
+    assert m["phases"][0]["sliding_surface"]["max_abs"] is None
+    assert m["events"]["time_to_align_run_s"] is None  # the last angle sample is not below 2 deg
