@@ -116,6 +116,14 @@ class Player(Node):
             time.sleep(0.02)
         return False
 
+    def wait_until_delivered(self, timeout_s: float) -> None:
+        """Before exiting: let reliable subscribers acknowledge everything (bounded)."""
+        publishers = list(self.publishers_by_topic.values())
+        if self.generate_clock:
+            publishers.append(self.clock_publisher)
+        for publisher in publishers:
+            publisher.wait_for_all_acked(Duration(seconds=timeout_s))
+
     def play(self, rate: float, clock_rate: float, stopped: Callable[[], bool]) -> int:
         """Publish the whole bag once at ``rate``; returns the number of messages published."""
         schedule = playback_schedule(
@@ -183,6 +191,7 @@ def run(args: argparse.Namespace) -> int:
             total += player.play(args.rate, args.clock_rate, stopped)
             if not args.loop:
                 break
+        player.wait_until_delivered(timeout_s=5.0)
         player.get_logger().info(f"replayed {total} messages from {args.bag}")
         return 0
     finally:
