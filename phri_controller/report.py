@@ -643,6 +643,10 @@ def compute_metrics(bag: Bag, th: Thresholds = Thresholds()) -> tuple[dict[str, 
         phases = [mx.Phase("run", 0.0, data_end, (0.0, 0.0))]
         notes.append("no timeline and no desired velocity: one phase over the whole run")
     signals = derive_signals(bag, t0, phases, th)
+    empty = [p.name for p in phases if p.start >= data_end]
+    if empty:
+        notes.append(f"the data ends at t = {data_end:.3f} s, before phase(s) {', '.join(empty)} "
+                     "started: their numbers are not measured")
     last_end = max(phases[-1].end, data_end) + 1e-9  # the last phase runs to the end of the data
     bounds = [(p.start, p.end if i + 1 < len(phases) else last_end) for i, p in enumerate(phases)]
     moving = [b for p, b in zip(phases, bounds) if p.moving]
