@@ -462,6 +462,8 @@ class BagWriter:
         else:
             profiles = list(qos)
         text = definition if definition is not None else message_definition_text(full)
+        if not self._chunk:
+            self._chunk_opened = time.monotonic()
         if full not in self._schemas:
             schema_id = len(self._schemas) + 1
             record = _schema_record(schema_id, full, SCHEMA_ENCODING, text.encode())
@@ -478,8 +480,6 @@ class BagWriter:
         header = _definition_has_leading_header(text)
         self._topics[topic] = _Topic(topic, full, channel_id, schema_id, profiles, digest, header)
         self._channel_counts[channel_id] = 0
-        if not self._chunk_opened:
-            self._chunk_opened = time.monotonic()
 
     @property
     def topics(self) -> dict[str, str]:
@@ -499,10 +499,16 @@ class BagWriter:
         if self._closed:
             raise BagError(f"bag {self.path} is closed")
         if publish_time_ns is None:
-            publish_time_ns = header_stamp_ns(data) if info.has_header else log_time_ns
+            publish_time_ns = log_time_ns
+            if info.has_header and len(data) >= 12:  # a garbage stamp must not stop a recording
+                stamp_ns = header_stamp_ns(data)
+                if stamp_ns >= 0:
+                    publish_time_ns = stamp_ns
         if log_time_ns < 0 or publish_time_ns < 0:
             raise BagError(f"negative timestamp on {topic}: log {log_time_ns}, publish {publish_time_ns}")
         chunk = self._chunk
+        if not chunk:
+            self._chunk_opened = time.monotonic()
         cid = info.channel_id
         index = self._chunk_index.get(cid)
         if index is None:

@@ -334,3 +334,41 @@ def test_lz4_and_uncompressed(tmp_path):
                 writer.write_msg("/clock", Clock(clock=stamp(i)), 10**9 + i)
         with Reader(tmp_path / compression) as reader:
             assert len([deserialize_message(raw, Clock) for _, _, raw in reader.messages()]) == 300
+
+
+def test_disk_full_mid_run_raises_and_keeps_finalized_chunks(tmp_path, monkeypatch):
+    """A failing write (ENOSPC) is an OSError to the caller; chunks written before stay readable."""
+    import errno
+    import os
+
+    from rosbags.rosbag2 import Reader
+
+    writer = BagWriter(tmp_path / "full", chunk_size=1 << 30, min_free_bytes=0, fsync=False)
+    writer.add_topic("/clock", "rosgraph_msgs/msg/Clock")
+    for i in range(100):
+        writer.write_msg("/clock", Clock(clock=stamp(i)), 10**9 + i)
+    writer.flush()
+    for i in range(100, 150):
+        writer.write_msg("/clock", Clock(clock=stamp(i)), 10**9 + i)
+
+    def no_space(*_args):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(os, "pwrite", no_space)
+    with pytest.raises(OSError, match="No space"):
+        writer.flush()
+    with pytest.raises(OSError):
+        writer.close()
+    monkeypatch.undo()
+    with Reader(tmp_path / "full") as reader:
+        assert reader.message_count == 100
+
+
+def test_garbage_header_stamp_falls_back_to_log_time(tmp_path):
+    with BagWriter(tmp_path / "g", min_free_bytes=0) as writer:
+        writer.add_topic("/ft", "geometry_msgs/msg/WrenchStamped")
+        ft = WrenchStamped()
+        ft.header.stamp.sec = -5
+        writer.write_msg("/ft", ft, 1234)
+        writer.write("/ft", b"\x00\x01\x00\x00", 1235)  # too short for a header: still recorded
+    assert [(m.log_time_ns, m.publish_time_ns) for m in bag.iter_raw(tmp_path / "g")] == [(1234, 1234), (1235, 1235)]
