@@ -29,21 +29,22 @@ from phri_controller.recorder_node import message_class
 
 NODE_NAME = "replay"
 CLOCK_TOPIC = "/clock"
+REPLAY_MIN_DEPTH = 1000  # publisher history: a replay at --rate > 1 must not overwrite unsent samples
 _INFINITE = (INFINITE_DURATION["sec"], INFINITE_DURATION["nsec"])
 
 
 def qos_from_description(profiles: list[QosProfileDescription]) -> QoSProfile:
     """The publisher QoS to offer for recorded offers: the recorded profile when all publishers
     agreed on reliability/durability (rosbag2's adapt_offer_to_recorded_offers), else the default
-    (reliable, volatile, depth 10)."""
+    (reliable, volatile); history keep_last with at least REPLAY_MIN_DEPTH."""
     if not profiles or any(
         (p.reliability, p.durability) != (profiles[0].reliability, profiles[0].durability) for p in profiles
     ):
-        return QoSProfile(depth=10)
+        return QoSProfile(depth=REPLAY_MIN_DEPTH)
     p = profiles[0]
-    qos = QoSProfile(
+    qos = QoSProfile(  # the graph does not tell a publisher's history (recorded as unknown/0)
         history=HistoryPolicy.KEEP_ALL if p.history == "keep_all" else HistoryPolicy.KEEP_LAST,
-        depth=max(int(p.depth), 1),
+        depth=max(int(p.depth), REPLAY_MIN_DEPTH),
         reliability=ReliabilityPolicy.BEST_EFFORT if p.reliability == "best_effort" else ReliabilityPolicy.RELIABLE,
         durability=DurabilityPolicy.TRANSIENT_LOCAL if p.durability == "transient_local" else DurabilityPolicy.VOLATILE,
     )
