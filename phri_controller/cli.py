@@ -13,6 +13,7 @@ COMMAND_MODULES = (
     "phri_controller.replay",  # replay
     "phri_controller.bag",  # bag info | bag repair
     "phri_controller.report",  # report
+    "phri_controller.bringup",  # demo
 )
 
 

@@ -303,6 +303,12 @@ def read_bag(path: Path | str) -> Bag:
     files = mcap_files(path)
     raw, schema_texts, metadata, problems = read_raw(files)
     store = make_typestore(schema_texts)
+    if RUN_METADATA not in metadata and raw.get(topics.RUN) is not None and raw[topics.RUN].data:
+        record = run_record_from_topic(raw[topics.RUN].data[-1], store)
+        if record is None:
+            problems.append(f"{topics.RUN}: message is not the JSON the runner publishes")
+        else:
+            metadata[RUN_METADATA] = record
     series: dict[str, dict[str, np.ndarray]] = {}
     counts = {topic: len(r.data) for topic, r in raw.items()}
     for topic, r in raw.items():
@@ -321,6 +327,18 @@ def read_bag(path: Path | str) -> Bag:
 
 
 # ============================================================================ run description
+
+
+def run_record_from_topic(data: bytes, store: Any) -> dict[str, str] | None:
+    """The ``phri_run`` record from a ``/phri/run`` message (ROS runs publish the timeline and
+    its sim-time origin there, see phri_controller.bringup): keys scenario, timeline, t0."""
+    try:
+        msg = store.deserialize_cdr(bytes(data), "std_msgs/msg/String")
+        run = json.loads(msg.data)
+        return {"scenario": str(run["scenario"]), "timeline": json.dumps(run["timeline"]),
+                "t0": str(float(run["time_offset"]))}
+    except Exception:  # noqa: BLE001 - a malformed message is reported, not raised
+        return None
 
 
 def run_description(bag: Bag) -> tuple[str | None, dict[str, Any] | None, list[str]]:

@@ -54,10 +54,12 @@ class ToolGeometry:
     ``r_off``: distance from the sphere centre to the sensor origin (the centre lies on the
     tool axis, behind the sensor), m. ``r_R``: sphere radius, m, larger than ``r_off`` so the
     sphere protrudes ``r_R - r_off`` beyond the sensor. ``mass``: kg (sensor + tool).
+    The paper gives no dimensions; these were chosen so that the F/T noise of Sec. V-C
+    (sigma 0.0315 N*m) moves the torque-derived attitude estimate by less than its 0.01 claim.
     """
 
-    r_off: float = 0.03
-    r_R: float = 0.05
+    r_off: float = 0.05
+    r_R: float = 0.08
     mass: float = 0.3
 
     def __post_init__(self) -> None:

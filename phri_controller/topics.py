@@ -21,6 +21,10 @@ DESIRED_VELOCITY = "/phri_controller/desired_velocity"  # geometry_msgs/TwistSta
 ENGAGE = "/phri_controller/engage"  # std_srvs/SetBool
 ZERO_FT = "/phri_controller/zero_ft"  # std_srvs/Trigger
 
+# the run itself: std_msgs/String (JSON {scenario, time_offset, timeline}), transient local;
+# published by `phri demo` when its timeline starts, so a bag says what was commanded when
+RUN = "/phri/run"
+
 # controller telemetry (all stamped with sim time)
 WRENCH_FILTERED = "/phri_controller/wrench_filtered"  # WrenchStamped, ft_sensor, bias-free, averaged
 WRENCH_REFERENCE = "/phri_controller/wrench_reference"  # WrenchStamped, ft_sensor: force.z = -f_d(ramped), torque = tau_d

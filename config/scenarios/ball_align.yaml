@@ -2,7 +2,7 @@ name: ball_align
 description: >
   Sec. VI, experiment 1: align with a 0.65 m yoga ball from a 25 deg misalignment, no sliding.
   Frictional contact (b_e = 100 N*s/m), joint friction and F/T noise on.
-tool: {r_off: 0.03, r_R: 0.05, mass: 0.3}
+tool: {r_off: 0.05, r_R: 0.08, mass: 0.3}   # m, m, kg (Fig. 2); one tool for all scenarios
 sim_bridge:
   # `python -m sim_bridge.pose_search ball --tilt 25 --axis y`: max |G_i| = 30 % of the
   # limit; the +/-15 cm arc over the ball is reachable with joint-limit margin.

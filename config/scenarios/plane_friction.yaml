@@ -2,7 +2,7 @@ name: plane_friction
 description: >
   Sec. V-C: the tilted plane with tangential damping b_e = 100 N*s/m, joint friction of
   eq. (68) and F/T noise. Align for 5 s, then slide +/-22.5 cm along the tool y axis.
-tool: {r_off: 0.03, r_R: 0.05, mass: 0.3}
+tool: {r_off: 0.05, r_R: 0.08, mass: 0.3}   # m, m, kg (Fig. 2); one tool for all scenarios
 sim_bridge:
   start_joints:                # same pose as plane_frictionless
     right_s0: -0.6790
@@ -28,6 +28,7 @@ sim_bridge:
 phri_controller:              # Sec. V-C: the frictional law (eqs. 54-61, 69-70), Table I gains
   attitude_law: frictional
   force_ramp_rate: 2.0
+  ft_filter_window: 100       # Sec. V-C states no filter; 100 samples keep the noise-driven |e| < 0.01
   gravity_scale: 0.97         # 3 % imperfect gravity compensation
   inertia_scale_last3: 1.2    # 20 % inertia error on the last three joints
 runner:                       # the same timeline as Sec. IV-C

@@ -2,7 +2,7 @@ name: plane_frictionless
 description: >
   Sec. IV-C: a flat, frictionless (b_e = 0) plane tilted 15 deg against the tool; no joint
   friction, no sensor noise. Align for 5 s, then slide +/-22.5 cm along the tool y axis.
-tool: {r_off: 0.03, r_R: 0.05, mass: 0.3}
+tool: {r_off: 0.05, r_R: 0.08, mass: 0.3}   # m, m, kg (Fig. 2); one tool for all scenarios
 sim_bridge:
   # Start pose found with `python -m sim_bridge.pose_search plane --tilt 15 --axis x`:
   # tool pointing down in front of the robot, max |G_i| = 25 % of the joint's limit,

@@ -1,0 +1,304 @@
+"""``phri demo`` / ``phri run``: a full ROS run of a scenario, as a launch file would start it.
+
+Starts ``recorder_node``, ``controller_node`` and ``sim_bridge_node`` as separate processes
+(the same three that ``launch/phri.launch.py`` starts on a real ROS install), then plays the
+scenario's command timeline as a user would: it publishes ``~/desired_force`` and
+``~/desired_velocity`` (re-sent at 10 Hz, so the controller's deadman stays satisfied) and
+calls ``~/zero_ft`` / ``~/engage``. Progress (sim time, live force error) is printed while it
+runs. At the end everything is stopped with SIGINT (the recorder finalizes the bag), and the
+report is written beside the bag.
+
+The timeline starts when the whole graph is up: its t = 0 is the sim time at that moment,
+published (transient local) on ``/phri/run`` as JSON ``{scenario, timeline, time_offset}``
+and thus recorded in the bag, where the report reads it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+from datetime import datetime
+from pathlib import Path
+from typing import Any, Sequence
+
+from phri_controller import topics
+from phri_controller.scenario import load_scenario, scenario_names
+from phri_controller.timeline import Timeline
+
+VELOCITY_REFRESH = 0.1  # s of sim time
+STARTUP_TIMEOUT = 60.0  # s of wall time for the graph to come up
+STOP_TIMEOUT = 20.0  # s of wall time for a node to finish after SIGINT
+
+RECORDED_TOPICS = (
+    topics.CLOCK, topics.JOINT_STATES, topics.WRIST_FT, topics.CONTACT_WRENCH, topics.SURFACE_NORMAL,
+    topics.EFFORT_COMMANDS, topics.DIAGNOSTICS, topics.DESIRED_FORCE, topics.DESIRED_VELOCITY,
+    topics.WRENCH_FILTERED, topics.WRENCH_REFERENCE, topics.TOOL_POSE, topics.TOOL_TWIST,
+    topics.TWIST_REFERENCE, topics.MISALIGNMENT, topics.SLIDING_SURFACE, topics.PASSIVITY, topics.RUN,
+)
+
+
+def node_command(module: str, ros_args: Sequence[str]) -> list[str]:
+    """The command line of one of the package's nodes, run with this interpreter."""
+    return [sys.executable, "-m", module, "--ros-args", *ros_args]
+
+
+def graph_commands(scenario: str, bag: Path, *, realtime: bool = False) -> dict[str, list[str]]:
+    """What `phri demo` (and the launch file) start, in start order."""
+    return {
+        "recorder": node_command("phri_controller.recorder_node", [
+            "-p", f"output:={bag}", "-p", "topics:=[" + ",".join(RECORDED_TOPICS) + "]"]),
+        "controller": node_command("phri_controller.controller_node", [
+            "-p", f"scenario:={scenario}", "-p", "use_sim_time:=true"]),
+        "sim": node_command("sim_bridge.node", [
+            "-p", f"scenario:={scenario}", "-p", f"lockstep:={'false' if realtime else 'true'}"]),
+    }
+
+
+def ros_environment(log_dir: Path) -> dict[str, str]:
+    """The nodes' environment: a private DDS domain unless the user chose one, logs in the run."""
+    env = dict(os.environ)
+    env.setdefault("ROS_DOMAIN_ID", str(random.SystemRandom().randint(1, 101)))
+    env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    env["ROS_LOG_DIR"] = str(log_dir)
+    env.setdefault("RCUTILS_COLORIZED_OUTPUT", "0")
+    return env
+
+
+class Graph:
+    """The node processes of one run; stopped in reverse start order with SIGINT."""
+
+    def __init__(self, commands: dict[str, list[str]], env: dict[str, str], log_dir: Path) -> None:
+        self.procs: dict[str, subprocess.Popen] = {}
+        self.logs: dict[str, Any] = {}
+        log_dir.mkdir(parents=True, exist_ok=True)
+        for name, cmd in commands.items():
+            self.logs[name] = open(log_dir / f"{name}.log", "w")
+            self.procs[name] = subprocess.Popen(cmd, env=env, stdout=self.logs[name], stderr=subprocess.STDOUT,
+                                                start_new_session=True)
+        self.log_dir = log_dir
+
+    def check_alive(self) -> None:
+        for name, proc in self.procs.items():
+            code = proc.poll()
+            if code is not None:
+                tail = (self.log_dir / f"{name}.log").read_text()[-2000:]
+                raise RuntimeError(f"{name} exited early with code {code}; its log ends:\n{tail}")
+
+    def stop(self, order: Sequence[str] = ("sim", "controller", "recorder")) -> dict[str, int]:
+        codes: dict[str, int] = {}
+        for name in order:
+            proc = self.procs.get(name)
+            if proc is None:
+                continue
+            if proc.poll() is None:
+                proc.send_signal(signal.SIGINT)
+                try:
+                    proc.wait(timeout=STOP_TIMEOUT)
+                except subprocess.TimeoutExpired:
+                    proc.kill()
+                    proc.wait()
+            codes[name] = proc.returncode
+        for f in self.logs.values():
+            f.close()
+        return codes
+
+
+class Runner:
+    """The user's side of the run: an rclpy node on sim time that plays the timeline."""
+
+    def __init__(self, env: dict[str, str], scenario: str, timeline: Timeline) -> None:
+        os.environ["ROS_DOMAIN_ID"] = env["ROS_DOMAIN_ID"]
+        os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = env["ROS_AUTOMATIC_DISCOVERY_RANGE"]
+        os.environ.setdefault("ROS_LOG_DIR", env["ROS_LOG_DIR"])
+        import rclpy
+        from geometry_msgs.msg import TwistStamped, WrenchStamped
+        from rclpy.parameter import Parameter
+        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+        from rosgraph_msgs.msg import Clock
+        from std_msgs.msg import Float64, String
+        from std_srvs.srv import SetBool, Trigger
+
+        from phri_controller.ros_common import init_context, stamp_to_sec
+
+        self._rclpy = rclpy
+        self._stamp_to_sec = stamp_to_sec
+        self.context = init_context([])
+        self.node = rclpy.create_node("phri_runner", context=self.context,
+                                      parameter_overrides=[Parameter("use_sim_time", Parameter.Type.BOOL, True)])
+        from rclpy.executors import SingleThreadedExecutor
+
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.scenario, self.timeline = scenario, timeline
+        self.sim_time: float | None = None
+        self.wrench_z: float | None = None
+        self.reference_z: float | None = None
+        n = self.node
+        n.create_subscription(Clock, topics.CLOCK, self._on_clock, 10)
+        n.create_subscription(WrenchStamped, topics.WRENCH_FILTERED, self._on_wrench, 10)
+        n.create_subscription(WrenchStamped, topics.WRENCH_REFERENCE, self._on_reference, 10)
+        self.pub_force = n.create_publisher(Float64, topics.DESIRED_FORCE, 10)
+        self.pub_velocity = n.create_publisher(TwistStamped, topics.DESIRED_VELOCITY, 10)
+        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self.pub_run = n.create_publisher(String, topics.RUN, latched)
+        self.engage_client = n.create_client(SetBool, topics.ENGAGE)
+        self.zero_client = n.create_client(Trigger, topics.ZERO_FT)
+        self._msgs = (Float64, TwistStamped, String, SetBool, Trigger)
+
+    def _on_clock(self, msg) -> None:
+        self.sim_time = self._stamp_to_sec(msg.clock)
+
+    def _on_wrench(self, msg) -> None:
+        self.wrench_z = msg.wrench.force.z
+
+    def _on_reference(self, msg) -> None:
+        self.reference_z = msg.wrench.force.z
+
+    def spin_until(self, predicate, timeout: float, graph: Graph | None = None, what: str = "") -> None:
+        deadline = time.monotonic() + timeout
+        while not predicate():
+            if time.monotonic() > deadline:
+                raise TimeoutError(f"timed out after {timeout:.0f} s waiting for {what}")
+            if graph is not None:
+                graph.check_alive()
+            self.executor.spin_once(timeout_sec=0.05)
+
+    def call(self, client, request, timeout: float = 10.0):
+        future = client.call_async(request)
+        self.spin_until(future.done, timeout, what=f"the {client.srv_name} service")
+        return future.result()
+
+    def wait_ready(self, graph: Graph) -> None:
+        self.spin_until(lambda: self.engage_client.service_is_ready(), STARTUP_TIMEOUT, graph, f"{topics.ENGAGE}")
+        self.spin_until(lambda: self.sim_time is not None and self.wrench_z is not None, STARTUP_TIMEOUT, graph,
+                        "the sim's /clock and the controller's telemetry")
+
+    def play(self, graph: Graph, show_progress: bool = True) -> float:
+        """Play the timeline; returns its time offset (sim time of its t = 0)."""
+        Float64, TwistStamped, String, SetBool, Trigger = self._msgs
+        t0 = float(self.sim_time)
+        self.pub_run.publish(String(data=json.dumps({
+            "scenario": self.scenario, "time_offset": t0, "timeline": json.loads(self.timeline.to_json())})))
+        zeroed = self.timeline.zero_ft_at is None
+        engaged = False
+        segment = None
+        last_velocity = -1e9
+        last_print = -1e9
+        velocity = TwistStamped()
+        velocity.header.frame_id = "tool"
+        while True:
+            graph.check_alive()
+            self.executor.spin_once(timeout_sec=0.01)
+            t = float(self.sim_time) - t0
+            if t >= self.timeline.duration:
+                break
+            if not zeroed and t >= self.timeline.zero_ft_at:
+                self.call(self.zero_client, Trigger.Request())
+                zeroed = True
+            current = self.timeline.at(t)
+            changed = current is not segment
+            if changed:
+                segment = current
+                self.pub_force.publish(Float64(data=current.force))
+            if changed or t - last_velocity >= VELOCITY_REFRESH:
+                velocity.header.stamp = self.node.get_clock().now().to_msg()
+                velocity.twist.linear.x, velocity.twist.linear.y = current.velocity
+                self.pub_velocity.publish(velocity)
+                last_velocity = t
+            if not engaged and t >= self.timeline.engage_at:
+                result = self.call(self.engage_client, SetBool.Request(data=True))
+                if not result.success:
+                    raise RuntimeError(f"engage refused: {result.message}")
+                engaged = True
+            if show_progress and t - last_print >= 1.0:
+                last_print = t
+                press = -self.wrench_z if self.wrench_z is not None else float("nan")
+                desired = -self.reference_z if self.reference_z is not None else float("nan")
+                print(f"\r  sim t = {t:6.1f} / {self.timeline.duration:.0f} s  [{current.phase:>8s}]  "
+                      f"force {press:6.2f} N (desired {desired:5.2f}, error {press - desired:+6.2f})", end="", flush=True)
+        if show_progress:
+            print()
+        self.call(self.engage_client, SetBool.Request(data=False))
+        return t0
+
+    def close(self) -> None:
+        self.executor.shutdown()
+        self.node.destroy_node()
+        if self.context.ok():
+            self._rclpy.shutdown(context=self.context)
+
+
+def run_ros(scenario: str, out: Path, *, duration: float | None = None, show_progress: bool = True) -> Path:
+    """Run ``scenario`` over ROS; returns the bag directory."""
+    sc = load_scenario(scenario)
+    runner_section = dict(sc["runner"])
+    if duration is not None:
+        runner_section["duration"] = duration
+    timeline = Timeline.from_dict(runner_section)
+    log_dir = out.parent / ".logs" / out.name
+    env = ros_environment(log_dir)
+    graph = Graph(graph_commands(scenario, out), env, log_dir)
+    runner = None
+    try:
+        runner = Runner(env, sc["name"], timeline)
+        runner.wait_ready(graph)
+        runner.play(graph, show_progress)
+    finally:
+        if runner is not None:
+            runner.close()
+        codes = graph.stop()
+    bad = {k: v for k, v in codes.items() if v not in (0, -signal.SIGINT)}
+    if bad:
+        raise RuntimeError(f"nodes exited with errors {bad}; logs in {log_dir}")
+    return out
+
+
+def default_run_dir(scenario: str, root: Path = Path("runs")) -> Path:
+    return root / f"{Path(scenario).stem}_{datetime.now().strftime('%Y%m%d_%H%M%S')}"
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    for name, helptext in (("demo", "full ROS run of a scenario (sim, controller, recorder), then its report"),):
+        p = subparsers.add_parser(name, help=helptext)
+        p.add_argument("--scenario", default="plane_friction", help=f"one of {scenario_names()} or a YAML path")
+        p.add_argument("--duration", type=float, default=None, help="s of sim time (default: the scenario's)")
+        p.add_argument("--out", type=Path, default=None, help="bag directory (default runs/<scenario>_<time>)")
+        p.add_argument("--headless", action="store_true", help="no ROS graph: sim and controller in one process")
+        p.add_argument("--no-report", action="store_true")
+        p.add_argument("--quiet", action="store_true", help="no progress line")
+        p.set_defaults(_run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    out = args.out or default_run_dir(args.scenario)
+    print(f"phri demo: scenario {args.scenario} -> {out} ({'headless' if args.headless else 'ROS graph'})", flush=True)
+    started = time.monotonic()
+    if args.headless:
+        from phri_controller.headless import run_scenario
+
+        result = run_scenario(args.scenario, duration=args.duration, bag_dir=out)
+        bag = result.bag
+    else:
+        bag = run_ros(args.scenario, out, duration=args.duration, show_progress=not args.quiet)
+    print(f"phri demo: bag written in {time.monotonic() - started:.0f} s: {bag}", flush=True)
+    if not args.no_report:
+        from phri_controller.report import make_report
+
+        report = make_report(bag)
+        print(f"phri demo: report: {report}")
+        headline(Path(report).parent / "metrics.json")
+    return 0
+
+
+def headline(metrics_path: Path) -> None:
+    """Print the numbers a user wants first."""
+    if not metrics_path.is_file():
+        return
+    metrics = json.loads(metrics_path.read_text())
+    print(json.dumps(metrics.get("headline", metrics), indent=2)[:3000])
