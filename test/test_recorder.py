@@ -194,7 +194,9 @@ def test_records_every_topic_and_new_ones_on_the_fly(ros_process, ros_client, tm
     assert ros_client.spin_until(
         lambda: metadata_counts(output).get("/rt/joint_states") == 50 and metadata_counts(output).get("/rt/late") == 50,
         30.0), (metadata_counts(output), recorder.failure_report())
-    assert recorder.stop() == 0, recorder.failure_report()
+    recorder.proc.send_signal(signal.SIGTERM)  # SIGTERM finalizes like SIGINT
+    assert recorder.wait_exit(20) == 0, recorder.failure_report()
+    assert bag.scan_mcap(bag.mcap_file(output), with_data=False).finalized
     assert {"/rt/joint_states", "/rt/late", "/rosout"} <= set(metadata_counts(output))
 
 
