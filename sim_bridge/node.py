@@ -277,6 +277,7 @@ class SimBridge:
 
         # state, preallocated
         self.steps = 0  # physics steps since start/reset; sim time = steps * dt
+        self.since_state = 0  # physics steps since the last published state
         self.command = np.zeros(self.n_joints)
         self.have_command = False
         self.command_step = 0  # step count when the latest valid command arrived (realtime mode)
@@ -334,6 +335,7 @@ class SimBridge:
     def _start(self, now: float) -> None:
         """Publish state 0 and arm the policies (start and reset)."""
         self.steps = 0
+        self.since_state = 0
         self.have_command = False
         self.holding = False
         self.hold_since_wall = now
@@ -341,7 +343,14 @@ class SimBridge:
         self.realtime_policy.start(now)
         self._publish(state=True)
 
-    def _step(self, effort: np.ndarray | None) -> None:
+    def _step_block(self, effort: np.ndarray) -> None:
+        """Lockstep: one command -> ``decimation`` physics steps -> one published state."""
+        for _ in range(self.decimation - 1):
+            self._step(effort, publish=False)
+        self._step(effort, publish=True)
+
+    def _step(self, effort: np.ndarray | None, publish: bool | None = None) -> None:
+        """One physics step; the state is published every ``decimation`` steps (or as told)."""
         t0 = time.perf_counter()
         self.world.step(effort)
         elapsed = time.perf_counter() - t0
@@ -353,7 +362,10 @@ class SimBridge:
         self.counters.steps_total += 1
         if effort is None:
             self.counters.hold_steps += 1
-        self._publish(state=self.steps % self.decimation == 0)
+        self.since_state += 1
+        if publish is None:
+            publish = self.since_state >= self.decimation
+        self._publish(state=publish)
 
     def _publish(self, *, state: bool) -> None:
         """/clock, then /wrist_ft (+ ground truth), then /joint_states last."""
@@ -361,6 +373,7 @@ class SimBridge:
         self.pub_clock.publish(self.clock_msg)
         if not state:
             return
+        self.since_state = 0
         self.pub_wrist_ft.publish(fill_wrench(self.wrist_ft, self.world.measured_wrench()))
         if self.publish_ground_truth:
             self.pub_contact.publish(fill_wrench(self.contact_wrench, self.world.contact_wrench()))
@@ -398,7 +411,7 @@ class SimBridge:
         self.command_step = self.steps
         if self.lockstep:
             if self.lockstep_policy.on_command(now) is Action.STEP_COMMAND:
-                self._step(self.command)
+                self._step_block(self.command)
         else:
             self._set_holding(False, now)
 
@@ -455,7 +468,10 @@ class SimBridge:
                 if action is Action.NONE:
                     break
                 self._set_holding(action is Action.STEP_HOLD, now)
-                self._step(self.command if action is Action.STEP_COMMAND else None)
+                if action is Action.STEP_COMMAND:
+                    self._step_block(self.command)
+                else:
+                    self._step(None)
                 now = time.monotonic()
             deadline = policy.next_deadline()
         else:

@@ -9,8 +9,10 @@ from __future__ import annotations
 import array
 import math
 import re
+import signal
 import time
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -25,6 +27,8 @@ from std_srvs.srv import Trigger
 from phri_controller import topics
 from phri_controller.robot_description import JOINT_NAMES, SENSOR_FRAME, TOOL_FRAME
 from phri_controller.scenario import load_scenario
+
+CONFIG = Path(__file__).resolve().parent.parent / "config"
 
 pytestmark = pytest.mark.ros
 
@@ -204,6 +208,17 @@ def test_lockstep_one_command_one_step_and_no_advance_without_commands(ros_proce
     assert values(status)["commands_received"] == str(n)
 
 
+def test_lockstep_below_the_physics_rate_applies_each_command_for_a_block(ros_process, ros_client):
+    """publish_rate:=250 in lockstep: each command drives 4 physics steps and yields one state;
+    /clock still ticks every 1 ms."""
+    probe = start(ros_process, ros_client, command_timeout=60.0, publish_rate=250.0)
+    n = 10
+    states = probe.lockstep(small_efforts(n))
+    assert [ns(m.header.stamp) for m in states] == [4 * k * MS for k in range(1, n + 1)]
+    probe.spin_until(lambda: probe.seen.clock and probe.seen.clock[-1] == 4 * n * MS, what="the last /clock")
+    assert [t for t in probe.seen.clock if t > 0] == [k * MS for k in range(1, 4 * n + 1)]
+
+
 def test_effort_moves_arm_and_timeout_holds_position(ros_process, ros_client):
     """After command_timeout (0.2 s wall) without commands the lockstep sim holds position and says
     so; a torque added to the hold torque accelerates a joint in its direction; when commands stop
@@ -356,3 +371,26 @@ def test_realtime_mode_rates_and_sim_time_command_timeout(ros_process, ros_clien
     sim_values = values(probe.status(name="sim_bridge: simulation"))
     assert sim_values["mode"] == "realtime"
     assert float(sim_values["real_time_factor"]) > 0.0
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("scenario, sig", [
+    ("plane_frictionless", signal.SIGTERM),
+    ("plane_friction", signal.SIGINT),
+    ("ball_align", signal.SIGTERM),
+    ("ball_move", signal.SIGINT),
+    ("mannequin", signal.SIGTERM),
+])
+def test_each_scenario_runs_from_the_params_file_and_stops_cleanly(ros_process, ros_client, scenario, sig):
+    """--params-file config/sim_bridge.yaml + -p scenario:=NAME: the sim comes up, holds and
+    publishes states and a finite wrench; SIGINT/SIGTERM end it with exit code 0."""
+    sim = ros_process("sim_bridge_node", "--params-file", str(CONFIG / "sim_bridge.yaml"), "-p", f"scenario:={scenario}")
+    probe = SimProbe(ros_client, sim)
+    probe.connected()
+    probe.spin_until(lambda: len(probe.seen.joint_states) >= 10 and len(probe.seen.wrist_ft) >= 10, what="hold states")
+    wrench = probe.seen.wrist_ft[-1].wrench
+    assert all(math.isfinite(x) for x in (wrench.force.x, wrench.force.y, wrench.force.z))
+    assert values(probe.status(name="sim_bridge: simulation"))["scenario"] == scenario
+    sim.proc.send_signal(sig)
+    assert sim.wait_exit(WAIT) == 0, sim.failure_report()
+    assert "Traceback" not in sim.stderr(), sim.failure_report()
