@@ -113,3 +113,20 @@ def test_reset_puts_the_sim_clock_back_to_zero(ros_env, ros_process, ros_client)
     assert code == 0, err + sim.failure_report()
     assert "sim time 0" in out
     assert ros_client.spin_until(lambda: 0 in clock[n:], 10.0), "no /clock 0 after the reset"
+
+
+def test_registers_with_the_phri_dispatcher():
+    """The subcommands plug into ``phri`` (phri_controller.cli) without name clashes."""
+    import argparse
+
+    from phri_controller import cli, user_commands
+
+    parser = cli.build_parser()
+    if "phri_controller.user_commands" not in cli.COMMAND_MODULES:
+        subparsers = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+        user_commands.add_parser(subparsers)
+    for argv in (["pub", "force", "2"], ["pub", "velocity", "-0.01", "0"], ["engage", "--off"], ["zero-ft"], ["reset"]):
+        args = parser.parse_args(argv)
+        assert args._run is user_commands.run, argv
+    assert parser.parse_args(["engage", "--off"]).off is True
+    assert parser.parse_args(["pub", "velocity", "-0.01", "0"]).vx == -0.01
