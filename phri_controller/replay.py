@@ -96,10 +96,16 @@ class Player(Node):
         self.messages = scan.messages
         self.generate_clock = CLOCK_TOPIC not in channels
         self.publishers_by_topic: dict[str, Any] = {}
-        for topic, channel in channels.items():
-            self.publishers_by_topic[topic] = self.create_publisher(
-                message_class(channel.msg_type), topic, qos_from_description(channel.qos)
-            )
+        for topic, channel in sorted(channels.items()):
+            try:
+                cls = message_class(channel.msg_type)
+            except (ImportError, AttributeError) as exc:
+                if topics:
+                    raise BagError(f"cannot replay {topic}: message type {channel.msg_type} is not installed") from exc
+                self.get_logger().warn(f"skipping {topic}: message type {channel.msg_type} is not installed")
+                continue
+            self.publishers_by_topic[topic] = self.create_publisher(cls, topic, qos_from_description(channel.qos))
+        self.messages = [m for m in self.messages if m.topic in self.publishers_by_topic]
         if self.generate_clock:
             from rosgraph_msgs.msg import Clock
 

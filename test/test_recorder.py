@@ -133,6 +133,18 @@ def test_recorded_bytes_equal_published(ros_process, ros_client, tmp_path):
     assert qos["/rt/be"][0].reliability.name == "BEST_EFFORT"
     assert qos["/rt/latched"][0].durability.name == "TRANSIENT_LOCAL"
     assert qos["/rt/joint_states"][0].reliability.name == "RELIABLE"
+    # a headless run's write_msg gives the same CDR as the wire, up to padding bytes (which rclpy
+    # leaves uninitialised): same length, same message
+    from rclpy.serialization import deserialize_message
+
+    with bag.BagWriter(tmp_path / "headless", min_free_bytes=0) as writer:
+        writer.add_topic("/rt/joint_states", "sensor_msgs/msg/JointState")
+        for i in range(n):
+            writer.write_msg("/rt/joint_states", joint_state(i), i + 1)
+    encoded = [m.data for m in bag.iter_raw(tmp_path / "headless")]
+    assert [len(b) for b in encoded] == [len(b) for b in pubs.wire["/rt/joint_states"]]
+    assert [deserialize_message(b, JointState) for b in encoded] == [
+        deserialize_message(b, JointState) for b in pubs.wire["/rt/joint_states"]]
     scan = bag.scan_mcap(bag.mcap_file(output), with_data=False)
     assert scan.finalized and scan.complete
     for topic in pubs.pubs:  # log time = receive time: monotonic per topic
