@@ -42,7 +42,7 @@ class Trace:
     t: list[float] = field(default_factory=list)
     phase: list[str] = field(default_factory=list)
     desired_force: list[float] = field(default_factory=list)  # ramped f_d, N
-    contact_force_z: list[float] = field(default_factory=list)  # ground truth f_z (sensor frame), N
+    contact_wrench: list[np.ndarray] = field(default_factory=list)  # ground truth, sensor frame
     filtered_force_z: list[float] = field(default_factory=list)
     misalignment_deg: list[float] = field(default_factory=list)  # ground truth, NaN out of contact
     quaternion_error: list[float] = field(default_factory=list)  # |q| or |e| of the law
@@ -132,7 +132,7 @@ def _sample(trace: Trace, t: float, phase: str, world: SimWorld, ctl: HybridCont
     trace.t.append(t)
     trace.phase.append(phase)
     trace.desired_force.append(-float(tm.wrench_reference[2]))
-    trace.contact_force_z.append(float(world.contact_wrench()[2]))
+    trace.contact_wrench.append(world.contact_wrench())
     trace.filtered_force_z.append(float(tm.wrench[2]))
     mis = world.misalignment_deg()
     trace.misalignment_deg.append(float("nan") if mis is None else float(mis))
