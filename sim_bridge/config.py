@@ -160,20 +160,21 @@ class MannequinSize:
     width: float = 0.44  # extent across the back
     resolution: float = 0.0025  # mesh spacing
     torso_height: float = 0.08  # rise of the back's cross-section at the spine over its edges
-    spine_depth: float = 0.010  # depth of the spine groove
-    spine_width: float = 0.025  # Gaussian sigma of the groove across the back
-    scapula_height: float = 0.018  # height of each shoulder-blade plateau
+    spine_depth: float = 0.008  # depth of the spine groove
+    spine_width: float = 0.03  # Gaussian sigma of the groove across the back
+    scapula_height: float = 0.015  # height of each shoulder-blade plateau
     scapula_x: float = 0.12  # centre of the shoulder blades along the spine
-    scapula_y: float = 0.095  # lateral offset of each shoulder blade from the spine
+    scapula_y: float = 0.14  # lateral offset of each shoulder-blade centre from the spine
     scapula_half_length: float = 0.075  # plateau semi-axis along the spine
-    scapula_half_width: float = 0.055  # plateau semi-axis across
-    scapula_edge: float = 0.25  # edge softness (fraction of the semi-axes); smaller = sharper
+    scapula_half_width: float = 0.05  # plateau semi-axis across (medial rim at y = 0.09)
+    scapula_rim_radius: float = 0.015  # convex rounding of the plateau rim: the sharp region
+    scapula_foot_radius: float = 0.12  # concave foot of the rim (keep > r_R, see docs/sim.md)
 
     @classmethod
     def from_dict(cls, d: Any, path: str) -> "MannequinSize":
         d = _mapping(d, path, tuple(cls.__dataclass_fields__))
         values = {k: _float(v, f"{path}.{k}", lo=0.0) for k, v in d.items()}
-        for k in ("length", "width", "resolution", "spine_width", "scapula_half_length", "scapula_half_width", "scapula_edge"):
+        for k in ("length", "width", "resolution", "spine_width", "scapula_half_length", "scapula_half_width", "scapula_rim_radius", "scapula_foot_radius"):
             if k in values and values[k] <= 0.0:
                 raise ValueError(f"{path}.{k}: must be > 0, got {values[k]}")
         out = cls(**values)

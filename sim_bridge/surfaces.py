@@ -26,13 +26,32 @@ import numpy as np
 from sim_bridge.config import BallSize, MannequinSize, Placement, PlaneSize, SurfaceConfig
 
 
+def rim_profile(t: np.ndarray, height: float, rim_radius: float, foot_radius: float) -> np.ndarray:
+    """Height of a plateau edge at distance ``t`` outside its rim (t <= 0: on the plateau).
+
+    C1 and piecewise quadratic: a convex rounding of curvature 1/rim_radius, then a concave
+    foot of curvature 1/foot_radius that meets the ground with zero slope. The convex part is
+    short and sharp, the concave part long and gentle, so a sphere larger than the rim radius
+    rolls over the rim with one contact point (a concave part sharper than the sphere would
+    let it touch two places at once)."""
+    k1, k2 = 1.0 / rim_radius, 1.0 / foot_radius
+    t1 = np.sqrt(2.0 * height / (k1 * (1.0 + k1 / k2)))
+    t2 = k1 * t1 / k2
+    t = np.asarray(t, dtype=float)
+    s = t - t1
+    convex = height - 0.5 * k1 * t**2
+    concave = height - 0.5 * k1 * t1**2 - k1 * t1 * s + 0.5 * k2 * s**2
+    return np.where(t <= 0.0, height, np.where(t <= t1, convex, np.where(t <= t1 + t2, concave, 0.0)))
+
+
 def mannequin_height(x: np.ndarray, y: np.ndarray, s: MannequinSize) -> np.ndarray:
     """Height of the mannequin's back over its local (x, y), m.
 
-    A torso cross-section (parabolic, ``torso_height`` over the half width, slightly curved
-    along the spine too), minus a Gaussian spine groove (``spine_depth``, sigma ``spine_width``,
-    fading towards the ends) plus two shoulder-blade plateaus of ``scapula_height`` whose rims
-    (softness ``scapula_edge``) are the regions of sharp curvature.
+    A torso cross-section (parabolic, falling towards the flanks, slightly curved along the
+    spine), minus a Gaussian spine groove (``spine_depth``, sigma ``spine_width``, fading
+    towards the ends), plus two elliptical shoulder-blade plateaus of ``scapula_height`` whose
+    rims (:func:`rim_profile`, convex radius ``scapula_rim_radius``) are the regions of sharp
+    curvature.
     """
     x = np.asarray(x, dtype=float)
     y = np.asarray(y, dtype=float)
@@ -43,8 +62,11 @@ def mannequin_height(x: np.ndarray, y: np.ndarray, s: MannequinSize) -> np.ndarr
     groove = -s.spine_depth * taper * np.exp(-0.5 * (y / s.spine_width) ** 2)
     blades = np.zeros_like(x + y)
     for side in (-1.0, 1.0):
-        rho = np.sqrt(((x - s.scapula_x) / s.scapula_half_length) ** 2 + ((y - side * s.scapula_y) / s.scapula_half_width) ** 2)
-        blades = blades + s.scapula_height * 0.5 * (1.0 + np.tanh((1.0 - rho) / s.scapula_edge))
+        dx, dy = x - s.scapula_x, y - side * s.scapula_y
+        rho = np.sqrt((dx / s.scapula_half_length) ** 2 + (dy / s.scapula_half_width) ** 2)
+        # distance outside the elliptical rim along the ray from the blade's centre
+        t = np.sqrt(dx**2 + dy**2) * (1.0 - 1.0 / np.maximum(rho, 1e-12))
+        blades = blades + rim_profile(t, s.scapula_height, s.scapula_rim_radius, s.scapula_foot_radius)
     return torso + groove + blades
 
 

@@ -38,8 +38,11 @@ TOOL_BODY_LINK = "phri_tool_body"
 # Closest points are searched this far outside the surface (only penetration makes force).
 QUERY_MARGIN = 0.005
 # Mannequin: Gauss-Newton closest-point iterations per step (warm-started) and tolerance, m.
-MESH_ITERATIONS = 8
-MESH_TOLERANCE = 1e-8
+MESH_ITERATIONS = 20
+MESH_TOLERANCE = 1e-7
+# ... and every this many steps a second search from below the sphere centre (see
+# SimWorld._mesh_closest_point; at 1.5 cm/s the tool moves 0.15 mm in between).
+MESH_RESEED_STEPS = 10
 
 
 @dataclass(frozen=True)
@@ -175,36 +178,67 @@ class SimWorld:
             return None
         return rot.T @ (np.array(hit[3]) - pos)
 
-    def _mesh_closest_point(self, centre: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
-        """Closest point of the mannequin mesh to the tool sphere's centre and the smooth
-        outward normal there, local frame: Gauss-Newton projection on the surface (heights by
-        ray casts, tangents from the interpolated vertex normals), warm-started."""
-        pos, rot = self.surface_pose.position, self.surface_pose.rotation
-        c_l = rot.T @ (centre - pos)
-        x, y = self._mesh_guess if self._mesh_guess is not None else (c_l[0], c_l[1])
-        for _ in range(MESH_ITERATIONS):
-            if not self._mesh_normals.inside(x, y):
-                return None
-            point = self._mesh_height(x, y)
+    def _mesh_project(self, c_l: np.ndarray, x: float, y: float) -> tuple[np.ndarray, np.ndarray] | None:
+        """Foot point of the local point ``c_l`` on the mannequin mesh, searched from (x, y):
+        the (x, y) where c_l - S(x, y) is along the interpolated normal N(x, y), i.e. the
+        tangents T(x, y) satisfy T (c_l - S) = 0; heights S by PyBullet ray casts. Gauss-Newton
+        steps with step halving on |T (c_l - S)|: plain GN oscillates where the sphere centre
+        is farther from the surface than the convex curvature radius, and minimising the raw
+        distance to the faceted mesh would stick the point on the facet creases of concave
+        regions (a normal that jumps by spacing x curvature every cell); the condition on the
+        continuous normal field moves the point smoothly. Returns (S, N) or None off the mesh."""
+        normals = self._mesh_normals
+
+        def residual(u: float, v: float) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+            point = self._mesh_height(u, v) if normals.inside(u, v) else None
             if point is None:
                 return None
-            n = self._mesh_normals.normal_at(x, y)
+            n = normals.normal_at(u, v)
             tangents = np.array([[1.0, 0.0, -n[0] / n[2]], [0.0, 1.0, -n[1] / n[2]]])
-            step = np.linalg.solve(tangents @ tangents.T, tangents @ (c_l - point))
-            x, y = x + step[0], y + step[1]
+            return point, tangents, tangents @ (c_l - point)
+
+        state = residual(x, y)
+        if state is None:
+            return None
+        for _ in range(MESH_ITERATIONS):
+            point, tangents, g = state
+            step = np.linalg.solve(tangents @ tangents.T, g)
             if step @ step < MESH_TOLERANCE**2:
                 break
-        if not self._mesh_normals.inside(x, y):
-            return None
-        point = self._mesh_height(x, y)
-        if point is None:
-            return None
-        self._mesh_guess = (x, y)
-        return point, self._mesh_normals.normal_at(x, y)
+            for _halving in range(10):
+                trial = residual(x + step[0], y + step[1])
+                if trial is not None and trial[2] @ trial[2] < g @ g:
+                    break
+                step = 0.5 * step
+            else:
+                break  # no progress: converged to within the mesh's resolution
+            x, y, state = x + step[0], y + step[1], trial
+        return state[0], normals.normal_at(x, y)
 
-    def _closest_on_surface(self, centre: np.ndarray) -> tuple[float, np.ndarray, np.ndarray] | None:
-        """(penetration, tool point, outward normal) of the sphere against the surface, world
-        frame, or None when farther than QUERY_MARGIN or off the surface."""
+    def _mesh_closest_point(self, centre: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+        """Closest point of the mannequin mesh to the tool sphere's centre and the smooth
+        outward normal there (surface frame). A search warm-started from the last step's point
+        and, every MESH_RESEED_STEPS steps (and whenever there is no last point), one from the
+        point right below the centre; the closer wins (so a bump that comes closer than the
+        tracked point is not missed)."""
+        c_l = self.surface_pose.rotation.T @ (centre - self.surface_pose.position)
+        seeds = [] if self._mesh_guess is None else [self._mesh_guess]
+        if self._mesh_guess is None or self._steps % MESH_RESEED_STEPS == 0:
+            seeds.append((float(c_l[0]), float(c_l[1])))
+        best: tuple[np.ndarray, np.ndarray] | None = None
+        for x, y in seeds:
+            found = self._mesh_project(c_l, x, y)
+            if found is not None and (best is None or np.linalg.norm(c_l - found[0]) < np.linalg.norm(c_l - best[0]) - 1e-9):
+                best = found
+        if best is not None:
+            self._mesh_guess = (float(best[0][0]), float(best[0][1]))
+        return best
+
+    def query_surface(self, centre: np.ndarray) -> tuple[float, np.ndarray, np.ndarray] | None:
+        """Contact geometry of a tool sphere centred at ``centre`` (world): (penetration m,
+        deepest tool point, unit outward normal), or None when farther than QUERY_MARGIN or off
+        the surface. Plane and ball: PyBullet's getClosestPoints on the tool link (the sphere
+        must be the tool's, at its current pose); mannequin: ray-cast projection on the mesh."""
         if self._geometry is not None:
             found = self._mesh_closest_point(centre)
             if found is None:
@@ -212,7 +246,7 @@ class SimWorld:
             rot = self.surface_pose.rotation
             point_l, normal_l = found
             normal = rot @ normal_l
-            penetration = self.tool.r_R - float(normal @ (centre - (self.surface_pose.position + rot @ point_l)))
+            penetration = self.tool.r_R - float(np.linalg.norm(centre - (self.surface_pose.position + rot @ point_l)))
             if penetration < -QUERY_MARGIN:
                 return None
             return penetration, centre - self.tool.r_R * normal, normal
@@ -226,7 +260,7 @@ class SimWorld:
     def _compute_contact(self) -> ContactState:
         c = self._client
         centre = self._sensor_pos - self.tool.r_off * self._sensor_rot[:, 2]
-        found = self._closest_on_surface(centre)
+        found = self.query_surface(centre)
         if found is None:
             return ContactState(False, -QUERY_MARGIN, None, None, None, np.zeros(3))
         penetration, point, normal = found

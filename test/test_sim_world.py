@@ -14,7 +14,7 @@ import yaml
 
 from phri_controller.robot_description import JOINT_NAMES, SENSOR_FRAME, ToolGeometry, write_urdf
 from sim_bridge.config import SimConfig
-from sim_bridge.surfaces import mannequin_height
+from sim_bridge.surfaces import mannequin_height, mannequin_normal
 from sim_bridge.world import SimWorld
 
 SCENARIOS = Path(__file__).resolve().parent.parent / "config" / "scenarios"
@@ -336,3 +336,25 @@ def test_frame_poses_match_pinocchio_and_render_shows_a_scene(free_world: SimWor
     image = free_world.render(96, 72)
     assert image.shape == (72, 96, 3) and image.dtype == np.uint8
     assert image.reshape(-1, 3).std(axis=0).max() > 5.0
+
+
+def test_mannequin_contact_is_continuous_across_spine_and_shoulder_blade_rims() -> None:
+    """Sweep a tool sphere 2 mm deep across the back (groove, both blades' rims): the
+    penetration matches the analytic back and the contact normal never jumps (< 1.5 deg per
+    0.2 mm of travel, also on the sharp rims)."""
+    with make_world("mannequin", sensor={"noise": False}) as w:
+        size, r_R = w.config.surface.size, w.tool.r_R
+        rot, pos = w.surface_pose.rotation, w.surface_pose.position
+        previous, worst_jump, worst_pen = None, 0.0, 0.0
+        for y in np.linspace(-0.19, 0.19, 1901):
+            p = np.array([0.11, y, float(mannequin_height(0.11, y, size))])
+            n = mannequin_normal(0.11, y, size)
+            found = w.query_surface(pos + rot @ (p + (r_R - 0.002) * n))
+            assert found is not None
+            penetration, _, normal = found
+            worst_pen = max(worst_pen, abs(penetration - 0.002))
+            if previous is not None:
+                worst_jump = max(worst_jump, float(np.degrees(np.arccos(min(1.0, normal @ previous)))))
+            previous = normal
+        assert worst_pen < 1e-4
+        assert worst_jump < 1.5

@@ -21,8 +21,8 @@ sim_bridge:
       tilt_deg: 10.0
       tilt_axis: [1.0, 0.0, 0.0]
       depth: 0.001
-      yaw_deg: 0.0             # spine (local x) along the tool x axis
-      anchor: [0.11, 0.0]      # start in the spine groove, level with the shoulder blades
+      yaw_deg: 180.0           # spine (local x) along -x_tool, so +y_tool climbs the blade
+      anchor: [0.10, 0.05]     # start on the foot of the +y shoulder blade (its rim at y = 0.09)
     contact: {k_e: 506.0, b_e: 100.0}
   joint_friction:            # eq. (68), Table I coefficients (the defaults)
     enabled: true
