@@ -1,8 +1,9 @@
 name: mannequin
 description: >
   Sec. VI, experiment 3: a mannequin back (spine groove, shoulder blades with sharp rims).
-  The tool starts beside the spine, 10 deg misaligned, and moves ~3 cm across the back
-  (towards the left shoulder blade's rim), then ~1 cm along the spine, and back.
+  The tool starts 5 cm beside the spine on the foot of a shoulder blade, 10 deg misaligned,
+  and moves ~3 cm across the back (up towards the blade's rim), then ~1 cm along the spine,
+  and back.
 tool: {r_off: 0.05, r_R: 0.08, mass: 0.3}   # m, m, kg (Fig. 2); one tool for all scenarios
 sim_bridge:
   # `python -m sim_bridge.pose_search mannequin --tilt 10 --axis x`: max |G_i| = 25 % of limit.
