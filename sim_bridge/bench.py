@@ -2,7 +2,7 @@
 
 For each scenario surface it builds the world, runs N steps under the position hold (contact
 force, joint friction, noise all as configured) and N steps with a gravity-compensating effort
-command, and prints steps per second (wall clock, this machine, one core).
+command, and prints steps per second (wall clock, and per CPU second of this process).
 """
 
 from __future__ import annotations
@@ -17,12 +17,14 @@ from sim_bridge.world import SimWorld
 SCENARIOS = ("plane_frictionless", "plane_friction", "ball_move", "mannequin")
 
 
-def steps_per_second(world: SimWorld, steps: int, hold: bool) -> float:
-    start = time.perf_counter()
+def steps_per_second(world: SimWorld, steps: int, hold: bool) -> tuple[float, float]:
+    """(steps per wall-clock second, steps per CPU second of this process); on a shared
+    machine the second is the one that says what the code costs."""
+    wall, cpu = time.perf_counter(), time.process_time()
     for _ in range(steps):
         world.step(None if hold else world.gravity_torque())
         world.measured_wrench()
-    return steps / (time.perf_counter() - start)
+    return steps / (time.perf_counter() - wall), steps / (time.process_time() - cpu)
 
 
 def main() -> None:
@@ -37,7 +39,11 @@ def main() -> None:
             world.reset()
             commanded = steps_per_second(world, args.steps, hold=False)
             surface = world.config.surface.type
-        print(f"{name:20s} {surface:10s} hold: {held:8.0f} steps/s   effort command: {commanded:8.0f} steps/s", flush=True)
+        print(
+            f"{name:20s} {surface:10s} hold: {held[0]:6.0f} steps/s ({held[1]:6.0f} per CPU s)   "
+            f"effort command: {commanded[0]:6.0f} steps/s ({commanded[1]:6.0f} per CPU s)",
+            flush=True,
+        )
 
 
 if __name__ == "__main__":
