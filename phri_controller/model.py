@@ -6,8 +6,10 @@ gravity vector G, the 6x7 Jacobian J of the sensor frame, the product Jdot qdot,
 sensor frame's pose R, p. Twists and Jacobians are *base-aligned at the sensor origin*
 (Pinocchio's LOCAL_WORLD_ALIGNED), i.e. xdot = [v_b; w_b] of eq. (2)-(6).
 
-The best-guess model of Sec. V-C (M^, G^, U^) is the same URDF with configurable errors:
-the inertia of the last three links scaled (20 % in the paper) and gravity scaled (3 %).
+The best-guess model of Sec. V-C (M^, G^, U^) is the same URDF with configurable errors,
+kept separate as the paper states them: the inertia matrix (M^, and the Coriolis terms that
+come with it) from a model whose last three links have their mass and inertia scaled (20 %
+in the paper), the gravity vector G^ from the true masses, scaled (3 %).
 """
 
 from __future__ import annotations
@@ -63,8 +65,13 @@ class RobotModel:
         names = tuple(model.names[i] for i in range(1, model.njoints))
         if names != JOINT_NAMES:
             raise RuntimeError(f"URDF joints {names} are not the expected {JOINT_NAMES}")
-        _apply_errors(model, errors)
         self.model = model
+        # gravity G^ from the true masses (scaled); M^ and C^ from the inertia-scaled copy
+        self._gravity_model = pin.Model(model)
+        self._gravity_model.gravity.linear = model.gravity.linear * errors.gravity_scale
+        self._gravity_data = self._gravity_model.createData()
+        _scale_last_three_inertias(model, errors.inertia_scale_last3)
+        model.gravity.linear = np.zeros(3)
         self.data = model.createData()
         self.sensor_id = model.getFrameId(SENSOR_FRAME)
         self.tool_id = model.getFrameId(TOOL_FRAME)
@@ -92,8 +99,9 @@ class RobotModel:
         pin.crba(model, data, q)
         M = data.M
         out.M[:] = np.triu(M) + np.triu(M, 1).T
-        out.nle[:] = pin.nonLinearEffects(model, data, q, qdot)
-        out.G[:] = pin.computeGeneralizedGravity(model, data, q)
+        out.G[:] = pin.computeGeneralizedGravity(self._gravity_model, self._gravity_data, q)
+        out.nle[:] = pin.nonLinearEffects(model, data, q, qdot)  # C qdot (the model has no gravity)
+        out.nle += out.G
         placement = data.oMf[self.sensor_id]
         out.R[:] = placement.rotation
         out.p_sensor[:] = placement.translation
@@ -101,19 +109,15 @@ class RobotModel:
         return out
 
     def forward_dynamics(self, q: np.ndarray, qdot: np.ndarray, tau: np.ndarray) -> np.ndarray:
-        """qddot = M^-1 (tau - C qdot - G), eq. (1) with no environment or friction (ABA)."""
-        return np.array(pin.aba(self.model, self.data, q, qdot, tau))
+        """qddot = M^-1 (tau - C qdot - G), eq. (1) with no environment or friction."""
+        kin = self.evaluate(q, qdot)
+        return np.linalg.solve(kin.M, tau - kin.nle)
 
 
-def _apply_errors(model: pin.Model, errors: ModelErrors) -> None:
-    model.gravity.linear = model.gravity.linear * errors.gravity_scale
-    if errors.inertia_scale_last3 == 1.0:
+def _scale_last_three_inertias(model: pin.Model, scale: float) -> None:
+    if scale == 1.0:
         return
     first = model.getJointId(JOINT_NAMES[4])
     for joint_id in range(first, model.njoints):
         inertia = model.inertias[joint_id]
-        model.inertias[joint_id] = pin.Inertia(
-            inertia.mass * errors.inertia_scale_last3,
-            inertia.lever.copy(),
-            inertia.inertia * errors.inertia_scale_last3,
-        )
+        model.inertias[joint_id] = pin.Inertia(inertia.mass * scale, inertia.lever.copy(), inertia.inertia * scale)

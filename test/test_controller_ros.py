@@ -1,0 +1,90 @@
+"""controller_node with sim_bridge_node over real DDS (two processes, lockstep on sim time):
+engage, the force ramps to the commanded value, velocity commands move the tool, disengage
+leaves a passive hold."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from geometry_msgs.msg import TwistStamped, WrenchStamped
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64
+from std_srvs.srv import SetBool, Trigger
+
+from phri_controller import topics
+
+pytestmark = pytest.mark.ros
+
+START_TIMEOUT = 90.0  # s of wall time: two PyBullet/Pinocchio starts and discovery on 2 loaded cores
+QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+
+
+class Probe:
+    def __init__(self, client) -> None:
+        node = client.node
+        self.client = client
+        self.t = None
+        self.contact = None
+        self.twist = None
+        self.qdot = None
+        self.filtered = None
+        node.create_subscription(Clock, topics.CLOCK, lambda m: setattr(self, "t", m.clock.sec + m.clock.nanosec * 1e-9), QOS)
+        node.create_subscription(WrenchStamped, topics.CONTACT_WRENCH, lambda m: setattr(self, "contact", m.wrench.force.z), QOS)
+        node.create_subscription(WrenchStamped, topics.WRENCH_FILTERED, lambda m: setattr(self, "filtered", m.wrench.force.z), QOS)
+        node.create_subscription(TwistStamped, topics.TOOL_TWIST, lambda m: setattr(self, "twist", m.twist), QOS)
+        node.create_subscription(JointState, topics.JOINT_STATES, lambda m: setattr(self, "qdot", np.array(m.velocity)), QOS)
+        self.force = node.create_publisher(Float64, topics.DESIRED_FORCE, 10)
+        self.velocity = node.create_publisher(TwistStamped, topics.DESIRED_VELOCITY, 10)
+        self.engage = node.create_client(SetBool, topics.ENGAGE)
+        self.zero_ft = node.create_client(Trigger, topics.ZERO_FT)
+
+    def run_for(self, seconds: float, *, velocity: tuple[float, float] | None = None, timeout: float = 120.0) -> list:
+        """Spin for `seconds` of sim time, re-sending `velocity` (10 Hz, like a user's publisher);
+        returns the tool-frame y velocities seen in the last half second."""
+        start, last_sent, tail = self.t, -1.0, []
+        msg = TwistStamped()
+        msg.header.frame_id = "tool"
+
+        def done() -> bool:
+            nonlocal last_sent
+            if velocity is not None and self.t - last_sent >= 0.1:
+                msg.twist.linear.x, msg.twist.linear.y = velocity
+                self.velocity.publish(msg)
+                last_sent = self.t
+            if self.twist is not None and self.t - start > seconds - 0.5:
+                tail.append(self.twist.linear.y)
+            return self.t - start >= seconds
+
+        assert self.client.spin_until(done, timeout), f"sim time did not advance {seconds} s (at {self.t})"
+        return tail
+
+
+def test_engage_press_slide_and_disengage_over_ros(ros_process, ros_client):
+    sim = ros_process("sim_bridge_node", "-p", "scenario:=plane_friction")
+    ctl = ros_process("controller_node", "-p", "scenario:=plane_friction", "-p", "use_sim_time:=true")
+    probe = Probe(ros_client)
+    ready = ros_client.spin_until(lambda: probe.filtered is not None and probe.t is not None and probe.contact is not None,
+                                  START_TIMEOUT)
+    assert ready, f"no telemetry: sim alive {sim.alive()}, controller alive {ctl.alive()}\n{ctl.failure_report()}"
+
+    probe.force.publish(Float64(data=10.0))
+    response = ros_client.call(probe.engage, SetBool.Request(data=True))
+    assert response.success, response.message
+    probe.run_for(3.0)  # the ramp (rate 2/s) and the alignment
+    assert -probe.contact == pytest.approx(10.0, abs=0.5)
+
+    tail = probe.run_for(2.0, velocity=(0.0, 0.015))
+    assert np.mean(tail) == pytest.approx(0.015, abs=0.003)
+    assert -probe.contact == pytest.approx(10.0, abs=0.5)
+
+    refused = ros_client.call(probe.zero_ft, Trigger.Request())
+    assert not refused.success and "contact" in refused.message  # never zero the sensor while pressing
+
+    response = ros_client.call(probe.engage, SetBool.Request(data=False))
+    assert response.success
+    probe.run_for(2.0)
+    assert np.all(np.isfinite(probe.qdot))
+    assert np.abs(probe.qdot).max() < 0.05  # the passive hold has come to rest
+    assert sim.alive() and ctl.alive()
