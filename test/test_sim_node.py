@@ -220,10 +220,11 @@ def test_lockstep_below_the_physics_rate_applies_each_command_for_a_block(ros_pr
 
 
 def test_effort_moves_arm_and_timeout_holds_position(ros_process, ros_client):
-    """After command_timeout (0.2 s wall) without commands the lockstep sim holds position and says
-    so; a torque added to the hold torque accelerates a joint in its direction; when commands stop
-    again the arm comes to rest near where it was."""
-    probe = start(ros_process, ros_client)  # default command_timeout 0.2
+    """After command_timeout (wall) without commands the lockstep sim holds position and says so; a
+    torque added to the hold torque accelerates a joint in its direction; when commands stop again
+    the arm comes to rest near where it was. (command_timeout 1 s rather than the default 0.2 s, so
+    that a test process stalled by a loaded machine does not look like a stopped controller.)"""
+    probe = start(ros_process, ros_client, command_timeout=1.0)
     status = probe.wait_status(lambda s: s.level == DiagnosticStatus.WARN, "the hold warning")
     assert re.fullmatch(r"no effort command for \d+\.\d\d s: holding position", status.message), status.message
     assert values(status)["holding"] == "true"
@@ -327,7 +328,7 @@ def test_reset_returns_clock_to_zero_and_arm_to_start(ros_process, ros_client):
 def test_resync_after_hold_applies_only_the_newest_command(ros_process, ros_client):
     """Commands that queued up while the sim was holding (answers to older states) are dropped:
     lockstep resumes with the newest one, applied once."""
-    probe = start(ros_process, ros_client, command_timeout=1.0, resync_window=0.3)
+    probe = start(ros_process, ros_client, command_timeout=1.5, resync_window=0.3)
     probe.wait_status(lambda s: s.level == DiagnosticStatus.WARN, "the hold warning")
     efforts = small_efforts(5)
     for effort in efforts:
