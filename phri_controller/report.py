@@ -1010,8 +1010,12 @@ def render_report(metrics: dict[str, Any], figures: dict[str, Path], out_dir: Pa
     lines.append(_window_rows("after alignment", metrics["after_alignment"]))
     lines.append(_window_rows("while moving", metrics["moving"]))
     lines.append(_window_rows("overall", metrics["overall"]))
-    lines += ["", "All numbers, with their definitions, are in `metrics.json` (see docs/report.md).", "",
-              "## Figures", ""]
+    lines += ["", "All numbers, with their definitions, are in `metrics.json` (see docs/report.md).", ""]
+    if metrics.get("scene"):
+        lines += ["## The scene", "", "Rendered from the recorded joint states (PyBullet, headless).", "",
+                  " ".join(f"![{f['label']} (t = {f['t']:.1f} s)]({f['file']})" for f in metrics["scene"]), "",
+                  " | ".join(f"{f['label']}: t = {f['t']:.1f} s" for f in metrics["scene"]), ""]
+    lines += ["## Figures", ""]
     for key, filename, caption in FIGURES:
         if key in figures:
             lines += [f"### {caption}", "", f"![{caption}]({figures[key].relative_to(out_dir).as_posix()})", ""]
@@ -1037,12 +1041,36 @@ def make_report(bag_path: Path | str, out_dir: Path | str | None = None,
     metrics, signals, phases = compute_metrics(bag, thresholds)
     figures, problems = make_figures(signals, phases, out, thresholds)
     metrics["notes"] += problems
+    metrics["scene"] = scene_frames(bag, metrics, phases, out)
     metrics["figures"] = {k: p.name for k, p in figures.items()}
     metrics = json_safe(metrics)
     (out / "metrics.json").write_text(json.dumps(metrics, indent=2, allow_nan=False))
     report = out / "report.md"
     report.write_text(render_report(metrics, figures, out))
     return report
+
+
+def scene_frames(bag: Bag, metrics: dict[str, Any], phases: list[mx.Phase], out: Path) -> list[dict[str, Any]]:
+    """Rendered frames of the arm at key moments (needs the scenario and /joint_states)."""
+    from phri_controller import scene
+
+    states = bag.series.get(topics.JOINT_STATES)
+    scenario = metrics.get("scenario")
+    if states is None or not len(states.get("stamp", [])) or not scenario:
+        metrics["notes"].append("no scene frames: the bag lacks /joint_states or a scenario name")
+        return []
+    t0 = float(metrics["t0_sim_s"])
+    base = str(scenario)
+    try:
+        scene.load_scenario(base)
+    except ValueError:
+        metrics["notes"].append(f"no scene frames: scenario {base!r} is not installed")
+        return []
+    spans = [(p.name, p.start, p.end) for p in phases]
+    t_end = float(states["stamp"][-1]) - t0
+    moments = [(label, t + t0) for label, t in scene.key_times(spans, t_end)]
+    frames = scene.render_frames(base, states["stamp"], states["position"], moments, out)
+    return [{"label": label, "t": t - t0, "file": path.name} for label, t, path in frames]
 
 
 def json_safe(value: Any) -> Any:

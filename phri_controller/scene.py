@@ -1,0 +1,44 @@
+"""Pictures of a run: the arm on the surface at key moments, rendered from a bag.
+
+The recorded ``/joint_states`` are put back into a :class:`sim_bridge.world.SimWorld` built
+from the run's scenario, and PyBullet's software renderer (headless) draws the scene. Pure
+Python, no ROS; used by the report.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from phri_controller.scenario import load_scenario, tool_geometry
+
+
+def key_times(phases: list[tuple[str, float, float]], t_end: float) -> list[tuple[str, float]]:
+    """(label, time): the start, the end of each phase (just before the next one), the end."""
+    out = [("start", 0.0)]
+    for name, start, end in phases:
+        t = min(end, t_end) - 0.05
+        if t > start:
+            out.append((f"end of {name}", t))
+    return out
+
+
+def render_frames(scenario: str, stamps: np.ndarray, positions: np.ndarray, moments: list[tuple[str, float]],
+                  out_dir: Path, *, width: int = 480, height: int = 360) -> list[tuple[str, float, Path]]:
+    """Render the joint positions recorded nearest each moment (sim time) to PNG files."""
+    import matplotlib.image as mpimg
+
+    from sim_bridge.config import SimConfig
+    from sim_bridge.world import SimWorld
+
+    sc = load_scenario(scenario)
+    frames = []
+    with SimWorld(SimConfig.from_dict(sc["sim_bridge"]), tool_geometry(sc)) as world:
+        for k, (label, t) in enumerate(moments):
+            i = int(np.clip(np.searchsorted(stamps, t), 0, len(stamps) - 1))
+            world.set_joint_state(positions[i])
+            path = out_dir / f"scene_{k}.png"
+            mpimg.imsave(path, world.render(width, height))
+            frames.append((label, float(stamps[i]), path))
+    return frames
