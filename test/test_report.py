@@ -159,7 +159,9 @@ def test_report_files_beside_the_bag(full_report: tuple[Path, dict]) -> None:
     md, metrics = full_report
     assert md.name == "report.md" and md.parent.name == "run_0_report"
     assert metrics["scenario"] == "plane_friction_test" and metrics["paper_scenario"] == "plane_friction"
-    assert metrics["missing_topics"] == [] and metrics["notes"] == []
+    assert metrics["missing_topics"] == []
+    # a synthetic bag of an uninstalled scenario: only the scene frames cannot be drawn
+    assert metrics["notes"] == ["no scene frames: scenario 'plane_friction_test' is not installed"]
     assert [p["name"] for p in metrics["phases"]] == ["align", "slide+", "slide-", "stop"]
     for _, filename, _ in report.FIGURES:
         png = md.parent / filename
