@@ -34,6 +34,7 @@ from phri_controller.timeline import Timeline
 VELOCITY_REFRESH = 0.1  # s of sim time
 STARTUP_TIMEOUT = 60.0  # s of wall time for the graph to come up
 STOP_TIMEOUT = 20.0  # s of wall time for a node to finish after SIGINT
+RECORDER_SETTLE = 0.1  # s of sim time between the recorder's subscriptions appearing and t = 0
 
 RECORDED_TOPICS = (
     topics.CLOCK, topics.JOINT_STATES, topics.WRIST_FT, topics.CONTACT_WRENCH, topics.SURFACE_NORMAL,
@@ -174,10 +175,18 @@ class Runner:
         self.spin_until(future.done, timeout, what=f"the {client.srv_name} service")
         return future.result()
 
+    def recorder_subscribed(self) -> bool:
+        """The recorder subscribes a topic only once it has seen its publisher (it needs the type)."""
+        return all(any(info.node_name == "recorder" for info in self.node.get_subscriptions_info_by_topic(topic))
+                   for topic in RECORDED_TOPICS)
+
     def wait_ready(self, graph: Graph) -> None:
         self.spin_until(lambda: self.engage_client.service_is_ready(), STARTUP_TIMEOUT, graph, f"{topics.ENGAGE}")
         self.spin_until(lambda: self.sim_time is not None and self.wrench_z is not None, STARTUP_TIMEOUT, graph,
                         "the sim's /clock and the controller's telemetry")
+        self.spin_until(self.recorder_subscribed, STARTUP_TIMEOUT, graph, "the recorder to subscribe every topic")
+        settled = float(self.sim_time) + RECORDER_SETTLE
+        self.spin_until(lambda: self.sim_time >= settled, STARTUP_TIMEOUT, graph, "the sim to run")
 
     def play(self, graph: Graph, show_progress: bool = True) -> float:
         """Play the timeline; returns its time offset (sim time of its t = 0)."""

@@ -14,6 +14,7 @@ COMMAND_MODULES = (
     "phri_controller.bag",  # bag info | bag repair
     "phri_controller.report",  # report
     "phri_controller.bringup",  # demo
+    "phri_controller.user_commands",  # pub, engage, zero-ft, reset
 )
 
 

@@ -1,0 +1,73 @@
+"""`phri demo` end to end: three node processes over DDS, the scenario timeline played by the
+runner, the bag recorded, the report written; and the headless variant with the same topics."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from rosbags.rosbag2 import Reader
+
+from phri_controller.bringup import RECORDED_TOPICS
+
+pytestmark = pytest.mark.ros
+PHRI = Path(sys.executable).parent / "phri"
+
+
+def _demo(args: list[str], env: dict[str, str], timeout: float = 400.0) -> subprocess.CompletedProcess:
+    return subprocess.run([str(PHRI), "demo", *args], env=env, capture_output=True, text=True, timeout=timeout)
+
+
+def _stamps(bag: Path, topic: str) -> np.ndarray:
+    from rosbags.typesys import Stores, get_typestore
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    with Reader(bag) as reader:
+        conns = [c for c in reader.connections if c.topic == topic]
+        return np.array([(lambda m: m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec)(store.deserialize_cdr(raw, c.msgtype))
+                         for c, _, raw in reader.messages(connections=conns)])
+
+
+def _bag_topics(bag: Path) -> dict[str, int]:
+    with Reader(bag) as reader:
+        return {c.topic: c.msgcount for c in reader.connections}
+
+
+def test_phri_demo_records_the_run_and_writes_its_report(ros_env, tmp_path):
+    out = tmp_path / "runs" / "demo"
+    done = _demo(["--scenario", "plane_friction", "--duration", "3", "--out", str(out)], ros_env)
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
+    assert "bag written" in done.stdout and str(out) in done.stdout
+    assert "report:" in done.stdout
+    counts = _bag_topics(out)
+    # every node's topics made it into the bag, the sim's at 1 kHz for at least the 3 s
+    for topic in RECORDED_TOPICS:
+        if topic not in ("/phri_controller/desired_force",):
+            assert counts.get(topic, 0) > 0, (topic, counts)
+    assert counts["/phri/run"] == 1
+    # nothing lost while the timeline ran: one /joint_states per 1 ms step from t0 to t0 + 3 s
+    t0 = json.loads((out / "report" / "metrics.json").read_text())["t0_sim_s"]
+    stamps = _stamps(out, "/joint_states")
+    during = stamps[(stamps >= t0) & (stamps <= t0 + 3.0)]
+    assert during[0] - t0 < 0.002 and t0 + 3.0 - during[-1] < 0.002
+    assert np.all(np.round(np.diff(during) * 1e3) == 1), "a state is missing from the bag"
+    metrics = json.loads((out / "report" / "metrics.json").read_text())
+    assert metrics["scenario"] == "plane_friction" and metrics["phases_source"] == "metadata"
+    assert [p["name"] for p in metrics["phases"]][0] == "align"
+    assert metrics["events"]["peak_contact_force_N"] < 20.0
+    report = (out / "report" / "report.md").read_text()
+    assert "## The scene" in report and (out / "report" / "scene_0.png").stat().st_size > 10_000
+
+
+def test_headless_demo_writes_the_same_topics(ros_env, tmp_path):
+    out = tmp_path / "runs" / "headless"
+    done = _demo(["--headless", "--scenario", "plane_friction", "--duration", "1", "--out", str(out), "--no-report"], ros_env)
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
+    counts = _bag_topics(out)
+    ros_only = {"/diagnostics", "/phri_controller/desired_force", "/phri_controller/desired_velocity", "/phri/run"}
+    assert set(RECORDED_TOPICS) - ros_only <= set(counts), set(RECORDED_TOPICS) - set(counts)
+    assert counts["/joint_states"] == 1001  # t = 0 ... 1 s at 1 kHz, deterministic
