@@ -191,9 +191,8 @@ class _BagTopics:
             fill_stamp(msg.header.stamp, ns)
         w.write_msg(topics.WRIST_FT, fill_wrench(self.wrist_ft, wrench), ns)
         w.write_msg(topics.CONTACT_WRENCH, fill_wrench(self.contact, world.contact_wrench()), ns)
-        normal = world.surface_normal()
-        if normal is not None:
-            w.write_msg(topics.SURFACE_NORMAL, fill_vector3(self.normal, normal), ns)
+        normal = world.surface_normal()  # like sim_bridge_node: the zero vector out of contact
+        w.write_msg(topics.SURFACE_NORMAL, fill_vector3(self.normal, np.zeros(3) if normal is None else normal), ns)
         w.write_msg(topics.JOINT_STATES, self.joint_state.fill(q, qdot, applied), ns)
         w.write_msg(topics.EFFORT_COMMANDS, fill_float64_array(self.effort, command), ns)
         if (k + 1) % self.decimation == 0:
