@@ -201,6 +201,7 @@ class Runner:
         last_print = -1e9
         velocity = TwistStamped()
         velocity.header.frame_id = "tool"
+        tty = sys.stdout.isatty()
         while True:
             graph.check_alive()
             self.executor.spin_once(timeout_sec=0.01)
@@ -229,9 +230,10 @@ class Runner:
                 last_print = t
                 press = -self.wrench_z if self.wrench_z is not None else float("nan")
                 desired = -self.reference_z if self.reference_z is not None else float("nan")
-                print(f"\r  sim t = {t:6.1f} / {self.timeline.duration:.0f} s  [{current.phase:>8s}]  "
-                      f"force {press:6.2f} N (desired {desired:5.2f}, error {press - desired:+6.2f})", end="", flush=True)
-        if show_progress:
+                line = (f"  sim t = {t:6.1f} / {self.timeline.duration:.0f} s  [{current.phase:>8s}]  "
+                        f"force {press:6.2f} N (desired {desired:5.2f}, error {press - desired:+6.2f})")
+                print(f"\r{line}" if tty else line, end="" if tty else "\n", flush=True)
+        if show_progress and tty:
             print()
         self.call(self.engage_client, SetBool.Request(data=False))
         return t0
@@ -300,14 +302,15 @@ def run(args: argparse.Namespace) -> int:
         from phri_controller.report import make_report
 
         report = make_report(bag)
+        print(f"phri demo: bag:    {bag}")
         print(f"phri demo: report: {report}")
         headline(Path(report).parent / "metrics.json")
     return 0
 
 
 def headline(metrics_path: Path) -> None:
-    """Print the numbers a user wants first."""
-    if not metrics_path.is_file():
-        return
-    metrics = json.loads(metrics_path.read_text())
-    print(json.dumps(metrics.get("headline", metrics), indent=2)[:3000])
+    """Print the numbers a user wants first (the same lines as `phri report`)."""
+    from phri_controller.report import summary_lines
+
+    if metrics_path.is_file():
+        print("\n".join(summary_lines(json.loads(metrics_path.read_text()))))

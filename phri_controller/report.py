@@ -1125,18 +1125,29 @@ def run(args: argparse.Namespace) -> int:
         report = make_report(args.bag, args.out, th)
     except (FileNotFoundError, ValueError) as exc:
         raise SystemExit(f"phri report: {exc}") from exc
-    metrics = json.loads((report.parent / "metrics.json").read_text())
     print(f"report: {report}")
     print(f"metrics: {report.parent / 'metrics.json'}")
-    after = metrics.get("after_alignment") or metrics["overall"]
-    fe = after.get("force_error_filtered") or {}
-    pe = after.get("position_error") or {}
-    print(f"after alignment: force error RMS {_fmt(fe.get('rms'))} N, max {_fmt(fe.get('max_abs'))} N; "
-          f"position error max {_fmt(pe.get('max_abs'), 100)} cm; time to align "
-          f"{_fmt(metrics['events']['time_to_align_s'])} s")
-    if metrics["missing_topics"]:
-        print(f"missing topics: {', '.join(metrics['missing_topics'])}")
+    print("\n".join(summary_lines(json.loads((report.parent / "metrics.json").read_text()))))
     return 0
+
+
+def summary_lines(metrics: dict[str, Any]) -> list[str]:
+    """The headline numbers and the paper's claims, for a terminal."""
+    after = metrics.get("after_alignment") or metrics["overall"]
+    fe = after.get("force_error_truth") or after.get("force_error_filtered") or {}
+    pe = after.get("position_error") or {}
+    lines = [f"after alignment: force error RMS {_fmt(fe.get('rms'))} N, max {_fmt(fe.get('max_abs'))} N; "
+             f"position error max {_fmt(pe.get('max_abs'), 100)} cm; time to align "
+             f"{_fmt(metrics['events']['time_to_align_s'])} s; peak contact force "
+             f"{_fmt(metrics['events']['peak_contact_force_N'])} N"]
+    for c in paper_results.claims_for(metrics.get("scenario")):
+        value, ok = paper_results.evaluate(c, metrics)
+        verdict = "n/a" if ok is None else ("pass" if ok else "FAIL")
+        ours = "not measured" if value is None else f"{value:.4g} {c.unit}".strip()
+        lines.append(f"  [{verdict:>4s}] {c.figure}: {c.quantity}: paper {c.paper_text()}, this run {ours}")
+    if metrics["missing_topics"]:
+        lines.append(f"missing topics: {', '.join(metrics['missing_topics'])}")
+    return lines
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -7,7 +7,11 @@ Python, no ROS; used by the report.
 
 from __future__ import annotations
 
+import contextlib
+import os
+import sys
 from pathlib import Path
+from typing import Iterator
 
 import numpy as np
 
@@ -34,7 +38,9 @@ def render_frames(scenario: str, stamps: np.ndarray, positions: np.ndarray, mome
 
     sc = load_scenario(scenario)
     frames = []
-    with SimWorld(SimConfig.from_dict(sc["sim_bridge"]), tool_geometry(sc)) as world:
+    with _quiet_stdout():  # PyBullet's C code prints its build time and URDF warnings
+        world = SimWorld(SimConfig.from_dict(sc["sim_bridge"]), tool_geometry(sc))
+    with world:
         for k, (label, t) in enumerate(moments):
             i = int(np.clip(np.searchsorted(stamps, t), 0, len(stamps) - 1))
             world.set_joint_state(positions[i])
@@ -42,3 +48,17 @@ def render_frames(scenario: str, stamps: np.ndarray, positions: np.ndarray, mome
             mpimg.imsave(path, world.render(width, height))
             frames.append((label, float(stamps[i]), path))
     return frames
+
+
+@contextlib.contextmanager
+def _quiet_stdout() -> Iterator[None]:
+    """Silence what C code writes to file descriptor 1 (a report's output stays readable)."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    try:
+        with open(os.devnull, "w") as null:
+            os.dup2(null.fileno(), 1)
+            yield
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)

@@ -8,7 +8,9 @@
     phri reset                  std_srvs/Trigger on /sim/reset
 
 A ``pub`` waits until the topic has a subscriber, publishes one message (reliable) and waits
-until it is acknowledged; the controller keeps the last value it received. A service command
+until it is acknowledged; the controller keeps the last force it received. ``pub velocity``
+then keeps re-publishing at ``--rate`` (10 Hz) until Ctrl-C, because the controller's deadman
+(``velocity_timeout``, 0.5 s) stops a slide whose command is not refreshed; ``--once`` sends one. A service command
 waits for the service, calls it once and prints its answer. Exit code 0 on success, 1 when
 nobody answered within ``--timeout`` or the service refused, 2 on bad arguments. They use the
 environment's ROS_DOMAIN_ID like every node.
@@ -50,6 +52,13 @@ def _force(text: str) -> float:
     return value
 
 
+def _rate(text: str) -> float:
+    value = _finite(text)
+    if not 0.5 <= value <= 1000.0:
+        raise argparse.ArgumentTypeError(f"rate must be in [0.5, 1000] Hz, got {text}")
+    return value
+
+
 def _timeout(text: str) -> float:
     value = _finite(text)
     if value <= 0.0:
@@ -75,6 +84,11 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         description=f"Publish geometry_msgs/TwistStamped (frame_id '{TOOL_FRAME}') on {topics.DESIRED_VELOCITY}.")
     velocity.add_argument("vx", type=_finite, metavar="VX", help="linear.x in the tool frame, m/s")
     velocity.add_argument("vy", type=_finite, metavar="VY", help="linear.y in the tool frame, m/s")
+    velocity.add_argument("--rate", type=_rate, default=10.0,
+                          help="re-publish at this rate (Hz) until Ctrl-C, as the controller's deadman "
+                               "(velocity_timeout, 0.5 s) needs (default 10)")
+    velocity.add_argument("--once", action="store_true",
+                          help="publish one message and exit (the controller stops the slide after velocity_timeout)")
     velocity.set_defaults(_run=run, _command="pub_velocity")
 
     engage = subparsers.add_parser("engage", parents=[common], help=f"start (or --off: stop) contact control ({topics.ENGAGE})",
@@ -120,7 +134,22 @@ class _Client:
         pub.publish(msg)
         if not pub.wait_for_all_acked(Duration(seconds=timeout)):
             return _fail(f"{topic}: the subscriber did not acknowledge the message within {timeout:g} s")
+        self._last = (pub, msg)
         return 0
+
+    def republish_until_stopped(self, fill: Callable[[Any, Any], None], period: float) -> None:
+        """Publish the last message again every ``period`` s (fresh stamp) until SIGINT/SIGTERM."""
+        import time
+
+        pub, msg = self._last
+        next_time = time.monotonic() + period
+        while self.loop.ok():
+            self.loop.spin_until(lambda: time.monotonic() >= next_time, period)
+            if not self.loop.ok():
+                break
+            fill(msg, self.node.get_clock().now().to_msg())
+            pub.publish(msg)
+            next_time += period
 
     def call(self, srv_type: Any, name: str, request: Any, timeout: float) -> tuple[int, Any]:
         client = self.node.create_client(srv_type, name)
@@ -179,7 +208,10 @@ def run(args: argparse.Namespace) -> int:
 
             code = client.publish_once(TwistStamped, topics.DESIRED_VELOCITY, fill_velocity, args.timeout)
             if code == 0:
-                print(f"{topics.DESIRED_VELOCITY}: vx {args.vx:g} m/s, vy {args.vy:g} m/s (tool frame)", flush=True)
+                repeat = "" if args.once else f", re-sent at {args.rate:g} Hz until Ctrl-C"
+                print(f"{topics.DESIRED_VELOCITY}: vx {args.vx:g} m/s, vy {args.vy:g} m/s (tool frame){repeat}", flush=True)
+            if code == 0 and not args.once:
+                client.republish_until_stopped(fill_velocity, 1.0 / args.rate)
             return code
         if command == "engage":
             from std_srvs.srv import SetBool

@@ -4,6 +4,7 @@ standing in for the controller's for the others."""
 
 from __future__ import annotations
 
+import signal
 import subprocess
 import sys
 
@@ -44,13 +45,25 @@ def test_pub_force_and_velocity_reach_a_subscriber(ros_env, ros_client):
     assert ros_client.spin_until(lambda: forces, 10.0)
     assert forces == [5.5]
     assert "5.5 N" in out
-    code, out, err = Command(ros_env, "pub", "velocity", "-0.02", "0.01").finish(ros_client)
+    code, out, err = Command(ros_env, "pub", "velocity", "-0.02", "0.01", "--once").finish(ros_client)
     assert code == 0, err
     assert ros_client.spin_until(lambda: twists, 10.0)
     twist = twists[0]
     assert twist.header.frame_id == TOOL_FRAME
     assert (twist.twist.linear.x, twist.twist.linear.y, twist.twist.linear.z) == (-0.02, 0.01, 0.0)
     assert (twist.twist.angular.x, twist.twist.angular.y, twist.twist.angular.z) == (0.0, 0.0, 0.0)
+
+
+def test_pub_velocity_keeps_the_deadman_fed_until_interrupted(ros_env, ros_client):
+    twists: list[TwistStamped] = []
+    ros_client.node.create_subscription(TwistStamped, topics.DESIRED_VELOCITY, twists.append, 100)
+    command = Command(ros_env, "pub", "velocity", "0", "0.015", "--rate", "20")
+    assert ros_client.spin_until(lambda: len(twists) >= 10, WAIT), f"only {len(twists)} messages"
+    command.proc.send_signal(signal.SIGINT)
+    code, out, err = command.finish(ros_client)
+    assert code == 0, err
+    assert all(t.twist.linear.y == 0.015 for t in twists)
+    assert "until Ctrl-C" in out
 
 
 @pytest.mark.parametrize("args, needle", [
