@@ -9,7 +9,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-$(ROS)
 PYTEST_ARGS ?=
 
-.PHONY: setup test demo colcon-check clean
+.PHONY: setup test demo clean
 
 setup: $(STAMP)
 
@@ -32,13 +32,6 @@ test: setup
 
 demo: setup
 	$(BIN)/phri demo
-
-colcon-check: setup
-	$(BIN)/pip install --quiet colcon-common-extensions==0.3.0
-	rm -rf /tmp/phri_colcon && mkdir -p /tmp/phri_colcon/src && cp -r . /tmp/phri_colcon/src/phri_controller
-	rm -rf /tmp/phri_colcon/src/phri_controller/.venv
-	cd /tmp/phri_colcon && $(CURDIR)/$(BIN)/colcon build --packages-select phri_controller
-	ls /tmp/phri_colcon/install/phri_controller/lib/phri_controller
 
 clean:
 	rm -rf $(VENV) build install log

@@ -1,0 +1,60 @@
+"""The package as ROS tooling sees it: package.xml is format 3 with every dependency the code
+imports, `colcon build` installs the executables where `ros2 run` looks for them, and the
+installed share folder (config, scenarios, launch file) is what the code finds."""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import subprocess
+import sys
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parent.parent
+EXECUTABLES = ("sim_bridge_node", "controller_node", "recorder_node", "phri")
+
+
+def test_package_xml_declares_what_the_code_imports():
+    root = ET.parse(REPO / "package.xml").getroot()
+    assert root.get("format") == "3" and root.findtext("name") == "phri_controller"
+    assert root.find("export/build_type").text == "ament_python"
+    declared = {e.text for e in root if e.tag.endswith("depend")}
+    imported = set()
+    for path in list((REPO / "phri_controller").glob("*.py")) + list((REPO / "sim_bridge").glob("*.py")):
+        imported |= set(re.findall(r"^\s*(?:from|import) (\w+)", path.read_text(), re.M))
+    ros_packages = {"rclpy", "std_msgs", "std_srvs", "sensor_msgs", "geometry_msgs", "rosgraph_msgs",
+                    "diagnostic_msgs", "rcl_interfaces", "builtin_interfaces", "ament_index_python"}
+    missing = (imported & ros_packages) - declared
+    assert not missing, f"package.xml lacks {missing}"
+
+
+@pytest.mark.slow
+def test_colcon_build_installs_the_executables_and_share_files(tmp_path):
+    colcon = Path(sys.executable).parent / "colcon"
+    src = tmp_path / "ws" / "src" / "phri_controller"
+    shutil.copytree(REPO, src, ignore=shutil.ignore_patterns(".venv", ".git", "runs", "build", "install", "log",
+                                                             "__pycache__", "*.egg-info", ".pytest_cache"))
+    env = dict(os.environ, COLCON_HOME=str(tmp_path / "colcon_home"))
+    done = subprocess.run([str(colcon), "build", "--packages-select", "phri_controller"], cwd=tmp_path / "ws",
+                          env=env, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
+    prefix = tmp_path / "ws" / "install" / "phri_controller"
+    for exe in EXECUTABLES:
+        assert (prefix / "lib" / "phri_controller" / exe).is_file(), exe  # where `ros2 run` looks
+    share = prefix / "share" / "phri_controller"
+    assert (share / "package.xml").is_file() and (share / "launch" / "phri.launch.py").is_file()
+    assert {p.stem for p in (share / "config" / "scenarios").glob("*.yaml")} >= {
+        "plane_frictionless", "plane_friction", "ball_align", "ball_move", "mannequin"}
+    assert (prefix.parent / "phri_controller" / "share" / "ament_index" / "resource_index" / "packages" / "phri_controller").is_file()
+    site = next(prefix.glob("lib/python3*/site-packages"))
+    probe = subprocess.run([sys.executable, "-c", "import phri_controller, phri_controller.scenario as s; "
+                            "print(phri_controller.__file__); print(s.config_dir())"],
+                           env=dict(os.environ, AMENT_PREFIX_PATH=str(prefix), PYTHONPATH=str(site)),
+                           capture_output=True, text=True, cwd=tmp_path, timeout=60)
+    assert probe.returncode == 0, probe.stderr
+    module, config = probe.stdout.split()
+    assert module.startswith(str(prefix)) and Path(config) == share / "config"
