@@ -7,18 +7,28 @@ goes out every ``telemetry_decimation`` steps on standard, stamped types (topics
 Parameters are the fields of :class:`phri_controller.params.ControllerParams` (validated
 there, once), seeded from the scenario's ``phri_controller`` section, overridable with ``-p``,
 and changeable at run time (a bad value is refused with the reason; the old value stays).
+
+Safety (docs/safety.md): every input is validated by the pure functions of
+:mod:`phri_controller.safety` (the same ones the property-based tests exercise); an
+:class:`~phri_controller.safety.InputWatchdog` judges ``/joint_states`` and ``/wrist_ft`` on sim
+time and on the wall clock (checked in the main loop, so a frozen ``/clock`` is seen too) and
+faults the core into its passive safe state; ``/diagnostics`` runs on the steady wall clock
+(ERROR with the reason while a fault is latched or an input is stale) and is also published
+at once when a fault is latched.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import sys
+import time
 from typing import Any, Sequence
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import TwistStamped, WrenchStamped
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rclpy.clock import Clock, ClockType
 from rclpy.context import Context
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -26,13 +36,12 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray
 from std_srvs.srv import SetBool, Trigger
 
-from phri_controller import topics
+from phri_controller import safety, topics
 from phri_controller.core import HybridController
 from phri_controller.params import ControllerParams
 from phri_controller.messages import TELEMETRY_TYPES, TelemetryMessages
 from phri_controller.robot_description import JOINT_NAMES, SENSOR_FRAME, TOOL_FRAME
 from phri_controller.ros_common import (
-    JointStateReader,
     ParameterError,
     ThrottledLog,
     fill_float64_array,
@@ -63,11 +72,15 @@ class ControllerApp:
         if self.decimation < 1:
             raise ParameterError("telemetry_decimation", f"must be >= 1, got {self.decimation}")
         self.ctl = HybridController(params, self.tool)
-        self.reader = JointStateReader(JOINT_NAMES)  # the core works in the model's order
+        self.reader = safety.JointStateValidator(JOINT_NAMES)  # the core works in the model's order
+        self.watchdog = safety.InputWatchdog(params.input_timeout, params.input_wall_timeout)
+        self.input_problem: str | None = None  # a stale input right now (not latched)
+        self.use_sim_time = bool(node.get_parameter("use_sim_time").value)
         self.wrench = np.zeros(6)
         self.have_wrench = False
         self.steps = 0
         self.rejected: dict[str, int] = {}
+        self._faults_published = 0
         period = float(node.declare_parameter(
             "diagnostics_period", 1.0, ParameterDescriptor(description="period of /diagnostics, s")).value)
         if not period > 0:
@@ -84,7 +97,8 @@ class ControllerApp:
         node.create_service(SetBool, topics.ENGAGE, self._on_engage)
         node.create_service(Trigger, topics.ZERO_FT, self._on_zero_ft)
         self.pub_diag = node.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10)
-        node.create_timer(period, self._publish_diagnostics)
+        # on the steady wall clock: a frozen /clock must not silence the diagnostics
+        node.create_timer(period, self._publish_diagnostics, clock=Clock(clock_type=ClockType.STEADY_TIME))
         node.get_logger().info(
             f"ready: attitude_law={params.attitude_law}, scenario={scenario_name or '(defaults)'}; "
             f"call {topics.ENGAGE} to start contact control")
@@ -105,6 +119,9 @@ class ControllerApp:
             raise ParameterError(str(err).split(":")[0], str(err)) from err
 
     def _on_set_parameters(self, params: list) -> SetParametersResult:
+        for p in params:
+            if p.name == "use_sim_time":
+                self.use_sim_time = bool(p.value)
         changes = {p.name: p.value for p in params if p.name not in NODE_PARAMS and p.name != "use_sim_time"}
         if any(p.name in NODE_PARAMS for p in params):
             return SetParametersResult(successful=False, reason="scenario/telemetry_decimation/diagnostics_period are fixed at start")
@@ -117,6 +134,7 @@ class ControllerApp:
         except ValueError as err:
             return SetParametersResult(successful=False, reason=str(err))
         self.ctl.set_params(new)
+        self.watchdog.timeout, self.watchdog.wall_timeout = new.input_timeout, new.input_wall_timeout
         return SetParametersResult(successful=True)
 
     # ------------------------------------------------------------------ inputs
@@ -126,31 +144,40 @@ class ControllerApp:
 
     def _on_wrench(self, msg: WrenchStamped) -> None:
         w = wrench_to_array(msg)
-        if not np.all(np.isfinite(w)):
-            self._reject("wrench_nonfinite", f"rejected {topics.WRIST_FT}: non-finite value in wrench {w.tolist()}")
-            return
-        if msg.header.frame_id != SENSOR_FRAME:
-            self._reject("wrench_frame", f"rejected {topics.WRIST_FT}: frame_id '{msg.header.frame_id}', expected '{SENSOR_FRAME}'")
+        problem = safety.wrench_rejection(w, msg.header.frame_id, SENSOR_FRAME)
+        if problem is not None:
+            self._reject(problem[0], f"rejected {topics.WRIST_FT}: {problem[1]}")
             return
         self.wrench[:] = w
         self.have_wrench = True
+        self.watchdog.note_wrench(stamp_to_sec(msg.header.stamp), time.monotonic())
 
     def _on_joint_state(self, msg: JointState) -> None:
         try:
-            q, qdot, _ = self.reader.read(msg)
+            q, qdot = self.reader.read(msg.name, msg.position, msg.velocity)
         except ValueError as err:
             self._reject("joint_state", f"rejected {topics.JOINT_STATES}: {err}")
             return
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qdot))):
-            self._reject("joint_state_nonfinite", f"rejected {topics.JOINT_STATES}: non-finite position or velocity")
-            return
         t = stamp_to_sec(msg.header.stamp)
+        wall = time.monotonic()
+        self.watchdog.note_joint_state(t, wall)
+        stale = self.watchdog.wrench_stale(t, wall)
+        self.input_problem = stale
+        if stale is not None and self.ctl.engaged:
+            self.ctl.fault(stale)
         effort = self.ctl.update(t, q, qdot, self.wrench)
         fill_float64_array(self.effort_msg, effort)
         self.pub_effort.publish(self.effort_msg)
         self.steps += 1
         if self.steps % self.decimation == 0:
             self._publish_telemetry(msg.header.stamp)
+        if self.ctl.fault_count != self._faults_published:
+            self._on_new_fault()
+
+    def _on_new_fault(self) -> None:
+        self._faults_published = self.ctl.fault_count
+        self.node.get_logger().error(f"fault: {self.ctl.telemetry.fault}; passive safe state until {topics.ENGAGE} true")
+        self._publish_diagnostics()
 
     def _on_desired_force(self, msg: Float64) -> None:
         try:
@@ -160,26 +187,38 @@ class ControllerApp:
 
     def _on_desired_velocity(self, msg: TwistStamped) -> None:
         twist = twist_to_array(msg)
-        if msg.header.frame_id not in ACCEPTED_VELOCITY_FRAMES:
-            self._reject("desired_velocity_frame", f"rejected {topics.DESIRED_VELOCITY}: frame_id '{msg.header.frame_id}', expected '{TOOL_FRAME}'")
-            return
-        if not np.all(np.isfinite(twist)):
-            self._reject("desired_velocity", f"rejected {topics.DESIRED_VELOCITY}: non-finite value")
-            return
-        if np.any(twist[2:] != 0.0):
-            self._reject("desired_velocity_axes", f"rejected {topics.DESIRED_VELOCITY}: linear.z and angular must be 0 "
-                         "(the normal direction is force-controlled, the attitude follows the surface)")
+        problem = safety.desired_velocity_rejection(twist, msg.header.frame_id, ACCEPTED_VELOCITY_FRAMES,
+                                                    self.ctl.params.max_tangential_speed)
+        if problem is not None:
+            self._reject(problem[0], f"rejected {topics.DESIRED_VELOCITY}: {problem[1]}")
             return
         try:
             self.ctl.set_desired_velocity(float(twist[0]), float(twist[1]))
         except ValueError as err:
             self._reject("desired_velocity", f"rejected {topics.DESIRED_VELOCITY}: {err}")
 
+    def _check_inputs(self) -> str | None:
+        """The joint-state watchdog, on sim time (/clock) and the wall clock; faults the core."""
+        sim_now = self.node.get_clock().now().nanoseconds * 1e-9 if self.use_sim_time else None
+        stale = self.watchdog.joint_state_stale(sim_now, time.monotonic())
+        if stale is not None:
+            self.input_problem = stale
+            if self.ctl.engaged:
+                self.ctl.fault(stale)
+                self._on_new_fault()
+        return stale
+
     def _on_engage(self, request: SetBool.Request, response: SetBool.Response) -> SetBool.Response:
         if request.data and not self.have_wrench:
             response.success = False
             response.message = f"no {topics.WRIST_FT} received yet: cannot engage contact control"
             return response
+        if request.data:
+            stale = self._check_inputs() or self.watchdog.wrench_stale(self.watchdog.joint_state_stamp, time.monotonic())
+            if self.steps == 0 or stale:
+                response.success = False
+                response.message = f"cannot engage contact control: {stale or 'no ' + topics.JOINT_STATES + ' received yet'}"
+                return response
         self.ctl.engage(request.data)
         response.success = True
         response.message = "contact control engaged" if request.data else "disengaged: passive hold"
@@ -215,7 +254,17 @@ class ControllerApp:
             status.level = DiagnosticStatus.WARN
             status.message = "waiting for /joint_states and /wrist_ft"
         else:
-            status.message = ("engaged" if tm.engaged else "disengaged: passive hold") + (", in contact" if tm.in_contact else "")
+            state = "retracting" if tm.retracting else "engaged" if tm.engaged else "disengaged: passive hold"
+            status.message = state + (", in contact" if tm.in_contact else "")
+        if tm.fault:
+            status.level = DiagnosticStatus.ERROR
+            status.message = f"FAULT: {tm.fault}; " + status.message + f" (call {topics.ENGAGE} true to resume)"
+        if self.input_problem:
+            status.level = DiagnosticStatus.ERROR
+            status.message += f"; {self.input_problem}"
+        elif tm.tank_scale < 1.0 and tm.engaged:
+            status.level = max(status.level, DiagnosticStatus.WARN)
+            status.message += f"; energy tank low ({tm.tank:.3f} J): injected commands scaled by {tm.tank_scale:.2f}"
         if any(self.rejected.values()):
             status.level = max(status.level, DiagnosticStatus.WARN)
             status.message += f"; rejected inputs: {dict(self.rejected)}"
@@ -228,6 +277,13 @@ class ControllerApp:
             KeyValue(key="pressing_force", value=f"{pressing:.3f}"),
             KeyValue(key="desired_force", value=f"{-tm.wrench_reference[2]:.3f}"),
             KeyValue(key="attitude_law", value=self.ctl.params.attitude_law),
+            KeyValue(key="fault", value=tm.fault),
+            KeyValue(key="faults", value=str(self.ctl.fault_count)),
+            KeyValue(key="input_problem", value=self.input_problem or ""),
+            KeyValue(key="retracting", value=str(tm.retracting)),
+            KeyValue(key="energy_tank", value=f"{tm.tank:.4f}"),
+            KeyValue(key="energy_tank_scale", value=f"{tm.tank_scale:.3f}"),
+            KeyValue(key="excess_work", value=f"{tm.excess_work:.4f}"),
         ] + [KeyValue(key=f"rejected_{k}", value=str(v)) for k, v in self.rejected.items()]
         msg = DiagnosticArray()
         msg.header.stamp = self.node.get_clock().now().to_msg()
@@ -235,7 +291,10 @@ class ControllerApp:
         self.pub_diag.publish(msg)
 
     def loop_tick(self) -> float:
-        return 0.1
+        """Runs after every dispatched callback and at least every ~50 ms: the joint-state watchdog."""
+        if self._check_inputs() is None and self.input_problem and self.input_problem.startswith("/joint_states"):
+            self.input_problem = None
+        return min(0.05, 0.25 * self.ctl.params.input_wall_timeout)
 
     def close(self) -> None:
         self.node.destroy_node()

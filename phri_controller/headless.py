@@ -4,6 +4,12 @@ topics a ROS run records, so one analysis serves both.
 
 Deterministic: same scenario and seed give the same trajectory and the same bag bytes.
 Used by the closed-loop tests, by benchmarks and by ``phri run --headless``.
+
+Fault injection (test/test_faults.py): ``inject(io)`` is called every step with the
+:class:`StepInputs` the controller is about to receive; it may alter the joint state, the
+wrench, their stamps, drop either message, or reach into the world (move the surface). The
+runner applies what controller_node does to its inputs: the same validation and the same
+:class:`~phri_controller.safety.InputWatchdog` on sim time.
 """
 
 from __future__ import annotations
@@ -19,7 +25,7 @@ from geometry_msgs.msg import Vector3Stamped, WrenchStamped
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64MultiArray
 
-from phri_controller import topics
+from phri_controller import safety, topics
 from phri_controller.bag import BagWriter, write_run_metadata
 from phri_controller.core import HybridController
 from phri_controller.messages import TELEMETRY_TYPES, TelemetryMessages
@@ -50,9 +56,39 @@ class Trace:
     v_d: list[np.ndarray] = field(default_factory=list)
     tool_position: list[np.ndarray] = field(default_factory=list)  # base
     effort: list[np.ndarray] = field(default_factory=list)
+    engaged: list[bool] = field(default_factory=list)
+    faulted: list[bool] = field(default_factory=list)
+    retracting: list[bool] = field(default_factory=list)
+    tank: list[float] = field(default_factory=list)  # J
+    excess_work: list[float] = field(default_factory=list)  # W - int v_d^T B_e v_d, J
+    holding: list[bool] = field(default_factory=list)  # the sim's position hold (no command this step)
 
     def arrays(self) -> dict[str, np.ndarray]:
         return {k: np.array(v) for k, v in self.__dict__.items()}
+
+
+@dataclass
+class StepInputs:
+    """One step's inputs to the controller, as a fault injector sees (and may change) them.
+
+    ``deliver_joint_state = False``: the joint state is lost; there is no control step and the
+    sim, without a command, holds its position (its command_timeout behaviour).
+    ``deliver_wrench = False``: the wrench is lost; the controller keeps the last one it got.
+    The injector runs before the step's user commands and sees the world before the step.
+    """
+
+    k: int
+    t: float
+    world: SimWorld
+    ctl: HybridController
+    q: np.ndarray
+    qdot: np.ndarray
+    wrench: np.ndarray
+    joint_state_time: float
+    wrench_time: float
+    deliver_joint_state: bool = True
+    deliver_wrench: bool = True
+    deliver_commands: bool = True  # False: the timeline's force/velocity/zero_ft/engage do not arrive
 
 
 @dataclass
@@ -73,8 +109,10 @@ def run_scenario(
     sample_every: int = 10,
     controller_overrides: dict | None = None,
     progress: Callable[[float, HybridController, SimWorld], None] | None = None,
+    inject: Callable[[StepInputs], None] | None = None,
 ) -> HeadlessResult:
-    """Run ``scenario`` for its timeline's duration (or ``duration`` s of sim time)."""
+    """Run ``scenario`` for its timeline's duration (or ``duration`` s of sim time).
+    ``inject``: a fault injector called every step (see :class:`StepInputs`)."""
     sc = load_scenario(scenario)
     tool = tool_geometry(sc)
     world = SimWorld(SimConfig.from_dict(sc["sim_bridge"]), tool, seed=seed)
@@ -85,6 +123,8 @@ def run_scenario(
     writer = _open_bag(bag_dir, sc["name"], timeline) if bag_dir is not None else None
     recorder = _BagTopics(writer, params.joints) if writer is not None else None
     trace = Trace()
+    watchdog = safety.InputWatchdog(params.input_timeout, params.input_wall_timeout)
+    wrench_in = np.zeros(6)  # the last accepted wrench, as controller_node keeps it
     last_velocity_sent = -math.inf
     segment = None
     steps = int(round(end / world.dt))
@@ -92,9 +132,17 @@ def run_scenario(
     try:
         for k in range(steps + 1):
             t = k * world.dt
+            q, qdot, applied = world.joint_state()
+            wrench = world.measured_wrench()
+            io = None
+            if inject is not None:
+                io = StepInputs(k, t, world, ctl, q, qdot, wrench, t, t)
+                inject(io)
             # the user's commands (what `phri demo` publishes over ROS)
             current = timeline.at(t)
-            if current is not segment:
+            if io is not None and not io.deliver_commands:
+                segment = current  # the user's publisher is dead: nothing arrives
+            elif current is not segment:
                 segment = current
                 ctl.set_desired_force(current.force)
                 ctl.set_desired_velocity(*current.velocity)
@@ -102,20 +150,26 @@ def run_scenario(
             elif t - last_velocity_sent >= VELOCITY_REFRESH - 1e-9:
                 ctl.set_desired_velocity(*current.velocity)
                 last_velocity_sent = t
-            if timeline.zero_ft_at is not None and abs(t - timeline.zero_ft_at) < world.dt / 2:
+            commands = io is None or io.deliver_commands
+            if commands and timeline.zero_ft_at is not None and abs(t - timeline.zero_ft_at) < world.dt / 2:
                 ctl.zero_ft()
-            if abs(t - timeline.engage_at) < world.dt / 2:
+            if commands and abs(t - timeline.engage_at) < world.dt / 2:
                 ctl.engage(True)
 
-            q, qdot, applied = world.joint_state()
-            wrench = world.measured_wrench()
-            command = ctl.update(t, q, qdot, wrench)
-            effort = np.empty(7)
-            effort[ctl.command_order] = command  # back to model order for the sim
+            effort: np.ndarray | None
+            if io is None:
+                wrench_in = wrench
+                command = ctl.update(t, q, qdot, wrench)
+                effort = np.empty(7)
+                effort[ctl.command_order] = command  # back to model order for the sim
+            else:
+                effort, command = _faulty_step(io, ctl, watchdog, wrench_in)
+                q, qdot, wrench = io.q, io.qdot, io.wrench
             if recorder is not None:
                 recorder.write(k, world, q, qdot, applied, wrench, command, ctl)
             if k % sample_every == 0:
                 _sample(trace, t, current.phase, world, ctl)
+                trace.holding.append(effort is None)
             if progress is not None and k % 1000 == 0:
                 progress(t, ctl, world)
             if k < steps:
@@ -125,6 +179,33 @@ def run_scenario(
             writer.close()
         world.close()
     return HeadlessResult(sc["name"], end, time.perf_counter() - started, trace, writer.directory if writer else None)
+
+
+def _faulty_step(io: StepInputs, ctl: HybridController, watchdog: safety.InputWatchdog,
+                 wrench_in: np.ndarray) -> tuple[np.ndarray | None, np.ndarray]:
+    """What controller_node does with one step's (possibly faulty) inputs: validate, watch the
+    stamps, run the core; returns (effort in model order or None = no command, the command)."""
+    if io.deliver_wrench and safety.wrench_rejection(io.wrench, SENSOR_FRAME, SENSOR_FRAME) is None:
+        wrench_in[:] = io.wrench
+        watchdog.note_wrench(io.wrench_time)
+    io.wrench = wrench_in.copy()
+    stale = watchdog.joint_state_stale(io.t, None)  # the main loop's check against /clock
+    if stale is not None and ctl.engaged:
+        ctl.fault(stale)
+    if not io.deliver_joint_state:
+        return None, ctl.telemetry.effort[ctl.command_order]
+    try:
+        q, qdot = safety.JointStateValidator(JOINT_NAMES).read(JOINT_NAMES, io.q, io.qdot)
+    except ValueError:
+        return None, ctl.telemetry.effort[ctl.command_order]
+    watchdog.note_joint_state(io.joint_state_time)
+    stale = watchdog.wrench_stale(io.joint_state_time)
+    if stale is not None and ctl.engaged:
+        ctl.fault(stale)
+    command = ctl.update(io.t, q, qdot, wrench_in)
+    effort = np.empty(7)
+    effort[ctl.command_order] = command
+    return effort, command
 
 
 def _sample(trace: Trace, t: float, phase: str, world: SimWorld, ctl: HybridController) -> None:
@@ -141,6 +222,11 @@ def _sample(trace: Trace, t: float, phase: str, world: SimWorld, ctl: HybridCont
     trace.v_d.append(tm.v_d.copy())
     trace.tool_position.append(tm.tool_position.copy())
     trace.effort.append(tm.effort.copy())
+    trace.engaged.append(tm.engaged)
+    trace.faulted.append(bool(tm.fault))
+    trace.retracting.append(tm.retracting)
+    trace.tank.append(tm.tank)
+    trace.excess_work.append(tm.excess_work)
 
 
 def _open_bag(bag_dir: Path, scenario: str, timeline: Timeline) -> BagWriter:

@@ -66,12 +66,42 @@ class ControllerParams:
     velocity_timeout: float = _p(0.5, "desired velocity not refreshed for this long goes to zero (deadman), s; 0 = off", nonnegative=True)
     environment_damping: float = _p(100.0, "b_e assumed for the essential dissipation of Theorem 9, N*s/m", nonnegative=True)
     joint_damping: tuple = _p((4.0, 4.0, 4.0, 4.0, 1.0, 1.0, 1.0), "joint damping of the passive hold when disengaged, N*m*s/rad", vector=7, nonnegative=True)
+    # --- safety (issue 5, docs/safety.md) ---------------------------------------------------------
+    input_timeout: float = _p(0.01, "/joint_states or /wrist_ft older than this (sim time: the wrench behind the joint state, "
+                              "the joint state behind /clock) is a fault -> passive safe state, s", positive=True)
+    input_wall_timeout: float = _p(0.25, "no /joint_states or /wrist_ft for this long on the wall clock (a frozen /clock, a "
+                                   "stopped sim) is a fault -> passive safe state, s", positive=True)
+    max_contact_force: float = _p(50.0, "|f| above this -> drop the desired force to 0, retract along the tool axis, then the "
+                                  "passive safe state, N (face-safe: ISO/TS 15066 quasi-static face 65, chest 140, back 210 N)",
+                                  positive=True)
+    retract_speed: float = _p(0.05, "speed of the retract after max_contact_force was exceeded, m/s", positive=True)
+    retract_distance: float = _p(0.02, "distance of that retract along the tool axis before the passive safe state, m", positive=True)
+    max_approach_speed: float = _p(0.05, "the tool never approaches along its axis faster than this, m/s", positive=True)
+    max_approach_travel: float = _p(0.15, "travel along the tool axis without contact after which the controller gives up "
+                                    "(contact lost, surface removed) -> passive safe state, m", positive=True)
+    joint_position_margin: float = _p(0.05, "a joint closer than this to a URDF position limit while engaged -> passive safe state, rad",
+                                      nonnegative=True)
+    joint_velocity_fraction: float = _p(0.5, "a joint faster than this fraction of its URDF velocity limit while engaged -> "
+                                        "passive safe state", positive=True, maximum=1.0)
+    max_effort_rate: float = _p(0.0, "largest change of a joint torque per second, N*m/s (0 = no torque-rate limit)", nonnegative=True)
+    tank_initial: float = _p(1.0, "energy tank level at engage = the bound on W - int v_d^T B_e v_d (Thm 9) per engagement, J",
+                             positive=True)
+    tank_max: float = _p(1.0, "energy tank capacity: the most energy stored for a later burst, J", positive=True)
+    tank_low: float = _p(0.25, "below this tank level the desired force and velocity are scaled down linearly to 0 at empty, J "
+                         "(0 = no scaling)", nonnegative=True)
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
             _validate(f, getattr(self, f.name))
         if len(set(self.joints)) != 7 or set(self.joints) != set(JOINT_NAMES):
             raise ValueError(f"joints: must be a permutation of {list(JOINT_NAMES)}, got {list(self.joints)}")
+        if not self.max_contact_force > self.max_desired_force:
+            raise ValueError(f"max_contact_force: must exceed max_desired_force ({self.max_desired_force:g} N), "
+                             f"got {self.max_contact_force:g}")
+        if not self.tank_initial <= self.tank_max:
+            raise ValueError(f"tank_initial: must be <= tank_max ({self.tank_max:g} J), got {self.tank_initial:g}")
+        if not self.tank_low <= self.tank_max:
+            raise ValueError(f"tank_low: must be <= tank_max ({self.tank_max:g} J), got {self.tank_low:g}")
 
     @classmethod
     def from_dict(cls, values: Mapping[str, Any]) -> "ControllerParams":
