@@ -25,6 +25,12 @@ import numpy as np
 _EPS = 1e-12
 
 
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b of two 3-vectors. (np.cross handles general shapes and costs ~15 us a call, which
+    adds up three times per 1 kHz step; this is the same product for the one shape used here.)"""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
 def skew(v: np.ndarray) -> np.ndarray:
     """[v]x, the cross-product matrix."""
     return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
@@ -118,7 +124,7 @@ def desired_quaternion(f: np.ndarray, tip_offset: float, lever_bound: float, f_m
 def quaternion_error(qd0: float, qd: np.ndarray, q0: float, q: np.ndarray) -> tuple[float, np.ndarray]:
     """e = q_d^-1 o q, eq. (57): e0 = q0 qd0 + q.qd, e = qd0 q - q0 qd + q x qd."""
     e0 = q0 * qd0 + float(q @ qd)
-    e = qd0 * q - q0 * qd + np.cross(q, qd)
+    e = qd0 * q - q0 * qd + cross(q, qd)
     return e0, e
 
 
@@ -129,7 +135,7 @@ def rotational_acceleration(
     I_d w' + B_dw w = tau_a, B_dw = (q0 I_d K1 + 2 P + [q]x) / 2, tau_a = -(P K1 + 1) q.
     Eq. (36) is R times this. Diagonal gains as vectors."""
     tau_a = -(P * K1 + 1.0) * q
-    B_dw_w = 0.5 * (q0 * I_d * K1 * w_e + 2.0 * P * w_e + np.cross(q, w_e))
+    B_dw_w = 0.5 * (q0 * I_d * K1 * w_e + 2.0 * P * w_e + cross(q, w_e))
     return (tau_a - B_dw_w) / I_d
 
 
@@ -156,7 +162,7 @@ def joint_acceleration_reference(
     where Rbardot (e + vbar_d) = Rbardot Rbar^T xdot = [w_b x v_b; 0] and Jdot J+ xdot = Jdot qdot
     (b = 0 in eq. 2). This is also the bracket of the computed torque (14)."""
     task = a_x.copy()
-    task[:3] += vd_dot_base + np.cross(w_b, v_b)
+    task[:3] += vd_dot_base + cross(w_b, v_b)
     task -= Jdot_qdot
     return J_pinv @ task
 

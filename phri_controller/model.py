@@ -80,6 +80,7 @@ class RobotModel:
         self.position_upper = np.array(model.upperPositionLimit, dtype=float)
         self.velocity_limits = np.array(model.velocityLimit, dtype=float)
         self._zero = np.zeros(model.nv)
+        self._lower = np.tril_indices(model.nv, -1)
         self.out = Kinematics()
 
     @property
@@ -97,8 +98,8 @@ class RobotModel:
         out.Jdot_qdot[:3] = acc.linear
         out.Jdot_qdot[3:] = acc.angular
         pin.crba(model, data, q)
-        M = data.M
-        out.M[:] = np.triu(M) + np.triu(M, 1).T
+        out.M[:] = data.M  # crba fills the upper triangle; mirror it
+        out.M[self._lower] = out.M.T[self._lower]
         out.G[:] = pin.computeGeneralizedGravity(self._gravity_model, self._gravity_data, q)
         out.nle[:] = pin.nonLinearEffects(model, data, q, qdot)  # C qdot (the model has no gravity)
         out.nle += out.G

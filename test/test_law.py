@@ -122,3 +122,20 @@ def test_rotational_target_dynamics_rotate_towards_alignment():
     a = law.rotational_acceleration(np.cos(0.1), np.array([np.sin(0.1), 0, 0]), np.zeros(3),
                                     np.full(3, 0.3), np.full(3, 10.0), np.full(3, 4.0))
     assert a[0] < 0 and abs(a[1]) < 1e-12 and abs(a[2]) < 1e-12
+
+
+def test_cross_is_the_cross_product():
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        a, b = rng.normal(size=3), rng.normal(size=3)
+        np.testing.assert_allclose(law.cross(a, b), np.cross(a, b), atol=1e-15)
+
+
+def test_model_inertia_matrix_is_pinocchios_symmetric_crba():
+    model = RobotModel()
+    q = RNG.uniform(model.position_lower, model.position_upper)
+    M = model.evaluate(q, np.zeros(7)).M
+    data = model.model.createData()
+    full = pin.crba(model.model, data, q)
+    np.testing.assert_allclose(M, np.triu(full) + np.triu(full, 1).T, atol=1e-12)
+    np.testing.assert_allclose(M, M.T, atol=0)

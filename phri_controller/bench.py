@@ -1,0 +1,58 @@
+"""Where a 1 kHz step's time goes, in one process: `python -m phri_controller.bench [SCENARIO] [SECONDS]`.
+
+Runs the scenario headless (sim and controller in lockstep, no ROS graph, no bag) and times the
+controller's update and the sim's step separately with perf_counter; prints microseconds per
+step and the real-time factor each would allow alone. A report, not a test: timings depend on
+the machine and its load, so compare the two numbers of one run with each other.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+
+import numpy as np
+
+from phri_controller.core import HybridController
+from phri_controller.params import ControllerParams
+from phri_controller.scenario import load_scenario, tool_geometry
+from phri_controller.timeline import Timeline
+from sim_bridge.config import SimConfig
+from sim_bridge.world import SimWorld
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = sys.argv[1:] if argv is None else argv
+    scenario = args[0] if args else "plane_friction"
+    seconds = float(args[1]) if len(args) > 1 else 5.0
+    sc = load_scenario(scenario)
+    tool = tool_geometry(sc)
+    world = SimWorld(SimConfig.from_dict(sc["sim_bridge"]), tool)
+    ctl = HybridController(ControllerParams.from_dict(sc["phri_controller"]), tool)
+    segment = Timeline.from_dict(sc["runner"]).at(0.0)
+    ctl.set_desired_force(segment.force)
+    ctl.engage(True)
+    steps = int(seconds / world.dt)
+    t_ctl = np.empty(steps)
+    t_sim = np.empty(steps)
+    effort = np.empty(7)
+    for k in range(steps):
+        q, qdot, _ = world.joint_state()
+        wrench = world.measured_wrench()
+        a = time.perf_counter()
+        command = ctl.update(k * world.dt, q, qdot, wrench)
+        b = time.perf_counter()
+        effort[ctl.command_order] = command
+        world.step(effort)
+        t_sim[k] = time.perf_counter() - b
+        t_ctl[k] = b - a
+    world.close()
+    for name, t in (("controller update", t_ctl), ("sim step", t_sim)):
+        print(f"{name:18s} median {np.median(t) * 1e6:7.1f} us, p99 {np.percentile(t, 99) * 1e6:7.1f} us "
+              f"-> {1.0 / np.median(t) / 1000:5.1f} x real time alone")
+    print(f"controller / sim time ratio: {np.median(t_ctl) / np.median(t_sim):.2f} ({scenario}, {steps} steps)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
