@@ -32,6 +32,30 @@ def _stamps(bag: Path, topic: str) -> np.ndarray:
                          for c, _, raw in reader.messages(connections=conns)])
 
 
+def _check_bag_reads_back(bag: Path) -> None:
+    """The bag opens in rosbags (directory and lone .mcap) and in mcap_ros2's decoder; every
+    message deserializes; counts agree; log times are monotonic per topic."""
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+    from rosbags.highlevel import AnyReader
+
+    with Reader(bag) as reader:
+        expected = {c.topic: c.msgcount for c in reader.connections}
+    mcap_file = next(bag.glob("*.mcap"))
+    with AnyReader([mcap_file]) as reader:
+        seen: dict[str, int] = {}
+        last: dict[str, int] = {}
+        for conn, log_time, raw in reader.messages():
+            reader.deserialize(raw, conn.msgtype)
+            seen[conn.topic] = seen.get(conn.topic, 0) + 1
+            assert log_time >= last.get(conn.topic, 0), conn.topic
+            last[conn.topic] = log_time
+    assert seen == expected
+    with open(mcap_file, "rb") as stream:
+        decoded = sum(1 for _ in make_reader(stream, decoder_factories=[DecoderFactory()]).iter_decoded_messages())
+    assert decoded == sum(expected.values())
+
+
 def _bag_topics(bag: Path) -> dict[str, int]:
     with Reader(bag) as reader:
         return {c.topic: c.msgcount for c in reader.connections}
@@ -43,6 +67,7 @@ def test_phri_demo_records_the_run_and_writes_its_report(ros_env, tmp_path):
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
     assert "bag written" in done.stdout and str(out) in done.stdout
     assert "report:" in done.stdout
+    _check_bag_reads_back(out)
     counts = _bag_topics(out)
     # every node's topics made it into the bag, the sim's at 1 kHz for at least the 3 s
     for topic in RECORDED_TOPICS:
@@ -67,6 +92,7 @@ def test_headless_demo_writes_the_same_topics(ros_env, tmp_path):
     out = tmp_path / "runs" / "headless"
     done = _demo(["--headless", "--scenario", "plane_friction", "--duration", "1", "--out", str(out), "--no-report"], ros_env)
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
+    _check_bag_reads_back(out)
     counts = _bag_topics(out)
     ros_only = {"/diagnostics", "/phri_controller/desired_force", "/phri_controller/desired_velocity", "/phri/run"}
     assert set(RECORDED_TOPICS) - ros_only <= set(counts), set(RECORDED_TOPICS) - set(counts)
