@@ -91,6 +91,18 @@ class Graph:
                 tail = (self.log_dir / f"{name}.log").read_text()[-2000:]
                 raise RuntimeError(f"{name} exited early with code {code}; its log ends:\n{tail}")
 
+    def cpu_seconds(self) -> dict[str, float]:
+        """User + system CPU time of each running node so far (Linux /proc; empty elsewhere)."""
+        out: dict[str, float] = {}
+        ticks = os.sysconf("SC_CLK_TCK") if hasattr(os, "sysconf") else 100
+        for name, proc in self.procs.items():
+            try:
+                fields = Path(f"/proc/{proc.pid}/stat").read_text().rsplit(")", 1)[1].split()
+                out[name] = (int(fields[11]) + int(fields[12])) / ticks
+            except (OSError, IndexError, ValueError):
+                pass
+        return out
+
     def stop(self, order: Sequence[str] = ("sim", "controller", "recorder")) -> dict[str, int]:
         codes: dict[str, int] = {}
         for name in order:
@@ -259,7 +271,12 @@ def run_ros(scenario: str, out: Path, *, duration: float | None = None, show_pro
     try:
         runner = Runner(env, sc["name"], timeline)
         runner.wait_ready(graph)
+        cpu_start, wall_start = graph.cpu_seconds(), time.monotonic()
         runner.play(graph, show_progress)
+        cpu_end, wall = graph.cpu_seconds(), time.monotonic() - wall_start
+        shares = ", ".join(f"{name} {100 * (cpu_end[name] - cpu_start.get(name, 0.0)) / wall:.0f} %" for name in cpu_end)
+        print(f"phri demo: {timeline.duration:g} s of sim time in {wall:.1f} s of wall time "
+              f"(real-time factor {timeline.duration / wall:.2f}); CPU per node (of one core): {shares}", flush=True)
     finally:
         if runner is not None:
             runner.close()
