@@ -207,6 +207,16 @@ class Recorder(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Entry point of ``recorder_node``; returns (and exits with) the process exit code."""
+    from rclpy.utilities import remove_ros_args
+
+    plain = remove_ros_args(list(sys.argv if args is None else args))[1:]
+    if "-h" in plain or "--help" in plain:
+        print(__doc__)
+        print("usage: recorder_node [--ros-args -p output:=DIR -p \"topics:=[/a,/b]\" -p compression:=zstd ...]")
+        return EXIT_OK
+    if plain:
+        print(f"recorder_node: unknown argument(s) {plain}; parameters go after --ros-args (see --help)", file=sys.stderr)
+        return EXIT_BAD_CONFIG
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     stop = {"flag": False}
 
