@@ -58,3 +58,12 @@ def test_colcon_build_installs_the_executables_and_share_files(tmp_path):
     assert probe.returncode == 0, probe.stderr
     module, config = probe.stdout.split()
     assert module.startswith(str(prefix)) and Path(config) == share / "config"
+
+
+@pytest.mark.parametrize("exe", EXECUTABLES)
+def test_every_executable_answers_help_without_starting(exe, tmp_path):
+    done = subprocess.run([str(Path(sys.executable).parent / exe), "--help"], capture_output=True, text=True,
+                          timeout=60, cwd=tmp_path, env=dict(os.environ, ROS_LOG_DIR=str(tmp_path)))
+    assert done.returncode == 0, done.stderr
+    assert "usage" in done.stdout.lower()
+    assert not (tmp_path / "runs").exists()  # nothing was recorded or run
