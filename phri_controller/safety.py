@@ -74,7 +74,7 @@ class InputWatchdog:
         """Why the latest wrench is too old to be used with a joint state stamped ``stamp``
         (received at ``wall``), or None."""
         age = stamp - self.wrench_stamp
-        if age > self.timeout:
+        if age > self.timeout + 1e-9:  # stamps are whole nanoseconds
             if self.wrench_stamp == -math.inf:
                 return "/wrist_ft: no wrench received"
             return (f"/wrist_ft stale: newest wrench {age:.4f} s of sim time older than the joint state "
@@ -89,7 +89,7 @@ class InputWatchdog:
         (either may be None: not checked), or None. Nothing is stale before the first joint state."""
         if self.joint_state_stamp == -math.inf:
             return None
-        if sim_now is not None and sim_now - self.joint_state_stamp > self.timeout:
+        if sim_now is not None and sim_now - self.joint_state_stamp > self.timeout + 1e-9:
             return (f"/joint_states stale: newest joint state {sim_now - self.joint_state_stamp:.4f} s of sim time "
                     f"behind /clock (input_timeout {self.timeout:g} s)")
         if wall_now is not None and wall_now - self.joint_state_wall > self.wall_timeout:
