@@ -200,12 +200,12 @@ class HybridController:
         self._t_prev = t
         tm = self.telemetry
         tm.t = t
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qdot))):
+        if not (np.isfinite(q).all() and np.isfinite(qdot).all()):
             self.fault("non-finite joint state given to the controller: holding the last good position passively")
             q, qdot = self._q_last, np.zeros(7)
         else:
             self._q_last[:] = q
-        if np.all(np.isfinite(wrench_raw)):
+        if np.isfinite(wrench_raw).all():
             self._filter.update(wrench_raw)
             raw_force = wrench_raw[:3] - self._bias[:3]
         else:
@@ -236,12 +236,13 @@ class HybridController:
             effort = safety.passive_effort(kin.G, qdot, self._joint_damping, self._velocity_limits)
         else:
             effort = self._contact_control(dt, q, qdot, kin, v_b, w_b, f, tau, wrench)
-            if not np.all(np.isfinite(effort)):  # the last line: never a NaN/inf torque
+        if not np.isfinite(effort).all():  # the last line: never a NaN/inf torque
+            if tm.engaged:
                 self.fault("non-finite effort from the control law")
                 effort = safety.passive_effort(kin.G, qdot, self._joint_damping, self._velocity_limits)
-        if not np.all(np.isfinite(effort)):
-            self.fault("non-finite passive effort: commanding zero torque")
-            effort = np.zeros(7)
+            if not np.isfinite(effort).all():
+                self.fault("non-finite passive effort: commanding zero torque")
+                effort = np.zeros(7)
         np.clip(effort, -self.effort_limits, self.effort_limits, out=effort)
         if self.params.max_effort_rate > 0.0 and self._have_effort:
             safety.rate_limited_effort(effort, tm.effort, self.params.max_effort_rate, max(dt, NOMINAL_DT))

@@ -106,8 +106,8 @@ class FakeSim:
         self.js_pub.publish(self.js)
         self.k += 1
 
-    def connected(self) -> bool:
-        return all(p.get_subscription_count() > 0 for p in (self.clock_pub, self.ft_pub, self.js_pub))
+    def connected(self, subscribers: int = 1) -> bool:
+        return all(p.get_subscription_count() >= subscribers for p in (self.clock_pub, self.ft_pub, self.js_pub))
 
     def run(self, steps: int, *, wrench: bool = True, timeout: float = 60.0) -> None:
         target = len(self.ctl.efforts) + steps
@@ -123,17 +123,42 @@ class FakeSim:
         assert self.client.spin_until(done, timeout), f"controller answered {len(self.ctl.efforts)} of {target} states"
 
 
+def start_recorder(ros_process, output: Path):
+    recorded = [topics.CLOCK, topics.JOINT_STATES, topics.WRIST_FT, topics.EFFORT_COMMANDS, topics.DIAGNOSTICS,
+                topics.DESIRED_FORCE, topics.DESIRED_VELOCITY, topics.PASSIVITY]
+    return ros_process("recorder_node", "-p", f"output:={output}", "-p", "topics:=[" + ",".join(recorded) + "]",
+                       "-p", "max_chunk_interval:=0.2", "-p", "min_free_mb:=1")
+
+
+def assert_bag_intact(recorder, output: Path, min_efforts: int) -> np.ndarray:
+    """Stop the recorder; its bag is finalized, undamaged, opens in rosbags, and every effort in
+    it is finite and within the URDF limits. Returns the recorded efforts."""
+    from rosbags.rosbag2 import Reader
+
+    assert recorder.stop() == 0, recorder.failure_report()
+    scan = bag.scan_mcap(bag.mcap_file(output), with_data=False)
+    assert scan.finalized and scan.complete, scan.problems
+    with Reader(output) as reader:  # opens as ROS tooling would
+        assert reader.message_count > 0
+    msgs = bag.messages_by_topic(output, [topics.EFFORT_COMMANDS]).get(topics.EFFORT_COMMANDS, [])
+    efforts = np.array([m.data for _, m in msgs])
+    assert len(efforts) >= min_efforts and efforts.shape[1] == 7
+    assert np.all(np.isfinite(efforts)) and np.all(np.abs(efforts) <= LIMITS + 1e-9)
+    return efforts
+
+
 def passive_effort() -> np.ndarray:
     kin = RobotModel().evaluate(Q0, QDOT0)
     return kin.G - np.array(DEFAULTS.joint_damping) * QDOT0
 
 
-def test_stale_wrench_and_stopped_sim_give_the_passive_state_and_an_error(ros_process, ros_client):
+def test_stale_wrench_and_stopped_sim_give_the_passive_state_and_an_error(ros_process, ros_client, tmp_path):
+    recorder = start_recorder(ros_process, tmp_path / "stale_bag")
     proc = ros_process("controller_node", "-p", "use_sim_time:=true", "-p", "diagnostics_period:=0.2")
     ctl = Controller(ros_client)
     sim = FakeSim(ros_client, ctl)
-    assert ros_client.spin_until(lambda: sim.connected() and ctl.engage_client.service_is_ready(), START_TIMEOUT), \
-        proc.failure_report()
+    assert ros_client.spin_until(lambda: sim.connected(2) and ctl.engage_client.service_is_ready(), START_TIMEOUT), \
+        proc.failure_report() + recorder.failure_report()
     passive = passive_effort()
     is_passive = lambda e: np.allclose(e, passive, atol=1e-9)  # noqa: E731
 
@@ -171,6 +196,7 @@ def test_stale_wrench_and_stopped_sim_give_the_passive_state_and_an_error(ros_pr
     assert all(is_passive(e) for e in ctl.efforts[-20:])
     assert all(np.all(np.isfinite(e)) for e in ctl.efforts)
     assert proc.alive()
+    assert_bag_intact(recorder, tmp_path / "stale_bag", min_efforts=len(ctl.efforts))
 
 
 def garbage_float(rng: np.random.Generator) -> float:
@@ -178,16 +204,17 @@ def garbage_float(rng: np.random.Generator) -> float:
     return [math.nan, math.inf, -math.inf, 1e308, -1e308, 0.0, float(rng.normal(0, 1e3)), float(rng.normal())][choice]
 
 
-def test_flood_of_random_and_malformed_inputs(ros_process, ros_client):
+def test_flood_of_random_and_malformed_inputs(ros_process, ros_client, tmp_path):
+    recorder = start_recorder(ros_process, tmp_path / "flood_bag")
     proc = ros_process("controller_node", "-p", "use_sim_time:=true", "-p", "diagnostics_period:=0.2")
     ctl = Controller(ros_client)
     sim = FakeSim(ros_client, ctl)
     node = ros_client.node
     force_pub = node.create_publisher(Float64, topics.DESIRED_FORCE, 10)
     vel_pub = node.create_publisher(TwistStamped, topics.DESIRED_VELOCITY, 10)
-    assert ros_client.spin_until(lambda: sim.connected() and force_pub.get_subscription_count() > 0
-                                 and vel_pub.get_subscription_count() > 0 and ctl.engage_client.service_is_ready(),
-                                 START_TIMEOUT), proc.failure_report()
+    assert ros_client.spin_until(lambda: sim.connected(2) and force_pub.get_subscription_count() > 1
+                                 and vel_pub.get_subscription_count() > 1 and ctl.engage_client.service_is_ready(),
+                                 START_TIMEOUT), proc.failure_report() + recorder.failure_report()
     sim.run(20)
     rng = np.random.default_rng(12345)
     names = list(JOINT_NAMES) + ["left_s0", "head_pan", ""]
@@ -242,15 +269,12 @@ def test_flood_of_random_and_malformed_inputs(ros_process, ros_client):
     for key in ("rejected_joint_state", "rejected_wrench_nonfinite", "rejected_wrench_frame",
                 "rejected_desired_force", "rejected_desired_velocity_frame"):
         assert counts.get(key, 0) > 0, (key, counts)
+    assert_bag_intact(recorder, tmp_path / "flood_bag", min_efforts=400)
 
 
 def test_restart_the_controller_mid_contact_and_reengage(ros_process, ros_client, tmp_path):
-    from rosbags.rosbag2 import Reader
-
     output = tmp_path / "restart_bag"
-    rec_topics = [topics.CLOCK, topics.JOINT_STATES, topics.EFFORT_COMMANDS, topics.CONTACT_WRENCH, topics.DIAGNOSTICS]
-    recorder = ros_process("recorder_node", "-p", f"output:={output}", "-p", "topics:=[" + ",".join(rec_topics) + "]",
-                           "-p", "max_chunk_interval:=0.2", "-p", "min_free_mb:=1")
+    recorder = start_recorder(ros_process, output)
     sim = ros_process("sim_bridge_node", "-p", "scenario:=plane_friction")
     ctl_args = ("-p", "scenario:=plane_friction", "-p", "use_sim_time:=true", "-p", "diagnostics_period:=0.2")
     first = ros_process("controller_node", *ctl_args)
@@ -327,12 +351,4 @@ def test_restart_the_controller_mid_contact_and_reengage(ros_process, ros_client
 
     sim.stop()
     second.stop()
-    assert recorder.stop() == 0, recorder.failure_report()
-    scan = bag.scan_mcap(bag.mcap_file(output), with_data=False)
-    assert scan.finalized and scan.complete, scan.problems
-    with Reader(output) as reader:  # opens as ROS tooling would
-        assert reader.message_count > 0
-    efforts = np.array([m.data for _, m in bag.messages_by_topic(output, [topics.EFFORT_COMMANDS])[topics.EFFORT_COMMANDS]])
-    assert len(efforts) > 3000 and efforts.shape[1] == 7
-    assert np.all(np.isfinite(efforts)) and np.all(np.abs(efforts) <= LIMITS + 1e-9)
-    assert Path(output / "metadata.yaml").exists()
+    assert_bag_intact(recorder, output, min_efforts=3000)  # both controllers' efforts
