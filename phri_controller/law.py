@@ -132,10 +132,14 @@ def rotational_acceleration(
     q0: float, q: np.ndarray, w_e: np.ndarray, I_d: np.ndarray, K1: np.ndarray, P: np.ndarray
 ) -> np.ndarray:
     """Desired angular acceleration in the tool frame, eqs. (33)-(36) (and (59)-(61) with q := e):
-    I_d w' + B_dw w = tau_a, B_dw = (q0 I_d K1 + 2 P + [q]x) / 2, tau_a = -(P K1 + 1) q.
+    I_d w' + B_dw w = tau_a, tau_a = -(P K1 + 1) q, and
+    B_dw w = (q0 I_d K1 w + 2 P w + I_d K1 (q x w)) / 2.
+
+    The paper's B_dw writes [q]x without the factor I_d K1; substituting (29) and (33) into
+    (31) gives it, and only with it does eq. (34), I_d r' = -P r - q, hold (tested).
     Eq. (36) is R times this. Diagonal gains as vectors."""
     tau_a = -(P * K1 + 1.0) * q
-    B_dw_w = 0.5 * (q0 * I_d * K1 * w_e + 2.0 * P * w_e + cross(q, w_e))
+    B_dw_w = 0.5 * (q0 * I_d * K1 * w_e + 2.0 * P * w_e + I_d * K1 * cross(q, w_e))
     return (tau_a - B_dw_w) / I_d
 
 

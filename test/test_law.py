@@ -139,3 +139,18 @@ def test_model_inertia_matrix_is_pinocchios_symmetric_crba():
     full = pin.crba(model.model, data, q)
     np.testing.assert_allclose(M, np.triu(full) + np.triu(full, 1).T, atol=1e-12)
     np.testing.assert_allclose(M, M.T, atol=0)
+
+
+def test_rotational_law_gives_the_filtered_error_dynamics_of_eq_34():
+    """With r = w + K1 q and q' from eq. (29), the implemented w' must give I_d r' = -P r - q."""
+    rng = np.random.default_rng(11)
+    I_d, K1, P = np.array([0.3, 0.4, 0.5]), np.array([10.0, 8.0, 12.0]), np.array([4.0, 3.0, 5.0])
+    for _ in range(10):
+        axis = _random_unit(rng)
+        angle = rng.uniform(0.0, 1.0)
+        q0, q = np.cos(angle / 2), np.sin(angle / 2) * axis
+        w = rng.normal(size=3)
+        w_dot = law.rotational_acceleration(q0, q, w, I_d, K1, P)
+        q_dot = 0.5 * (q0 * w + np.cross(q, w))  # eq. (29)
+        r, r_dot = w + K1 * q, w_dot + K1 * q_dot
+        np.testing.assert_allclose(I_d * r_dot, -P * r - q, atol=1e-12)
