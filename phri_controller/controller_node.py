@@ -213,6 +213,10 @@ class ControllerApp:
             response.success = False
             response.message = f"no {topics.WRIST_FT} received yet: cannot engage contact control"
             return response
+        if request.data and self.ctl.telemetry.retracting:
+            response.success = False
+            response.message = "refused: retracting after max_contact_force was exceeded; engage once it has ended"
+            return response
         if request.data:
             stale = self._check_inputs() or self.watchdog.wrench_stale(self.watchdog.joint_state_stamp, time.monotonic())
             if self.steps == 0 or stale:

@@ -131,7 +131,10 @@ class HybridController:
     def engage(self, on: bool) -> None:
         """Start (or stop) contact control. Integrators restart so S = 0 at the switch and the
         desired force ramps from the force pressed now: engaging never jerks the arm.
-        Engaging clears a latched fault (and refills the energy tank)."""
+        Engaging clears a latched fault (and refills the energy tank); it is ignored while the
+        retract after an excessive contact force is under way (that ends in the passive state)."""
+        if on and self.telemetry.retracting:
+            return
         if on:
             self.telemetry.fault = ""
         if on and not self.telemetry.engaged:
