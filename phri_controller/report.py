@@ -499,6 +499,10 @@ def derive_signals(bag: Bag, t0: float, phases: list[mx.Phase], th: Thresholds) 
         s.put("position", t, p)
         s.put("position_desired", t, p_d)
         s.put("position_error", t, p_d - p)
+        if phases:  # the paper's definition: against the user's command, not the shaped reference
+            p_cmd = mx.cumulative_integral(t, _phase_reference(phases, t, "velocity"))
+            s.put("position_desired_commanded", t, p_cmd)
+            s.put("position_error_commanded", t, p_cmd - p)
     pose = series.get(topics.TOOL_POSE)
     if pose is not None:
         t = _times(pose, t0)
@@ -581,7 +585,7 @@ def window_metrics(s: Signals, intervals: Intervals, th: Thresholds) -> dict[str
         stats["steady_abs"] = _steady(t, np.abs(e), th)
         stats["longest_above_s"] = mx.longest_excursion(t, np.abs(e), th.force_excursion)
         out[name] = stats
-    for name in ("velocity_error", "position_error"):
+    for name in ("velocity_error", "position_error", "position_error_commanded"):
         w = _windowed(s.get(name), intervals)
         out[name] = None if w is None else mx.error_stats(w[1])
     w = _windowed(s.get("misalignment_deg"), intervals)
@@ -801,12 +805,16 @@ def figure_position(s: Signals, phases: list[mx.Phase], path: Path) -> Path | No
         _plot(axes[i], s.get("position"), f"x_{axis} = int v_e,{axis} dt", column=i, scale=100.0, color="tab:blue")
         _plot(axes[i], s.get("position_from_pose"), f"from tool pose", column=i, scale=100.0,
               color="tab:green", linewidth=0.8, linestyle=":")
-        _plot(axes[i], s.get("position_desired"), f"x_d,{axis} = int v_d,{axis} dt", column=i, scale=100.0,
-              color="k", linestyle="--")
+        _plot(axes[i], s.get("position_desired"), f"x_d,{axis} = int v_d,{axis} dt (controller's reference)",
+              column=i, scale=100.0, color="k", linestyle="--")
+        _plot(axes[i], s.get("position_desired_commanded"), f"int of the commanded v_{axis}", column=i, scale=100.0,
+              color="tab:orange", linewidth=0.8, linestyle="-.")
         axes[i].set_ylabel(f"{axis} [cm]")
-    _plot(axes[2], s.get("position_error"), "e_x", column=0, scale=100.0, color="tab:red")
-    _plot(axes[2], s.get("position_error"), "e_y", column=1, scale=100.0, color="tab:purple")
-    axes[2].set_ylabel("x_d - x [cm]")
+    commanded = s.get("position_error_commanded") is not None
+    error = "position_error_commanded" if commanded else "position_error"
+    _plot(axes[2], s.get(error), "e_x", column=0, scale=100.0, color="tab:red")
+    _plot(axes[2], s.get(error), "e_y", column=1, scale=100.0, color="tab:purple")
+    axes[2].set_ylabel("commanded - x [cm]" if commanded else "x_d - x [cm]")
     _mark_phases(axes, phases)
     return _save(fig, path)
 
@@ -1135,7 +1143,7 @@ def summary_lines(metrics: dict[str, Any]) -> list[str]:
     """The headline numbers and the paper's claims, for a terminal."""
     after = metrics.get("after_alignment") or metrics["overall"]
     fe = after.get("force_error_truth") or after.get("force_error_filtered") or {}
-    pe = after.get("position_error") or {}
+    pe = after.get("position_error_commanded") or after.get("position_error") or {}
     lines = [f"after alignment: force error RMS {_fmt(fe.get('rms'))} N, max {_fmt(fe.get('max_abs'))} N; "
              f"position error max {_fmt(pe.get('max_abs'), 100)} cm; time to align "
              f"{_fmt(metrics['events']['time_to_align_s'])} s; peak contact force "

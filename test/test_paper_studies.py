@@ -11,6 +11,8 @@ import pytest
 
 from phri_controller import law
 from phri_controller.headless import run_scenario
+from phri_controller.scenario import load_scenario
+from phri_controller.timeline import Timeline
 
 ALIGN_END = 5.0
 
@@ -22,8 +24,12 @@ def _after(scenario: str):
     wrench = a["contact_wrench"]
     force_error = -wrench[:, 2] - a["desired_force"]  # pressing force minus desired (ramped) force
     lever = np.array([law.equivalent_lever(w, 1.0) for w in wrench])
+    # the paper's position tracking: integral of the *commanded* velocity (the timeline's steps,
+    # not the controller's rate-limited reference) minus integral of the tool's, from t = 0
+    timeline = Timeline.from_dict(load_scenario(scenario)["runner"])
+    commanded = np.array([timeline.at(t).velocity for t in a["t"]])
     dt = a["t"][1] - a["t"][0]
-    position_error = np.cumsum((a["v_e"] - a["v_d"])[after, :2], axis=0) * dt  # int(v_e - v_d) from t = 5 s
+    position_error = (np.cumsum(a["v_e"][:, :2] - commanded, axis=0) * dt)[after]
     return a, after, force_error, lever, position_error
 
 
@@ -40,7 +46,7 @@ def test_sec_iv_c_frictionless_plane_force_alignment_and_lever_converge():
     assert np.abs(force_error[after]).max() < 0.05
     assert np.nanmax(mis[after]) < 0.1
     assert lever[after].max() < 1e-4
-    assert np.abs(position_error).max() < 2e-4
+    assert np.abs(position_error).max() < 0.002  # steps of +/-1.5 cm/s (Fig. 6)
     late = t >= 30.0
     assert np.abs(force_error[late]).max() <= np.abs(force_error[after]).max()
 

@@ -270,7 +270,9 @@ def test_claims_table_uses_the_papers_numbers(full_report: tuple[Path, dict]) ->
     assert {c.figure for c in claims} >= {"Fig. 10", "Fig. 11", "Fig. 12", "Fig. 13"}
     fig10 = next(c for c in claims if c.figure == "Fig. 10")
     value, ok = paper_results.evaluate(fig10, m)
-    assert value == pytest.approx(0.3, abs=1e-6) and ok is True  # 0.3 N <= the paper's 0.5 N
+    # judged on the ground-truth wrench when the bag has it (a constant 0.1 N error here; the
+    # filtered estimate's 0.3 N sinusoid is the controller's view, not the force on the person)
+    assert value == pytest.approx(0.1, abs=1e-6) and ok is True
     fig11 = next(c for c in claims if c.figure == "Fig. 11")
     value, ok = paper_results.evaluate(fig11, m)
     assert ok is (value <= 0.01)
