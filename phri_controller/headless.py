@@ -124,6 +124,7 @@ def run_scenario(
     recorder = _BagTopics(writer, params.joints) if writer is not None else None
     trace = Trace()
     watchdog = safety.InputWatchdog(params.input_timeout, params.input_wall_timeout)
+    validator = safety.JointStateValidator(JOINT_NAMES)
     wrench_in = np.zeros(6)  # the last accepted wrench, as controller_node keeps it
     last_velocity_sent = -math.inf
     segment = None
@@ -163,7 +164,7 @@ def run_scenario(
                 effort = np.empty(7)
                 effort[ctl.command_order] = command  # back to model order for the sim
             else:
-                effort, command = _faulty_step(io, ctl, watchdog, wrench_in)
+                effort, command = _faulty_step(io, ctl, watchdog, validator, wrench_in)
                 q, qdot, wrench = io.q, io.qdot, io.wrench
             if recorder is not None:
                 recorder.write(k, world, q, qdot, applied, wrench, command, ctl)
@@ -182,7 +183,7 @@ def run_scenario(
 
 
 def _faulty_step(io: StepInputs, ctl: HybridController, watchdog: safety.InputWatchdog,
-                 wrench_in: np.ndarray) -> tuple[np.ndarray | None, np.ndarray]:
+                 validator: safety.JointStateValidator, wrench_in: np.ndarray) -> tuple[np.ndarray | None, np.ndarray]:
     """What controller_node does with one step's (possibly faulty) inputs: validate, watch the
     stamps, run the core; returns (effort in model order or None = no command, the command)."""
     if io.deliver_wrench and safety.wrench_rejection(io.wrench, SENSOR_FRAME, SENSOR_FRAME) is None:
@@ -195,7 +196,7 @@ def _faulty_step(io: StepInputs, ctl: HybridController, watchdog: safety.InputWa
     if not io.deliver_joint_state:
         return None, ctl.telemetry.effort[ctl.command_order]
     try:
-        q, qdot = safety.JointStateValidator(JOINT_NAMES).read(JOINT_NAMES, io.q, io.qdot)
+        q, qdot = validator.read(JOINT_NAMES, io.q, io.qdot)
     except ValueError:
         return None, ctl.telemetry.effort[ctl.command_order]
     watchdog.note_joint_state(io.joint_state_time)

@@ -34,7 +34,7 @@ def test_a_wrench_is_accepted_exactly_when_finite_and_in_the_sensor_frame(values
         key, reason = problem
         assert key.startswith("wrench_") and reason
         if not all(math.isfinite(v) for v in values):
-            assert "non-finite" in reason and "force" in reason or "torque" in reason
+            assert "non-finite" in reason and ("force" in reason or "torque" in reason)
 
 
 @PROPERTY
