@@ -4,6 +4,7 @@
 sim_bridge:
   ros__parameters:
     scenario: plane_friction    # name in config/scenarios/, or a path to a scenario YAML
+    joints: [right_s0, right_s1, right_e0, right_e1, right_w0, right_w1, right_w2]  # order of /effort_commands
     lockstep: true              # each step waits for the command answering the latest state
     command_timeout: 0.2        # s without a valid command -> position hold (wall s in lockstep, sim s otherwise)
     publish_rate: 1000.0        # Hz of /joint_states, /wrist_ft, ground truth; must divide 1000

@@ -38,7 +38,10 @@ class TelemetryMessages:
         self.pose = PoseStamped()
         self.pose.header.frame_id = BASE_FRAME
         self.twist, self.twist_ref = TwistStamped(), TwistStamped()
-        self.twist.header.frame_id = self.twist_ref.header.frame_id = TOOL_FRAME
+        # v_e, w_e of the paper are the sensor frame's (the end-effector frame): that origin,
+        # those axes. The desired velocity is given in the tool frame (the same axes).
+        self.twist.header.frame_id = SENSOR_FRAME
+        self.twist_ref.header.frame_id = TOOL_FRAME
         self.misalignment = QuaternionStamped()
         self.misalignment.header.frame_id = TOOL_FRAME
         self.sliding = JointStateBuffer(joints)

@@ -262,12 +262,13 @@ class ParameterError(ValueError):
         self.reason = reason
 
 
-_TYPE_NAMES = {bool: "bool", int: "integer", float: "double", str: "string"}
+_TYPE_NAMES = {bool: "bool", int: "integer", float: "double", str: "string", tuple: "string array"}
 _DESCRIPTOR_TYPES = {
     bool: ParameterType.PARAMETER_BOOL,
     int: ParameterType.PARAMETER_INTEGER,
     float: ParameterType.PARAMETER_DOUBLE,
     str: ParameterType.PARAMETER_STRING,
+    tuple: ParameterType.PARAMETER_STRING_ARRAY,  # a tuple default of strings
 }
 
 
@@ -318,6 +319,8 @@ class ParamSpec:
         expected = self.type
         if expected is float and isinstance(value, int) and not isinstance(value, bool):
             value = float(value)
+        if expected is tuple and isinstance(value, list) and all(isinstance(v, str) for v in value):
+            value = tuple(value)
         if type(value) is not expected:
             shown = "not set" if value is None else f"{_python_type_name(value)} {value!r}"
             raise ParameterError(self.name, f"expected a {_TYPE_NAMES[expected]}, got {shown}")

@@ -29,7 +29,7 @@ RUN = "/phri/run"
 WRENCH_FILTERED = "/phri_controller/wrench_filtered"  # WrenchStamped, ft_sensor, bias-free, averaged
 WRENCH_REFERENCE = "/phri_controller/wrench_reference"  # WrenchStamped, ft_sensor: force.z = -f_d(ramped), torque = tau_d
 TOOL_POSE = "/phri_controller/tool_pose"  # PoseStamped, base: the tool frame (tip)
-TOOL_TWIST = "/phri_controller/tool_twist"  # TwistStamped, tool: v_e, w_e of the sensor frame
+TOOL_TWIST = "/phri_controller/tool_twist"  # TwistStamped, ft_sensor: v_e, w_e (the sensor frame's twist, tool axes)
 TWIST_REFERENCE = "/phri_controller/twist_reference"  # TwistStamped, tool: v_d in use (after deadman)
 MISALIGNMENT = "/phri_controller/misalignment"  # QuaternionStamped, tool: q (eq. 27/28) or e (eq. 57)
 SLIDING_SURFACE = "/phri_controller/sliding_surface"  # JointState: velocity[i] = S_i (eq. 18), rad/s

@@ -77,10 +77,19 @@ def _check_scenario(value: str) -> str | None:
     return None
 
 
+def _check_joints(value: tuple) -> str | None:
+    if sorted(value) != sorted(JOINT_NAMES):
+        return f"must list each of {list(JOINT_NAMES)} once, got {list(value)}"
+    return None
+
+
 PARAMETERS: tuple[ParamSpec, ...] = (
     ParamSpec("scenario", "plane_friction",
               "scenario name (a file config/scenarios/NAME.yaml) or path to a scenario YAML file; "
               "the sim reads its sim_bridge and tool sections", check=_check_scenario),
+    ParamSpec("joints", JOINT_NAMES,
+              "order of the values in /effort_commands (ros2_control's JointGroupEffortController "
+              "convention: the same list as the controller's `joints`)", check=_check_joints),
     ParamSpec("lockstep", True,
               "true: each physics step waits for the effort command answering the latest state; "
               "false: step on the wall clock with the latest command"),
@@ -265,6 +274,9 @@ class SimBridge:
         if tuple(self.world.joint_names) != JOINT_NAMES:
             raise RuntimeError(f"SimWorld joints {self.world.joint_names} differ from JOINT_NAMES {JOINT_NAMES}")
         self.effort_limits = np.asarray(self.world.effort_limits, dtype=np.float64)
+        self.command_joints = tuple(self.params["joints"])
+        self.command_order = np.array([JOINT_NAMES.index(name) for name in self.command_joints])
+        self.limits_in_command_order = self.effort_limits[self.command_order]
 
         self.lockstep = bool(self.params["lockstep"])
         self.command_timeout = float(self.params["command_timeout"])
@@ -401,10 +413,10 @@ class SimBridge:
         if reason is not None:
             self._reject(reason, values)
             return
-        self.command[:] = values
+        self.command[self.command_order] = values  # to the world's (JOINT_NAMES) order
         self.have_command = True
         self.counters.commands += 1
-        if np.any(np.abs(values) > self.effort_limits):
+        if np.any(np.abs(values) > self.limits_in_command_order):
             self.counters.saturated += 1
         now = time.monotonic()
         self.last_command_wall = now
@@ -419,7 +431,7 @@ class SimBridge:
         if reason == "length":
             self.counters.rejected_length += 1
             self.reject_log.warn("length", f"rejected effort command with {values.size} values: expected "
-                                           f"{self.n_joints}, in the order {list(JOINT_NAMES)}; not applied "
+                                           f"{self.n_joints}, in the order {list(self.command_joints)}; not applied "
                                            f"({self.counters.rejected_length} rejected so far)")
         else:
             self.counters.rejected_nonfinite += 1

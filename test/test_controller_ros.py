@@ -14,6 +14,7 @@ from std_msgs.msg import Float64
 from std_srvs.srv import SetBool, Trigger
 
 from phri_controller import topics
+from phri_controller.robot_description import JOINT_NAMES
 
 pytestmark = pytest.mark.ros
 
@@ -61,9 +62,13 @@ class Probe:
         return tail
 
 
-def test_engage_press_slide_and_disengage_over_ros(ros_process, ros_client):
-    sim = ros_process("sim_bridge_node", "-p", "scenario:=plane_friction")
-    ctl = ros_process("controller_node", "-p", "scenario:=plane_friction", "-p", "use_sim_time:=true")
+@pytest.mark.parametrize("joints", [JOINT_NAMES, tuple(reversed(JOINT_NAMES))], ids=["default_order", "reversed_order"])
+def test_engage_press_slide_and_disengage_over_ros(ros_process, ros_client, joints):
+    """Also with /effort_commands in another joint order, set alike on both sides (the
+    JointGroupEffortController convention): a wrong mapping would throw the arm about."""
+    order = "joints:=[" + ",".join(joints) + "]"
+    sim = ros_process("sim_bridge_node", "-p", "scenario:=plane_friction", "-p", order)
+    ctl = ros_process("controller_node", "-p", "scenario:=plane_friction", "-p", "use_sim_time:=true", "-p", order)
     probe = Probe(ros_client)
     ready = ros_client.spin_until(lambda: probe.filtered is not None and probe.t is not None and probe.contact is not None,
                                   START_TIMEOUT)

@@ -122,6 +122,7 @@ def test_parameter_defaults_match_config_file():
 
     params = yaml.safe_load((config_dir() / "sim_bridge.yaml").read_text())["sim_bridge"]["ros__parameters"]
     defaults = {spec.name: spec.default for spec in PARAMETERS}
+    params = {k: tuple(v) if isinstance(v, list) else v for k, v in params.items()}
     assert params.pop("use_sim_time") is False
     assert params == defaults
 
