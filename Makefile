@@ -20,8 +20,12 @@ else
 	$(PY) -m venv $(VENV)
 endif
 	$(BIN)/pip install --quiet --upgrade pip
+ifeq ($(ROS),system)
+	# keep the system's numpy: apt's ROS extensions are built against it
+	grep -v '^numpy==' requirements.txt > $(VENV)/requirements-system.txt
+	$(BIN)/pip install --quiet -r $(VENV)/requirements-system.txt
+else
 	$(BIN)/pip install --quiet -r requirements.txt
-ifneq ($(ROS),system)
 	$(BIN)/pip install --quiet -r requirements-ros.txt
 endif
 	$(BIN)/pip install --quiet --no-deps -e .

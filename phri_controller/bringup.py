@@ -1,4 +1,4 @@
-"""``phri demo`` / ``phri run``: a full ROS run of a scenario, as a launch file would start it.
+"""``phri demo``: a full ROS run of a scenario, as a launch file would start it.
 
 Starts ``recorder_node``, ``controller_node`` and ``sim_bridge_node`` as separate processes
 (the same three that ``launch/phri.launch.py`` starts on a real ROS install), then plays the
