@@ -3,7 +3,7 @@ lockstep at 1 kHz, the scenario's command timeline, and (optionally) a bag with 
 topics a ROS run records, so one analysis serves both.
 
 Deterministic: same scenario and seed give the same trajectory and the same bag bytes.
-Used by the closed-loop tests, by benchmarks and by ``phri run --headless``.
+Used by the closed-loop tests, by benchmarks and by ``phri demo --headless``.
 
 Fault injection (test/test_faults.py): ``inject(io)`` is called every step with the
 :class:`StepInputs` the controller is about to receive; it may alter the joint state, the

@@ -60,7 +60,7 @@ class ControllerParams:
     ft_filter_window: int = _p(45, "moving-average window of the F/T signal, samples (Sec. VI: 45 at 1 kHz)", integer=True, minimum=1, maximum=10000)
     contact_force_min: float = _p(0.5, "|f| below this is no contact: no rotation command, N", positive=True)
     force_ramp_rate: float = _p(0.2, "desired force follows commands as f_d (1 - exp(-rate t)), 1/s (Sec. VI: 0.2)", positive=True)
-    max_tangential_accel: float = _p(0.05, "rate limit on the desired tangential velocity, m/s^2", positive=True)
+    max_tangential_accel: float = _p(2.0, "rate limit on the desired tangential velocity (keeps d(v_d)/dt of eq. 14 finite), m/s^2", positive=True)
     max_desired_force: float = _p(40.0, "largest accepted desired pressing force, N", positive=True)
     max_tangential_speed: float = _p(0.05, "largest accepted desired tangential speed, m/s", positive=True)
     velocity_timeout: float = _p(0.5, "desired velocity not refreshed for this long goes to zero (deadman), s; 0 = off", nonnegative=True)
