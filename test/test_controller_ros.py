@@ -4,6 +4,8 @@ leaves a passive hold."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 from geometry_msgs.msg import TwistStamped, WrenchStamped
@@ -93,3 +95,27 @@ def test_engage_press_slide_and_disengage_over_ros(ros_process, ros_client, join
     assert np.all(np.isfinite(probe.qdot))
     assert np.abs(probe.qdot).max() < 0.05  # the passive hold has come to rest
     assert sim.alive() and ctl.alive()
+
+
+def test_params_file_loads_and_runtime_changes_are_validated(ros_process, ros_client):
+    from rcl_interfaces.msg import Parameter as ParameterMsg, ParameterType, ParameterValue
+    from rcl_interfaces.srv import GetParameters, SetParameters
+
+    config = Path(__file__).resolve().parent.parent / "config" / "phri_controller.yaml"
+    ctl = ros_process("controller_node", "--params-file", str(config), "-p", "B_dw:=[0.5, 0.5, 0.5]")
+    get = ros_client.node.create_client(GetParameters, "/phri_controller/get_parameters")
+    answer = ros_client.call(get, GetParameters.Request(names=["Q", "B_dw", "attitude_law"]), timeout=START_TIMEOUT)
+    assert list(answer.values[0].double_array_value) == [24.0, 48.0, 48.0, 60.0, 72.0, 72.0, 84.0]  # Table I
+    assert list(answer.values[1].double_array_value) == [0.5, 0.5, 0.5]  # -p wins over the file
+    assert answer.values[2].string_value == "frictional"
+    set_ = ros_client.node.create_client(SetParameters, "/phri_controller/set_parameters")
+    bad = ParameterMsg(name="M_d", value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE_ARRAY,
+                                                         double_array_value=[1.0, -1.0, 10.0]))
+    result = ros_client.call(set_, SetParameters.Request(parameters=[bad])).results[0]
+    assert not result.successful and "M_d" in result.reason
+    good = ParameterMsg(name="M_d", value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE_ARRAY,
+                                                          double_array_value=[2.0, 2.0, 10.0]))
+    assert ros_client.call(set_, SetParameters.Request(parameters=[good])).results[0].successful
+    answer = ros_client.call(get, GetParameters.Request(names=["M_d"]))
+    assert list(answer.values[0].double_array_value) == [2.0, 2.0, 10.0]
+    assert ctl.alive()
