@@ -29,7 +29,7 @@ from typing import Any, Sequence
 
 from phri_controller import topics
 from phri_controller.scenario import load_scenario, scenario_names
-from phri_controller.timeline import Timeline
+from phri_controller.timeline import Timeline, run_announcement
 
 VELOCITY_REFRESH = 0.1  # s of sim time
 STARTUP_TIMEOUT = 60.0  # s of wall time for the graph to come up
@@ -204,8 +204,7 @@ class Runner:
         """Play the timeline; returns its time offset (sim time of its t = 0)."""
         Float64, TwistStamped, String, SetBool, Trigger = self._msgs
         t0 = float(self.sim_time)
-        self.pub_run.publish(String(data=json.dumps({
-            "scenario": self.scenario, "time_offset": t0, "timeline": json.loads(self.timeline.to_json())})))
+        self.pub_run.publish(String(data=run_announcement(self.scenario, self.timeline, t0)))
         zeroed = self.timeline.zero_ft_at is None
         engaged = False
         segment = None

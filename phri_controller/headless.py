@@ -21,19 +21,19 @@ from pathlib import Path
 from typing import Callable
 
 import numpy as np
-from geometry_msgs.msg import Vector3Stamped, WrenchStamped
+from geometry_msgs.msg import TwistStamped, Vector3Stamped, WrenchStamped
 from rosgraph_msgs.msg import Clock
-from std_msgs.msg import Float64MultiArray
+from std_msgs.msg import Float64, Float64MultiArray, String
 
 from phri_controller import safety, topics
-from phri_controller.bag import BagWriter, write_run_metadata
+from phri_controller.bag import BagWriter, QosProfileDescription, write_run_metadata
 from phri_controller.core import HybridController
 from phri_controller.messages import TELEMETRY_TYPES, TelemetryMessages
 from phri_controller.params import ControllerParams
 from phri_controller.robot_description import JOINT_NAMES, SENSOR_FRAME, TOOL_FRAME
 from phri_controller.ros_common import JointStateBuffer, fill_float64_array, fill_stamp, fill_vector3, fill_wrench
 from phri_controller.scenario import load_scenario, tool_geometry
-from phri_controller.timeline import Timeline
+from phri_controller.timeline import Timeline, run_announcement
 from sim_bridge.config import SimConfig
 from sim_bridge.world import SimWorld
 
@@ -122,6 +122,8 @@ def run_scenario(
     end = timeline.duration if duration is None else duration
     writer = _open_bag(bag_dir, sc["name"], timeline) if bag_dir is not None else None
     recorder = _BagTopics(writer, params.joints) if writer is not None else None
+    if recorder is not None:
+        recorder.write_run(sc["name"], timeline)
     trace = Trace()
     watchdog = safety.InputWatchdog(params.input_timeout, params.input_wall_timeout)
     validator = safety.JointStateValidator(JOINT_NAMES)
@@ -148,9 +150,13 @@ def run_scenario(
                 ctl.set_desired_force(current.force)
                 ctl.set_desired_velocity(*current.velocity)
                 last_velocity_sent = t
+                if recorder is not None:
+                    recorder.write_commands(k, current.force, current.velocity)
             elif t - last_velocity_sent >= VELOCITY_REFRESH - 1e-9:
                 ctl.set_desired_velocity(*current.velocity)
                 last_velocity_sent = t
+                if recorder is not None:
+                    recorder.write_commands(k, None, current.velocity)
             commands = io is None or io.deliver_commands
             if commands and timeline.zero_ft_at is not None and abs(t - timeline.zero_ft_at) < world.dt / 2:
                 ctl.zero_ft()
@@ -267,7 +273,25 @@ class _BagTopics:
             writer.add_topic(topic, msg_type)
         for topic, cls in TELEMETRY_TYPES.items():
             writer.add_topic(topic, _type_name(cls))
+        # what the user's side publishes in a ROS run (bringup.Runner)
+        self.desired_force, self.desired_velocity = Float64(), TwistStamped()
+        self.desired_velocity.header.frame_id = TOOL_FRAME
+        writer.add_topic(topics.DESIRED_FORCE, "std_msgs/msg/Float64")
+        writer.add_topic(topics.DESIRED_VELOCITY, "geometry_msgs/msg/TwistStamped")
+        writer.add_topic(topics.RUN, "std_msgs/msg/String", QosProfileDescription(durability="transient_local"))
         self.decimation = 5  # like controller_node's default telemetry_decimation
+
+    def write_run(self, scenario: str, timeline: Timeline) -> None:
+        self.writer.write_msg(topics.RUN, String(data=run_announcement(scenario, timeline, 0.0)), 0)
+
+    def write_commands(self, k: int, force: float | None, velocity: tuple[float, float]) -> None:
+        ns = k * 1_000_000
+        if force is not None:
+            self.desired_force.data = float(force)
+            self.writer.write_msg(topics.DESIRED_FORCE, self.desired_force, ns)
+        fill_stamp(self.desired_velocity.header.stamp, ns)
+        self.desired_velocity.twist.linear.x, self.desired_velocity.twist.linear.y = (float(v) for v in velocity)
+        self.writer.write_msg(topics.DESIRED_VELOCITY, self.desired_velocity, ns)
 
     def write(self, k: int, world: SimWorld, q, qdot, applied, wrench, command, ctl: HybridController) -> None:
         ns = k * 1_000_000

@@ -97,6 +97,11 @@ class Timeline:
         })
 
 
+def run_announcement(scenario: str, timeline: Timeline, time_offset: float) -> str:
+    """The JSON of ``/phri/run``: which scenario, its timeline, and the sim time of its t = 0."""
+    return json.dumps({"scenario": scenario, "time_offset": time_offset, "timeline": json.loads(timeline.to_json())})
+
+
 def _finite(name: str, value: Any) -> float:
     if isinstance(value, bool) or value is None:
         raise ValueError(f"{name}: expected a number, got {value!r}")

@@ -94,6 +94,8 @@ def test_headless_demo_writes_the_same_topics(ros_env, tmp_path):
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
     _check_bag_reads_back(out)
     counts = _bag_topics(out)
-    ros_only = {"/diagnostics", "/phri_controller/desired_force", "/phri_controller/desired_velocity", "/phri/run"}
+    ros_only = {"/diagnostics"}  # no nodes, so no node diagnostics
     assert set(RECORDED_TOPICS) - ros_only <= set(counts), set(RECORDED_TOPICS) - set(counts)
+    assert counts["/phri/run"] == 1 and counts["/phri_controller/desired_force"] == 1
+    assert counts["/phri_controller/desired_velocity"] == 11  # t = 0 and every 0.1 s, like the ROS runner
     assert counts["/joint_states"] == 1001  # t = 0 ... 1 s at 1 kHz, deterministic
