@@ -462,11 +462,12 @@ def derive_signals(bag: Bag, t0: float, phases: list[mx.Phase], th: Thresholds) 
         s.put(f"torque_{name}", t, w["torque"])
         if name != "raw":
             s.put(f"lever_{name}_m", t, mx.equivalent_lever(w["torque"], w["force"], th.contact_force))
-        if name == "filtered":
-            s.put("torque_xy", t, mx.row_norm(w["torque"][:, :2]))
+        if name in ("filtered", "truth"):  # the controller's view, and the torque on the person
+            suffix = "" if name == "filtered" else "_truth"
+            s.put(f"torque_xy{suffix}", t, mx.row_norm(w["torque"][:, :2]))
             if ref is not None:
                 tau_d = mx.hold_at(_times(ref, t0), ref["torque"], t)
-                s.put("torque_error_xy", t, mx.row_norm((w["torque"] - tau_d)[:, :2]))
+                s.put(f"torque_error_xy{suffix}", t, mx.row_norm((w["torque"] - tau_d)[:, :2]))
     for name in ("truth", "filtered", "raw"):
         f = s.get(f"force_{name}")
         if f is not None:
@@ -599,12 +600,13 @@ def window_metrics(s: Signals, intervals: Intervals, th: Thresholds) -> dict[str
         out[name] = None if w is None else {
             "median": mx.median(w[1]), "max": mx.max_abs(w[1]), "steady": _steady(*w, th),
             "n_contact": int(np.isfinite(w[1]).sum())}
-    w = _windowed(s.get("torque_xy"), intervals)
-    out["torque_xy"] = None if w is None else {"max": mx.max_abs(w[1]), "steady": _steady(*w, th)}
-    w = _windowed(s.get("torque_error_xy"), intervals)
-    out["torque_error_xy"] = None if w is None else dict(
-        mx.error_stats(w[1]), p95=mx.percentile(w[1], 95.0),
-        longest_above_s=mx.longest_excursion(w[0], w[1], th.torque_excursion))
+    for suffix in ("", "_truth"):
+        w = _windowed(s.get(f"torque_xy{suffix}"), intervals)
+        out[f"torque_xy{suffix}"] = None if w is None else {"max": mx.max_abs(w[1]), "steady": _steady(*w, th)}
+        w = _windowed(s.get(f"torque_error_xy{suffix}"), intervals)
+        out[f"torque_error_xy{suffix}"] = None if w is None else dict(
+            mx.error_stats(w[1]), p95=mx.percentile(w[1], 95.0),
+            longest_above_s=mx.longest_excursion(w[0], w[1], th.torque_excursion))
     w = _windowed(s.get("sliding_surface"), intervals)
     out["sliding_surface"] = None if w is None else {
         "max_abs": mx.max_abs(w[1]),

@@ -36,5 +36,6 @@ phri_controller:              # Sec. VI: the experimental laws (71)/(72), 45-sam
 runner:                       # Sec. VI-B, experiment 1: align and hold on the yoga ball
   duration: 20.0
   engage_at: 0.0
-  timeline:
-    - {t: 0.0, phase: align, force: 10.0, velocity: [0.0, 0.0]}
+  timeline:                   # one command (0 cm/s, 10 N ramped); "hold" is where the paper reads its numbers
+    - {t: 0.0,  phase: align, force: 10.0, velocity: [0.0, 0.0]}
+    - {t: 10.0, phase: hold,  velocity: [0.0, 0.0]}
