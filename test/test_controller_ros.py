@@ -98,11 +98,17 @@ def test_engage_press_slide_and_disengage_over_ros(ros_process, ros_client, join
 
 
 def test_params_file_loads_and_runtime_changes_are_validated(ros_process, ros_client):
+    from diagnostic_msgs.msg import DiagnosticArray
     from rcl_interfaces.msg import Parameter as ParameterMsg, ParameterType, ParameterValue
     from rcl_interfaces.srv import GetParameters, SetParameters
 
     config = Path(__file__).resolve().parent.parent / "config" / "phri_controller.yaml"
     ctl = ros_process("controller_node", "--params-file", str(config), "-p", "B_dw:=[0.5, 0.5, 0.5]")
+    # ready = spinning: its first /diagnostics. (Its services are discoverable as soon as the node
+    # exists, while it is still loading its model; a request sent then was seen to go unanswered.)
+    diagnostics = []
+    ros_client.node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, diagnostics.append, 10)
+    assert ros_client.spin_until(lambda: diagnostics, START_TIMEOUT), ctl.failure_report()
     get = ros_client.node.create_client(GetParameters, "/phri_controller/get_parameters")
     answer = ros_client.call(get, GetParameters.Request(names=["Q", "B_dw", "attitude_law"]), timeout=START_TIMEOUT)
     assert list(answer.values[0].double_array_value) == [24.0, 48.0, 48.0, 60.0, 72.0, 72.0, 84.0]  # Table I
