@@ -412,8 +412,9 @@ class SimWorld:
         """An RGB image (height, width, 3) uint8 of the scene, looking at the tool (headless)."""
         c = self._client
         target, _ = self.frame_pose(TOOL_FRAME)
-        view = c.computeViewMatrixFromYawPitchRoll(list(target), 1.1, 50.0, -30.0, 0.0, 2)
-        proj = c.computeProjectionMatrixFOV(60.0, width / height, 0.05, 10.0)
+        # from the front right, a little above the tool: the tool on the surface in the middle
+        view = c.computeViewMatrixFromYawPitchRoll(list(target), 1.0, 140.0, -20.0, 0.0, 2)
+        proj = c.computeProjectionMatrixFOV(55.0, width / height, 0.05, 10.0)
         img = c.getCameraImage(width, height, view, proj, renderer=p.ER_TINY_RENDERER)
         rgba = np.reshape(np.asarray(img[2], dtype=np.uint8), (height, width, 4))
         return rgba[:, :, :3].copy()
