@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import signal
 import sys
 import time
 from datetime import datetime
@@ -35,6 +34,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.signals import SignalHandlerOptions
 
 from phri_controller.bag import BagError, BagWriter, QosProfileDescription, check_writable, normalize_type
+from phri_controller.ros_common import StopSignals
 
 NODE_NAME = "recorder"
 EXIT_OK, EXIT_WRITE_ERROR, EXIT_BAD_CONFIG = 0, 1, 2
@@ -218,13 +218,7 @@ def main(args: list[str] | None = None) -> int:
         print(f"recorder_node: unknown argument(s) {plain}; parameters go after --ros-args (see --help)", file=sys.stderr)
         return EXIT_BAD_CONFIG
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    stop = {"flag": False}
-
-    def on_signal(_signum: int, _frame: Any) -> None:
-        stop["flag"] = True
-
-    signal.signal(signal.SIGINT, on_signal)
-    signal.signal(signal.SIGTERM, on_signal)
+    stop = StopSignals().install()
     code = EXIT_OK
     node: Recorder | None = None
     try:
@@ -246,7 +240,7 @@ def main(args: list[str] | None = None) -> int:
             return EXIT_BAD_CONFIG
         executor.add_node(node)
         try:
-            while not stop["flag"] and node.error is None:
+            while not stop.stopped and node.error is None:
                 executor.spin_once(timeout_sec=0.1)
         except Exception as exc:  # never leave the bag unfinalized
             node._fail(exc)

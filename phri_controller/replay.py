@@ -11,7 +11,6 @@ bag time, always before the messages it precedes. Node name ``replay``.
 from __future__ import annotations
 
 import argparse
-import signal
 import sys
 import time
 from collections.abc import Callable
@@ -26,6 +25,7 @@ from rclpy.signals import SignalHandlerOptions
 
 from phri_controller.bag import INFINITE_DURATION, BagError, QosProfileDescription, RawMessage, mcap_file, scan_mcap
 from phri_controller.recorder_node import message_class
+from phri_controller.ros_common import StopSignals
 
 NODE_NAME = "replay"
 CLOCK_TOPIC = "/clock"
@@ -176,13 +176,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"phri replay: --rate ({args.rate}) and --clock-rate ({args.clock_rate}) must be > 0", file=sys.stderr)
         return 2
     rclpy.init(args=None, signal_handler_options=SignalHandlerOptions.NO)
-    stop = {"flag": False}
-
-    def on_signal(_signum: int, _frame: Any) -> None:
-        stop["flag"] = True
-
-    signal.signal(signal.SIGINT, on_signal)
-    signal.signal(signal.SIGTERM, on_signal)
+    stop = StopSignals().install()
     player: Player | None = None
     try:
         try:
@@ -190,11 +184,11 @@ def run(args: argparse.Namespace) -> int:
         except (BagError, OSError, ImportError, AttributeError) as exc:
             print(f"phri replay: {exc}", file=sys.stderr)
             return 2
-        stopped = lambda: stop["flag"]  # noqa: E731
+        stopped = lambda: stop.stopped  # noqa: E731
         if args.wait_subscribers > 0 and not player.wait_for_subscribers(args.wait_subscribers, stopped):
             player.get_logger().warn("not every topic has a subscriber; playing anyway")
         total = 0
-        while not stop["flag"]:
+        while not stop.stopped:
             total += player.play(args.rate, args.clock_rate, stopped)
             if not args.loop:
                 break

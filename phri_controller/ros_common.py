@@ -396,6 +396,24 @@ def require_parameter_value(node: Node, name: str, expected: Any, why: str) -> N
 # --------------------------------------------------------------------------- process skeleton
 
 
+class StopSignals:
+    """SIGINT and SIGTERM set a flag instead of raising: a process loop checks :attr:`stopped`
+    and ends cleanly (finalizing what it must). rclpy's own handlers are off (init_context)."""
+
+    def __init__(self) -> None:
+        self.stopped = False
+        self.signal_received: int | None = None
+
+    def _on_signal(self, signum: int, _frame: FrameType | None) -> None:
+        self.signal_received = signum
+        self.stopped = True
+
+    def install(self) -> "StopSignals":
+        signal.signal(signal.SIGINT, self._on_signal)
+        signal.signal(signal.SIGTERM, self._on_signal)
+        return self
+
+
 class SpinLoop:
     """Spins an EventsExecutor with bounded ``spin_once`` calls until stopped.
 
@@ -407,22 +425,24 @@ class SpinLoop:
         self.context = context
         self.executor = EventsExecutor(context=context)
         self.max_wait = max_wait
-        self.stopped = False
-        self.signal_received: int | None = None
+        self.signals = StopSignals()
+
+    @property
+    def stopped(self) -> bool:
+        return self.signals.stopped
+
+    @property
+    def signal_received(self) -> int | None:
+        return self.signals.signal_received
 
     def add_node(self, node: Node) -> None:
         self.executor.add_node(node)
 
     def stop(self) -> None:
-        self.stopped = True
-
-    def _on_signal(self, signum: int, _frame: FrameType | None) -> None:
-        self.signal_received = signum
-        self.stopped = True
+        self.signals.stopped = True
 
     def install_signal_handlers(self) -> None:
-        signal.signal(signal.SIGINT, self._on_signal)
-        signal.signal(signal.SIGTERM, self._on_signal)
+        self.signals.install()
 
     def ok(self) -> bool:
         return not self.stopped and self.context.ok()
