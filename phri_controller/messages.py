@@ -13,6 +13,7 @@ from typing import Any, Sequence
 import numpy as np
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PoseStamped, QuaternionStamped, TwistStamped, Vector3Stamped, WrenchStamped
+from sensor_msgs.msg import JointState
 
 from phri_controller import topics
 from phri_controller.core import Telemetry
@@ -26,7 +27,7 @@ TELEMETRY_TYPES: dict[str, type] = {
     topics.TOOL_TWIST: TwistStamped,
     topics.TWIST_REFERENCE: TwistStamped,
     topics.MISALIGNMENT: QuaternionStamped,
-    topics.SLIDING_SURFACE: type(JointStateBuffer(["j"]).msg),
+    topics.SLIDING_SURFACE: JointState,
     topics.PASSIVITY: Vector3Stamped,
 }
 
