@@ -1,14 +1,14 @@
 """ament_python setup for phri_controller (also works with plain pip)."""
 from glob import glob
 
-from setuptools import setup
+from setuptools import find_packages, setup
 
 PACKAGE = "phri_controller"
 
 setup(
     name=PACKAGE,
     version="0.1.0",
-    packages=[PACKAGE, "sim_bridge"],
+    packages=find_packages(include=[PACKAGE, f"{PACKAGE}.*", "sim_bridge", "sim_bridge.*"]),
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
@@ -26,9 +26,9 @@ setup(
     entry_points={
         "console_scripts": [
             "sim_bridge_node = sim_bridge.node:main",
-            "controller_node = phri_controller.controller_node:main",
-            "recorder_node = phri_controller.recorder_node:main",
-            "phri = phri_controller.cli:main",
+            "controller_node = phri_controller.ros.controller_node:main",
+            "recorder_node = phri_controller.recording.recorder_node:main",
+            "phri = phri_controller.apps.cli:main",
         ],
     },
 )

@@ -49,7 +49,7 @@ from typing import Any
 
 import numpy as np
 
-from phri_controller.robot_description import JOINT_NAMES
+from phri_controller.description.robot import JOINT_NAMES
 
 ROOT = "sim_bridge"
 SURFACE_TYPES = ("plane", "ball", "mannequin")

@@ -45,9 +45,9 @@ from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
-from phri_controller import topics
-from phri_controller.robot_description import JOINT_NAMES, SENSOR_FRAME, TOOL_FRAME
-from phri_controller.ros_common import (
+from phri_controller.description import topics
+from phri_controller.description.robot import JOINT_NAMES, SENSOR_FRAME, TOOL_FRAME
+from phri_controller.ros.common import (
     JointStateBuffer,
     ParameterError,
     ParamSpec,
@@ -59,7 +59,7 @@ from phri_controller.ros_common import (
     require_parameter_value,
     run_node,
 )
-from phri_controller.scenario import load_scenario, scenario_path, tool_geometry
+from phri_controller.description.scenario import load_scenario, scenario_path, tool_geometry
 
 NODE_NAME = "sim_bridge"
 STATE_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)

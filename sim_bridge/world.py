@@ -6,7 +6,7 @@ several worlds can live in one process.
 
 Physics (DESIGN.md, issue 2):
 
-* the URDF of :func:`phri_controller.robot_description.write_urdf` with its inertias, fixed
+* the URDF of :func:`phri_controller.description.robot.write_urdf` with its inertias, fixed
   base, no link damping, default velocity motors off, torque control of the 7 right-arm
   joints, gravity -9.81 m/s^2 along base z, 1 kHz fixed step (semi-implicit Euler);
 * joint friction of eq. (68) (:func:`sim_bridge.models.joint_friction_torque`) opposing motion;
@@ -27,7 +27,7 @@ import numpy as np
 import pybullet as p
 from pybullet_utils.bullet_client import BulletClient
 
-from phri_controller.robot_description import JOINT_NAMES, SENSOR_FRAME, TOOL_FRAME, ToolGeometry, write_urdf
+from phri_controller.description.robot import JOINT_NAMES, SENSOR_FRAME, TOOL_FRAME, ToolGeometry, write_urdf
 from sim_bridge.config import BallSize, MannequinSize, PlaneSize, SimConfig
 from sim_bridge.models import contact_force, joint_friction_torque, wrench_in_frame
 from sim_bridge.surfaces import MannequinNormals, SurfacePose, place_surface, write_mannequin_obj

@@ -30,9 +30,9 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
-from phri_controller import topics  # noqa: E402
-from phri_controller.bag import scan_mcap, mcap_file  # noqa: E402
-from phri_controller.robot_description import JOINT_NAMES  # noqa: E402
+from phri_controller.description import topics  # noqa: E402
+from phri_controller.recording.bag import scan_mcap, mcap_file  # noqa: E402
+from phri_controller.description.robot import JOINT_NAMES  # noqa: E402
 
 
 def cpu_seconds(pid: int) -> float:

@@ -17,8 +17,8 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
-from phri_controller import bag
-from phri_controller.bag import BagError, BagWriter, QosProfileDescription
+from phri_controller.recording import bag
+from phri_controller.recording.bag import BagError, BagWriter, QosProfileDescription
 
 JOINTS = ["right_s0", "right_s1", "right_e0", "right_e1", "right_w0", "right_w1", "right_w2"]
 N = 400  # messages per topic: several chunks with the small chunk size below

@@ -15,8 +15,8 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 from std_srvs.srv import SetBool, Trigger
 
-from phri_controller import topics
-from phri_controller.robot_description import JOINT_NAMES
+from phri_controller.description import topics
+from phri_controller.description.robot import JOINT_NAMES
 
 pytestmark = pytest.mark.ros
 

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from phri_controller.core import HybridController
-from phri_controller.params import ControllerParams
+from phri_controller.control.controller import HybridController
+from phri_controller.control.params import ControllerParams
 from pinocchio_plant import PlanePlant
 
 
@@ -120,11 +120,11 @@ def test_bad_parameters_and_commands_are_refused_with_the_name():
 def test_the_params_file_is_the_generated_defaults_and_loads():
     import yaml
 
-    from phri_controller.params import ros_parameters_yaml
-    from phri_controller.scenario import config_dir
+    from phri_controller.control.params import ros_parameters_yaml
+    from phri_controller.description.scenario import config_dir
 
     path = config_dir() / "phri_controller.yaml"
-    assert path.read_text() == ros_parameters_yaml(), "run: python -m phri_controller.params > config/phri_controller.yaml"
+    assert path.read_text() == ros_parameters_yaml(), "run: python -m phri_controller.control.params > config/phri_controller.yaml"
     values = yaml.safe_load(path.read_text())["phri_controller"]["ros__parameters"]
     assert ControllerParams.from_dict(values) == ControllerParams()
     assert values["Q"] == [24.0, 48.0, 48.0, 60.0, 72.0, 72.0, 84.0]  # Table I

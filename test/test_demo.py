@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from rosbags.rosbag2 import Reader
 
-from phri_controller.bringup import RECORDED_TOPICS
+from phri_controller.apps.demo import RECORDED_TOPICS
 
 pytestmark = pytest.mark.ros
 PHRI = Path(sys.executable).parent / "phri"

@@ -15,10 +15,10 @@ import math
 import numpy as np
 import pytest
 
-from phri_controller import law
-from phri_controller.headless import StepInputs, run_scenario
-from phri_controller.model import RobotModel
-from phri_controller.params import ControllerParams
+from phri_controller.control import law
+from phri_controller.apps.headless import StepInputs, run_scenario
+from phri_controller.control.model import RobotModel
+from phri_controller.control.params import ControllerParams
 
 SCENARIO = "plane_friction"
 FAULT_AT = 2.0  # s: the force has ramped to ~9.8 N of the commanded 10 N

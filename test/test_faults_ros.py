@@ -26,10 +26,12 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray
 from std_srvs.srv import SetBool
 
-from phri_controller import bag, topics
-from phri_controller.model import RobotModel
-from phri_controller.params import ControllerParams
-from phri_controller.robot_description import JOINT_NAMES
+from phri_controller.recording import bag
+
+from phri_controller.description import topics
+from phri_controller.control.model import RobotModel
+from phri_controller.control.params import ControllerParams
+from phri_controller.description.robot import JOINT_NAMES
 
 pytestmark = pytest.mark.ros
 

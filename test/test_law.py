@@ -4,9 +4,9 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from phri_controller import law
-from phri_controller.model import RobotModel
-from phri_controller.robot_description import ToolGeometry
+from phri_controller.control import law
+from phri_controller.control.model import RobotModel
+from phri_controller.description.robot import ToolGeometry
 
 TOOL = ToolGeometry()
 RNG = np.random.default_rng(7)

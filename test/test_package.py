@@ -51,7 +51,7 @@ def test_colcon_build_installs_the_executables_and_share_files(tmp_path):
         "plane_frictionless", "plane_friction", "ball_align", "ball_move", "mannequin"}
     assert (prefix.parent / "phri_controller" / "share" / "ament_index" / "resource_index" / "packages" / "phri_controller").is_file()
     site = next(prefix.glob("lib/python3*/site-packages"))
-    probe = subprocess.run([sys.executable, "-c", "import phri_controller, phri_controller.scenario as s; "
+    probe = subprocess.run([sys.executable, "-c", "import phri_controller, phri_controller.description.scenario as s; "
                             "print(phri_controller.__file__); print(s.config_dir())"],
                            env=dict(os.environ, AMENT_PREFIX_PATH=str(prefix), PYTHONPATH=str(site)),
                            capture_output=True, text=True, cwd=tmp_path, timeout=60)

@@ -9,10 +9,10 @@ numbers we reach are printed (pytest -s) and tabulated in the README.
 import numpy as np
 import pytest
 
-from phri_controller import law
-from phri_controller.headless import run_scenario
-from phri_controller.scenario import load_scenario
-from phri_controller.timeline import Timeline
+from phri_controller.control import law
+from phri_controller.apps.headless import run_scenario
+from phri_controller.description.scenario import load_scenario
+from phri_controller.description.timeline import Timeline
 
 ALIGN_END = 5.0
 

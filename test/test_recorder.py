@@ -14,7 +14,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from phri_controller import bag
+from phri_controller.recording import bag
 
 pytestmark = pytest.mark.ros
 

@@ -11,9 +11,9 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
-from phri_controller import bag
-from phri_controller.bag import BagWriter, QosProfileDescription
-from phri_controller.replay import clock_message_bytes, playback_schedule
+from phri_controller.recording import bag
+from phri_controller.recording.bag import BagWriter, QosProfileDescription
+from phri_controller.recording.replay import clock_message_bytes, playback_schedule
 
 N = 200
 T0 = 1_700_000_000 * 10**9

@@ -2,7 +2,7 @@
 
 The bags are written here with mcap_ros2's writer (and rosbags' writer), independently of the
 recorder. Every expected number is computed in the test from the generated arrays or from
-the analytic signal, not with phri_controller.metrics.
+the analytic signal, not with phri_controller.analysis.metrics.
 """
 
 from __future__ import annotations
@@ -17,8 +17,10 @@ import pytest
 from mcap_ros2.writer import Writer
 from rosbags.typesys import Stores, get_typestore
 
-from phri_controller import paper_results, report, topics
-from phri_controller.robot_description import JOINT_NAMES
+from phri_controller.analysis import claims as paper_results, report
+
+from phri_controller.description import topics
+from phri_controller.description.robot import JOINT_NAMES
 
 STORE = get_typestore(Stores.ROS2_JAZZY)
 RATE = 200.0  # Hz (the real runs are 1 kHz; the report does not care)

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from phri_controller import metrics as mx
-from phri_controller import paper_results
+from phri_controller.analysis import metrics as mx
+from phri_controller.analysis import claims as paper_results
 
 
 def test_time_to_settle_needs_the_rest_of_the_window_below() -> None:

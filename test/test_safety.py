@@ -1,4 +1,4 @@
-"""The pure safety pieces (phri_controller.safety, phri_controller.tank, the new parameters),
+"""The pure safety pieces (phri_controller.control.safety, phri_controller.control.tank, the new parameters),
 with property-based tests (hypothesis) of the input validation that controller_node uses."""
 
 from __future__ import annotations
@@ -10,11 +10,11 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from phri_controller import safety
-from phri_controller.core import HybridController
-from phri_controller.params import ControllerParams
-from phri_controller.robot_description import JOINT_NAMES, SENSOR_FRAME, TOOL_FRAME
-from phri_controller.tank import EnergyTank, injection_scale, tank_step
+from phri_controller.control import safety
+from phri_controller.control.controller import HybridController
+from phri_controller.control.params import ControllerParams
+from phri_controller.description.robot import JOINT_NAMES, SENSOR_FRAME, TOOL_FRAME
+from phri_controller.control.tank import EnergyTank, injection_scale, tank_step
 
 PROPERTY = settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow], derandomize=True)
 anything = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.floats(-1e3, 1e3))

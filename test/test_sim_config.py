@@ -10,8 +10,8 @@ import pinocchio as pin
 import pytest
 import yaml
 
-from phri_controller.robot_description import JOINT_NAMES, write_urdf
-from phri_controller.scenario import load_scenario, tool_geometry
+from phri_controller.description.robot import JOINT_NAMES, write_urdf
+from phri_controller.description.scenario import load_scenario, tool_geometry
 from sim_bridge.config import TABLE_I_F_C, TABLE_I_F_S, TABLE_I_F_V, TABLE_I_V_S, SimConfig
 from sim_bridge.world import SimWorld
 

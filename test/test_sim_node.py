@@ -24,9 +24,9 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
-from phri_controller import topics
-from phri_controller.robot_description import JOINT_NAMES, SENSOR_FRAME, TOOL_FRAME
-from phri_controller.scenario import load_scenario
+from phri_controller.description import topics
+from phri_controller.description.robot import JOINT_NAMES, SENSOR_FRAME, TOOL_FRAME
+from phri_controller.description.scenario import load_scenario
 
 CONFIG = Path(__file__).resolve().parent.parent / "config"
 

@@ -1,5 +1,5 @@
 """In-process tests of the sim node's pure parts (stepping policy, command checks, parameter
-rules) and of phri_controller.ros_common (parameters, throttled log, converters). No DDS peers."""
+rules) and of phri_controller.ros.common (parameters, throttled log, converters). No DDS peers."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from phri_controller import ros_common as rc
+from phri_controller.ros import common as rc
 from sim_bridge.node import MAX_LAG, PARAMETERS, Action, LockstepPolicy, Phase, RealtimePolicy, publish_decimation, reject_reason
 
 DT = 0.001
@@ -118,7 +118,7 @@ def test_publish_decimation_divides_the_physics_rate():
 def test_parameter_defaults_match_config_file():
     import yaml
 
-    from phri_controller.scenario import config_dir
+    from phri_controller.description.scenario import config_dir
 
     params = yaml.safe_load((config_dir() / "sim_bridge.yaml").read_text())["sim_bridge"]["ros__parameters"]
     defaults = {spec.name: spec.default for spec in PARAMETERS}

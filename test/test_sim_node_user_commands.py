@@ -14,8 +14,8 @@ from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64
 from std_srvs.srv import SetBool, Trigger
 
-from phri_controller import topics
-from phri_controller.robot_description import TOOL_FRAME
+from phri_controller.description import topics
+from phri_controller.description.robot import TOOL_FRAME
 
 pytestmark = pytest.mark.ros
 
@@ -23,10 +23,10 @@ WAIT = 60.0
 
 
 class Command:
-    """``python -m phri_controller.user_commands ARGS`` as a subprocess, spun alongside the client."""
+    """``python -m phri_controller.apps.user_commands ARGS`` as a subprocess, spun alongside the client."""
 
     def __init__(self, ros_env, *args: str) -> None:
-        self.proc = subprocess.Popen([sys.executable, "-m", "phri_controller.user_commands", *args], env=ros_env,
+        self.proc = subprocess.Popen([sys.executable, "-m", "phri_controller.apps.user_commands", *args], env=ros_env,
                                      stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
     def finish(self, client) -> tuple[int, str, str]:
@@ -73,7 +73,7 @@ def test_pub_velocity_keeps_the_deadman_fed_until_interrupted(ros_env, ros_clien
     (["pub", "force", "1", "--timeout", "0"], "must be > 0"),
 ])
 def test_bad_arguments_exit_2_with_reason(ros_env, args, needle):
-    result = subprocess.run([sys.executable, "-m", "phri_controller.user_commands", *args], env=ros_env,
+    result = subprocess.run([sys.executable, "-m", "phri_controller.apps.user_commands", *args], env=ros_env,
                             capture_output=True, text=True, timeout=WAIT)
     assert result.returncode == 2
     assert needle in result.stderr
@@ -129,13 +129,13 @@ def test_reset_puts_the_sim_clock_back_to_zero(ros_env, ros_process, ros_client)
 
 
 def test_registers_with_the_phri_dispatcher():
-    """The subcommands plug into ``phri`` (phri_controller.cli) without name clashes."""
+    """The subcommands plug into ``phri`` (phri_controller.apps.cli) without name clashes."""
     import argparse
 
-    from phri_controller import cli, user_commands
+    from phri_controller.apps import cli, user_commands
 
     parser = cli.build_parser()
-    if "phri_controller.user_commands" not in cli.COMMAND_MODULES:
+    if "phri_controller.apps.user_commands" not in cli.COMMAND_MODULES:
         subparsers = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
         user_commands.add_parser(subparsers)
     for argv in (["pub", "force", "2"], ["pub", "velocity", "-0.01", "0"], ["engage", "--off"], ["zero-ft"], ["reset"]):

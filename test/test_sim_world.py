@@ -12,7 +12,7 @@ import pinocchio as pin
 import pytest
 import yaml
 
-from phri_controller.robot_description import JOINT_NAMES, SENSOR_FRAME, ToolGeometry, write_urdf
+from phri_controller.description.robot import JOINT_NAMES, SENSOR_FRAME, ToolGeometry, write_urdf
 from sim_bridge.config import SimConfig
 from sim_bridge.surfaces import mannequin_height, mannequin_normal
 from sim_bridge.world import SimWorld

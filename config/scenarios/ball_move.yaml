@@ -4,7 +4,7 @@ description: >
   Frictional contact (b_e = 100 N*s/m), joint friction and F/T noise on.
 tool: {r_off: 0.05, r_R: 0.08, mass: 0.3}   # m, m, kg (Fig. 2); one tool for all scenarios
 sim_bridge:
-  # `python -m sim_bridge.pose_search ball --tilt 25 --axis y`: max |G_i| = 30 % of the
+  # `python -m sim_bridge.tools.pose_search ball --tilt 25 --axis y`: max |G_i| = 30 % of the
   # limit; the +/-15 cm arc over the ball is reachable with joint-limit margin.
   start_joints:
     right_s0: -0.4845

@@ -6,7 +6,7 @@ description: >
   and back.
 tool: {r_off: 0.05, r_R: 0.08, mass: 0.3}   # m, m, kg (Fig. 2); one tool for all scenarios
 sim_bridge:
-  # `python -m sim_bridge.pose_search mannequin --tilt 10 --axis x`: max |G_i| = 25 % of limit.
+  # `python -m sim_bridge.tools.pose_search mannequin --tilt 10 --axis x`: max |G_i| = 25 % of limit.
   start_joints:
     right_s0: -0.6790
     right_s1: -0.9705

@@ -4,7 +4,7 @@ description: >
   friction, no sensor noise. Align for 5 s, then slide +/-22.5 cm along the tool y axis.
 tool: {r_off: 0.05, r_R: 0.08, mass: 0.3}   # m, m, kg (Fig. 2); one tool for all scenarios
 sim_bridge:
-  # Start pose found with `python -m sim_bridge.pose_search plane --tilt 15 --axis x`:
+  # Start pose found with `python -m sim_bridge.tools.pose_search plane --tilt 15 --axis x`:
   # tool pointing down in front of the robot, max |G_i| = 25 % of the joint's limit,
   # the +/-22.5 cm slide reachable with joint-limit margin.
   start_joints:

@@ -33,8 +33,8 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
-from phri_controller.bag import BagError, BagWriter, QosProfileDescription, check_writable, normalize_type
-from phri_controller.ros_common import StopSignals
+from phri_controller.recording.bag import BagError, BagWriter, QosProfileDescription, check_writable, normalize_type
+from phri_controller.ros.common import StopSignals
 
 NODE_NAME = "recorder"
 EXIT_OK, EXIT_WRITE_ERROR, EXIT_BAD_CONFIG = 0, 1, 2

@@ -4,13 +4,13 @@ One control step per received ``/joint_states`` (the sim publishes ``/wrist_ft``
 matching wrench is already here), answered by exactly one ``/effort_commands`` message: in
 the sim's lockstep mode the loop runs at the sim's 1 kHz and never falls behind. Telemetry
 goes out every ``telemetry_decimation`` steps on standard, stamped types (topics.py).
-Parameters are the fields of :class:`phri_controller.params.ControllerParams` (validated
+Parameters are the fields of :class:`phri_controller.control.params.ControllerParams` (validated
 there, once), seeded from the scenario's ``phri_controller`` section, overridable with ``-p``,
 and changeable at run time (a bad value is refused with the reason; the old value stays).
 
 Safety (docs/safety.md): every input is validated by the pure functions of
-:mod:`phri_controller.safety` (the same ones the property-based tests exercise); an
-:class:`~phri_controller.safety.InputWatchdog` judges ``/joint_states`` and ``/wrist_ft`` on sim
+:mod:`phri_controller.control.safety` (the same ones the property-based tests exercise); an
+:class:`~phri_controller.control.safety.InputWatchdog` judges ``/joint_states`` and ``/wrist_ft`` on sim
 time and on the wall clock (checked in the main loop, so a frozen ``/clock`` is seen too) and
 faults the core into its passive safe state; ``/diagnostics`` runs on the steady wall clock
 (ERROR with the reason while a fault is latched or an input is stale) and is also published
@@ -36,12 +36,14 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray
 from std_srvs.srv import SetBool, Trigger
 
-from phri_controller import safety, topics
-from phri_controller.core import HybridController
-from phri_controller.params import ControllerParams
-from phri_controller.messages import TELEMETRY_TYPES, TelemetryMessages
-from phri_controller.robot_description import JOINT_NAMES, SENSOR_FRAME, TOOL_FRAME
-from phri_controller.ros_common import (
+from phri_controller.control import safety
+
+from phri_controller.description import topics
+from phri_controller.control.controller import HybridController
+from phri_controller.control.params import ControllerParams
+from phri_controller.ros.telemetry import TELEMETRY_TYPES, TelemetryMessages
+from phri_controller.description.robot import JOINT_NAMES, SENSOR_FRAME, TOOL_FRAME
+from phri_controller.ros.common import (
     ParameterError,
     ThrottledLog,
     fill_float64_array,
@@ -50,7 +52,7 @@ from phri_controller.ros_common import (
     twist_to_array,
     wrench_to_array,
 )
-from phri_controller.scenario import load_scenario, tool_geometry
+from phri_controller.description.scenario import load_scenario, tool_geometry
 
 STATE_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 ACCEPTED_VELOCITY_FRAMES = (TOOL_FRAME, "")  # "" is read as the tool frame (convenient for topic pub)

@@ -3,7 +3,7 @@
 
 Pure Python (mcap + rosbags' CDR decoder, numpy, matplotlib's Agg canvas); no rclpy, so it
 works on any machine with the bag alone. The metric definitions live in
-:mod:`phri_controller.metrics`, the paper's numbers in :mod:`phri_controller.paper_results`,
+:mod:`phri_controller.analysis.metrics`, the paper's numbers in :mod:`phri_controller.analysis.claims`,
 the user documentation in ``docs/report.md``.
 
 Time axis: every stamped topic is placed by its ``header.stamp`` (sim time), shifted so that
@@ -24,9 +24,10 @@ from typing import Any, Callable
 
 import numpy as np
 
-from phri_controller import metrics as mx
-from phri_controller import paper_results, topics
-from phri_controller.robot_description import JOINT_NAMES
+from phri_controller.analysis import metrics as mx
+from phri_controller.analysis import claims as paper_results
+from phri_controller.description import topics
+from phri_controller.description.robot import JOINT_NAMES
 
 # topics the report uses, and what is lost without each
 USED_TOPICS: dict[str, str] = {
@@ -331,7 +332,7 @@ def read_bag(path: Path | str) -> Bag:
 
 def run_record_from_topic(data: bytes, store: Any) -> dict[str, str] | None:
     """The ``phri_run`` record from a ``/phri/run`` message (ROS runs publish the timeline and
-    its sim-time origin there, see phri_controller.bringup): keys scenario, timeline, t0."""
+    its sim-time origin there, see phri_controller.apps.demo): keys scenario, timeline, t0."""
     try:
         msg = store.deserialize_cdr(bytes(data), "std_msgs/msg/String")
         run = json.loads(msg.data)
@@ -401,7 +402,7 @@ class Signals:
 
 def effort_limits() -> np.ndarray:
     """URDF effort limits of the 7 arm joints (N*m), from the package's Baxter URDF."""
-    from phri_controller.robot_description import build_urdf
+    from phri_controller.description.robot import build_urdf
 
     root = ET.fromstring(build_urdf())
     limits = {}
@@ -1062,7 +1063,7 @@ def make_report(bag_path: Path | str, out_dir: Path | str | None = None,
 
 def scene_frames(bag: Bag, metrics: dict[str, Any], phases: list[mx.Phase], out: Path) -> list[dict[str, Any]]:
     """Rendered frames of the arm at key moments (needs the scenario and /joint_states)."""
-    from phri_controller import scene
+    from phri_controller.analysis import scene
 
     states = bag.series.get(topics.JOINT_STATES)
     scenario = metrics.get("scenario")

@@ -9,7 +9,7 @@ Fault injection (test/test_faults.py): ``inject(io)`` is called every step with 
 :class:`StepInputs` the controller is about to receive; it may alter the joint state, the
 wrench, their stamps, drop either message, or reach into the world (move the surface). The
 runner applies what controller_node does to its inputs: the same validation and the same
-:class:`~phri_controller.safety.InputWatchdog` on sim time.
+:class:`~phri_controller.control.safety.InputWatchdog` on sim time.
 """
 
 from __future__ import annotations
@@ -25,15 +25,17 @@ from geometry_msgs.msg import TwistStamped, Vector3Stamped, WrenchStamped
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64, Float64MultiArray, String
 
-from phri_controller import safety, topics
-from phri_controller.bag import BagWriter, QosProfileDescription, write_run_metadata
-from phri_controller.core import HybridController
-from phri_controller.messages import TELEMETRY_TYPES, TelemetryMessages
-from phri_controller.params import ControllerParams
-from phri_controller.robot_description import JOINT_NAMES, SENSOR_FRAME, TOOL_FRAME
-from phri_controller.ros_common import JointStateBuffer, fill_float64_array, fill_stamp, fill_vector3, fill_wrench
-from phri_controller.scenario import load_scenario, tool_geometry
-from phri_controller.timeline import Timeline, run_announcement
+from phri_controller.control import safety
+
+from phri_controller.description import topics
+from phri_controller.recording.bag import BagWriter, QosProfileDescription, write_run_metadata
+from phri_controller.control.controller import HybridController
+from phri_controller.ros.telemetry import TELEMETRY_TYPES, TelemetryMessages
+from phri_controller.control.params import ControllerParams
+from phri_controller.description.robot import JOINT_NAMES, SENSOR_FRAME, TOOL_FRAME
+from phri_controller.ros.common import JointStateBuffer, fill_float64_array, fill_stamp, fill_vector3, fill_wrench
+from phri_controller.description.scenario import load_scenario, tool_geometry
+from phri_controller.description.timeline import Timeline, run_announcement
 from sim_bridge.config import SimConfig
 from sim_bridge.world import SimWorld
 

@@ -27,9 +27,9 @@ from datetime import datetime
 from pathlib import Path
 from typing import Any, Sequence
 
-from phri_controller import topics
-from phri_controller.scenario import load_scenario, scenario_names
-from phri_controller.timeline import Timeline, run_announcement
+from phri_controller.description import topics
+from phri_controller.description.scenario import load_scenario, scenario_names
+from phri_controller.description.timeline import Timeline, run_announcement
 
 VELOCITY_REFRESH = 0.1  # s of sim time
 STARTUP_TIMEOUT = 60.0  # s of wall time for the graph to come up
@@ -52,9 +52,9 @@ def node_command(module: str, ros_args: Sequence[str]) -> list[str]:
 def graph_commands(scenario: str, bag: Path, *, realtime: bool = False) -> dict[str, list[str]]:
     """What `phri demo` (and the launch file) start, in start order."""
     return {
-        "recorder": node_command("phri_controller.recorder_node", [
+        "recorder": node_command("phri_controller.recording.recorder_node", [
             "-p", f"output:={bag}", "-p", "topics:=[" + ",".join(RECORDED_TOPICS) + "]"]),
-        "controller": node_command("phri_controller.controller_node", [
+        "controller": node_command("phri_controller.ros.controller_node", [
             "-p", f"scenario:={scenario}", "-p", "use_sim_time:=true"]),
         "sim": node_command("sim_bridge.node", [
             "-p", f"scenario:={scenario}", "-p", f"lockstep:={'false' if realtime else 'true'}"]),
@@ -137,7 +137,7 @@ class Runner:
         from std_msgs.msg import Float64, String
         from std_srvs.srv import SetBool, Trigger
 
-        from phri_controller.ros_common import init_context, stamp_to_sec
+        from phri_controller.ros.common import init_context, stamp_to_sec
 
         self._rclpy = rclpy
         self._stamp_to_sec = stamp_to_sec
@@ -307,7 +307,7 @@ def run(args: argparse.Namespace) -> int:
     print(f"phri demo: scenario {args.scenario} -> {out} ({'headless' if args.headless else 'ROS graph'})", flush=True)
     started = time.monotonic()
     if args.headless:
-        from phri_controller.headless import run_scenario
+        from phri_controller.apps.headless import run_scenario
 
         result = run_scenario(args.scenario, duration=args.duration, bag_dir=out)
         bag = result.bag
@@ -315,7 +315,7 @@ def run(args: argparse.Namespace) -> int:
         bag = run_ros(args.scenario, out, duration=args.duration, show_progress=not args.quiet)
     print(f"phri demo: bag written in {time.monotonic() - started:.0f} s: {bag}", flush=True)
     if not args.no_report:
-        from phri_controller.report import make_report
+        from phri_controller.analysis.report import make_report
 
         report = make_report(bag)
         print(f"phri demo: bag:    {bag}")
@@ -326,7 +326,7 @@ def run(args: argparse.Namespace) -> int:
 
 def headline(metrics_path: Path) -> None:
     """Print the numbers a user wants first (the same lines as `phri report`)."""
-    from phri_controller.report import summary_lines
+    from phri_controller.analysis.report import summary_lines
 
     if metrics_path.is_file():
         print("\n".join(summary_lines(json.loads(metrics_path.read_text()))))

@@ -45,7 +45,7 @@ DEFAULT_CHUNK_SIZE = 1024 * 1024
 DEFAULT_MAX_CHUNK_INTERVAL_S = 1.0
 DEFAULT_MIN_FREE_BYTES = 64 * 1024 * 1024
 COMPRESSIONS = ("zstd", "lz4", "none")
-LIBRARY = "phri_controller.bag"
+LIBRARY = "phri_controller.recording.bag"
 DELIMITER = "=" * 80 + "\n"
 
 # MCAP opcodes

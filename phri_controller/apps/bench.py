@@ -1,4 +1,4 @@
-"""Where a 1 kHz step's time goes, in one process: `python -m phri_controller.bench [SCENARIO] [SECONDS]`.
+"""Where a 1 kHz step's time goes, in one process: `python -m phri_controller.apps.bench [SCENARIO] [SECONDS]`.
 
 Runs the scenario headless (sim and controller in lockstep, no ROS graph, no bag) and times the
 controller's update and the sim's step separately with perf_counter; prints microseconds per
@@ -13,10 +13,10 @@ import time
 
 import numpy as np
 
-from phri_controller.core import HybridController
-from phri_controller.params import ControllerParams
-from phri_controller.scenario import load_scenario, tool_geometry
-from phri_controller.timeline import Timeline
+from phri_controller.control.controller import HybridController
+from phri_controller.control.params import ControllerParams
+from phri_controller.description.scenario import load_scenario, tool_geometry
+from phri_controller.description.timeline import Timeline
 from sim_bridge.config import SimConfig
 from sim_bridge.world import SimWorld
 

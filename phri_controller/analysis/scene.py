@@ -15,7 +15,7 @@ from typing import Iterator
 
 import numpy as np
 
-from phri_controller.scenario import load_scenario, tool_geometry
+from phri_controller.description.scenario import load_scenario, tool_geometry
 
 
 def key_times(phases: list[tuple[str, float, float]], t_end: float) -> list[tuple[str, float]]:

@@ -23,9 +23,9 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
-from phri_controller.bag import INFINITE_DURATION, BagError, QosProfileDescription, RawMessage, mcap_file, scan_mcap
-from phri_controller.recorder_node import message_class
-from phri_controller.ros_common import StopSignals
+from phri_controller.recording.bag import INFINITE_DURATION, BagError, QosProfileDescription, RawMessage, mcap_file, scan_mcap
+from phri_controller.recording.recorder_node import message_class
+from phri_controller.ros.common import StopSignals
 
 NODE_NAME = "replay"
 CLOCK_TOPIC = "/clock"

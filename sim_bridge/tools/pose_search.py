@@ -1,6 +1,6 @@
 """Search for scenario start poses (a developer tool, not used at run time).
 
-``python -m sim_bridge.pose_search plane|ball|mannequin [--tilt DEG] [--axis x|y] [--seed N]``
+``python -m sim_bridge.tools.pose_search plane|ball|mannequin [--tilt DEG] [--axis x|y] [--seed N]``
 samples right-arm configurations with Pinocchio and keeps those where
 
 * the tool tip is in front of the robot (base x > 0.45 m) and points roughly down at a surface in front of the robot (plane, mannequin) or
@@ -20,7 +20,7 @@ import argparse
 import numpy as np
 import pinocchio as pin
 
-from phri_controller.robot_description import JOINT_NAMES, SENSOR_FRAME, TOOL_FRAME, ToolGeometry, write_urdf
+from phri_controller.description.robot import JOINT_NAMES, SENSOR_FRAME, TOOL_FRAME, ToolGeometry, write_urdf
 from sim_bridge.surfaces import rotation_about
 
 LIMIT_MARGIN = 0.15  # rad

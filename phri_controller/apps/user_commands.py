@@ -15,9 +15,9 @@ waits for the service, calls it once and prints its answer. Exit code 0 on succe
 nobody answered within ``--timeout`` or the service refused, 2 on bad arguments. They use the
 environment's ROS_DOMAIN_ID like every node.
 
-Registration with the ``phri`` dispatcher (``phri_controller.cli``): ``add_parser(subparsers)``
+Registration with the ``phri`` dispatcher (``phri_controller.apps.cli``): ``add_parser(subparsers)``
 adds the five subcommands, ``run(args)`` runs the chosen one. ``python -m
-phri_controller.user_commands ...`` works on its own too.
+phri_controller.apps.user_commands ...`` works on its own too.
 """
 
 from __future__ import annotations
@@ -29,8 +29,8 @@ import sys
 from collections.abc import Callable
 from typing import Any
 
-from phri_controller import topics
-from phri_controller.robot_description import TOOL_FRAME
+from phri_controller.description import topics
+from phri_controller.description.robot import TOOL_FRAME
 
 DEFAULT_TIMEOUT = 10.0  # s to wait for a subscriber / service
 
@@ -110,7 +110,7 @@ class _Client:
         import rclpy
         from rclpy.parameter import Parameter
 
-        from phri_controller.ros_common import SpinLoop, init_context
+        from phri_controller.ros.common import SpinLoop, init_context
 
         self.rclpy = rclpy
         self.context = init_context([])

@@ -2,12 +2,12 @@
 
 :meth:`HybridController.update` maps one joint state and one raw F/T sample to joint torques;
 the same object runs inside ``controller_node``, in the headless loop, in benchmarks and tests.
-The equations live in :mod:`phri_controller.law`; this class holds the state between steps
+The equations live in :mod:`phri_controller.control.law`; this class holds the state between steps
 (filters, integrals of eqs. 18 and 23, ramps, passivity energies) and the engaged/disengaged
 logic. Nothing here allocates per step beyond small numpy temporaries.
 
-Safety (issue 5, docs/safety.md; the pure pieces are in :mod:`phri_controller.safety` and
-:mod:`phri_controller.tank`): a *fault* (:meth:`HybridController.fault`, or one the core
+Safety (issue 5, docs/safety.md; the pure pieces are in :mod:`phri_controller.control.safety` and
+:mod:`phri_controller.control.tank`): a *fault* (:meth:`HybridController.fault`, or one the core
 detects itself: a non-finite effort or input, a joint near a position limit or too fast, no
 contact found after ``max_approach_travel``, the end of the retract after ``max_contact_force``)
 leaves contact control for the passive safe state (gravity compensation plus joint damping)
@@ -25,12 +25,12 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
-from phri_controller import law, safety
-from phri_controller.filters import MovingAverage, first_order_step, rate_limited_step
-from phri_controller.model import ModelErrors, RobotModel
-from phri_controller.params import ControllerParams
-from phri_controller.robot_description import JOINT_NAMES, ToolGeometry
-from phri_controller.tank import EnergyTank
+from phri_controller.control import law, safety
+from phri_controller.control.filters import MovingAverage, first_order_step, rate_limited_step
+from phri_controller.control.model import ModelErrors, RobotModel
+from phri_controller.control.params import ControllerParams
+from phri_controller.description.robot import JOINT_NAMES, ToolGeometry
+from phri_controller.control.tank import EnergyTank
 
 NOMINAL_DT = 1e-3  # the sim's and Baxter's 1 kHz
 MAX_DT = 0.02  # a longer gap between samples is not integrated over (stale input is a fault)

@@ -9,12 +9,12 @@ import importlib
 import sys
 
 COMMAND_MODULES = (
-    "phri_controller.recorder_node",  # record
-    "phri_controller.replay",  # replay
-    "phri_controller.bag",  # bag info | bag repair
-    "phri_controller.report",  # report
-    "phri_controller.bringup",  # demo
-    "phri_controller.user_commands",  # pub, engage, zero-ft, reset
+    "phri_controller.recording.recorder_node",  # record
+    "phri_controller.recording.replay",  # replay
+    "phri_controller.recording.bag",  # bag info | bag repair
+    "phri_controller.analysis.report",  # report
+    "phri_controller.apps.demo",  # demo
+    "phri_controller.apps.user_commands",  # pub, engage, zero-ft, reset
 )
 
 

@@ -1,6 +1,6 @@
 """Reusable ROS messages for the controller's telemetry (message types only; no rclpy node).
 
-:class:`TelemetryMessages` turns the core's :class:`~phri_controller.core.Telemetry` into the
+:class:`TelemetryMessages` turns the core's :class:`~phri_controller.control.controller.Telemetry` into the
 stamped messages of topics.py, filling the same message objects every time (nothing is
 allocated at 1 kHz). ``controller_node`` publishes them; headless runs write them to the bag,
 so both produce the same topics with the same contents.
@@ -15,10 +15,10 @@ from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PoseStamped, QuaternionStamped, TwistStamped, Vector3Stamped, WrenchStamped
 from sensor_msgs.msg import JointState
 
-from phri_controller import topics
-from phri_controller.core import Telemetry
-from phri_controller.robot_description import BASE_FRAME, SENSOR_FRAME, TOOL_FRAME
-from phri_controller.ros_common import JointStateBuffer, fill_pose, fill_twist, fill_vector3, fill_wrench
+from phri_controller.description import topics
+from phri_controller.control.controller import Telemetry
+from phri_controller.description.robot import BASE_FRAME, SENSOR_FRAME, TOOL_FRAME
+from phri_controller.ros.common import JointStateBuffer, fill_pose, fill_twist, fill_vector3, fill_wrench
 
 TELEMETRY_TYPES: dict[str, type] = {
     topics.WRENCH_FILTERED: WrenchStamped,

@@ -13,7 +13,7 @@ from typing import Any
 
 import yaml
 
-from phri_controller.robot_description import ToolGeometry
+from phri_controller.description.robot import ToolGeometry
 
 PACKAGE = "phri_controller"
 SECTIONS = ("name", "description", "tool", "sim_bridge", "phri_controller", "runner")
@@ -37,7 +37,7 @@ def config_dir() -> Path:
             pass
     except ImportError:
         pass
-    source = Path(__file__).resolve().parent.parent / "config"
+    source = Path(__file__).resolve().parents[2] / "config"
     if source.is_dir():
         return source
     raise FileNotFoundError("phri_controller config folder not found (set PHRI_CONFIG_DIR)")

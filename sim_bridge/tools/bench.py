@@ -1,4 +1,4 @@
-"""Measure the simulator's step rate: ``python -m sim_bridge.bench [--steps N]``.
+"""Measure the simulator's step rate: ``python -m sim_bridge.tools.bench [--steps N]``.
 
 For each scenario surface it builds the world, runs N steps under the position hold (contact
 force, joint friction, noise all as configured) and N steps with a gravity-compensating effort
@@ -10,7 +10,7 @@ from __future__ import annotations
 import argparse
 import time
 
-from phri_controller.scenario import load_scenario, scenario_path, tool_geometry
+from phri_controller.description.scenario import load_scenario, scenario_path, tool_geometry
 from sim_bridge.config import SimConfig
 from sim_bridge.world import SimWorld
 
