@@ -30,7 +30,6 @@ import sys
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
-from enum import Enum
 from typing import Any
 
 import numpy as np
@@ -47,26 +46,17 @@ from std_srvs.srv import Trigger
 
 from phri_controller.description import topics
 from phri_controller.description.robot import JOINT_NAMES, SENSOR_FRAME, TOOL_FRAME
-from phri_controller.ros.common import (
-    JointStateBuffer,
-    ParameterError,
-    ParamSpec,
-    ThrottledLog,
-    declare_parameters,
-    fill_stamp,
-    fill_vector3,
-    fill_wrench,
-    require_parameter_value,
-    run_node,
-)
+from phri_controller.ros.messages import JointStateBuffer, fill_stamp, fill_vector3, fill_wrench
+from phri_controller.ros.parameters import ParamSpec, ParameterError, declare_parameters, require_parameter_value
+from phri_controller.ros.process import ThrottledLog, run_node
 from phri_controller.description.scenario import load_scenario, scenario_path, tool_geometry
+from sim_bridge.policy import Action, LockstepPolicy, RealtimePolicy, reject_reason
 
 NODE_NAME = "sim_bridge"
 STATE_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 COMMAND_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 REJECT_LOG_PERIOD = 1.0  # s of wall time between two logs of the same rejection reason
 MAX_STEPS_PER_TICK = 20  # catch-up bound of the wall-clock pacing, so callbacks keep being served
-MAX_LAG = 0.05  # s: further behind than this, the pacing drops the backlog instead of racing
 
 
 def _check_scenario(value: str) -> str | None:
@@ -124,111 +114,6 @@ def publish_decimation(publish_rate: float, dt: float) -> int:
         raise ParameterError("publish_rate", f"must divide the physics rate {1.0 / dt:g} Hz "
                                              f"(e.g. {1.0 / dt:g}, {0.5 / dt:g}, {0.1 / dt:g}), got {publish_rate:g}")
     return n
-
-
-# --------------------------------------------------------------------------- stepping policy
-# Pure logic (no ROS, no physics): when to step and with what. Times are wall seconds.
-
-
-class Phase(Enum):
-    WAIT = "waiting for the effort command answering the latest state"
-    RESYNC = "resynchronising with the effort command stream"
-    HOLD = "holding position"
-
-
-class Action(Enum):
-    NONE = 0
-    STEP_COMMAND = 1  # step with the latest valid command
-    STEP_HOLD = 2  # step with the position hold (no command)
-
-
-@dataclass
-class LockstepPolicy:
-    """Lockstep with a position-hold fallback; see the module docstring and docs/sim_node.md."""
-
-    command_timeout: float
-    resync_window: float
-    hold_period: float  # wall s per hold step (dt / realtime_factor)
-    phase: Phase = Phase.WAIT
-    sync_needed: bool = True
-    wait_since: float = 0.0
-    resync_since: float = 0.0
-    last_command: float = -math.inf
-    next_hold_step: float = 0.0
-
-    def start(self, now: float) -> None:
-        """After start or reset: the next command first resynchronises."""
-        self.phase = Phase.WAIT
-        self.sync_needed = True
-        self.wait_since = now
-
-    def on_command(self, now: float) -> Action:
-        """A valid command arrived: STEP_COMMAND to step with it now, else NONE."""
-        self.last_command = now
-        if self.phase is Phase.WAIT and not self.sync_needed:
-            self.wait_since = now
-            return Action.STEP_COMMAND
-        if self.phase is not Phase.RESYNC:
-            self.phase = Phase.RESYNC
-            self.resync_since = now
-        return Action.NONE
-
-    def poll(self, now: float) -> Action:
-        """What is due at ``now``; call again after a step until it returns NONE."""
-        if self.phase is Phase.WAIT and now - self.wait_since >= self.command_timeout:
-            self.phase = Phase.HOLD
-            self.next_hold_step = now
-        if self.phase is Phase.RESYNC and (now - self.last_command >= self.resync_window
-                                           or now - self.resync_since >= self.command_timeout):
-            self.phase = Phase.WAIT
-            self.sync_needed = False
-            self.wait_since = now
-            return Action.STEP_COMMAND
-        if self.phase is Phase.HOLD and now >= self.next_hold_step:
-            self.next_hold_step = max(self.next_hold_step + self.hold_period, now - MAX_LAG)
-            return Action.STEP_HOLD
-        return Action.NONE
-
-    def next_deadline(self) -> float:
-        """Wall time of the next thing :meth:`poll` may do by itself."""
-        if self.phase is Phase.WAIT:
-            return self.wait_since + self.command_timeout
-        if self.phase is Phase.RESYNC:
-            return min(self.last_command + self.resync_window, self.resync_since + self.command_timeout)
-        return self.next_hold_step
-
-    def holding(self) -> bool:
-        return self.phase is Phase.HOLD
-
-
-@dataclass
-class RealtimePolicy:
-    """Steps on the wall clock every ``period`` s; the node decides command vs hold by sim age."""
-
-    period: float
-    next_step: float = 0.0
-
-    def start(self, now: float) -> None:
-        self.next_step = now
-
-    def poll(self, now: float) -> bool:
-        """True when a step is due (call again after stepping)."""
-        if now < self.next_step:
-            return False
-        self.next_step = max(self.next_step + self.period, now - MAX_LAG)
-        return True
-
-    def next_deadline(self) -> float:
-        return self.next_step
-
-
-def reject_reason(values: np.ndarray, n: int) -> str | None:
-    """Why an effort command must not reach the physics, or None when it is fine."""
-    if values.shape != (n,):
-        return "length"
-    if not np.isfinite(values).all():
-        return "nonfinite"
-    return None
 
 
 # --------------------------------------------------------------------------- the node

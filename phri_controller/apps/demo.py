@@ -137,7 +137,9 @@ class Runner:
         from std_msgs.msg import Float64, String
         from std_srvs.srv import SetBool, Trigger
 
-        from phri_controller.ros.common import init_context, stamp_to_sec
+        from phri_controller.ros.messages import stamp_to_sec
+
+        from phri_controller.ros.process import init_context
 
         self._rclpy = rclpy
         self._stamp_to_sec = stamp_to_sec

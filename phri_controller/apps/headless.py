@@ -30,10 +30,10 @@ from phri_controller.control import safety
 from phri_controller.description import topics
 from phri_controller.recording.bag import BagWriter, QosProfileDescription, write_run_metadata
 from phri_controller.control.controller import HybridController
-from phri_controller.ros.telemetry import TELEMETRY_TYPES, TelemetryMessages
+from phri_controller.ros.messages import TELEMETRY_TYPES, TelemetryMessages
 from phri_controller.control.params import ControllerParams
 from phri_controller.description.robot import JOINT_NAMES, SENSOR_FRAME, TOOL_FRAME
-from phri_controller.ros.common import JointStateBuffer, fill_float64_array, fill_stamp, fill_vector3, fill_wrench
+from phri_controller.ros.messages import JointStateBuffer, fill_float64_array, fill_stamp, fill_vector3, fill_wrench
 from phri_controller.description.scenario import load_scenario, tool_geometry
 from phri_controller.description.timeline import Timeline, run_announcement
 from sim_bridge.config import SimConfig

@@ -110,7 +110,7 @@ class _Client:
         import rclpy
         from rclpy.parameter import Parameter
 
-        from phri_controller.ros.common import SpinLoop, init_context
+        from phri_controller.ros.process import SpinLoop, init_context
 
         self.rclpy = rclpy
         self.context = init_context([])

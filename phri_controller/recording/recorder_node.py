@@ -34,7 +34,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.signals import SignalHandlerOptions
 
 from phri_controller.recording.bag import BagError, BagWriter, QosProfileDescription, check_writable, normalize_type
-from phri_controller.ros.common import StopSignals
+from phri_controller.ros.process import StopSignals
 
 NODE_NAME = "recorder"
 EXIT_OK, EXIT_WRITE_ERROR, EXIT_BAD_CONFIG = 0, 1, 2

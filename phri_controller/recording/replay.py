@@ -25,7 +25,7 @@ from rclpy.signals import SignalHandlerOptions
 
 from phri_controller.recording.bag import INFINITE_DURATION, BagError, QosProfileDescription, RawMessage, mcap_file, scan_mcap
 from phri_controller.recording.recorder_node import message_class
-from phri_controller.ros.common import StopSignals
+from phri_controller.ros.process import StopSignals
 
 NODE_NAME = "replay"
 CLOCK_TOPIC = "/clock"

@@ -41,17 +41,11 @@ from phri_controller.control import safety
 from phri_controller.description import topics
 from phri_controller.control.controller import HybridController
 from phri_controller.control.params import ControllerParams
-from phri_controller.ros.telemetry import TELEMETRY_TYPES, TelemetryMessages
+from phri_controller.ros.messages import TELEMETRY_TYPES, TelemetryMessages
 from phri_controller.description.robot import JOINT_NAMES, SENSOR_FRAME, TOOL_FRAME
-from phri_controller.ros.common import (
-    ParameterError,
-    ThrottledLog,
-    fill_float64_array,
-    run_node,
-    stamp_to_sec,
-    twist_to_array,
-    wrench_to_array,
-)
+from phri_controller.ros.messages import fill_float64_array, stamp_to_sec, twist_to_array, wrench_to_array
+from phri_controller.ros.parameters import ParameterError
+from phri_controller.ros.process import ThrottledLog, run_node
 from phri_controller.description.scenario import load_scenario, tool_geometry
 
 STATE_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-REPO = Path(__file__).resolve().parent.parent
+REPO = Path(__file__).resolve().parents[2]
 EXECUTABLES = ("sim_bridge_node", "controller_node", "recorder_node", "phri")
 
 
@@ -24,7 +24,7 @@ def test_package_xml_declares_what_the_code_imports():
     assert root.find("export/build_type").text == "ament_python"
     declared = {e.text for e in root if e.tag.endswith("depend")}
     imported = set()
-    for path in list((REPO / "phri_controller").glob("*.py")) + list((REPO / "sim_bridge").glob("*.py")):
+    for path in list((REPO / "phri_controller").rglob("*.py")) + list((REPO / "sim_bridge").rglob("*.py")):
         imported |= set(re.findall(r"^\s*(?:from|import) (\w+)", path.read_text(), re.M))
     ros_packages = {"rclpy", "std_msgs", "std_srvs", "sensor_msgs", "geometry_msgs", "rosgraph_msgs",
                     "diagnostic_msgs", "rcl_interfaces", "builtin_interfaces", "ament_index_python"}

@@ -1,6 +1,6 @@
 """Benchmark: can recorder_node keep up with 7 topics at 1 kHz, and at what CPU share and bag size?
 
-Run: ``.venv/bin/python test/bench_recorder.py [--seconds 10] [--executor events|single]``.
+Run: ``.venv/bin/python -m phri_controller.apps.bench_recorder [--seconds 10] [--executor events|single]``.
 Publishes (in this process) /joint_states, /wrist_ft, /clock and four controller telemetry topics
 (wrench_filtered, tool_pose, tool_twist, effort_commands), each at 1 kHz of wall time with
 realistic contents, records them with a ``recorder_node`` subprocess, and prints the recorder's
@@ -29,10 +29,9 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
-from phri_controller.description import topics  # noqa: E402
-from phri_controller.recording.bag import scan_mcap, mcap_file  # noqa: E402
-from phri_controller.description.robot import JOINT_NAMES  # noqa: E402
+from phri_controller.description import topics
+from phri_controller.recording.bag import scan_mcap, mcap_file
+from phri_controller.description.robot import JOINT_NAMES
 
 
 def cpu_seconds(pid: int) -> float:

@@ -1,6 +1,6 @@
 """Lockstep round-trip benchmark of sim_bridge_node (not a pytest file; run by hand).
 
-    .venv/bin/python test/bench_sim_lockstep.py [--steps 3000] [--scenario plane_friction]
+    .venv/bin/python -m sim_bridge.tools.bench_lockstep [--steps 3000] [--scenario plane_friction]
 
 Starts ``sim_bridge_node`` (lockstep) in its own ROS domain, answers every /joint_states with
 one /effort_commands (the effort the sim applied in the step before, i.e. a hold-like command),
@@ -20,7 +20,6 @@ import tempfile
 import time
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parent.parent
 
 
 def main() -> int:
@@ -31,7 +30,7 @@ def main() -> int:
     args = parser.parse_args()
     log_dir = tempfile.mkdtemp(prefix="bench_sim_")
     os.environ.update(ROS_DOMAIN_ID=str(args.domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
-                      ROS_LOG_DIR=log_dir, PHRI_CONFIG_DIR=str(REPO / "config"))
+                      ROS_LOG_DIR=log_dir)
 
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray

@@ -15,7 +15,7 @@ from phri_controller.description.scenario import load_scenario, tool_geometry
 from sim_bridge.config import TABLE_I_F_C, TABLE_I_F_S, TABLE_I_F_V, TABLE_I_V_S, SimConfig
 from sim_bridge.world import SimWorld
 
-SCENARIOS = Path(__file__).resolve().parent.parent / "config" / "scenarios"
+SCENARIOS = Path(__file__).resolve().parents[2] / "config" / "scenarios"
 NAMES = ("plane_frictionless", "plane_friction", "ball_align", "ball_move", "mannequin")
 EXPECTED_TILT = {"plane_frictionless": 15.0, "plane_friction": 15.0, "ball_align": 25.0, "ball_move": 25.0, "mannequin": 10.0}
 

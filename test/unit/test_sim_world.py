@@ -17,7 +17,7 @@ from sim_bridge.config import SimConfig
 from sim_bridge.surfaces import mannequin_height, mannequin_normal
 from sim_bridge.world import SimWorld
 
-SCENARIOS = Path(__file__).resolve().parent.parent / "config" / "scenarios"
+SCENARIOS = Path(__file__).resolve().parents[2] / "config" / "scenarios"
 TOOL = ToolGeometry()
 
 

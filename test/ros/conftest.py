@@ -37,7 +37,7 @@ from typing import Any
 
 import pytest
 
-REPO = Path(__file__).resolve().parent.parent
+REPO = Path(__file__).resolve().parents[2]
 BIN = Path(sys.executable).parent
 SHM_DIR = Path("/dev/shm")
 SHM_MIN_AGE = 5.0  # s: never touch lock files this young (a process may be creating them)

@@ -28,7 +28,7 @@ from phri_controller.description import topics
 from phri_controller.description.robot import JOINT_NAMES, SENSOR_FRAME, TOOL_FRAME
 from phri_controller.description.scenario import load_scenario
 
-CONFIG = Path(__file__).resolve().parent.parent / "config"
+CONFIG = Path(__file__).resolve().parents[2] / "config"
 
 pytestmark = pytest.mark.ros
 

@@ -102,7 +102,7 @@ def test_params_file_loads_and_runtime_changes_are_validated(ros_process, ros_cl
     from rcl_interfaces.msg import Parameter as ParameterMsg, ParameterType, ParameterValue
     from rcl_interfaces.srv import GetParameters, SetParameters
 
-    config = Path(__file__).resolve().parent.parent / "config" / "phri_controller.yaml"
+    config = Path(__file__).resolve().parents[2] / "config" / "phri_controller.yaml"
     ctl = ros_process("controller_node", "--params-file", str(config), "-p", "B_dw:=[0.5, 0.5, 0.5]")
     # ready = spinning: its first /diagnostics. (Its services are discoverable as soon as the node
     # exists, while it is still loading its model; a request sent then was seen to go unanswered.)

@@ -1,0 +1,193 @@
+"""Message conversion for the package's nodes (message types only; no rclpy node, no math).
+
+* Stamps: :func:`stamp_to_sec`, :func:`fill_stamp`.
+* numpy <-> message: the ``fill_*`` functions write into an existing message, so a 1 kHz loop
+  allocates nothing; :class:`JointStateBuffer` keeps numpy views on a JointState's arrays.
+* :class:`TelemetryMessages` turns the controller's
+  :class:`~phri_controller.control.controller.Telemetry` into the stamped messages of
+  :mod:`phri_controller.description.topics`, filling the same message objects every time.
+  ``controller_node`` publishes them; headless runs write them to the bag, so both produce the
+  same topics with the same contents.
+"""
+
+from __future__ import annotations
+
+import array
+from collections.abc import Iterable, Sequence
+from typing import Any
+
+import numpy as np
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import PoseStamped, QuaternionStamped, TwistStamped, Vector3Stamped, WrenchStamped
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+from phri_controller.control.controller import Telemetry
+from phri_controller.description import topics
+from phri_controller.description.robot import BASE_FRAME, SENSOR_FRAME, TOOL_FRAME
+
+NS_PER_S = 1_000_000_000
+
+# --------------------------------------------------------------------------- time stamps
+
+
+
+
+def stamp_to_sec(stamp: Time) -> float:
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+def fill_stamp(stamp: Time, ns: int) -> Time:
+    """Write ``ns`` (>= 0) into ``stamp`` in place and return it."""
+    sec, nanosec = divmod(int(ns), NS_PER_S)
+    stamp.sec = sec
+    stamp.nanosec = nanosec
+    return stamp
+
+
+
+
+
+
+# --------------------------------------------------------------------------- converters
+
+
+
+
+def fill_float64_array(msg: Float64MultiArray, values: Sequence[float] | np.ndarray) -> Float64MultiArray:
+    msg.data = array.array("d", np.asarray(values, dtype=np.float64).tobytes())
+    return msg
+
+
+class JointStateBuffer:
+    """One reusable JointState with fixed joint names and numpy views on its arrays.
+
+    ``position``, ``velocity`` and ``effort`` are writable numpy views on the message's own
+    ``array('d')`` storage: writing into them updates the message without allocating.
+    """
+
+    def __init__(self, names: Iterable[str], frame_id: str = "") -> None:
+        self.msg = JointState()
+        self.msg.header.frame_id = frame_id
+        self.msg.name = list(names)
+        n = len(self.msg.name)
+        if n == 0:
+            raise ValueError("JointStateBuffer: names must not be empty")
+        self.msg.position = array.array("d", bytes(8 * n))
+        self.msg.velocity = array.array("d", bytes(8 * n))
+        self.msg.effort = array.array("d", bytes(8 * n))
+        self.position = np.frombuffer(self.msg.position, dtype=np.float64)
+        self.velocity = np.frombuffer(self.msg.velocity, dtype=np.float64)
+        self.effort = np.frombuffer(self.msg.effort, dtype=np.float64)
+
+    def fill(self, q: np.ndarray, qdot: np.ndarray, effort: np.ndarray) -> JointState:
+        self.position[:] = q
+        self.velocity[:] = qdot
+        self.effort[:] = effort
+        return self.msg
+
+
+
+
+def wrench_to_array(msg: WrenchStamped) -> np.ndarray:
+    """(fx, fy, fz, tx, ty, tz)."""
+    f, t = msg.wrench.force, msg.wrench.torque
+    return np.array([f.x, f.y, f.z, t.x, t.y, t.z])
+
+
+def fill_wrench(msg: WrenchStamped, wrench: np.ndarray) -> WrenchStamped:
+    f, t = msg.wrench.force, msg.wrench.torque
+    f.x, f.y, f.z = float(wrench[0]), float(wrench[1]), float(wrench[2])
+    t.x, t.y, t.z = float(wrench[3]), float(wrench[4]), float(wrench[5])
+    return msg
+
+
+
+
+def fill_vector3(msg: Vector3Stamped, vector: np.ndarray) -> Vector3Stamped:
+    v = msg.vector
+    v.x, v.y, v.z = float(vector[0]), float(vector[1]), float(vector[2])
+    return msg
+
+
+def twist_to_array(msg: TwistStamped) -> np.ndarray:
+    """(vx, vy, vz, wx, wy, wz)."""
+    v, w = msg.twist.linear, msg.twist.angular
+    return np.array([v.x, v.y, v.z, w.x, w.y, w.z])
+
+
+def fill_twist(msg: TwistStamped, twist: np.ndarray) -> TwistStamped:
+    v, w = msg.twist.linear, msg.twist.angular
+    v.x, v.y, v.z = float(twist[0]), float(twist[1]), float(twist[2])
+    w.x, w.y, w.z = float(twist[3]), float(twist[4]), float(twist[5])
+    return msg
+
+
+
+
+def fill_pose(msg: PoseStamped, position: np.ndarray, quat_xyzw: np.ndarray) -> PoseStamped:
+    p, q = msg.pose.position, msg.pose.orientation
+    p.x, p.y, p.z = float(position[0]), float(position[1]), float(position[2])
+    q.x, q.y, q.z, q.w = float(quat_xyzw[0]), float(quat_xyzw[1]), float(quat_xyzw[2]), float(quat_xyzw[3])
+    return msg
+
+
+# --------------------------------------------------------------------------- telemetry
+
+TELEMETRY_TYPES: dict[str, type] = {
+    topics.WRENCH_FILTERED: WrenchStamped,
+    topics.WRENCH_REFERENCE: WrenchStamped,
+    topics.TOOL_POSE: PoseStamped,
+    topics.TOOL_TWIST: TwistStamped,
+    topics.TWIST_REFERENCE: TwistStamped,
+    topics.MISALIGNMENT: QuaternionStamped,
+    topics.SLIDING_SURFACE: JointState,
+    topics.PASSIVITY: Vector3Stamped,
+}
+
+
+class TelemetryMessages:
+    def __init__(self, joints: Sequence[str]) -> None:
+        self.wrench, self.wrench_ref = WrenchStamped(), WrenchStamped()
+        self.wrench.header.frame_id = self.wrench_ref.header.frame_id = SENSOR_FRAME
+        self.pose = PoseStamped()
+        self.pose.header.frame_id = BASE_FRAME
+        self.twist, self.twist_ref = TwistStamped(), TwistStamped()
+        # v_e, w_e of the paper are the sensor frame's (the end-effector frame): that origin,
+        # those axes. The desired velocity is given in the tool frame (the same axes).
+        self.twist.header.frame_id = SENSOR_FRAME
+        self.twist_ref.header.frame_id = TOOL_FRAME
+        self.misalignment = QuaternionStamped()
+        self.misalignment.header.frame_id = TOOL_FRAME
+        self.sliding = JointStateBuffer(joints)
+        self.energy = Vector3Stamped()
+        self._twist6 = np.zeros(6)
+        self._order = np.arange(len(joints))
+        self.items: list[tuple[str, Any]] = [
+            (topics.WRENCH_FILTERED, self.wrench),
+            (topics.WRENCH_REFERENCE, self.wrench_ref),
+            (topics.TOOL_POSE, self.pose),
+            (topics.TOOL_TWIST, self.twist),
+            (topics.TWIST_REFERENCE, self.twist_ref),
+            (topics.MISALIGNMENT, self.misalignment),
+            (topics.SLIDING_SURFACE, self.sliding.msg),
+            (topics.PASSIVITY, self.energy),
+        ]
+
+    def fill(self, tm: Telemetry, stamp: Time, joint_order: np.ndarray | None = None) -> list[tuple[str, Any]]:
+        """Fill every message from ``tm`` with ``stamp``; returns (topic, message) pairs.
+        ``joint_order`` maps the model's joint order to the published one (the ``joints`` parameter)."""
+        for _, msg in self.items:
+            msg.header.stamp = stamp
+        fill_wrench(self.wrench, tm.wrench)
+        fill_wrench(self.wrench_ref, tm.wrench_reference)
+        fill_pose(self.pose, tm.tool_position, tm.tool_orientation)
+        self._twist6[:3], self._twist6[3:] = tm.v_e, tm.w_e
+        fill_twist(self.twist, self._twist6)
+        self._twist6[:3], self._twist6[3:] = tm.v_d, 0.0
+        fill_twist(self.twist_ref, self._twist6)
+        o = self.misalignment.quaternion
+        o.w, o.x, o.y, o.z = (float(v) for v in tm.misalignment)
+        self.sliding.velocity[:] = tm.S if joint_order is None else tm.S[joint_order]
+        fill_vector3(self.energy, (tm.work, tm.excess_work, tm.tank))
+        return self.items
