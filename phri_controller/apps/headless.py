@@ -5,11 +5,13 @@ topics a ROS run records, so one analysis serves both.
 Deterministic: same scenario and seed give the same trajectory and the same bag bytes.
 Used by the closed-loop tests, by benchmarks and by ``phri demo --headless``.
 
-Fault injection (test/test_faults.py): ``inject(io)`` is called every step with the
+Every input goes through the controller's
+:class:`~phri_controller.control.supervisor.InputSupervisor`, the object ``controller_node``
+calls from its callbacks (validation, the watchdog on sim time, fault latching, engage
+refusals), so a headless run exercises the node's own input path. Fault injection
+(test/closed_loop/test_faults.py): ``inject(io)`` is called every step with the
 :class:`StepInputs` the controller is about to receive; it may alter the joint state, the
-wrench, their stamps, drop either message, or reach into the world (move the surface). The
-runner applies what controller_node does to its inputs: the same validation and the same
-:class:`~phri_controller.control.safety.InputWatchdog` on sim time.
+wrench, their stamps, drop either message or the user's commands, or reach into the world.
 """
 
 from __future__ import annotations
@@ -25,17 +27,16 @@ from geometry_msgs.msg import TwistStamped, Vector3Stamped, WrenchStamped
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64, Float64MultiArray, String
 
-from phri_controller.control import safety
-
-from phri_controller.description import topics
-from phri_controller.recording.bag import BagWriter, QosProfileDescription, write_run_metadata
 from phri_controller.control.controller import HybridController
-from phri_controller.ros.messages import TELEMETRY_TYPES, TelemetryMessages
 from phri_controller.control.params import ControllerParams
+from phri_controller.control.supervisor import InputSupervisor
+from phri_controller.description import topics
 from phri_controller.description.robot import JOINT_NAMES, SENSOR_FRAME, TOOL_FRAME
-from phri_controller.ros.messages import JointStateBuffer, fill_float64_array, fill_stamp, fill_vector3, fill_wrench
 from phri_controller.description.scenario import load_scenario, tool_geometry
-from phri_controller.description.timeline import Timeline, run_announcement
+from phri_controller.description.timeline import Segment, Timeline, run_announcement
+from phri_controller.recording.bag import BagWriter, QosProfileDescription, write_run_metadata
+from phri_controller.ros.messages import (TELEMETRY_TYPES, JointStateBuffer, TelemetryMessages, fill_float64_array,
+                                          fill_stamp, fill_vector3, fill_wrench)
 from sim_bridge.config import SimConfig
 from sim_bridge.world import SimWorld
 
@@ -76,13 +77,15 @@ class StepInputs:
     ``deliver_joint_state = False``: the joint state is lost; there is no control step and the
     sim, without a command, holds its position (its command_timeout behaviour).
     ``deliver_wrench = False``: the wrench is lost; the controller keeps the last one it got.
-    The injector runs before the step's user commands and sees the world before the step.
+    ``deliver_commands = False``: the timeline's force/velocity/zero_ft/engage do not arrive.
+    The injector runs before the step and sees the world before the step; ``supervisor`` is the
+    controller's input side, where a user's command arrives (``supervisor.engage(True, t)``).
     """
 
     k: int
     t: float
     world: SimWorld
-    ctl: HybridController
+    supervisor: InputSupervisor
     q: np.ndarray
     qdot: np.ndarray
     wrench: np.ndarray
@@ -90,7 +93,11 @@ class StepInputs:
     wrench_time: float
     deliver_joint_state: bool = True
     deliver_wrench: bool = True
-    deliver_commands: bool = True  # False: the timeline's force/velocity/zero_ft/engage do not arrive
+    deliver_commands: bool = True
+
+    @property
+    def ctl(self) -> HybridController:
+        return self.supervisor.ctl
 
 
 @dataclass
@@ -100,6 +107,48 @@ class HeadlessResult:
     wall_seconds: float
     trace: Trace
     bag: Path | None
+
+
+class UserSide:
+    """What a user (``phri demo``'s runner) sends the controller while a timeline plays: the
+    segment's force and velocity when it starts, the velocity again every VELOCITY_REFRESH s
+    (the deadman), zero_ft and engage at their times. Commands arrive between control steps,
+    as they do over ROS."""
+
+    def __init__(self, timeline: Timeline, supervisor: InputSupervisor, dt: float) -> None:
+        self.timeline, self.sup, self.dt = timeline, supervisor, dt
+        self.segment: Segment | None = None
+        self.last_velocity_sent = -math.inf
+
+    def send(self, t: float, recorder: _BagTopics | None, k: int, delivered: bool = True) -> Segment:
+        current = self.timeline.at(t)
+        if not delivered:
+            self.segment = current  # the user's publisher is dead: nothing arrives
+            return current
+        if current is not self.segment:
+            self.segment = current
+            self.sup.on_desired_force(current.force)
+            self._velocity(t, current)
+            if recorder is not None:
+                recorder.write_commands(k, current.force, current.velocity)
+        elif t - self.last_velocity_sent >= VELOCITY_REFRESH - 1e-9:
+            self._velocity(t, current)
+            if recorder is not None:
+                recorder.write_commands(k, None, current.velocity)
+        zero_ft_at, half = self.timeline.zero_ft_at, self.dt / 2
+        if zero_ft_at is not None and abs(t - zero_ft_at) < half:
+            ok, message = self.sup.zero_ft()
+            if not ok:
+                raise RuntimeError(f"zero_ft refused at t = {t:.3f} s: {message}")
+        if abs(t - self.timeline.engage_at) < half:
+            ok, message = self.sup.engage(True, t)
+            if not ok:
+                raise RuntimeError(f"engage refused at t = {t:.3f} s: {message}")
+        return current
+
+    def _velocity(self, t: float, segment: Segment) -> None:
+        self.sup.on_desired_velocity((segment.velocity[0], segment.velocity[1], 0.0, 0.0, 0.0, 0.0), TOOL_FRAME)
+        self.last_velocity_sent = t
 
 
 def run_scenario(
@@ -120,101 +169,49 @@ def run_scenario(
     world = SimWorld(SimConfig.from_dict(sc["sim_bridge"]), tool, seed=seed)
     params = ControllerParams.from_dict({**sc["phri_controller"], **(controller_overrides or {})})
     ctl = HybridController(params, tool)
+    sup = InputSupervisor(ctl)
     timeline = Timeline.from_dict(sc["runner"])
+    user = UserSide(timeline, sup, world.dt)
     end = timeline.duration if duration is None else duration
     writer = _open_bag(bag_dir, sc["name"], timeline) if bag_dir is not None else None
     recorder = _BagTopics(writer, params.joints) if writer is not None else None
     if recorder is not None:
         recorder.write_run(sc["name"], timeline)
     trace = Trace()
-    watchdog = safety.InputWatchdog(params.input_timeout, params.input_wall_timeout)
-    validator = safety.JointStateValidator(JOINT_NAMES)
-    wrench_in = np.zeros(6)  # the last accepted wrench, as controller_node keeps it
-    last_velocity_sent = -math.inf
-    segment = None
+    effort = np.empty(len(JOINT_NAMES))
     steps = int(round(end / world.dt))
     started = time.perf_counter()
     try:
         for k in range(steps + 1):
             t = k * world.dt
             q, qdot, applied = world.joint_state()
-            wrench = world.measured_wrench()
-            io = None
+            io = StepInputs(k, t, world, sup, q, qdot, world.measured_wrench(), t, t)
             if inject is not None:
-                io = StepInputs(k, t, world, ctl, q, qdot, wrench, t, t)
                 inject(io)
-            # the user's commands (what `phri demo` publishes over ROS)
-            current = timeline.at(t)
-            if io is not None and not io.deliver_commands:
-                segment = current  # the user's publisher is dead: nothing arrives
-            elif current is not segment:
-                segment = current
-                ctl.set_desired_force(current.force)
-                ctl.set_desired_velocity(*current.velocity)
-                last_velocity_sent = t
-                if recorder is not None:
-                    recorder.write_commands(k, current.force, current.velocity)
-            elif t - last_velocity_sent >= VELOCITY_REFRESH - 1e-9:
-                ctl.set_desired_velocity(*current.velocity)
-                last_velocity_sent = t
-                if recorder is not None:
-                    recorder.write_commands(k, None, current.velocity)
-            commands = io is None or io.deliver_commands
-            if commands and timeline.zero_ft_at is not None and abs(t - timeline.zero_ft_at) < world.dt / 2:
-                ctl.zero_ft()
-            if commands and abs(t - timeline.engage_at) < world.dt / 2:
-                ctl.engage(True)
-
-            effort: np.ndarray | None
-            if io is None:
-                wrench_in = wrench
-                command = ctl.update(t, q, qdot, wrench)
-                effort = np.empty(7)
+            # what the sim publishes (/wrist_ft, then /joint_states) and the controller answers
+            if io.deliver_wrench:
+                sup.on_wrench(io.wrench, SENSOR_FRAME, io.wrench_time)
+            sup.check_inputs(t, None)  # the controller's main-loop watchdog against /clock
+            command = (sup.on_joint_state(JOINT_NAMES, io.q, io.qdot, io.joint_state_time)
+                       if io.deliver_joint_state else None)
+            if command is not None:
                 effort[ctl.command_order] = command  # back to model order for the sim
-            else:
-                effort, command = _faulty_step(io, ctl, watchdog, validator, wrench_in)
-                q, qdot, wrench = io.q, io.qdot, io.wrench
             if recorder is not None:
-                recorder.write(k, world, q, qdot, applied, wrench, command, ctl)
+                recorder.write(k, world, io, applied, command, ctl)
+            # the user's commands for this moment arrive before the next step
+            segment = user.send(t, recorder, k, delivered=io.deliver_commands)
             if k % sample_every == 0:
-                _sample(trace, t, current.phase, world, ctl)
-                trace.holding.append(effort is None)
+                _sample(trace, t, segment.phase, world, ctl)
+                trace.holding.append(command is None)
             if progress is not None and k % 1000 == 0:
                 progress(t, ctl, world)
             if k < steps:
-                world.step(effort)
+                world.step(None if command is None else effort)
     finally:
         if writer is not None:
             writer.close()
         world.close()
     return HeadlessResult(sc["name"], end, time.perf_counter() - started, trace, writer.directory if writer else None)
-
-
-def _faulty_step(io: StepInputs, ctl: HybridController, watchdog: safety.InputWatchdog,
-                 validator: safety.JointStateValidator, wrench_in: np.ndarray) -> tuple[np.ndarray | None, np.ndarray]:
-    """What controller_node does with one step's (possibly faulty) inputs: validate, watch the
-    stamps, run the core; returns (effort in model order or None = no command, the command)."""
-    if io.deliver_wrench and safety.wrench_rejection(io.wrench, SENSOR_FRAME, SENSOR_FRAME) is None:
-        wrench_in[:] = io.wrench
-        watchdog.note_wrench(io.wrench_time)
-    io.wrench = wrench_in.copy()
-    stale = watchdog.joint_state_stale(io.t, None)  # the main loop's check against /clock
-    if stale is not None and ctl.engaged:
-        ctl.fault(stale)
-    if not io.deliver_joint_state:
-        return None, ctl.telemetry.effort[ctl.command_order]
-    try:
-        q, qdot = validator.read(JOINT_NAMES, io.q, io.qdot)
-    except ValueError:
-        return None, ctl.telemetry.effort[ctl.command_order]
-    watchdog.note_joint_state(io.joint_state_time)
-    stale = watchdog.wrench_stale(io.joint_state_time)
-    if stale is not None and ctl.engaged:
-        ctl.fault(stale)
-    command = ctl.update(io.t, q, qdot, wrench_in)
-    effort = np.empty(7)
-    effort[ctl.command_order] = command
-    return effort, command
 
 
 def _sample(trace: Trace, t: float, phase: str, world: SimWorld, ctl: HybridController) -> None:
@@ -282,6 +279,7 @@ class _BagTopics:
         writer.add_topic(topics.DESIRED_VELOCITY, "geometry_msgs/msg/TwistStamped")
         writer.add_topic(topics.RUN, "std_msgs/msg/String", QosProfileDescription(durability="transient_local"))
         self.decimation = 5  # like controller_node's default telemetry_decimation
+        self.steps = 0  # control steps recorded (telemetry every `decimation` of them)
 
     def write_run(self, scenario: str, timeline: Timeline) -> None:
         self.writer.write_msg(topics.RUN, String(data=run_announcement(scenario, timeline, 0.0)), 0)
@@ -295,20 +293,29 @@ class _BagTopics:
         self.desired_velocity.twist.linear.x, self.desired_velocity.twist.linear.y = (float(v) for v in velocity)
         self.writer.write_msg(topics.DESIRED_VELOCITY, self.desired_velocity, ns)
 
-    def write(self, k: int, world: SimWorld, q, qdot, applied, wrench, command, ctl: HybridController) -> None:
+    def write(self, k: int, world: SimWorld, io: StepInputs, applied: np.ndarray, command: np.ndarray | None,
+              ctl: HybridController) -> None:
+        """One step's messages as a ROS run records them: what the sim published (a lost
+        message is absent), the controller's answer (none when it did not step) and, every
+        ``decimation`` steps, its telemetry."""
         ns = k * 1_000_000
         w = self.writer
         fill_stamp(self.clock.clock, ns)
         w.write_msg(topics.CLOCK, self.clock, ns)
         for msg in (self.wrist_ft, self.contact, self.normal, self.joint_state.msg):
             fill_stamp(msg.header.stamp, ns)
-        w.write_msg(topics.WRIST_FT, fill_wrench(self.wrist_ft, wrench), ns)
+        if io.deliver_wrench:
+            w.write_msg(topics.WRIST_FT, fill_wrench(self.wrist_ft, io.wrench), ns)
         w.write_msg(topics.CONTACT_WRENCH, fill_wrench(self.contact, world.contact_wrench()), ns)
         normal = world.surface_normal()  # like sim_bridge_node: the zero vector out of contact
         w.write_msg(topics.SURFACE_NORMAL, fill_vector3(self.normal, np.zeros(3) if normal is None else normal), ns)
-        w.write_msg(topics.JOINT_STATES, self.joint_state.fill(q, qdot, applied), ns)
+        if io.deliver_joint_state:
+            w.write_msg(topics.JOINT_STATES, self.joint_state.fill(io.q, io.qdot, applied), ns)
+        if command is None:
+            return
         w.write_msg(topics.EFFORT_COMMANDS, fill_float64_array(self.effort, command), ns)
-        if (k + 1) % self.decimation == 0:
+        self.steps += 1
+        if self.steps % self.decimation == 0:
             for topic, msg in self.telemetry.fill(ctl.telemetry, self.clock.clock, ctl.command_order):
                 w.write_msg(topic, msg, ns)
 

@@ -237,7 +237,7 @@ def test_deadman_stops_the_slide_when_the_user_publisher_dies():
         if io.t >= slide_at:
             io.deliver_commands = False  # the user's `topic pub` dies after one message
         if abs(io.t - slide_at) < DT / 2:
-            io.ctl.set_desired_velocity(0.0, 0.015)
+            assert io.supervisor.on_desired_velocity((0.0, 0.015, 0.0, 0.0, 0.0, 0.0), "tool")
 
     a = run(inject)
     timeout = DEFAULTS.velocity_timeout
@@ -285,7 +285,7 @@ def test_reengaging_after_a_fault_resumes_contact_control():
         if FAULT_AT <= io.t < FAULT_AT + 0.05:
             io.deliver_wrench = False
         if abs(io.t - (FAULT_AT + 0.5)) < DT / 2:
-            io.ctl.engage(True)
+            assert io.supervisor.engage(True, io.t) == (True, "contact control engaged")
 
     a = run(inject, duration=4.5)
     assert a["faulted"][(a["t"] > FAULT_AT + 0.1) & (a["t"] < FAULT_AT + 0.5)].all()
