@@ -1,17 +1,29 @@
 # Defaults of sim_bridge_node (node name sim_bridge), in ros__parameters form:
 #   sim_bridge_node --ros-args --params-file config/sim_bridge.yaml -p scenario:=ball_align
-# Every value here is also the built-in default; see docs/sim_node.md for the semantics.
+# Generated from the declarations (`phri params --write`); see docs/sim_node.md for the semantics.
+# use_sim_time must stay false: this node publishes /clock.
 sim_bridge:
   ros__parameters:
-    scenario: plane_friction    # name in config/scenarios/, or a path to a scenario YAML
-    joints: [right_s0, right_s1, right_e0, right_e1, right_w0, right_w1, right_w2]  # order of /effort_commands
-    lockstep: true              # each step waits for the command answering the latest state
-    command_timeout: 0.2        # s without a valid command -> position hold (wall s in lockstep, sim s otherwise)
-    publish_rate: 1000.0        # Hz of /joint_states, /wrist_ft, ground truth; must divide 1000
-    seed: 0                     # sensor noise seed
-    gui: false                  # PyBullet GUI window (needs a display)
-    publish_ground_truth: true  # /sim/contact_wrench and /sim/surface_normal
-    realtime_factor: 1.0        # sim s per wall s when stepping on the wall clock
-    resync_window: 0.02         # s of quiet command stream before lockstep resumes after hold/start/reset
-    diagnostics_rate: 2.0       # Hz (wall) of /diagnostics
-    use_sim_time: false         # must stay false: this node publishes /clock
+    # scenario name (a file config/scenarios/NAME.yaml) or path to a scenario YAML file; the sim reads its sim_bridge and tool sections [read-only (fixed at start)]
+    scenario: plane_friction
+    # order of the values in /effort_commands (ros2_control's JointGroupEffortController convention: the same list as the controller's `joints`) [read-only (fixed at start)]
+    joints: [right_s0, right_s1, right_e0, right_e1, right_w0, right_w1, right_w2]
+    # true: each physics step waits for the effort command answering the latest state; false: step on the wall clock with the latest command [read-only (fixed at start)]
+    lockstep: true
+    # without a valid effort command for this long the arm holds its position (wall time in lockstep, sim time otherwise), s [> 0]
+    command_timeout: 0.2
+    # rate of /joint_states, /wrist_ft and the ground truth, Hz; must divide the physics rate (1/dt); /clock is published every physics step [> 0; read-only (fixed at start)]
+    publish_rate: 1000.0
+    # seed of the sensor noise generator [>= 0; read-only (fixed at start)]
+    seed: 0
+    # open the PyBullet GUI (needs a display) [read-only (fixed at start)]
+    gui: false
+    # publish /sim/contact_wrench and /sim/surface_normal
+    publish_ground_truth: true
+    # target sim seconds per wall second when stepping on the wall clock (lockstep:=false, and lockstep's position-hold fallback) [> 0 and <= 100]
+    realtime_factor: 1.0
+    # wall time the command stream must be quiet before lockstep resumes after a hold, start or reset (drops commands that answered older states), s [>= 0 and <= 1]
+    resync_window: 0.02
+    # rate of /diagnostics on the wall clock, Hz [> 0 and <= 100]
+    diagnostics_rate: 2.0
+    use_sim_time: false

@@ -47,7 +47,8 @@ from std_srvs.srv import Trigger
 from phri_controller.description import topics
 from phri_controller.description.robot import JOINT_NAMES, SENSOR_FRAME, TOOL_FRAME
 from phri_controller.ros.messages import JointStateBuffer, fill_stamp, fill_vector3, fill_wrench
-from phri_controller.ros.parameters import ParamSpec, ParameterError, declare_parameters, require_parameter_value
+from phri_controller.description.parameters import Parameters, param
+from phri_controller.ros.parameters import ParameterError, declare, on_set, require_parameter_value
 from phri_controller.ros.process import ThrottledLog, run_node
 from phri_controller.description.scenario import load_scenario, scenario_path, tool_geometry
 from sim_bridge.policy import Action, LockstepPolicy, RealtimePolicy, reject_reason
@@ -73,37 +74,39 @@ def _check_joints(value: tuple) -> str | None:
     return None
 
 
-PARAMETERS: tuple[ParamSpec, ...] = (
-    ParamSpec("scenario", "plane_friction",
-              "scenario name (a file config/scenarios/NAME.yaml) or path to a scenario YAML file; "
-              "the sim reads its sim_bridge and tool sections", check=_check_scenario),
-    ParamSpec("joints", JOINT_NAMES,
-              "order of the values in /effort_commands (ros2_control's JointGroupEffortController "
-              "convention: the same list as the controller's `joints`)", check=_check_joints),
-    ParamSpec("lockstep", True,
-              "true: each physics step waits for the effort command answering the latest state; "
-              "false: step on the wall clock with the latest command"),
-    ParamSpec("command_timeout", 0.2,
-              "s; without a valid effort command for this long (wall time in lockstep, sim time "
-              "otherwise) the arm holds its position", minimum=0.0, min_exclusive=True, runtime=True),
-    ParamSpec("publish_rate", 1000.0,
-              "Hz of /joint_states, /wrist_ft and the ground truth; must divide the physics rate "
-              "(1/dt); /clock is published every physics step", minimum=0.0, min_exclusive=True),
-    ParamSpec("seed", 0, "seed of the sensor noise generator", minimum=0),
-    ParamSpec("gui", False, "open the PyBullet GUI (needs a display)"),
-    ParamSpec("publish_ground_truth", True,
-              "publish /sim/contact_wrench and /sim/surface_normal", runtime=True),
-    ParamSpec("realtime_factor", 1.0,
-              "target sim seconds per wall second when stepping on the wall clock (lockstep:=false, "
-              "and lockstep's position-hold fallback)", minimum=0.0, min_exclusive=True, maximum=100.0,
-              runtime=True),
-    ParamSpec("resync_window", 0.02,
-              "s of wall time the command stream must be quiet before lockstep resumes after a "
-              "hold, start or reset (drops commands that answered older states)",
-              minimum=0.0, maximum=1.0, runtime=True),
-    ParamSpec("diagnostics_rate", 2.0, "Hz (wall clock) of /diagnostics", minimum=0.0,
-              min_exclusive=True, maximum=100.0, runtime=True),
-)
+@dataclass(frozen=True)
+class SimNodeParams(Parameters):
+    """Every parameter of sim_bridge_node (docs/sim_node.md, docs/parameters.md)."""
+
+    scenario: str = param("plane_friction", "scenario name (a file config/scenarios/NAME.yaml) or path to a scenario "
+                          "YAML file; the sim reads its sim_bridge and tool sections", read_only=True,
+                          check=_check_scenario)
+    joints: tuple[str, ...] = param(JOINT_NAMES, "order of the values in /effort_commands (ros2_control's "
+                                    "JointGroupEffortController convention: the same list as the controller's "
+                                    "`joints`)", read_only=True, check=_check_joints)
+    lockstep: bool = param(True, "true: each physics step waits for the effort command answering the latest state; "
+                           "false: step on the wall clock with the latest command", read_only=True)
+    command_timeout: float = param(0.2, "without a valid effort command for this long the arm holds its position "
+                                   "(wall time in lockstep, sim time otherwise), s", positive=True)
+    publish_rate: float = param(1000.0, "rate of /joint_states, /wrist_ft and the ground truth, Hz; must divide the "
+                                "physics rate (1/dt); /clock is published every physics step", positive=True,
+                                read_only=True)
+    seed: int = param(0, "seed of the sensor noise generator", minimum=0, read_only=True)
+    gui: bool = param(False, "open the PyBullet GUI (needs a display)", read_only=True)
+    publish_ground_truth: bool = param(True, "publish /sim/contact_wrench and /sim/surface_normal")
+    realtime_factor: float = param(1.0, "target sim seconds per wall second when stepping on the wall clock "
+                                   "(lockstep:=false, and lockstep's position-hold fallback)", positive=True,
+                                   maximum=100.0)
+    resync_window: float = param(0.02, "wall time the command stream must be quiet before lockstep resumes after a "
+                                 "hold, start or reset (drops commands that answered older states), s",
+                                 minimum=0.0, maximum=1.0)
+    diagnostics_rate: float = param(2.0, "rate of /diagnostics on the wall clock, Hz", positive=True, maximum=100.0)
+
+
+PARAMS_FILE_HEADER = """Defaults of sim_bridge_node (node name sim_bridge), in ros__parameters form:
+  sim_bridge_node --ros-args --params-file config/sim_bridge.yaml -p scenario:=ball_align
+Generated from the declarations (`phri params --write`); see docs/sim_node.md for the semantics.
+use_sim_time must stay false: this node publishes /clock."""
 
 
 def publish_decimation(publish_rate: float, dt: float) -> int:
@@ -135,23 +138,24 @@ class SimBridge:
     def __init__(self, context: Context, *, world_factory: Any = None) -> None:
         self.node = Node(NODE_NAME, context=context)
         self.log = self.node.get_logger()
-        self.params = declare_parameters(self.node, PARAMETERS, on_change=self._on_parameter_change)
+        self.params = declare(self.node, SimNodeParams)
+        on_set(self.node, [(lambda: self.params, self._on_parameters)])
         require_parameter_value(self.node, "use_sim_time", False, "the simulator is the source of /clock")
 
         try:
-            scenario = load_scenario(self.params["scenario"])
+            scenario = load_scenario(self.params.scenario)
             tool = tool_geometry(scenario)
             from sim_bridge.world import SimConfig, SimWorld  # PyBullet only once parameters are good
 
             config = SimConfig.from_dict(scenario["sim_bridge"])
         except ValueError as err:
-            raise ParameterError("scenario", f"{self.params['scenario']!r}: {err}") from err
+            raise ParameterError("scenario", f"{self.params.scenario!r}: {err}") from err
         self.scenario_name = str(scenario["name"])
-        self.world = SimWorld(config, tool, seed=self.params["seed"], gui=self.params["gui"])
+        self.world = SimWorld(config, tool, seed=self.params.seed, gui=self.params.gui)
         self.dt = float(self.world.dt)
         self.dt_ns = round(self.dt * 1e9)
         try:
-            self.decimation = publish_decimation(self.params["publish_rate"], self.dt)
+            self.decimation = publish_decimation(self.params.publish_rate, self.dt)
         except ParameterError:
             self.world.close()
             raise
@@ -159,18 +163,18 @@ class SimBridge:
         if tuple(self.world.joint_names) != JOINT_NAMES:
             raise RuntimeError(f"SimWorld joints {self.world.joint_names} differ from JOINT_NAMES {JOINT_NAMES}")
         self.effort_limits = np.asarray(self.world.effort_limits, dtype=np.float64)
-        self.command_joints = tuple(self.params["joints"])
+        self.command_joints = tuple(self.params.joints)
         self.command_order = np.array([JOINT_NAMES.index(name) for name in self.command_joints])
         self.limits_in_command_order = self.effort_limits[self.command_order]
 
-        self.lockstep = bool(self.params["lockstep"])
-        self.command_timeout = float(self.params["command_timeout"])
+        self.lockstep = bool(self.params.lockstep)
+        self.command_timeout = float(self.params.command_timeout)
         self.timeout_steps = self._timeout_steps(self.command_timeout)
-        self.publish_ground_truth = bool(self.params["publish_ground_truth"])
-        self.lockstep_policy = LockstepPolicy(self.command_timeout, self.params["resync_window"],
-                                              self.dt / self.params["realtime_factor"])
-        self.realtime_policy = RealtimePolicy(self.dt / self.params["realtime_factor"])
-        self.diagnostics_period = 1.0 / self.params["diagnostics_rate"]
+        self.publish_ground_truth = bool(self.params.publish_ground_truth)
+        self.lockstep_policy = LockstepPolicy(self.command_timeout, self.params.resync_window,
+                                              self.dt / self.params.realtime_factor)
+        self.realtime_policy = RealtimePolicy(self.dt / self.params.realtime_factor)
+        self.diagnostics_period = 1.0 / self.params.diagnostics_rate
 
         # state, preallocated
         self.steps = 0  # physics steps since start/reset; sim time = steps * dt
@@ -334,20 +338,17 @@ class SimBridge:
         response.message = f"scenario {self.scenario_name!r} reset, sim time 0"
         return response
 
-    def _on_parameter_change(self, name: str, value: Any) -> None:
-        if name == "command_timeout":
-            self.command_timeout = value
-            self.timeout_steps = self._timeout_steps(value)
-            self.lockstep_policy.command_timeout = value
-        elif name == "publish_ground_truth":
-            self.publish_ground_truth = value
-        elif name == "realtime_factor":
-            self.lockstep_policy.hold_period = self.dt / value
-            self.realtime_policy.period = self.dt / value
-        elif name == "resync_window":
-            self.lockstep_policy.resync_window = value
-        elif name == "diagnostics_rate":
-            self.diagnostics_period = 1.0 / value
+    def _on_parameters(self, new: SimNodeParams) -> None:
+        """Adopt accepted runtime changes (the read-only parameters cannot change)."""
+        self.params = new
+        self.command_timeout = new.command_timeout
+        self.timeout_steps = self._timeout_steps(new.command_timeout)
+        self.lockstep_policy.command_timeout = new.command_timeout
+        self.publish_ground_truth = new.publish_ground_truth
+        self.lockstep_policy.hold_period = self.dt / new.realtime_factor
+        self.realtime_policy.period = self.dt / new.realtime_factor
+        self.lockstep_policy.resync_window = new.resync_window
+        self.diagnostics_period = 1.0 / new.diagnostics_rate
 
     def _timeout_steps(self, timeout: float) -> int:
         """command_timeout in whole physics steps (real-time mode counts sim time in steps)."""
@@ -454,12 +455,8 @@ class SimBridge:
 
 
 def _help_text() -> str:
-    lines = ["parameters (-p NAME:=VALUE after --ros-args, or --params-file config/sim_bridge.yaml):"]
-    for spec in PARAMETERS:
-        default = str(spec.default).lower() if isinstance(spec.default, bool) else repr(spec.default)
-        lines.append(f"  {spec.name} (default {default}): {spec.description}")
-    lines.append("  use_sim_time must stay false: this node is the source of /clock")
-    return "\n".join(lines)
+    return ("parameters (-p NAME:=VALUE after --ros-args, or --params-file config/sim_bridge.yaml):\n"
+            + SimNodeParams.help_text() + "\n  use_sim_time must stay false: this node is the source of /clock")
 
 
 def parse_args(argv: Sequence[str]) -> argparse.Namespace:

@@ -15,6 +15,7 @@ COMMAND_MODULES = (
     "phri_controller.analysis.report",  # report
     "phri_controller.apps.demo",  # demo
     "phri_controller.apps.user_commands",  # pub, engage, zero-ft, reset
+    "phri_controller.apps.params",  # params
 )
 
 

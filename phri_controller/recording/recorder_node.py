@@ -1,14 +1,12 @@
 """``recorder_node`` (node name ``recorder``): records topics to a rosbag2-layout MCAP bag.
 
-Parameters
-- ``output`` (string): bag directory, default ``runs/rec_<YYYYmmdd_HHMMSS>``; must not exist (or be
-  empty), must be writable with ``min_free_mb`` free, else the node exits at once with code 2.
-- ``topics`` (string array): topics to record; empty = every topic discovered (graph polled every
-  ``poll_period`` s, new topics are added on the fly).
-- ``compression`` (``zstd`` | ``lz4`` | ``none``), ``chunk_size`` (bytes), ``max_chunk_interval``
-  (s: a chunk is written at least this often, bounding the loss on a crash), ``queue_depth``,
-  ``min_free_mb``, ``executor`` (``events`` | ``single``).
-- ``use_sim_time``: receive times (the bag's log times) from /clock instead of the system clock.
+Parameters (:class:`RecorderParams`, all fixed at start; docs/parameters.md): ``output`` (the
+bag directory; it must not exist or be empty, and must be writable with ``min_free_mb`` free,
+else the node exits at once with code 2), ``topics`` (empty = every topic discovered, the
+graph polled every ``poll_period`` s and new topics added on the fly), ``compression``,
+``chunk_size``, ``max_chunk_interval`` (a chunk is written at least this often, bounding the
+loss on a crash), ``queue_depth``, ``min_free_mb``, ``executor``; and ``use_sim_time``
+(receive times, the bag's log times, from /clock instead of the system clock).
 
 Subscriptions are ``raw=True`` (the exact bytes on the wire are stored), with reliability and
 durability matched to the publishers (as rosbag2 adapts them); the publishers' offered QoS are
@@ -21,23 +19,53 @@ import argparse
 import importlib
 import sys
 import time
+from dataclasses import dataclass
 from datetime import datetime
 from pathlib import Path
 from typing import Any
 
 import rclpy
 from rclpy.clock import Clock, ClockType
-from rclpy.exceptions import ParameterUninitializedException
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
 from phri_controller.recording.bag import BagError, BagWriter, QosProfileDescription, check_writable, normalize_type
+from phri_controller.description.parameters import Parameters, param
+from phri_controller.ros.parameters import ParameterError, declare
 from phri_controller.ros.process import StopSignals
 
 NODE_NAME = "recorder"
 EXIT_OK, EXIT_WRITE_ERROR, EXIT_BAD_CONFIG = 0, 1, 2
+
+
+def _check_topics(value: tuple[str, ...]) -> str | None:
+    bad = [t for t in value if not t.startswith("/")]
+    return f"names must be absolute (start with '/'): {bad}" if bad else None
+
+
+@dataclass(frozen=True)
+class RecorderParams(Parameters):
+    """Every parameter of recorder_node (all fixed at start)."""
+
+    output: str = param("", "bag directory ('' = runs/rec_<YYYYmmdd_HHMMSS>); must not exist or be empty",
+                        read_only=True)
+    topics: tuple[str, ...] = param((), "topics to record ([] = every topic discovered, graph polled every "
+                                    "poll_period s)", read_only=True, check=_check_topics, kind="str[]")
+    compression: str = param("zstd", "chunk compression", choices=("zstd", "lz4", "none"), read_only=True)
+    chunk_size: int = param(1024 * 1024, "chunk size before compression, bytes", minimum=1, read_only=True)
+    max_chunk_interval: float = param(1.0, "a chunk is written at least this often: the most a crash can lose, s",
+                                      positive=True, read_only=True)
+    queue_depth: int = param(1000, "subscription queue depth per topic, messages", minimum=1, read_only=True)
+    poll_period: float = param(0.5, "period of the graph poll for new topics, s", positive=True, read_only=True)
+    min_free_mb: float = param(100.0, "free disk space needed to start, MB", nonnegative=True, read_only=True)
+    executor: str = param("events", "rclpy executor of the recording loop", choices=("events", "single"),
+                          read_only=True)
+
+
+PARAMS_FILE_HEADER = """Defaults of recorder_node (node name recorder):
+  recorder_node --ros-args --params-file config/recorder.yaml -p output:=runs/mine
+Generated from the declarations (`phri params --write`); see docs/recording.md."""
 
 
 def message_class(msg_type: str) -> Any:
@@ -86,33 +114,16 @@ def default_output() -> Path:
 class Recorder(Node):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(NODE_NAME, **kwargs)
-        self.declare_parameter("output", "")
-        self.declare_parameter("topics", Parameter.Type.STRING_ARRAY)
-        self.declare_parameter("compression", "zstd")
-        self.declare_parameter("chunk_size", 1024 * 1024)
-        self.declare_parameter("max_chunk_interval", 1.0)
-        self.declare_parameter("queue_depth", 1000)
-        self.declare_parameter("poll_period", 0.5)
-        self.declare_parameter("min_free_mb", 100)
-        self.declare_parameter("executor", "events")
-        output = self.get_parameter("output").value or str(default_output())
-        try:
-            topics = list(self.get_parameter("topics").value or [])
-        except ParameterUninitializedException:  # not given: record everything
-            topics = []
-        compression = str(self.get_parameter("compression").value)
-        chunk_size = int(self.get_parameter("chunk_size").value)
-        interval = float(self.get_parameter("max_chunk_interval").value)
-        self.queue_depth = int(self.get_parameter("queue_depth").value)
-        poll = float(self.get_parameter("poll_period").value)
-        min_free = int(float(self.get_parameter("min_free_mb").value) * 1e6)
-        if self.queue_depth <= 0:
-            raise BagError(f"parameter queue_depth must be > 0, got {self.queue_depth}")
-        if poll <= 0 or interval <= 0:
-            raise BagError(f"parameters poll_period ({poll}) and max_chunk_interval ({interval}) must be > 0")
-        bad = [t for t in topics if not isinstance(t, str) or not t.startswith("/")]
-        if bad:
-            raise BagError(f"parameter topics: names must be absolute (start with '/'): {bad}")
+        self.params = declare(self, RecorderParams)
+        params = self.params
+        output = params.output or str(default_output())
+        topics = list(params.topics)
+        compression = params.compression
+        chunk_size = params.chunk_size
+        interval = params.max_chunk_interval
+        self.queue_depth = params.queue_depth
+        poll = params.poll_period
+        min_free = int(params.min_free_mb * 1e6)
         self.output = Path(output)
         self.wanted = set(topics)
         self.max_chunk_interval = interval
@@ -213,6 +224,8 @@ def main(args: list[str] | None = None) -> int:
     if "-h" in plain or "--help" in plain:
         print(__doc__)
         print("usage: recorder_node [--ros-args -p output:=DIR -p \"topics:=[/a,/b]\" -p compression:=zstd ...]")
+        print("parameters:")
+        print(RecorderParams.help_text())
         return EXIT_OK
     if plain:
         print(f"recorder_node: unknown argument(s) {plain}; parameters go after --ros-args (see --help)", file=sys.stderr)
@@ -224,20 +237,15 @@ def main(args: list[str] | None = None) -> int:
     try:
         try:
             node = Recorder()
-        except (BagError, OSError) as exc:
+        except (BagError, OSError, ParameterError) as exc:
             print(f"recorder: cannot record: {exc}", file=sys.stderr, flush=True)
             return EXIT_BAD_CONFIG
-        kind = str(node.get_parameter("executor").value)
-        if kind == "events":
+        if node.params.executor == "events":
             from rclpy.experimental import EventsExecutor
 
             executor: Any = EventsExecutor()
-        elif kind == "single":
-            executor = rclpy.executors.SingleThreadedExecutor()
         else:
-            print(f"recorder: parameter executor must be 'events' or 'single', not {kind!r}", file=sys.stderr)
-            node.finish()
-            return EXIT_BAD_CONFIG
+            executor = rclpy.executors.SingleThreadedExecutor()
         executor.add_node(node)
         try:
             while not stop.stopped and node.error is None:

@@ -18,18 +18,18 @@ steady wall clock and is also published at once when a fault is latched (docs/sa
 
 from __future__ import annotations
 
-import dataclasses
 import sys
 import time
-from typing import Any, Sequence
+from dataclasses import dataclass
+from typing import Sequence
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import TwistStamped, WrenchStamped
-from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.context import Context
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray
@@ -39,15 +39,36 @@ from phri_controller.control.controller import HybridController
 from phri_controller.control.params import ControllerParams
 from phri_controller.control.supervisor import InputSupervisor
 from phri_controller.description import topics
-from phri_controller.description.scenario import load_scenario, tool_geometry
+from phri_controller.description.parameters import Parameters, param
+from phri_controller.description.scenario import load_scenario, scenario_path, tool_geometry
 from phri_controller.ros.messages import (TELEMETRY_TYPES, TelemetryMessages, fill_float64_array, stamp_to_sec,
                                           twist_to_array, wrench_to_array)
-from phri_controller.ros.parameters import ParameterError
+from phri_controller.ros.parameters import declare, on_set
 from phri_controller.ros.process import ThrottledLog, run_node
 
 STATE_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
-NODE_PARAMS = ("scenario", "telemetry_decimation", "diagnostics_period")
 LEVELS = (DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR)
+
+
+def _check_scenario(value: str) -> str | None:
+    if not value:
+        return None
+    try:
+        scenario_path(value)
+    except ValueError as err:
+        return str(err)
+    return None
+
+
+@dataclass(frozen=True)
+class ControllerNodeParams(Parameters):
+    """The node's own parameters (the control law's are :class:`ControllerParams`)."""
+
+    scenario: str = param("", "scenario name (config/scenarios/NAME.yaml) or YAML path whose phri_controller and tool "
+                          "sections seed the parameters ('' = package defaults)", read_only=True, check=_check_scenario)
+    telemetry_decimation: int = param(5, "publish telemetry every N control steps", minimum=1, read_only=True)
+    diagnostics_period: float = param(1.0, "period of /diagnostics on the steady wall clock, s", positive=True,
+                                      read_only=True)
 
 
 class ControllerApp:
@@ -55,24 +76,16 @@ class ControllerApp:
         node = Node(topics.CONTROLLER_NODE, context=context)
         self.node = node
         self.log = ThrottledLog(node.get_logger(), period=2.0)
-        scenario_name = node.declare_parameter(
-            "scenario", "", ParameterDescriptor(description="scenario name or YAML path ('' = package defaults)")).value
-        scenario = load_scenario(scenario_name) if scenario_name else None
+        self.node_params = declare(node, ControllerNodeParams)
+        scenario = load_scenario(self.node_params.scenario) if self.node_params.scenario else None
         self.tool = tool_geometry(scenario) if scenario else tool_geometry({})
-        params = self._declare_controller_params(scenario["phri_controller"] if scenario else {})
-        self.decimation = int(node.declare_parameter(
-            "telemetry_decimation", 5, ParameterDescriptor(description="publish telemetry every N control steps")).value)
-        if self.decimation < 1:
-            raise ParameterError("telemetry_decimation", f"must be >= 1, got {self.decimation}")
+        params = declare(node, ControllerParams, scenario["phri_controller"] if scenario else {})
+        self.decimation = self.node_params.telemetry_decimation
         self.ctl = HybridController(params, self.tool)
         self.sup = InputSupervisor(self.ctl, on_reject=self.log.warn)
         self.use_sim_time = bool(node.get_parameter("use_sim_time").value)
         self._faults_published = 0
-        period = float(node.declare_parameter(
-            "diagnostics_period", 1.0, ParameterDescriptor(description="period of /diagnostics, s")).value)
-        if not period > 0:
-            raise ParameterError("diagnostics_period", f"must be > 0, got {period}")
-        node.add_on_set_parameters_callback(self._on_set_parameters)
+        on_set(node, [(lambda: self.ctl.params, self.sup.set_params)], extra=self._on_other_parameter)
 
         self.pub_effort = node.create_publisher(Float64MultiArray, topics.EFFORT_COMMANDS, STATE_QOS)
         self.effort_msg = Float64MultiArray()
@@ -87,43 +100,16 @@ class ControllerApp:
         node.create_service(Trigger, topics.ZERO_FT, self._on_zero_ft)
         self.pub_diag = node.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10)
         # on the steady wall clock: a frozen /clock must not silence the diagnostics
-        node.create_timer(period, self._publish_diagnostics, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        node.create_timer(self.node_params.diagnostics_period, self._publish_diagnostics, clock=Clock(clock_type=ClockType.STEADY_TIME))
         node.get_logger().info(
-            f"ready: attitude_law={params.attitude_law}, scenario={scenario_name or '(defaults)'}; "
+            f"ready: attitude_law={params.attitude_law}, scenario={self.node_params.scenario or '(defaults)'}; "
             f"call {topics.ENGAGE} to start contact control")
 
     # ------------------------------------------------------------------ parameters
-    def _declare_controller_params(self, overrides: dict[str, Any]) -> ControllerParams:
-        defaults = ControllerParams.from_dict(overrides)  # the scenario's values, validated
-        values = {}
-        for f in dataclasses.fields(ControllerParams):
-            default = getattr(defaults, f.name)
-            if isinstance(default, tuple):
-                default = list(default)
-            param = self.node.declare_parameter(f.name, default, ParameterDescriptor(description=f.metadata["description"]))
-            values[f.name] = param.value
-        try:
-            return ControllerParams.from_dict(values)
-        except ValueError as err:
-            raise ParameterError(str(err).split(":")[0], str(err)) from err
-
-    def _on_set_parameters(self, params: list) -> SetParametersResult:
-        for p in params:
-            if p.name == "use_sim_time":
-                self.use_sim_time = bool(p.value)
-        changes = {p.name: p.value for p in params if p.name not in NODE_PARAMS and p.name != "use_sim_time"}
-        if any(p.name in NODE_PARAMS for p in params):
-            return SetParametersResult(successful=False, reason="scenario/telemetry_decimation/diagnostics_period are fixed at start")
-        if not changes:
-            return SetParametersResult(successful=True)
-        if "joints" in changes:
-            return SetParametersResult(successful=False, reason="joints is fixed at start")
-        try:
-            new = self.ctl.params.replace(**changes)
-        except ValueError as err:
-            return SetParametersResult(successful=False, reason=str(err))
-        self.sup.set_params(new)
-        return SetParametersResult(successful=True)
+    def _on_other_parameter(self, p: Parameter) -> str | None:
+        if p.name == "use_sim_time":
+            self.use_sim_time = bool(p.value)
+        return None
 
     # ------------------------------------------------------------------ inputs
     def _sim_now(self) -> float | None:
@@ -196,9 +182,10 @@ def main(args: Sequence[str] | None = None) -> int:
     if "--help" in argv or "-h" in argv:
         print(__doc__)
         print("usage: controller_node [--ros-args -p scenario:=NAME -p use_sim_time:=true -p PARAM:=VALUE ...]\n")
-        print("parameters:")
-        for f in dataclasses.fields(ControllerParams):
-            print(f"  {f.name:22s} {f.metadata['description']} (default {getattr(ControllerParams(), f.name)})")
+        print("parameters of the node:")
+        print(ControllerNodeParams.help_text())
+        print("parameters of the control law (changeable at run time unless read-only):")
+        print(ControllerParams.help_text())
         return 0
     return run_node(ControllerApp, argv, program="controller_node")
 

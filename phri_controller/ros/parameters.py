@@ -1,24 +1,41 @@
-"""Node parameters: declared once with a descriptor, validated once (rclpy only, no math).
+"""Node parameters over ROS: the declarations of :mod:`phri_controller.description.parameters`
+turned into declared rclpy parameters (rclpy only, no math).
 
-:class:`ParamSpec`, :func:`declare_parameters`, :class:`ParameterError`: declare every
-parameter of a node in one place with a :class:`ParameterDescriptor`, validate the values
-once at start (the error names the bad parameter and says why), and refuse bad runtime
-changes (``ros2 param set``) with the same reason through an on-set-parameters callback.
+:func:`declare` declares every field of a parameter dataclass on a node with a full
+:class:`ParameterDescriptor` (type, description with units, ``FloatingPointRange`` /
+``IntegerRange`` where a range exists, the rules in words, ``read_only`` where a change at run
+time is not supported) and returns the validated values; a bad value raises
+:class:`ParameterError` naming it. :func:`on_set` refuses bad runtime changes
+(``ros2 param set``) with the same validation's reason and hands accepted ones to the node.
+
+Parameters are declared with dynamic typing so that ``-p timeout:=1`` is accepted for a double
+(the validation converts it) and a wrong type gets our message naming the parameter and the
+expected type; the descriptor's ``type`` is the declared one.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
-from typing import Any
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any, TypeVar
 
-from rcl_interfaces.msg import ParameterDescriptor, ParameterType, SetParametersResult
-from rclpy.exceptions import ParameterException
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType, SetParametersResult
+from rclpy.exceptions import ParameterException, ParameterUninitializedException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-# --------------------------------------------------------------------------- parameters
+from phri_controller.description.parameters import Parameters, ParamValueError, Spec
+
+P = TypeVar("P", bound=Parameters)
+
+_TYPES = {
+    "bool": ParameterType.PARAMETER_BOOL,
+    "int": ParameterType.PARAMETER_INTEGER,
+    "float": ParameterType.PARAMETER_DOUBLE,
+    "str": ParameterType.PARAMETER_STRING,
+    "float[]": ParameterType.PARAMETER_DOUBLE_ARRAY,
+    "str[]": ParameterType.PARAMETER_STRING_ARRAY,
+}
 
 
 class ParameterError(ValueError):
@@ -29,129 +46,88 @@ class ParameterError(ValueError):
         self.name = name
         self.reason = reason
 
-
-_TYPE_NAMES = {bool: "bool", int: "integer", float: "double", str: "string", tuple: "string array"}
-_DESCRIPTOR_TYPES = {
-    bool: ParameterType.PARAMETER_BOOL,
-    int: ParameterType.PARAMETER_INTEGER,
-    float: ParameterType.PARAMETER_DOUBLE,
-    str: ParameterType.PARAMETER_STRING,
-    tuple: ParameterType.PARAMETER_STRING_ARRAY,  # a tuple default of strings
-}
+    @classmethod
+    def of(cls, err: ParamValueError) -> "ParameterError":
+        return cls(err.name, err.reason)
 
 
-@dataclass(frozen=True)
-class ParamSpec:
-    """One node parameter: name, default (its type is the parameter's type), description,
-    optional numeric bounds and an optional ``check(value) -> reason | None``.
-
-    ``runtime=False`` (the default) makes the parameter read-only after start. Integers are
-    accepted for a double parameter (``-p timeout:=1``); nothing else is converted.
-    """
-
-    name: str
-    default: bool | int | float | str
-    description: str
-    minimum: float | None = None
-    maximum: float | None = None
-    min_exclusive: bool = False
-    check: Callable[[Any], str | None] | None = None
-    runtime: bool = False
-    constraints: str = field(default="")
-
-    @property
-    def type(self) -> type:
-        return type(self.default)
-
-    def descriptor(self) -> ParameterDescriptor:
-        """The descriptor shown by ``ros2 param describe``; bounds go into the constraints text
-        (rclpy's own range check would reject ``-p x:=1`` for a double and say less)."""
-        return ParameterDescriptor(
-            name=self.name,
-            type=_DESCRIPTOR_TYPES[self.type],
-            description=self.description,
-            additional_constraints=self.constraints or self._bounds_text(),
-            dynamic_typing=True,  # types are checked by coerce(), to give the clear error
-        )
-
-    def _bounds_text(self) -> str:
-        parts = []
-        if self.minimum is not None:
-            parts.append(f"{'>' if self.min_exclusive else '>='} {self.minimum:g}")
-        if self.maximum is not None:
-            parts.append(f"<= {self.maximum:g}")
-        return " and ".join(parts)
-
-    def coerce(self, value: Any) -> Any:
-        """The value converted to the parameter's type, or ParameterError naming it."""
-        expected = self.type
-        if expected is float and isinstance(value, int) and not isinstance(value, bool):
-            value = float(value)
-        if expected is tuple and isinstance(value, list) and all(isinstance(v, str) for v in value):
-            value = tuple(value)
-        if type(value) is not expected:
-            shown = "not set" if value is None else f"{_python_type_name(value)} {value!r}"
-            raise ParameterError(self.name, f"expected a {_TYPE_NAMES[expected]}, got {shown}")
-        if expected in (int, float):
-            if expected is float and not math.isfinite(value):
-                raise ParameterError(self.name, f"must be finite, got {value}")
-            if self.minimum is not None:
-                if value < self.minimum or (self.min_exclusive and value == self.minimum):
-                    raise ParameterError(self.name, f"must be {self._bounds_text()}, got {value:g}")
-            if self.maximum is not None and value > self.maximum:
-                raise ParameterError(self.name, f"must be {self._bounds_text()}, got {value:g}")
-        if self.check is not None:
-            reason = self.check(value)
-            if reason:
-                raise ParameterError(self.name, reason)
-        return value
+def descriptor(spec: Spec) -> ParameterDescriptor:
+    """What ``ros2 param describe`` shows for ``spec``."""
+    rule = spec.rule
+    d = ParameterDescriptor(name=spec.name, type=_TYPES[spec.kind], description=rule.description,
+                            additional_constraints=rule.constraints(), read_only=rule.read_only,
+                            dynamic_typing=True)
+    if spec.kind == "float" and (rule.minimum is not None or rule.maximum is not None):
+        low = -math.inf if rule.minimum is None else float(rule.minimum)
+        high = math.inf if rule.maximum is None else float(rule.maximum)
+        d.floating_point_range = [FloatingPointRange(from_value=low, to_value=high, step=0.0)]
+    elif spec.kind == "int" and (rule.minimum is not None or rule.maximum is not None):
+        low_i = -(2**63) if rule.minimum is None else int(math.ceil(rule.minimum + (1 if rule.exclusive_minimum else 0)))
+        high_i = 2**63 - 1 if rule.maximum is None else int(math.floor(rule.maximum))
+        d.integer_range = [IntegerRange(from_value=low_i, to_value=high_i, step=1)]
+    return d
 
 
-def _python_type_name(value: Any) -> str:
-    return _TYPE_NAMES.get(type(value), type(value).__name__)
+def _ros_value(value: Any) -> Any:
+    return list(value) if isinstance(value, tuple) else value
 
 
-def declare_parameters(
-    node: Node,
-    specs: Sequence[ParamSpec],
-    on_change: Callable[[str, Any], None] | None = None,
-) -> dict[str, Any]:
-    """Declare ``specs`` on ``node``, validate their values and return them by name.
-
-    Raises :class:`ParameterError` for the first bad one. Afterwards an on-set-parameters
-    callback refuses bad values (and changes of non-runtime parameters) with the reason, and
-    calls ``on_change(name, value)`` for each accepted change of a runtime parameter.
-    """
-    by_name = {spec.name: spec for spec in specs}
+def declare(node: Node, cls: type[P], defaults: Mapping[str, Any] | None = None) -> P:
+    """Declare every parameter of ``cls`` on ``node`` (default: ``defaults[name]`` if given, e.g.
+    a scenario's section, else the declared default) and return the validated values.
+    ``-p`` and ``--params-file`` overrides win, as always in ROS."""
+    start = cls.from_dict(defaults or {})  # the defaults themselves must be valid
     values: dict[str, Any] = {}
-    for spec in specs:
+    for spec in cls.specs():
+        default = getattr(start, spec.name)
         try:
-            param = node.declare_parameter(spec.name, spec.default, spec.descriptor())
+            if spec.kind == "str[]" and not default:  # rclpy cannot type an empty list by itself
+                d = descriptor(spec)
+                d.dynamic_typing = False
+                node.declare_parameter(spec.name, Parameter.Type.STRING_ARRAY, d)
+                try:
+                    values[spec.name] = node.get_parameter(spec.name).value
+                except ParameterUninitializedException:
+                    values[spec.name] = ()
+                continue
+            values[spec.name] = node.declare_parameter(spec.name, _ros_value(default), descriptor(spec)).value
         except ParameterException as err:
             raise ParameterError(spec.name, str(err)) from err
-        values[spec.name] = spec.coerce(param.value)
+    try:
+        return cls.from_dict(values)
+    except ParamValueError as err:
+        raise ParameterError.of(err) from err
 
-    def on_set(params: list[Parameter]) -> SetParametersResult:
-        accepted: list[tuple[str, Any]] = []
-        for param in params:
-            spec = by_name.get(param.name)
-            if spec is None:
+
+def on_set(node: Node, groups: Sequence[tuple[Callable[[], Parameters], Callable[[Any], None]]],
+           extra: Callable[[Parameter], str | None] | None = None) -> None:
+    """Validate runtime changes: ``groups`` are (current values, apply new values) pairs, one
+    per parameter dataclass the node declared. A change is refused with the reason if a value
+    is bad (the old values stay); read-only parameters are refused by rclpy itself. ``extra``
+    may look at parameters of no group (``use_sim_time``) and return a refusal reason."""
+
+    def callback(params: list[Parameter]) -> SetParametersResult:
+        pending = []
+        for current, apply in groups:
+            old = current()
+            names = {s.name for s in old.specs()}
+            changes = {p.name: p.value for p in params if p.name in names}
+            if not changes:
                 continue
-            if not spec.runtime:
-                return SetParametersResult(
-                    successful=False, reason=f"parameter '{spec.name}' is fixed at start: restart the node to change it")
             try:
-                accepted.append((spec.name, spec.coerce(param.value)))
-            except ParameterError as err:
-                return SetParametersResult(successful=False, reason=str(err))
-        for name, value in accepted:
-            values[name] = value
-            if on_change is not None:
-                on_change(name, value)
+                pending.append((apply, old.replace(**changes)))
+            except ParamValueError as err:
+                return SetParametersResult(successful=False, reason=str(ParameterError.of(err)))
+        if extra is not None:
+            for p in params:
+                reason = extra(p)
+                if reason:
+                    return SetParametersResult(successful=False, reason=reason)
+        for apply, new in pending:
+            apply(new)
         return SetParametersResult(successful=True)
 
-    node.add_on_set_parameters_callback(on_set)
-    return values
+    node.add_on_set_parameters_callback(callback)
 
 
 def require_parameter_value(node: Node, name: str, expected: Any, why: str) -> None:
@@ -159,5 +135,3 @@ def require_parameter_value(node: Node, name: str, expected: Any, why: str) -> N
     value = node.get_parameter(name).value
     if value != expected:
         raise ParameterError(name, f"must be {expected!r} for this node ({why}), got {value!r}")
-
-

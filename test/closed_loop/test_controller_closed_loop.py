@@ -117,14 +117,14 @@ def test_bad_parameters_and_commands_are_refused_with_the_name():
         ctl.set_desired_velocity(1.0, 0.0)
 
 
-def test_the_params_file_is_the_generated_defaults_and_loads():
+def test_the_params_file_holds_table_i_and_loads_as_the_defaults():
     import yaml
 
-    from phri_controller.control.params import ros_parameters_yaml
     from phri_controller.description.scenario import config_dir
+    from phri_controller.ros.controller_node import ControllerNodeParams
 
-    path = config_dir() / "phri_controller.yaml"
-    assert path.read_text() == ros_parameters_yaml(), "run: python -m phri_controller.control.params > config/phri_controller.yaml"
-    values = yaml.safe_load(path.read_text())["phri_controller"]["ros__parameters"]
+    values = yaml.safe_load((config_dir() / "phri_controller.yaml").read_text())["phri_controller"]["ros__parameters"]
+    node_values = {name: values.pop(name) for name in [s.name for s in ControllerNodeParams.specs()]}
+    assert ControllerNodeParams.from_dict(node_values) == ControllerNodeParams()
     assert ControllerParams.from_dict(values) == ControllerParams()
     assert values["Q"] == [24.0, 48.0, 48.0, 60.0, 72.0, 72.0, 84.0]  # Table I

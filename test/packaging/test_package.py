@@ -13,6 +13,7 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import pytest
+import yaml
 
 REPO = Path(__file__).resolve().parents[2]
 EXECUTABLES = ("sim_bridge_node", "controller_node", "recorder_node", "phri")
@@ -67,3 +68,21 @@ def test_every_executable_answers_help_without_starting(exe, tmp_path):
     assert done.returncode == 0, done.stderr
     assert "usage" in done.stdout.lower()
     assert not (tmp_path / "runs").exists()  # nothing was recorded or run
+
+
+def test_params_files_and_docs_table_are_generated_from_the_declarations():
+    from phri_controller.apps import params
+
+    files = params.generated()
+    assert {p.relative_to(REPO).as_posix() for p in files} == {
+        "config/phri_controller.yaml", "config/sim_bridge.yaml", "config/recorder.yaml", "docs/parameters.md"}
+    for path, text in files.items():
+        assert path.read_text() == text, f"{path.relative_to(REPO)} is out of date: run `phri params --write`"
+    # every declared parameter is in its node's file and the docs, with its default
+    for node in params.NODES:
+        committed = yaml.safe_load((REPO / node.file).read_text())[node.node]["ros__parameters"]
+        for _, group in node.groups:
+            for spec in group.specs():
+                default = list(spec.default) if isinstance(spec.default, tuple) else spec.default
+                assert committed[spec.name] == default, (node.file, spec.name)
+                assert f"| `{spec.name}` |" in files[REPO / "docs" / "parameters.md"]

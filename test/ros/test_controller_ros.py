@@ -100,7 +100,7 @@ def test_engage_press_slide_and_disengage_over_ros(ros_process, ros_client, join
 def test_params_file_loads_and_runtime_changes_are_validated(ros_process, ros_client):
     from diagnostic_msgs.msg import DiagnosticArray
     from rcl_interfaces.msg import Parameter as ParameterMsg, ParameterType, ParameterValue
-    from rcl_interfaces.srv import GetParameters, SetParameters
+    from rcl_interfaces.srv import DescribeParameters, GetParameters, SetParameters
 
     config = Path(__file__).resolve().parents[2] / "config" / "phri_controller.yaml"
     ctl = ros_process("controller_node", "--params-file", str(config), "-p", "B_dw:=[0.5, 0.5, 0.5]")
@@ -124,4 +124,14 @@ def test_params_file_loads_and_runtime_changes_are_validated(ros_process, ros_cl
     assert ros_client.call(set_, SetParameters.Request(parameters=[good])).results[0].successful
     answer = ros_client.call(get, GetParameters.Request(names=["M_d"]))
     assert list(answer.values[0].double_array_value) == [2.0, 2.0, 10.0]
+    # `ros2 param describe` shows the rules the code enforces
+    describe = ros_client.node.create_client(DescribeParameters, "/phri_controller/describe_parameters")
+    timeout, joints = ros_client.call(describe, DescribeParameters.Request(names=["input_timeout", "joints"])).descriptors
+    assert timeout.type == ParameterType.PARAMETER_DOUBLE and timeout.additional_constraints == "> 0"
+    assert timeout.floating_point_range[0].from_value == 0.0 and "s" in timeout.description
+    assert joints.read_only
+    order = ParameterMsg(name="joints", value=ParameterValue(type=ParameterType.PARAMETER_STRING_ARRAY,
+                                                             string_array_value=["right_s1", "right_s0"]))
+    result = ros_client.call(set_, SetParameters.Request(parameters=[order])).results[0]
+    assert not result.successful and "read-only" in result.reason
     assert ctl.alive()

@@ -4,14 +4,17 @@ log, message conversion."""
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 import pytest
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PoseStamped, TwistStamped, Vector3Stamped, WrenchStamped
+from rcl_interfaces.msg import ParameterType
 from rclpy.parameter import Parameter
 from std_msgs.msg import Float64MultiArray
 
+from phri_controller.description.parameters import Parameters, param
 from phri_controller.ros import messages as rm
 from phri_controller.ros import parameters as rp
 from phri_controller.ros import process as rpr
@@ -25,12 +28,16 @@ def context(rclpy_context):
     return rclpy_context
 
 
-SPECS = (
-    rp.ParamSpec("rate", 10.0, "Hz", minimum=0.0, min_exclusive=True, runtime=True),
-    rp.ParamSpec("mode", "a", "mode", check=lambda v: None if v in ("a", "b") else f"must be 'a' or 'b', got {v!r}"),
-    rp.ParamSpec("flag", True, "a switch"),
-    rp.ParamSpec("count", 3, "how many", minimum=1, maximum=5),
-)
+@dataclass(frozen=True)
+class Demo(Parameters):
+    """A node's parameters as the package declares them."""
+
+    rate: float = param(10.0, "a rate, Hz", positive=True)
+    mode: str = param("a", "a mode", choices=("a", "b"), read_only=True)
+    flag: bool = param(True, "a switch")
+    count: int = param(3, "how many", minimum=1, maximum=5)
+    gains: tuple[float, ...] = param((1.0, 2.0), "two gains, 1/s", length=2, nonnegative=True)
+    names: tuple[str, ...] = param((), "names", kind="str[]", read_only=True)
 
 
 def make_node(context, **overrides):
@@ -40,44 +47,60 @@ def make_node(context, **overrides):
                              parameter_overrides=[Parameter(k, value=v) for k, v in overrides.items()])
 
 
-def test_declare_parameters_defaults_and_int_for_double(context):
-    node = make_node(context, rate=20)
-    values = rp.declare_parameters(node, SPECS)
-    assert values == {"rate": 20.0, "mode": "a", "flag": True, "count": 3}
-    assert isinstance(values["rate"], float)
+def test_declare_returns_the_validated_values_and_an_int_is_a_double(context):
+    node = make_node(context, rate=20, names=["x", "y"])
+    values = rp.declare(node, Demo, {"count": 4})
+    assert values == Demo(rate=20.0, count=4, names=("x", "y"))  # -p wins over the given defaults
+    assert isinstance(values.rate, float)
+    assert rp.declare(make_node(context), Demo).names == ()  # an empty string array when not given
+    node.destroy_node()
+
+
+def test_descriptors_carry_type_range_rules_and_read_only(context):
+    node = make_node(context)
+    rp.declare(node, Demo)
+    rate, mode, count, gains = node.describe_parameters(["rate", "mode", "count", "gains"])
+    assert rate.type == ParameterType.PARAMETER_DOUBLE and rate.description == "a rate, Hz"
+    assert rate.floating_point_range[0].from_value == 0.0 and math.isinf(rate.floating_point_range[0].to_value)
+    assert rate.additional_constraints == "> 0" and not rate.read_only
+    assert mode.read_only and "one of a, b" in mode.additional_constraints
+    assert (count.integer_range[0].from_value, count.integer_range[0].to_value) == (1, 5)
+    assert gains.type == ParameterType.PARAMETER_DOUBLE_ARRAY and gains.additional_constraints == "2 values; each >= 0"
     node.destroy_node()
 
 
 @pytest.mark.parametrize("overrides, name, text", [
     ({"rate": 0.0}, "rate", "must be > 0"),
     ({"rate": "fast"}, "rate", "expected a double, got string 'fast'"),
-    ({"mode": "c"}, "mode", "must be 'a' or 'b'"),
+    ({"mode": "c"}, "mode", "must be one of ['a', 'b']"),
     ({"flag": 1}, "flag", "expected a bool, got integer 1"),
-    ({"count": 9}, "count", "must be >= 1 and <= 5, got 9"),
+    ({"count": 9}, "count", "out of range"),  # rclpy's own IntegerRange check at declare
     ({"rate": math.inf}, "rate", "must be finite"),
+    ({"gains": [1.0]}, "gains", "expected 2 values, got 1"),
 ])
 def test_bad_parameter_error_names_parameter(context, overrides, name, text):
     node = make_node(context, **overrides)
     with pytest.raises(rp.ParameterError) as err:
-        rp.declare_parameters(node, SPECS)
+        rp.declare(node, Demo)
     assert err.value.name == name
     assert str(err.value).startswith(f"parameter '{name}': ")
     assert text in str(err.value)
     node.destroy_node()
 
 
-def test_runtime_changes_validated_and_fixed_parameters_refused(context):
+def test_runtime_changes_validated_and_read_only_parameters_refused(context):
     node = make_node(context)
-    changes = []
-    values = rp.declare_parameters(node, SPECS, on_change=lambda n, v: changes.append((n, v)))
+    current = [rp.declare(node, Demo)]
+    rp.on_set(node, [(lambda: current[0], lambda new: current.__setitem__(0, new))])
     result = node.set_parameters([Parameter("rate", value=-1.0)])[0]
-    assert not result.successful and "parameter 'rate': must be > 0" in result.reason
+    assert not result.successful and "rate" in result.reason and current[0].rate == 10.0
+    result = node.set_parameters([Parameter("gains", value=[1.0, -2.0])])[0]
+    assert not result.successful and "parameter 'gains': each value must be >= 0" in result.reason
     result = node.set_parameters([Parameter("mode", value="b")])[0]
-    assert not result.successful and "fixed at start" in result.reason
+    assert not result.successful and "read-only" in result.reason and current[0].mode == "a"
     result = node.set_parameters([Parameter("rate", value=50)])[0]
     assert result.successful
-    assert values["rate"] == 50.0 and changes == [("rate", 50.0)]
-    assert node.describe_parameter("rate").additional_constraints == "> 0"
+    assert current[0].rate == 50.0 and isinstance(current[0].rate, float)
     node.destroy_node()
 
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from phri_controller.ros.parameters import ParameterError
-from sim_bridge.node import PARAMETERS, publish_decimation
+from sim_bridge.node import publish_decimation
 from sim_bridge.policy import MAX_LAG, Action, LockstepPolicy, Phase, RealtimePolicy, reject_reason
 
 DT = 0.001
@@ -108,15 +108,3 @@ def test_publish_decimation_divides_the_physics_rate():
     for bad in (300.0, 2000.0, 0.3):
         with pytest.raises(ParameterError, match="publish_rate"):
             publish_decimation(bad, DT)
-
-
-def test_parameter_defaults_match_config_file():
-    import yaml
-
-    from phri_controller.description.scenario import config_dir
-
-    params = yaml.safe_load((config_dir() / "sim_bridge.yaml").read_text())["sim_bridge"]["ros__parameters"]
-    defaults = {spec.name: spec.default for spec in PARAMETERS}
-    params = {k: tuple(v) if isinstance(v, list) else v for k, v in params.items()}
-    assert params.pop("use_sim_time") is False
-    assert params == defaults
