@@ -27,7 +27,8 @@ import numpy as np
 import pybullet as p
 from pybullet_utils.bullet_client import BulletClient
 
-from phri_controller.description.robot import JOINT_NAMES, SENSOR_FRAME, TOOL_FRAME, ToolGeometry, write_urdf
+from phri_controller.description.robot import (JOINT_NAMES, SENSOR_FRAME, TOOL_FRAME, ToolGeometry,
+                                              misalignment_angle_deg, write_urdf)
 from sim_bridge.config import BallSize, MannequinSize, PlaneSize, SimConfig
 from sim_bridge.models import contact_force, joint_friction_torque, wrench_in_frame
 from sim_bridge.surfaces import MannequinNormals, SurfacePose, place_surface, write_mannequin_obj
@@ -397,7 +398,7 @@ class SimWorld:
     def misalignment_deg(self) -> float | None:
         """Ground truth angle between the tool z axis and the inward surface normal, deg."""
         n = self.surface_normal()
-        return None if n is None else float(np.degrees(np.arccos(np.clip(-n[2], -1.0, 1.0))))
+        return None if n is None else float(misalignment_angle_deg(n))
 
     def frame_pose(self, frame: str) -> tuple[np.ndarray, np.ndarray]:
         """Position (3,) and quaternion xyzw (4,) of a robot frame ("ft_sensor", "tool", any

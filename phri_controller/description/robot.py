@@ -29,6 +29,8 @@ import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 JOINT_NAMES: tuple[str, ...] = (
     "right_s0",
     "right_s1",
@@ -77,6 +79,18 @@ class ToolGeometry:
     def lever_bound(self) -> float:
         """A known upper bound r_m on |r_e| for misalignments up to 90 degrees (eqs. 69, 70)."""
         return float((self.r_off**2 + self.r_R**2) ** 0.5)
+
+
+def misalignment_angle_deg(normal_tool: np.ndarray) -> np.ndarray:
+    """Angle between the tool's approach axis (+z) and the inward surface normal, degrees.
+
+    ``normal_tool`` is the unit outward surface normal in the tool frame, shape (3,) or (N, 3);
+    aligned means the tool z axis points straight into the surface, n = (0, 0, -1). The angle
+    is arccos(-n_z / |n|), computed as atan2(|n_xy|, -n_z), the same angle but accurate near 0.
+    A zero normal (no contact) gives NaN."""
+    n = np.asarray(normal_tool, dtype=float)
+    angle = np.degrees(np.arctan2(np.hypot(n[..., 0], n[..., 1]), -n[..., 2]))
+    return np.where(np.linalg.norm(n, axis=-1) > 0, angle, np.nan)
 
 
 def baxter_description_dir() -> Path:
