@@ -30,7 +30,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from phri_controller.description import topics
-from phri_controller.recording.bag import scan_mcap, mcap_file
+from phri_controller.recording.bag import read_mcap
 from phri_controller.description.robot import JOINT_NAMES
 
 
@@ -103,13 +103,13 @@ def main() -> None:
     time.sleep(1.0)  # let the recorder drain its queues (bench only, not a test)
     recorder.send_signal(signal.SIGINT)
     code = recorder.wait(30)
-    scan = scan_mcap(mcap_file(output), with_data=False)
-    size = mcap_file(output).stat().st_size
+    contents = read_mcap(output, with_data=False)
+    size = contents.path.stat().st_size
     sim_seconds = step / 1000
-    print(f"executor={args.executor} exit={code} wall={wall:.1f}s sent={sent} recorded={len(scan.messages)} "
-          f"({len(scan.messages) / sent:.1%}) recorder CPU={used / wall:.1%} of one core, "
+    print(f"executor={args.executor} exit={code} wall={wall:.1f}s sent={sent} recorded={len(contents.messages)} "
+          f"({len(contents.messages) / sent:.1%}) recorder CPU={used / wall:.1%} of one core, "
           f"bag={size / 1e6:.2f} MB = {size / sim_seconds / 1e3:.1f} kB per simulated second "
-          f"({size / max(len(scan.messages), 1):.1f} B/message)")
+          f"({size / max(len(contents.messages), 1):.1f} B/message)")
     node.destroy_node()
     rclpy.shutdown(context=context)
 

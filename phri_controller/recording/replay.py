@@ -23,7 +23,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
-from phri_controller.recording.bag import INFINITE_DURATION, BagError, QosProfileDescription, RawMessage, mcap_file, scan_mcap
+from phri_controller.recording.bag import INFINITE_DURATION, BagError, QosProfileDescription, RawMessage, read_mcap
 from phri_controller.recording.recorder_node import message_class
 from phri_controller.ros.process import StopSignals
 
@@ -86,14 +86,16 @@ def clock_message_bytes(stamp_ns: int) -> bytes:
 class Player(Node):
     def __init__(self, bag: Path, topics: list[str] | None, **kwargs: Any) -> None:
         super().__init__(NODE_NAME, **kwargs)
-        scan = scan_mcap(mcap_file(bag), topics)
-        channels = {c.topic: c for c in scan.channels.values()}
+        contents = read_mcap(bag, topics)
+        for problem in contents.problems:
+            self.get_logger().warn(f"{bag}: {problem} (replaying what is readable)")
+        channels = {c.topic: c for c in contents.channels.values()}
         if topics:
             missing = sorted(set(topics) - set(channels))
             if missing:
                 raise BagError(f"--topics {missing} not in bag {bag} (it has {sorted(channels)})")
             channels = {t: c for t, c in channels.items() if t in topics}
-        self.messages = scan.messages
+        self.messages = contents.messages
         self.generate_clock = CLOCK_TOPIC not in channels
         self.publishers_by_topic: dict[str, Any] = {}
         for topic, channel in sorted(channels.items()):

@@ -21,6 +21,7 @@ import yaml
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import TwistStamped, WrenchStamped
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray
@@ -160,12 +161,11 @@ def assert_bag_intact(recorder, output: Path, min_efforts: int) -> np.ndarray:
     from rosbags.rosbag2 import Reader
 
     assert recorder.stop() == 0, recorder.failure_report()
-    scan = bag.scan_mcap(bag.mcap_file(output), with_data=False)
-    assert scan.finalized and scan.complete, scan.problems
+    contents = bag.read_mcap(output, [topics.EFFORT_COMMANDS])
+    assert contents.finalized and contents.complete, contents.problems
     with Reader(output) as reader:  # opens as ROS tooling would
         assert reader.message_count > 0
-    msgs = bag.messages_by_topic(output, [topics.EFFORT_COMMANDS]).get(topics.EFFORT_COMMANDS, [])
-    efforts = np.array([m.data for _, m in msgs])
+    efforts = np.array([deserialize_message(m.data, Float64MultiArray).data for m in contents.messages])
     assert len(efforts) >= min_efforts and efforts.shape[1] == 7
     assert np.all(np.isfinite(efforts)) and np.all(np.abs(efforts) <= LIMITS + 1e-9)
     return efforts

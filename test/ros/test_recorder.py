@@ -14,7 +14,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from phri_controller.recording import bag
+from phri_controller.recording import bag, msgdefs
 
 pytestmark = pytest.mark.ros
 
@@ -124,9 +124,9 @@ def test_recorded_bytes_equal_published(ros_process, ros_client, tmp_path):
     for topic in TOPICS:
         assert recorded[topic] == pubs.wire[topic], topic  # exact bytes, same order
     sent_be = [bytes(pubs.wire["/rt/be"][0][:4])]  # same encapsulation; then: a subsequence of what was sent
-    stamps = [bag.header_stamp_ns(b) for b in recorded["/rt/be"]]
+    stamps = [msgdefs.header_stamp_ns(b) for b in recorded["/rt/be"]]
     assert stamps == sorted(set(stamps)) and all(b[:4] == sent_be[0] for b in recorded["/rt/be"])
-    assert [bag.header_stamp_ns(b) for b in recorded["/rt/wrist_ft"]] == [
+    assert [msgdefs.header_stamp_ns(b) for b in recorded["/rt/wrist_ft"]] == [
         (50 + i // 1000) * 10**9 + (i % 1000) * 10**6 for i in range(n)]
     # the latched message published before the recorder started was recorded too
     assert recorded["/rt/latched"] == pubs.wire["/rt/latched"] and len(recorded["/rt/latched"]) == 2
@@ -141,23 +141,35 @@ def test_recorded_bytes_equal_published(ros_process, ros_client, tmp_path):
         writer.add_topic("/rt/joint_states", "sensor_msgs/msg/JointState")
         for i in range(n):
             writer.write_msg("/rt/joint_states", joint_state(i), i + 1)
-    encoded = [m.data for m in bag.iter_raw(tmp_path / "headless")]
+    encoded = [m.data for m in bag.read_mcap(tmp_path / "headless").messages]
     assert [len(b) for b in encoded] == [len(b) for b in pubs.wire["/rt/joint_states"]]
     assert [deserialize_message(b, JointState) for b in encoded] == [
         deserialize_message(b, JointState) for b in pubs.wire["/rt/joint_states"]]
-    scan = bag.scan_mcap(bag.mcap_file(output), with_data=False)
-    assert scan.finalized and scan.complete
+    contents = bag.read_mcap(output, with_data=False)
+    assert contents.finalized and contents.complete
     for topic in pubs.pubs:  # log time = receive time: monotonic per topic
-        times = [m.log_time_ns for m in scan.messages if m.topic == topic]
+        times = [m.log_time_ns for m in contents.messages if m.topic == topic]
         assert times == sorted(times)
-        pub_times = [m.publish_time_ns for m in scan.messages if m.topic == topic]
+        pub_times = [m.publish_time_ns for m in contents.messages if m.topic == topic]
         if topic == "/rt/wrist_ft":
             assert pub_times[0] == 50 * 10**9
         if topic == "/rt/clock":
             assert pub_times == times
 
 
+def chunk_log_times(path: Path) -> list[list[int]]:
+    """The log times of each chunk's messages, read with mcap's StreamReader (the file as it is)."""
+    from mcap.records import Chunk, Message
+    from mcap.stream_reader import StreamReader, breakup_chunk
+
+    with open(path, "rb") as stream:
+        return [[r.log_time for r in breakup_chunk(chunk) if isinstance(r, Message)]
+                for chunk in StreamReader(stream, emit_chunks=True).records if isinstance(chunk, Chunk)]
+
+
 def test_sigkill_loses_at_most_the_last_chunk(ros_process, ros_client, tmp_path):
+    """After a SIGKILL the bag opens as it is and lost only the chunk in memory, which holds at
+    most max_chunk_interval (0.2 s here) of messages; repair finalizes it."""
     from rosbags.rosbag2 import Reader
 
     output = tmp_path / "killed"
@@ -184,10 +196,16 @@ def test_sigkill_loses_at_most_the_last_chunk(ros_process, ros_client, tmp_path)
     for topic in topics:
         assert len(got[topic]) >= last_seen[topic]  # no finalized chunk is lost
         assert got[topic] == pubs.wire[topic][: len(got[topic])]  # an exact prefix of what was sent
+    # a chunk is written at the first message 0.2 s after it was opened: every message but its last
+    # is within 0.2 s (+ scheduling slack) of its first, so the chunk lost in memory held no more
+    chunks = chunk_log_times(bag.mcap_file(output))
+    assert len(chunks) >= 2 and sum(map(len, chunks)) == sum(map(len, got.values()))
+    assert max(c[-2] - c[0] for c in chunks if len(c) > 1) < 0.2e9 + 0.1e9
     result = bag.repair_bag(output)
-    assert result.messages == sum(len(v) for v in got.values())
-    scan = bag.scan_mcap(bag.mcap_file(output), with_data=False)
-    assert scan.finalized and scan.complete
+    assert result.messages == sum(len(v) for v in got.values()) and not result.was_finalized
+    contents = bag.read_mcap(output)
+    assert contents.finalized and contents.complete
+    assert sorted(m.data for m in contents.messages) == sorted(b for v in got.values() for b in v)
     assert metadata_counts(output) == {t: len(v) for t, v in got.items()}
 
 
@@ -208,7 +226,7 @@ def test_records_every_topic_and_new_ones_on_the_fly(ros_process, ros_client, tm
         30.0), (metadata_counts(output), recorder.failure_report())
     recorder.proc.send_signal(signal.SIGTERM)  # SIGTERM finalizes like SIGINT
     assert recorder.wait_exit(20) == 0, recorder.failure_report()
-    assert bag.scan_mcap(bag.mcap_file(output), with_data=False).finalized
+    assert bag.read_mcap(output, with_data=False).finalized
     assert {"/rt/joint_states", "/rt/late", "/rosout"} <= set(metadata_counts(output))
 
 

@@ -11,7 +11,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
-from phri_controller.recording import bag
+from phri_controller.recording import bag, msgdefs
 from phri_controller.recording.bag import BagWriter, QosProfileDescription
 from phri_controller.recording.replay import clock_message_bytes, playback_schedule
 
@@ -31,7 +31,8 @@ def write_bag(directory: Path, with_clock: bool) -> None:
             t = T0 + i * 2_000_000  # 500 Hz of bag time
             if with_clock:
                 writer.write_msg("/clock", Clock(clock=_time(i)), t)
-            js = JointState(name=["a", "b"], position=[rng.random(), rng.random()], velocity=[], effort=[])
+            js = JointState(name=["a", "b"], position=[rng.random(), rng.random()], velocity=[0.0, 0.0],
+                            effort=[rng.random(), 0.0])
             js.header.stamp = _time(i)
             writer.write_msg("/rp/joint_states", js, t + 1)
             ft = WrenchStamped()
@@ -48,7 +49,7 @@ def _time(i: int):
 
 def test_schedule_puts_clock_ticks_before_the_messages_they_precede(tmp_path):
     write_bag(tmp_path / "b", with_clock=False)
-    messages = list(bag.iter_raw(tmp_path / "b"))
+    messages = bag.read_mcap(tmp_path / "b").messages
     schedule = playback_schedule(messages, generate_clock=True, clock_period_ns=10_000_000)
     times = [t for t, _ in schedule]
     assert times == sorted(times)
@@ -69,7 +70,7 @@ def test_schedule_puts_clock_ticks_before_the_messages_they_precede(tmp_path):
 def test_replay_republishes_same_bytes_in_order(ros_process, ros_client, tmp_path, with_clock):
     directory = tmp_path / "bag"
     write_bag(directory, with_clock)
-    recorded = {t: [m.data for m in bag.iter_raw(directory, [t])] for t in ("/rp/joint_states", "/rp/wrist_ft", "/clock")}
+    recorded = {t: [m.data for m in bag.read_mcap(directory, [t]).messages] for t in ("/rp/joint_states", "/rp/wrist_ft", "/clock")}
     got: dict[str, list[bytes]] = {t: [] for t in recorded}
     qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
     for topic, cls in (("/rp/joint_states", JointState), ("/rp/wrist_ft", WrenchStamped), ("/clock", Clock)):
@@ -81,7 +82,7 @@ def test_replay_republishes_same_bytes_in_order(ros_process, ros_client, tmp_pat
     ros_client.spin_until(lambda: False, 0.2)  # collect what is still in flight
     assert got["/rp/joint_states"] == recorded["/rp/joint_states"]
     assert got["/rp/wrist_ft"] == recorded["/rp/wrist_ft"]
-    clocks = [bag.header_stamp_ns(b) for b in got["/clock"]]  # Clock's first field is a Time
+    clocks = [msgdefs.header_stamp_ns(b) for b in got["/clock"]]  # Clock's first field is a Time
     assert clocks == sorted(clocks)
     if with_clock:
         assert got["/clock"] == recorded["/clock"]

@@ -17,7 +17,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
-from phri_controller.recording import bag
+from phri_controller.recording import bag, msgdefs
 from phri_controller.recording.bag import BagError, BagWriter, QosProfileDescription
 
 JOINTS = ["right_s0", "right_s1", "right_e0", "right_e1", "right_w0", "right_w1", "right_w2"]
@@ -44,7 +44,7 @@ def make_messages(rng: random.Random) -> dict[str, list]:
         js.name = list(JOINTS)
         js.position = [rng.uniform(-2, 2) for _ in JOINTS]
         js.velocity = [rng.uniform(-1, 1) for _ in JOINTS]
-        js.effort = [] if i % 7 == 0 else [rng.uniform(-50, 50) for _ in JOINTS]  # empty list too
+        js.effort = [rng.uniform(-50, 50) for _ in JOINTS]
         out["/joint_states"].append(js)
         ft = WrenchStamped()
         ft.header.stamp, ft.header.frame_id = stamp(i), "ft_sensor"
@@ -161,52 +161,115 @@ def test_mcap_ros2_decoder_and_crcs(written):
     for topic, items in per_topic.items():
         times = [m.log_time for m, _ in items]
         assert times == sorted(times) and times == log_times[topic]
+    from mcap_ros2.reader import read_ros2_messages
+
+    joint_states = [m.ros_msg for m in read_ros2_messages(str(directory / "headless_0.mcap"), topics=["/joint_states"])]
+    assert [list(m.effort) for m in joint_states] == [list(m.effort) for m in msgs["/joint_states"]]
+
+
+def test_every_mcap_record_comes_from_the_library(written):
+    """The Header names mcap-python as the writer, and the summary the library wrote indexes
+    every chunk and the metadata record (what an indexed reader such as Foxglove seeks by)."""
+    from mcap.reader import make_reader
+    from mcap.writer import LIBRARY_IDENTIFIER
+
+    directory, msgs, _ = written
+    with open(directory / "headless_0.mcap", "rb") as fh:
+        reader = make_reader(fh)
+        library = reader.get_header().library
+        assert library.startswith(LIBRARY_IDENTIFIER + " ")
+        summary = reader.get_summary()
+        assert summary is not None
+        assert len(summary.chunk_indexes) == summary.statistics.chunk_count > 3
+        assert all(index.message_index_offsets for index in summary.chunk_indexes)
+        assert [i.name for i in summary.metadata_indexes] == ["phri_run"]
+        by_topic = {c.topic: n for c, n in ((summary.channels[cid], n) for cid, n in
+                                             summary.statistics.channel_message_counts.items())}
+        assert by_topic == {t: len(v) for t, v in msgs.items()}
+        # the message indexes point at the messages (read in log-time order through them)
+        topics_in_order = [channel.topic for _, channel, _ in reader.iter_messages(topics=["/clock"])]
+        assert topics_in_order == ["/clock"] * N
+    assert bag.read_mcap(directory).library == library
 
 
 def test_schema_text_is_rosbag2_full_definition(written):
     directory, _, _ = written
-    scan = bag.scan_mcap(directory / "headless_0.mcap", with_data=False)
-    schemas = {c.msg_type: c.schema_text for c in scan.channels.values()}
+    contents = bag.read_mcap(directory / "headless_0.mcap", with_data=False)
+    schemas = {c.msg_type: c.schema_text for c in contents.channels.values()}
     assert set(schemas) == {type_name(c) for c in TYPES.values()}
     js = schemas["sensor_msgs/msg/JointState"]
-    share = bag.interface_file("sensor_msgs/msg/JointState").parent
+    share = msgdefs.interface_file("sensor_msgs/msg/JointState").parent
     parts = js.split("\n" + "=" * 80 + "\n")
     assert parts[0] == (share / "JointState.msg").read_text()
     assert [p.splitlines()[0] for p in parts[1:]] == ["MSG: std_msgs/Header", "MSG: builtin_interfaces/Time"]
-    assert parts[1].split("\n", 1)[1] == bag.interface_file("std_msgs/msg/Header").read_text()
+    assert parts[1].split("\n", 1)[1] == msgdefs.interface_file("std_msgs/msg/Header").read_text()
     diag = schemas["diagnostic_msgs/msg/DiagnosticArray"]
     heads = [line for line in diag.splitlines() if line.startswith("MSG: ")]
     assert heads == ["MSG: diagnostic_msgs/DiagnosticStatus", "MSG: diagnostic_msgs/KeyValue",
                      "MSG: std_msgs/Header", "MSG: builtin_interfaces/Time"]
 
 
-def test_reader_helpers(written):
+def test_one_reader_returns_what_rosbags_reads(written):
+    from rosbags.rosbag2 import Reader
+
     directory, msgs, log_times = written
-    run = bag.read_run_metadata(directory)
-    assert run["scenario"] == "plane_friction" and run["timeline"]["phases"][0]["force"] == 10.0
-    by_topic = bag.messages_by_topic(directory, ["/joint_states", "/clock"])
-    assert set(by_topic) == {"/joint_states", "/clock"}
-    assert [t for t, _ in by_topic["/joint_states"]] == log_times["/joint_states"]
-    assert [list(m.effort) for _, m in by_topic["/joint_states"]] == [list(m.effort) for m in msgs["/joint_states"]]
-    assert [m.clock.sec * 10**9 + m.clock.nanosec for _, m in by_topic["/clock"]] == [
-        c.clock.sec * 10**9 + c.clock.nanosec for c in msgs["/clock"]]
+    contents = bag.read_mcap(directory)
+    assert contents.finalized and contents.complete and contents.problems == []
+    run = contents.metadata_record("phri_run")
+    assert run is not None and run["scenario"] == "plane_friction"
+    assert json.loads(run["timeline"])["phases"][0]["force"] == 10.0
+    with Reader(directory) as reader:
+        expected = [(c.topic, t, bytes(raw)) for c, t, raw in reader.messages()]
+    assert [(m.topic, m.log_time_ns, m.data) for m in contents.messages] == expected
+    assert [m.sequence for m in contents.messages if m.topic == "/clock"] == list(range(N))
+    only = bag.read_mcap(directory, ["/joint_states"], with_data=False)
+    assert [m.log_time_ns for m in only.messages] == log_times["/joint_states"]
+    assert {m.data for m in only.messages} == {b""} and len(only.channels) == len(TYPES)
     text = bag.bag_info(directory)
-    assert "finalized" in text and "/joint_states | Type: sensor_msgs/msg/JointState | Count: 400" in text
+    assert "State:             finalized" in text
+    assert "/joint_states | Type: sensor_msgs/msg/JointState | Count: 400" in text
 
 
-def test_write_msg_serializes_like_rclpy_even_with_empty_lists():
-    """write_msg's CDR (mcap_ros2's encoder) deserializes in rclpy to the same message, including
-    the JointState with an empty list that rclpy's own serializer gets wrong."""
-    import tempfile
+def test_write_msg_refuses_what_serialize_message_gets_wrong(tmp_path):
+    """rclpy's serialize_message returns the right CDR followed by garbage bytes when a
+    float64/int64/uint64 sequence is empty (rosbags then rejects the message): write_msg refuses
+    such a message with an error naming the field, at any depth, and writes the others."""
+    from rcl_interfaces.msg import Parameter, ParameterEvent, ParameterValue
+    from rclpy.serialization import serialize_message
+    from rosbags.rosbag2 import Reader
+    from rosbags.typesys import Stores, get_typestore
 
-    js = JointState(name=list(JOINTS), position=[0.1] * 7, velocity=[], effort=[1.0] * 7)
-    js.header.frame_id = "base"
-    with tempfile.TemporaryDirectory() as tmp:
-        with BagWriter(Path(tmp) / "b", min_free_bytes=0) as writer:
-            writer.add_topic("/js", "sensor_msgs/msg/JointState")
-            writer.write_msg("/js", js, 5)
-        (raw,) = bag.iter_raw(Path(tmp) / "b")
-    assert deserialize_message(raw.data, JointState) == js
+    store = get_typestore(Stores.ROS2_JAZZY)
+    no_effort = JointState(name=list(JOINTS), position=[0.1] * 7, velocity=[0.0] * 7, effort=[])
+    with pytest.raises(Exception, match="size mismatch"):  # the trap, as rosbags sees it
+        store.deserialize_cdr(serialize_message(no_effort), "sensor_msgs/msg/JointState")
+    event = ParameterEvent(node="/n", new_parameters=[Parameter(name="p", value=ParameterValue(type=3, double_value=1.0))])
+    full = JointState(name=list(JOINTS), position=[0.1] * 7, velocity=[0.0] * 7, effort=[1.0] * 7)
+    full.header.frame_id = "base"
+    with BagWriter(tmp_path / "b", min_free_bytes=0) as writer:
+        writer.add_topic("/js", "sensor_msgs/msg/JointState")
+        writer.add_topic("/parameter_events", "rcl_interfaces/msg/ParameterEvent")
+        with pytest.raises(BagError, match="field 'effort' of the sensor_msgs/msg/JointState is an empty"):
+            writer.write_msg("/js", no_effort, 1)
+        with pytest.raises(BagError, match=r"'new_parameters\[0\]\.value\.integer_array_value'"):
+            writer.write_msg("/parameter_events", event, 2)
+        writer.write_msg("/js", full, 3)
+        writer.write_msg("/parameter_events", ParameterEvent(node="/n"), 4)  # empty lists of messages are fine
+        assert writer.message_count() == 2
+    with Reader(tmp_path / "b") as reader:
+        got = {c.topic: store.deserialize_cdr(raw, c.msgtype) for c, _, raw in reader.messages()}
+    assert list(got["/js"].effort) == [1.0] * 7 and got["/js"].header.frame_id == "base"
+    assert got["/parameter_events"].node == "/n"
+
+
+def record_ends(data: bytes) -> list[tuple[str, int]]:
+    """(record type, offset of its end) of each record of an MCAP file, read by mcap's StreamReader."""
+    import io
+
+    from mcap.stream_reader import StreamReader
+
+    stream = io.BytesIO(data)
+    return [(type(record).__name__, stream.tell()) for record in StreamReader(stream, emit_chunks=True).records]
 
 
 def snapshot_writes(tmp_path: Path) -> tuple[list[bytes], list[int], Path]:
@@ -228,6 +291,33 @@ def snapshot_writes(tmp_path: Path) -> tuple[list[bytes], list[int], Path]:
     return snapshots, counts, writer.path
 
 
+def test_file_is_valid_mcap_after_every_write(tmp_path, monkeypatch):
+    """Each pwrite (the library's chunk, its message indexes, a metadata record) leaves a file that
+    opens in rosbags, with every message of the chunks written so far."""
+    import os
+
+    from rosbags.rosbag2 import Reader
+
+    copies: list[bytes] = []
+    real_pwrite = os.pwrite
+
+    def pwrite_and_copy(fd: int, data: bytes, offset: int) -> int:
+        written = real_pwrite(fd, data, offset)
+        copies.append(os.pread(fd, 1 << 24, 0))
+        return written
+
+    monkeypatch.setattr(os, "pwrite", pwrite_and_copy)
+    snapshots, counts, path = snapshot_writes(tmp_path)
+    monkeypatch.undo()
+    assert len(copies) >= 2 * len(counts) + 2  # chunk and message indexes are separate writes
+    seen = []
+    for copy in copies[2:]:  # after the magic and the header
+        path.write_bytes(copy)
+        with Reader(path) as reader:
+            seen.append(len(list(reader.messages())))
+    assert seen == sorted(seen) and set(seen) == {0, *counts}
+
+
 def test_killed_writer_leaves_an_openable_bag(tmp_path):
     from rosbags.rosbag2 import Reader
 
@@ -242,33 +332,41 @@ def test_killed_writer_leaves_an_openable_bag(tmp_path):
             assert len(list(reader.messages())) == count
     with Reader(directory) as reader:
         assert reader.message_count == counts[-1]
+    killed = bag.read_mcap(directory)
+    assert not killed.finalized and killed.complete and len(killed.messages) == counts[-1]
     result = bag.repair_bag(directory)
     assert result.messages == counts[-1] and not result.was_finalized
-    scan = bag.scan_mcap(path)
-    assert scan.finalized and scan.complete and len(scan.messages) == counts[-1]
-    assert bag.read_run_metadata(directory)["scenario"] == "x"
+    repaired = bag.read_mcap(path)
+    assert repaired.finalized and repaired.complete
+    assert [m.data for m in repaired.messages] == [m.data for m in killed.messages]
+    assert repaired.metadata_record("phri_run") == {"scenario": "x", "timeline": "{}"}
+    info = yaml.safe_load((directory / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert info["message_count"] == counts[-1] and info["relative_file_paths"] == [path.name]
 
 
 def test_repair_recovers_a_write_cut_in_the_middle(tmp_path):
-    """A SIGKILL during a chunk's pwrite leaves a prefix of the chunk over the old trailer:
-    repair keeps every earlier chunk (loses at most the chunk being written)."""
+    """A SIGKILL during a pwrite leaves a prefix of the new data over the old trailer: repair
+    keeps every complete chunk (loses at most the chunk being written)."""
     from rosbags.rosbag2 import Reader
 
     snapshots, counts, path = snapshot_writes(tmp_path)
     previous_end = len(snapshots[-2]) - len(bag.PROVISIONAL_TRAILER)
+    chunk_end = [end for kind, end in record_ends(snapshots[-1]) if kind == "Chunk"][-1]
     rng = random.Random(7)
-    for cut in sorted(rng.sample(range(previous_end + 1, len(snapshots[-1]) - 1), 5)):
+    cuts = rng.sample(range(previous_end + 1, chunk_end), 3) + rng.sample(range(chunk_end, len(snapshots[-1]) - 1), 3)
+    for cut in cuts:
         directory = tmp_path / f"cut{cut}"
         shutil.copytree(path.parent, directory)
         (directory / path.name).write_bytes(snapshots[-1][:cut])
         with pytest.raises(Exception):
             Reader(directory / path.name).open()  # no footer: only repair can open it
         result = bag.repair_bag(directory)
-        assert not result.was_complete
-        assert result.messages == counts[-2]
+        assert not result.was_complete and result.problems
+        expected = counts[-2] if cut < chunk_end else counts[-1]  # cut in the chunk, or in its indexes after it
+        assert result.messages == expected
         with Reader(directory) as reader:
-            assert reader.message_count == counts[-2]
-            assert len(list(reader.messages())) == counts[-2]
+            assert reader.message_count == expected
+            assert len(list(reader.messages())) == expected
 
 
 def test_damaged_chunk_is_skipped_not_fatal(tmp_path):
@@ -316,11 +414,11 @@ def test_unwritable_and_existing_outputs_are_clear_errors(tmp_path):
 def test_qos_description_round_trip():
     profiles = [QosProfileDescription(), QosProfileDescription(reliability="best_effort", durability="transient_local",
                                                                depth=1, deadline=(0, 5_000_000))]
-    text = bag.offered_qos_yaml(profiles)
+    text = msgdefs.offered_qos_yaml(profiles)
     assert text.startswith("- history: keep_last\n  depth: 10\n  reliability: reliable\n")
-    assert bag.parse_offered_qos(text) == profiles
+    assert msgdefs.parse_offered_qos(text) == profiles
     # metadata version <= 8 stored enum numbers
-    assert bag.parse_offered_qos("- history: 1\n  depth: 3\n  reliability: 2\n  durability: 1\n  liveliness: 1\n") == [
+    assert msgdefs.parse_offered_qos("- history: 1\n  depth: 3\n  reliability: 2\n  durability: 1\n  liveliness: 1\n") == [
         QosProfileDescription(depth=3, reliability="best_effort", durability="transient_local")]
 
 
@@ -371,4 +469,4 @@ def test_garbage_header_stamp_falls_back_to_log_time(tmp_path):
         ft.header.stamp.sec = -5
         writer.write_msg("/ft", ft, 1234)
         writer.write("/ft", b"\x00\x01\x00\x00", 1235)  # too short for a header: still recorded
-    assert [(m.log_time_ns, m.publish_time_ns) for m in bag.iter_raw(tmp_path / "g")] == [(1234, 1234), (1235, 1235)]
+    assert [(m.log_time_ns, m.publish_time_ns) for m in bag.read_mcap(tmp_path / "g").messages] == [(1234, 1234), (1235, 1235)]
