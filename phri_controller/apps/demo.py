@@ -27,8 +27,10 @@ from datetime import datetime
 from pathlib import Path
 from typing import Any, Sequence
 
+from phri_controller.control.params import ControllerParams
 from phri_controller.description import topics
-from phri_controller.description.scenario import load_scenario, scenario_names
+from phri_controller.description.robot import ToolGeometry
+from phri_controller.description.scenario import load_scenario, scenario_names, tool_geometry
 from phri_controller.description.timeline import Timeline, run_announcement
 
 VELOCITY_REFRESH = 0.1  # s of sim time
@@ -125,7 +127,8 @@ class Graph:
 class Runner:
     """The user's side of the run: an rclpy node on sim time that plays the timeline."""
 
-    def __init__(self, env: dict[str, str], scenario: str, timeline: Timeline) -> None:
+    def __init__(self, env: dict[str, str], scenario: str, timeline: Timeline,
+                 force_ramp_rate: float | None = None, tool: ToolGeometry | None = None) -> None:
         os.environ["ROS_DOMAIN_ID"] = env["ROS_DOMAIN_ID"]
         os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = env["ROS_AUTOMATIC_DISCOVERY_RANGE"]
         os.environ.setdefault("ROS_LOG_DIR", env["ROS_LOG_DIR"])
@@ -151,6 +154,7 @@ class Runner:
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.scenario, self.timeline = scenario, timeline
+        self.force_ramp_rate, self.tool = force_ramp_rate, tool  # announced on /phri/run for the report
         self.sim_time: float | None = None
         self.wrench_z: float | None = None
         self.reference_z: float | None = None
@@ -206,7 +210,8 @@ class Runner:
         """Play the timeline; returns its time offset (sim time of its t = 0)."""
         Float64, TwistStamped, String, SetBool, Trigger = self._msgs
         t0 = float(self.sim_time)
-        self.pub_run.publish(String(data=run_announcement(self.scenario, self.timeline, t0)))
+        self.pub_run.publish(String(data=run_announcement(self.scenario, self.timeline, t0,
+                                                          force_ramp_rate=self.force_ramp_rate, tool=self.tool)))
         zeroed = self.timeline.zero_ft_at is None
         engaged = False
         segment = None
@@ -270,7 +275,8 @@ def run_ros(scenario: str, out: Path, *, duration: float | None = None, show_pro
     graph = Graph(graph_commands(scenario, out), env, log_dir)
     runner = None
     try:
-        runner = Runner(env, sc["name"], timeline)
+        ramp_rate = ControllerParams.from_dict(sc["phri_controller"]).force_ramp_rate
+        runner = Runner(env, sc["name"], timeline, ramp_rate, tool_geometry(sc))
         runner.wait_ready(graph)
         cpu_start, wall_start = graph.cpu_seconds(), time.monotonic()
         runner.play(graph, show_progress)

@@ -31,7 +31,7 @@ from phri_controller.control.controller import HybridController
 from phri_controller.control.params import ControllerParams
 from phri_controller.control.supervisor import InputSupervisor
 from phri_controller.description import topics
-from phri_controller.description.robot import JOINT_NAMES, SENSOR_FRAME, TOOL_FRAME
+from phri_controller.description.robot import JOINT_NAMES, SENSOR_FRAME, TOOL_FRAME, ToolGeometry
 from phri_controller.description.scenario import load_scenario, tool_geometry
 from phri_controller.description.timeline import Segment, Timeline, run_announcement
 from phri_controller.recording.bag import BagWriter, QosProfileDescription, write_run_metadata
@@ -176,7 +176,7 @@ def run_scenario(
     writer = _open_bag(bag_dir, sc["name"], timeline) if bag_dir is not None else None
     recorder = _BagTopics(writer, params.joints) if writer is not None else None
     if recorder is not None:
-        recorder.write_run(sc["name"], timeline)
+        recorder.write_run(sc["name"], timeline, params.force_ramp_rate, tool)
     trace = Trace()
     effort = np.empty(len(JOINT_NAMES))
     steps = int(round(end / world.dt))
@@ -281,8 +281,9 @@ class _BagTopics:
         self.decimation = 5  # like controller_node's default telemetry_decimation
         self.steps = 0  # control steps recorded (telemetry every `decimation` of them)
 
-    def write_run(self, scenario: str, timeline: Timeline) -> None:
-        self.writer.write_msg(topics.RUN, String(data=run_announcement(scenario, timeline, 0.0)), 0)
+    def write_run(self, scenario: str, timeline: Timeline, force_ramp_rate: float, tool: ToolGeometry) -> None:
+        announcement = run_announcement(scenario, timeline, 0.0, force_ramp_rate=force_ramp_rate, tool=tool)
+        self.writer.write_msg(topics.RUN, String(data=announcement), 0)
 
     def write_commands(self, k: int, force: float | None, velocity: tuple[float, float]) -> None:
         ns = k * 1_000_000

@@ -19,6 +19,8 @@ import math
 from dataclasses import dataclass
 from typing import Any, Mapping
 
+from phri_controller.description.robot import ToolGeometry
+
 
 @dataclass(frozen=True)
 class Segment:
@@ -97,9 +99,18 @@ class Timeline:
         })
 
 
-def run_announcement(scenario: str, timeline: Timeline, time_offset: float) -> str:
-    """The JSON of ``/phri/run``: which scenario, its timeline, and the sim time of its t = 0."""
-    return json.dumps({"scenario": scenario, "time_offset": time_offset, "timeline": json.loads(timeline.to_json())})
+def run_announcement(scenario: str, timeline: Timeline, time_offset: float, *,
+                     force_ramp_rate: float | None = None, tool: ToolGeometry | None = None) -> str:
+    """The JSON of ``/phri/run``: which scenario, its timeline, and the sim time of its t = 0;
+    with what a report needs to judge the run from the user's side: the controller's
+    ``force_ramp_rate`` (1/s, the paper's ramp on the commanded force) and the ``tool``
+    geometry (recorded as ``{r_off, r_R, mass}``). Either is left out when None."""
+    run: dict[str, Any] = {"scenario": scenario, "time_offset": time_offset, "timeline": json.loads(timeline.to_json())}
+    if force_ramp_rate is not None:
+        run["force_ramp_rate"] = float(force_ramp_rate)
+    if tool is not None:
+        run["tool"] = {"r_off": float(tool.r_off), "r_R": float(tool.r_R), "mass": float(tool.mass)}
+    return json.dumps(run)
 
 
 def _finite(name: str, value: Any) -> float:
