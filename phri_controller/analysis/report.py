@@ -23,11 +23,13 @@ from pathlib import Path
 from typing import Any, Callable
 
 import numpy as np
+from mcap_ros2.decoder import DecoderFactory
 
 from phri_controller.analysis import metrics as mx
 from phri_controller.analysis import claims as paper_results
 from phri_controller.description import topics
 from phri_controller.description.robot import JOINT_NAMES
+from phri_controller.recording.bag import BagError, ChannelInfo, RawMessage, read_mcap
 
 # topics the report uses, and what is lost without each
 USED_TOPICS: dict[str, str] = {
@@ -72,13 +74,6 @@ class Thresholds:
 
 
 @dataclass
-class RawTopic:
-    schema: str  # pkg/msg/Type
-    log_ns: list[int] = field(default_factory=list)
-    data: list[bytes] = field(default_factory=list)
-
-
-@dataclass
 class Bag:
     """The decoded bag: per topic a dict of numpy arrays (``stamp`` = header stamp in sim
     seconds, or ``log_ns`` for header-less messages), MCAP metadata records, and notes."""
@@ -108,41 +103,34 @@ def mcap_files(path: Path) -> list[Path]:
     raise FileNotFoundError(f"bag {path}: no such file or directory")
 
 
-def read_raw(files: list[Path]) -> tuple[dict[str, RawTopic], dict[str, str], dict[str, dict[str, str]], list[str]]:
-    """One linear pass over the MCAP records (works on files without a summary section, e.g.
-    after the recorder was killed): raw messages per topic, schema texts, metadata records."""
-    from mcap.exceptions import McapError
-    from mcap.records import Channel, Message, Metadata, Schema
-    from mcap.stream_reader import StreamReader
-
-    raw: dict[str, RawTopic] = {}
-    schema_texts: dict[str, str] = {}
+def read_messages(files: list[Path]) -> tuple[dict[str, list[RawMessage]], dict[str, dict[str, str]], list[str]]:
+    """The messages per topic (file order), the metadata records and the problems of the files,
+    through the recorder's tolerant reader (:func:`phri_controller.recording.bag.read_mcap`:
+    files without a summary, e.g. after the recorder was killed, and cut or damaged files up to
+    the damage)."""
+    by_topic: dict[str, list[RawMessage]] = {}
     metadata: dict[str, dict[str, str]] = {}
     problems: list[str] = []
     for file in files:
-        schemas: dict[int, Schema] = {}
-        channels: dict[int, RawTopic] = {}
         try:
-            with open(file, "rb") as stream:
-                for record in StreamReader(stream).records:
-                    if isinstance(record, Message):
-                        topic = channels.get(record.channel_id)
-                        if topic is not None:
-                            topic.log_ns.append(record.log_time)
-                            topic.data.append(record.data)
-                    elif isinstance(record, Schema):
-                        schemas[record.id] = record
-                        schema_texts[record.name] = record.data.decode()
-                    elif isinstance(record, Channel):
-                        schema = schemas.get(record.schema_id)
-                        name = schema.name if schema is not None else ""
-                        channels[record.id] = raw.setdefault(record.topic, RawTopic(name))
-                    elif isinstance(record, Metadata):
-                        metadata[record.name] = dict(record.metadata)
-        except (McapError, EOFError, ValueError, OSError) as exc:
-            problems.append(f"{file.name}: read stopped early ({type(exc).__name__}: {exc}); "
-                            "using the messages before that point")
-    return raw, schema_texts, metadata, problems
+            contents = read_mcap(file)
+        except (BagError, OSError) as exc:
+            problems.append(f"{file.name}: unreadable ({exc})")
+            continue
+        for message in contents.messages:
+            by_topic.setdefault(message.topic, []).append(message)
+        metadata.update(contents.metadata)
+        problems += [f"{file.name}: {p}; the report uses the messages before that point" for p in contents.problems]
+    return by_topic, metadata, problems
+
+
+def cdr_decoder(channel: ChannelInfo) -> Callable[[bytes], Any]:
+    """mcap_ros2's CDR decoder for a channel, built from the bag's own schema text (fields as
+    attributes, like the ROS message)."""
+    decoder = DecoderFactory().decoder_for(channel.message_encoding, channel.schema)
+    if decoder is None:
+        raise ValueError(f"{channel.topic}: no CDR decoder for {channel.message_encoding!r} / {channel.msg_type!r}")
+    return decoder
 
 
 # fixed-layout stamped types: number of float64 after the header
@@ -158,7 +146,8 @@ _FIXED_STAMPED = {
 def decode_fixed_stamped(data: list[bytes], n_floats: int) -> tuple[np.ndarray, np.ndarray] | None:
     """Vectorised CDR decode of ``Header header`` + ``n_floats`` float64 (little endian) when
     every message of the topic has the same layout (same frame_id length); else ``None``
-    (the caller falls back to the generic decoder)."""
+    (the caller falls back to mcap_ros2's decoder). Measured on a 40 s run it takes the report's
+    decoding of these types from 2.5 s to 0.1 s (docs/recording.md)."""
     if not data:
         return None
     length = len(data[0])
@@ -187,7 +176,7 @@ def _vec(v: Any) -> list[float]:
     return [float(v.x), float(v.y), float(v.z)]
 
 
-def _fixed_values_generic(msg: Any, schema: str) -> list[float]:
+def _fixed_values(msg: Any, schema: str) -> list[float]:
     if schema.endswith("WrenchStamped"):
         return _vec(msg.wrench.force) + _vec(msg.wrench.torque)
     if schema.endswith("TwistStamped"):
@@ -220,21 +209,22 @@ def _joint_order(names: list[str]) -> list[int] | None:
     return None
 
 
-def decode_topic(raw: RawTopic, typestore: Any) -> dict[str, np.ndarray]:
+def decode_topic(messages: list[RawMessage]) -> dict[str, np.ndarray]:
     """Numpy arrays of one topic's messages (raises on undecodable data)."""
-    schema = raw.schema
-    log_ns = np.asarray(raw.log_ns, dtype=np.int64)
+    channel = messages[0].channel
+    schema = channel.msg_type
+    log_ns = np.array([m.log_time_ns for m in messages], dtype=np.int64)
     if schema in _FIXED_STAMPED:
-        fast = decode_fixed_stamped(raw.data, _FIXED_STAMPED[schema])
-        if fast is not None:
-            out = _series_of_fixed(schema, *fast)
-        else:
-            msgs = [typestore.deserialize_cdr(d, schema) for d in raw.data]
-            out = _series_of_fixed(schema, np.array([_stamp(m) for m in msgs]),
-                                   np.array([_fixed_values_generic(m, schema) for m in msgs], dtype=float))
+        fast = decode_fixed_stamped([m.data for m in messages], _FIXED_STAMPED[schema])
+        if fast is None:
+            decode = cdr_decoder(channel)
+            msgs = [decode(m.data) for m in messages]
+            fast = (np.array([_stamp(m) for m in msgs]), np.array([_fixed_values(m, schema) for m in msgs], dtype=float))
+        out = _series_of_fixed(schema, *fast)
         out["log_ns"] = log_ns
         return out
-    msgs = [typestore.deserialize_cdr(d, schema) for d in raw.data]
+    decode = cdr_decoder(channel)
+    msgs = [decode(m.data) for m in messages]
     if schema == "sensor_msgs/msg/JointState":
         stamp, pos, vel, eff, used = [], [], [], [], []
         names: list[str] | None = None
@@ -266,76 +256,43 @@ def decode_topic(raw: RawTopic, typestore: Any) -> dict[str, np.ndarray]:
     return {"log_ns": log_ns}
 
 
-def make_typestore(schema_texts: dict[str, str]) -> Any:
-    """rosbags' Jazzy type store, extended with any bag schema it does not know."""
-    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
-
-    store = get_typestore(Stores.ROS2_JAZZY)
-    for name, text in schema_texts.items():
-        if name and name not in store.fielddefs:
-            try:
-                store.register(_types_from_ros2msg(name, text, get_types_from_msg))
-            except Exception:  # noqa: BLE001 - an unknown, unparsable schema only loses its topic
-                pass
-    return store
-
-
-def _types_from_ros2msg(name: str, text: str, parse: Callable[[str, str], dict]) -> dict:
-    """Types of a ros2msg schema text (root definition, then '===' separated 'MSG: pkg/Type')."""
-    types: dict = {}
-    parts = [p for p in text.split("=" * 80)]
-    types.update(parse(parts[0], name))
-    for part in parts[1:]:
-        part = part.strip("\n")
-        header, _, body = part.partition("\n")
-        if header.startswith("MSG: "):
-            dep = header[5:].strip()
-            if "/msg/" not in dep:
-                pkg, _, typ = dep.partition("/")
-                dep = f"{pkg}/msg/{typ}"
-            types.update(parse(body, dep))
-    return types
-
-
 def read_bag(path: Path | str) -> Bag:
     """Decode every topic the report can use; a topic that fails to decode is recorded as a
     problem and left out, never raised."""
     path = Path(path)
     files = mcap_files(path)
-    raw, schema_texts, metadata, problems = read_raw(files)
-    store = make_typestore(schema_texts)
-    if RUN_METADATA not in metadata and raw.get(topics.RUN) is not None and raw[topics.RUN].data:
-        record = run_record_from_topic(raw[topics.RUN].data[-1], store)
+    by_topic, metadata, problems = read_messages(files)
+    if RUN_METADATA not in metadata and by_topic.get(topics.RUN):
+        record = run_record_from_topic(by_topic[topics.RUN][-1])
         if record is None:
             problems.append(f"{topics.RUN}: message is not the JSON the runner publishes")
         else:
             metadata[RUN_METADATA] = record
     series: dict[str, dict[str, np.ndarray]] = {}
-    counts = {topic: len(r.data) for topic, r in raw.items()}
-    for topic, r in raw.items():
-        if topic not in USED_TOPICS or not r.data:
+    for topic, messages in by_topic.items():
+        if topic not in USED_TOPICS:
             continue
         try:
-            decoded = decode_topic(r, store)
+            decoded = decode_topic(messages)
         except Exception as exc:  # noqa: BLE001 - a bad topic must not take the report down
-            problems.append(f"{topic}: could not decode {r.schema} ({type(exc).__name__}: {exc})")
+            problems.append(f"{topic}: could not decode {messages[0].channel.msg_type} ({type(exc).__name__}: {exc})")
             continue
         if "stamp" in decoded:
             order = np.argsort(decoded["stamp"], kind="stable")
             decoded = {k: v[order] if len(v) == len(order) else v for k, v in decoded.items()}
         series[topic] = decoded
-    return Bag(path, files, series, counts, {t: r.schema for t, r in raw.items()}, metadata, problems)
+    return Bag(path, files, series, {t: len(m) for t, m in by_topic.items()},
+               {t: m[0].channel.msg_type for t, m in by_topic.items()}, metadata, problems)
 
 
 # ============================================================================ run description
 
 
-def run_record_from_topic(data: bytes, store: Any) -> dict[str, str] | None:
+def run_record_from_topic(message: RawMessage) -> dict[str, str] | None:
     """The ``phri_run`` record from a ``/phri/run`` message (ROS runs publish the timeline and
     its sim-time origin there, see phri_controller.apps.demo): keys scenario, timeline, t0."""
     try:
-        msg = store.deserialize_cdr(bytes(data), "std_msgs/msg/String")
-        run = json.loads(msg.data)
+        run = json.loads(cdr_decoder(message.channel)(message.data).data)
         return {"scenario": str(run["scenario"]), "timeline": json.dumps(run["timeline"]),
                 "t0": str(float(run["time_offset"]))}
     except Exception:  # noqa: BLE001 - a malformed message is reported, not raised

@@ -320,7 +320,7 @@ def test_empty_and_truncated_bags(tmp_path: Path, sig: Signals) -> None:
     md = report.make_report(cut.parent)
     assert md.parent == cut.parent / "report"
     m = json.loads((md.parent / "metrics.json").read_text())
-    assert any("read stopped early" in n for n in m["notes"])
+    assert any("cut_0.mcap: the record at byte" in n and "is cut by the end of the file" in n for n in m["notes"])
     assert 0 < m["topics"][topics.WRENCH_FILTERED] < sig.t.size
 
 
@@ -335,27 +335,39 @@ def test_bad_paths_are_clear_errors(tmp_path: Path) -> None:
         report.main([str(tmp_path), "--align-deg", "-1"])
 
 
-def test_fast_decoder_equals_rosbags(tmp_path: Path, sig: Signals) -> None:
-    """The vectorised CDR path gives what rosbags' deserializer gives, and varying frame_id
-    lengths (no fixed layout) fall back to the generic decoder with the same values."""
+def test_decoders_equal_rosbags(tmp_path: Path, sig: Signals) -> None:
+    """What the report decodes (the vectorised CDR path for fixed-layout stamped types, mcap_ros2's
+    decoder otherwise) equals rosbags' deserializer; varying frame_id lengths (no fixed layout)
+    fall back to mcap_ros2's decoder with the same values."""
     bag = write_bag(tmp_path / "frames.mcap", sig, skip=(), frame_ids={topics.WRENCH_FILTERED: ["a", "ft_sensor_x"]})
-    raw, texts, _, _ = report.read_raw([bag])
-    store = report.make_typestore(texts)
-    for topic in (topics.WRIST_FT, topics.WRENCH_FILTERED, topics.TOOL_POSE, topics.MISALIGNMENT):
-        r = raw[topic]
-        decoded = report.decode_topic(r, store)
-        msgs = [STORE.deserialize_cdr(d, r.schema) for d in r.data]
+    by_topic, metadata, problems = report.read_messages([bag])
+    assert problems == [] and json.loads(metadata[report.RUN_METADATA]["timeline"]) == TIMELINE
+    for topic in (topics.WRIST_FT, topics.WRENCH_FILTERED, topics.TOOL_POSE, topics.MISALIGNMENT, topics.JOINT_STATES,
+                  topics.CLOCK, topics.EFFORT_COMMANDS):
+        messages = by_topic[topic]
+        schema = messages[0].channel.msg_type
+        decoded = report.decode_topic(messages)
+        msgs = [STORE.deserialize_cdr(m.data, schema) for m in messages]
+        np.testing.assert_array_equal(decoded["log_ns"], [m.log_time_ns for m in messages])
+        if schema.endswith("Clock"):
+            np.testing.assert_array_equal(decoded["clock"], [m.clock.sec + 1e-9 * m.clock.nanosec for m in msgs])
+            continue
+        if schema.endswith("Float64MultiArray"):
+            np.testing.assert_array_equal(decoded["data"], [m.data for m in msgs])
+            continue
         stamps = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in msgs])
         np.testing.assert_array_equal(decoded["stamp"], stamps)
-        if r.schema.endswith("WrenchStamped"):
+        if schema.endswith("WrenchStamped"):
             np.testing.assert_array_equal(decoded["force"][:, 2], [m.wrench.force.z for m in msgs])
             np.testing.assert_array_equal(decoded["torque"][:, 0], [m.wrench.torque.x for m in msgs])
-        elif r.schema.endswith("PoseStamped"):
+        elif schema.endswith("PoseStamped"):
             np.testing.assert_array_equal(decoded["orientation"][:, 3], [m.pose.orientation.w for m in msgs])
+        elif schema.endswith("JointState"):
+            np.testing.assert_array_equal(decoded["position"], [m.position for m in msgs])
         else:
             np.testing.assert_array_equal(decoded["quaternion"][:, 0], [m.quaternion.x for m in msgs])
-    assert report.decode_fixed_stamped(raw[topics.WRENCH_FILTERED].data, 6) is None
-    assert report.decode_fixed_stamped(raw[topics.WRIST_FT].data, 6) is not None
+    assert report.decode_fixed_stamped([m.data for m in by_topic[topics.WRENCH_FILTERED]], 6) is None
+    assert report.decode_fixed_stamped([m.data for m in by_topic[topics.WRIST_FT]], 6) is not None
 
 
 def test_rosbags_written_directory_bag(tmp_path: Path) -> None:
