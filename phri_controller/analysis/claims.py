@@ -72,7 +72,7 @@ CLAIMS: tuple[Claim, ...] = (
           "<=", 0.5, "N", "after_alignment.force_error_truth.max_abs|after_alignment.force_error_filtered.max_abs"),
     Claim("plane_friction", "Fig. 11", "Sec. V-C", "max norm of the quaternion error e after alignment",
           "the quaternion error is regulated within 0.01 (e -> 0, e_0 -> 1)",
-          "<=", 0.01, "", "after_alignment.quaternion_norm.max"),
+          "<=", 0.01, "", "after_alignment.quaternion_error_truth.max|after_alignment.quaternion_norm.max"),
     Claim("plane_friction", "Fig. 12", "Sec. V-C", "max tangential position error after alignment",
           "velocity and position tracking along x and y: tracking error within 0.2 cm",
           "<=", 0.2, "cm", "after_alignment.position_error_commanded.max_abs|after_alignment.position_error.max_abs", scale=100.0),

@@ -190,6 +190,63 @@ def effort_ratio(effort: np.ndarray, limits: np.ndarray) -> np.ndarray:
     return np.abs(np.asarray(effort, dtype=float)) / np.asarray(limits, dtype=float)
 
 
+# ----------------------------------------------------------------------------- the judge: the user's command, ground truth
+
+
+def ramped_force_reference(t: np.ndarray, command_t: np.ndarray, command_force: np.ndarray,
+                           engage_at: float, rate: float) -> np.ndarray:
+    """The pressing force the user asked for, shaped by the paper's first-order ramp (Sec. VI:
+    a 10 N command becomes 10 (1 - e^{-0.2 t}) N), at the times ``t``.
+
+    ``command_force[i]`` is commanded from ``command_t[i]`` on (held; 0 before the first one).
+    The reference is 0 before ``engage_at`` and starts from 0 there; between the command
+    changes t_k after it, f_ref(t) = f_cmd + (f_ref(t_k) - f_cmd) exp(-rate (t - t_k)).
+    Computed from the commands alone, whatever the controller did with them."""
+    t = np.asarray(t, dtype=float)
+    command_t = np.asarray(command_t, dtype=float)
+    command_force = np.asarray(command_force, dtype=float)
+    later = command_t > engage_at
+    knot_t = np.concatenate([[engage_at], command_t[later]])
+    at_engage = hold_at(command_t, command_force, np.array([engage_at]))[0]
+    knot_cmd = np.concatenate([[0.0 if np.isnan(at_engage) else at_engage], command_force[later]])
+    knot_f = np.zeros(knot_t.size)  # f_ref at each knot
+    for k in range(1, knot_t.size):
+        decay = np.exp(-rate * (knot_t[k] - knot_t[k - 1]))
+        knot_f[k] = knot_cmd[k - 1] + (knot_f[k - 1] - knot_cmd[k - 1]) * decay
+    idx = np.searchsorted(knot_t, t, side="right") - 1
+    k = np.clip(idx, 0, None)
+    out = knot_cmd[k] + (knot_f[k] - knot_cmd[k]) * np.exp(-rate * (t - knot_t[k]))
+    out[idx < 0] = 0.0
+    return out
+
+
+def quaternion_error_norm(force: np.ndarray, torque: np.ndarray, tip_offset: float, lever_bound: float,
+                          f_min: float) -> np.ndarray:
+    """||e|| of eq. (57) that each wrench (N, 3) + (N, 3) implies, with the frictional law's own
+    functions: e = q_d^-1 o q', q' of eq. (69) (the rotation between r_e and f, lever bound
+    r_m), q_d of eq. (70) (between r_d = tip_offset z and f). Fed the noise-free ground-truth
+    contact wrench, this is the true attitude error, free of the controller's filter and noise;
+    0 where |f| < ``f_min`` (no contact: the law's identity)."""
+    from phri_controller.control import law
+
+    out = np.empty(len(force))
+    for k, (f, tau) in enumerate(zip(np.asarray(force, dtype=float), np.asarray(torque, dtype=float))):
+        q0, q = law.misalignment_quaternion(f, tau, lever_bound, f_min)
+        qd0, qd = law.desired_quaternion(f, tip_offset, lever_bound, f_min)
+        out[k] = np.linalg.norm(law.quaternion_error(qd0, qd, q0, q)[1])
+    return out
+
+
+def tilting_torque_error(force: np.ndarray, torque: np.ndarray, tip_offset: float) -> np.ndarray:
+    """norm over x, y of tau - tau_d per wrench row, tau_d = r_d x f (Sec. V-A, the torque of an
+    aligned tool pressing through its tip): the tilting-torque error of Figs. 22 and 28."""
+    from phri_controller.control import law
+
+    force = np.asarray(force, dtype=float)
+    tau_d = np.array([law.desired_torque(f, tip_offset) for f in force]).reshape(force.shape)
+    return row_norm((np.asarray(torque, dtype=float) - tau_d)[:, :2])
+
+
 # ----------------------------------------------------------------------------- time-domain statistics
 
 

@@ -28,7 +28,7 @@ from mcap_ros2.decoder import DecoderFactory
 from phri_controller.analysis import metrics as mx
 from phri_controller.analysis import claims as paper_results
 from phri_controller.description import topics
-from phri_controller.description.robot import JOINT_NAMES
+from phri_controller.description.robot import JOINT_NAMES, ToolGeometry
 from phri_controller.recording.bag import BagError, ChannelInfo, RawMessage, read_mcap
 
 # topics the report uses, and what is lost without each
@@ -389,24 +389,119 @@ def _rowwise_nanmax(x: np.ndarray) -> np.ndarray:
     return np.where(np.isfinite(out), out, np.nan)
 
 
+@dataclass(frozen=True)
+class Judge:
+    """What a run is judged against from the user's side, never from the controller's view of
+    itself: the ramp the paper puts on the commanded force (rate, 1/s), when contact control
+    was engaged (timeline s), and the tool geometry."""
+
+    force_ramp_rate: float
+    engage_at: float
+    tool: ToolGeometry
+    notes: tuple[str, ...] = ()
+
+
+def _positive_number(value: Any) -> float | None:
+    try:
+        out = float(value)
+    except (TypeError, ValueError):
+        return None
+    return out if math.isfinite(out) and out > 0.0 else None
+
+
+def _tool_from_record(value: Any) -> ToolGeometry | None:
+    """A ``tool`` entry of the run record: a mapping (or its JSON) of ToolGeometry's fields."""
+    try:
+        fields = json.loads(value) if isinstance(value, str) else value
+        return ToolGeometry(**{k: float(v) for k, v in fields.items()})
+    except (TypeError, ValueError, AttributeError):
+        return None
+
+
+def _installed_scenario(name: str | None) -> dict[str, Any] | None:
+    from phri_controller.description.scenario import load_scenario
+
+    try:
+        return load_scenario(name) if name else None
+    except (ValueError, OSError):
+        return None
+
+
+def judge_settings(bag: Bag) -> Judge:
+    """The judge of a bag: ``force_ramp_rate`` and ``tool`` from its run record (``/phri/run``,
+    :func:`~phri_controller.description.timeline.run_announcement`), ``engage_at`` from its
+    timeline. A bag from before these keys existed takes them from the installed scenario file
+    of the same name, else the controller's defaults (the paper's Sec. VI ramp, 0.2/s, and
+    the default tool); each fallback is noted."""
+    from phri_controller.control.params import ControllerParams
+    from phri_controller.description.scenario import tool_geometry
+
+    scenario, runner, _ = run_description(bag)
+    record = bag.metadata.get(RUN_METADATA) or {}
+    try:
+        engage_at = float((runner or {}).get("engage_at", 0.0))
+    except (TypeError, ValueError):
+        engage_at = 0.0
+    rate = _positive_number(record.get("force_ramp_rate"))
+    tool = _tool_from_record(record.get("tool"))
+    notes: list[str] = []
+    if rate is None or tool is None:
+        missing = " and ".join(k for k, v in (("force_ramp_rate", rate), ("tool", tool)) if v is None)
+        sc = _installed_scenario(scenario)
+        if sc is not None:
+            try:
+                rate = rate if rate is not None else ControllerParams.from_dict(sc["phri_controller"]).force_ramp_rate
+                tool = tool if tool is not None else tool_geometry(sc)
+                notes.append(f"the run record lacks {missing}: taken from the installed scenario file {scenario!r}")
+            except ValueError as exc:
+                notes.append(f"the run record lacks {missing}, and scenario {scenario!r} is unusable ({exc})")
+        if rate is None:
+            rate = ControllerParams().force_ramp_rate
+            notes.append(f"no force ramp rate known: the controller's default {rate:g}/s is assumed")
+        if tool is None:
+            tool = ToolGeometry()
+            notes.append(f"no tool geometry known: the default one (r_off {tool.r_off:g} m, r_R {tool.r_R:g} m) is assumed")
+    return Judge(rate, engage_at, tool, tuple(notes))
+
+
+def user_force_reference(phases: list[mx.Phase], judge: Judge, t: np.ndarray) -> np.ndarray:
+    """The pressing force the user commanded (the timeline's), after the paper's ramp from 0 at
+    engage (:func:`~phri_controller.analysis.metrics.ramped_force_reference`); NaN without a
+    commanded force (phases inferred from the velocity carry none)."""
+    commanded = [p for p in phases if p.force is not None]
+    if not commanded:
+        return np.full(np.shape(t), np.nan)
+    return mx.ramped_force_reference(t, [p.start for p in commanded], [p.force for p in commanded],
+                                     judge.engage_at, judge.force_ramp_rate)
+
+
 def derive_signals(bag: Bag, t0: float, phases: list[mx.Phase], th: Thresholds) -> Signals:
-    """Everything the metrics and figures use, from whatever topics the bag holds."""
+    """Everything the metrics and figures use, from whatever topics the bag holds.
+
+    Errors are judged against what the user commanded (:func:`user_force_reference`) and, where
+    the bag has it, on the ground-truth contact wrench; ``*_controller`` signals are the
+    controller's view of itself (its own f_d), kept beside them as secondary numbers."""
     s = Signals()
     series = bag.series
+    judge = judge_settings(bag)
+    s.notes.extend(judge.notes)
     ref = series.get(topics.WRENCH_REFERENCE)
     if ref is not None:
         t_ref = _times(ref, t0)
-        s.put("force_desired", t_ref, mx.pressing_force(ref["force"][:, 2]))
+        s.put("force_desired_controller", t_ref, mx.pressing_force(ref["force"][:, 2]))
         s.put("torque_desired", t_ref, ref["torque"])
 
-    def desired_force_at(t: np.ndarray) -> np.ndarray:
-        if ref is not None:
-            return mx.hold_at(_times(ref, t0), mx.pressing_force(ref["force"][:, 2]), t)
-        return _phase_reference(phases, t, "force") if phases else np.full(t.shape, np.nan)
+    def controller_force_at(t: np.ndarray) -> np.ndarray:
+        return mx.hold_at(_times(ref, t0), mx.pressing_force(ref["force"][:, 2]), t)
 
-    if ref is None and phases and any(p.force is not None for p in phases):
-        s.notes.append(f"desired force: {topics.WRENCH_REFERENCE} missing, the timeline's "
-                       "(unramped) force command is used")
+    commanded = any(p.force is not None for p in phases)
+
+    def desired_force_at(t: np.ndarray) -> np.ndarray:
+        return user_force_reference(phases, judge, t) if commanded or ref is None else controller_force_at(t)
+
+    if not commanded and ref is not None:
+        s.notes.append(f"desired force: no commanded force in the timeline, the controller's own f_d "
+                       f"({topics.WRENCH_REFERENCE}) is used")
     for name, topic in (("filtered", topics.WRENCH_FILTERED), ("raw", topics.WRIST_FT),
                         ("truth", topics.CONTACT_WRENCH)):
         w = series.get(topic)
@@ -416,6 +511,13 @@ def derive_signals(bag: Bag, t0: float, phases: list[mx.Phase], th: Thresholds) 
         f_press = mx.pressing_force(w["force"][:, 2])
         s.put(f"force_press_{name}", t, f_press)
         s.put(f"force_error_{name}", t, mx.force_error(f_press, desired_force_at(t)))
+        if s.get("force_desired") is None:
+            s.put("force_desired", t, desired_force_at(t))
+        if name == "filtered" and ref is not None:
+            s.put("force_error_controller", t, mx.force_error(f_press, controller_force_at(t)))
+        if name == "truth":
+            s.put("quaternion_error_truth", t, mx.quaternion_error_norm(
+                w["force"], w["torque"], judge.tool.tip_offset, judge.tool.lever_bound, th.contact_force))
         s.put(f"force_{name}", t, w["force"])
         s.put(f"torque_{name}", t, w["torque"])
         if name != "raw":
@@ -423,9 +525,11 @@ def derive_signals(bag: Bag, t0: float, phases: list[mx.Phase], th: Thresholds) 
         if name in ("filtered", "truth"):  # the controller's view, and the torque on the person
             suffix = "" if name == "filtered" else "_truth"
             s.put(f"torque_xy{suffix}", t, mx.row_norm(w["torque"][:, :2]))
-            if ref is not None:
+            if name == "truth":  # tau_d = r_d x f of the true force, not the controller's tau_d
+                s.put("torque_error_xy_truth", t, mx.tilting_torque_error(w["force"], w["torque"], judge.tool.tip_offset))
+            elif ref is not None:
                 tau_d = mx.hold_at(_times(ref, t0), ref["torque"], t)
-                s.put(f"torque_error_xy{suffix}", t, mx.row_norm((w["torque"] - tau_d)[:, :2]))
+                s.put("torque_error_xy", t, mx.row_norm((w["torque"] - tau_d)[:, :2]))
     for name in ("truth", "filtered", "raw"):
         f = s.get(f"force_{name}")
         if f is not None:
@@ -534,7 +638,7 @@ def window_metrics(s: Signals, intervals: Intervals, th: Thresholds) -> dict[str
     whole run, after alignment, while moving). A statistic whose signal is missing is ``None``;
     "steady" values are means over the window's last ``steady_window`` seconds of data."""
     out: dict[str, Any] = {}
-    for name in ("force_error_filtered", "force_error_raw", "force_error_truth"):
+    for name in ("force_error_filtered", "force_error_raw", "force_error_truth", "force_error_controller"):
         w = _windowed(s.get(name), intervals)
         if w is None:
             out[name] = None
@@ -550,9 +654,9 @@ def window_metrics(s: Signals, intervals: Intervals, th: Thresholds) -> dict[str
     w = _windowed(s.get("misalignment_deg"), intervals)
     out["misalignment_deg"] = None if w is None else {
         "mean": mx.mean(w[1]), "max": mx.max_abs(w[1]), "steady": _steady(*w, th)}
-    w = _windowed(s.get("quaternion_norm"), intervals)
-    out["quaternion_norm"] = None if w is None else {
-        "mean": mx.mean(w[1]), "max": mx.max_abs(w[1]), "steady": _steady(*w, th)}
+    for name in ("quaternion_norm", "quaternion_error_truth"):
+        w = _windowed(s.get(name), intervals)
+        out[name] = None if w is None else {"mean": mx.mean(w[1]), "max": mx.max_abs(w[1]), "steady": _steady(*w, th)}
     for name in ("lever_filtered_m", "lever_truth_m"):
         w = _windowed(s.get(name), intervals)
         out[name] = None if w is None else {
@@ -707,7 +811,8 @@ def figure_force(s: Signals, phases: list[mx.Phase], path: Path) -> Path | None:
     _plot(a0, s.get("force_press_raw"), "measured, raw /wrist_ft", color="0.75", linewidth=0.5)
     _plot(a0, s.get("force_press_truth"), "ground truth", color="tab:green", linewidth=0.8)
     _plot(a0, s.get("force_press_filtered"), "measured, filtered", color="tab:blue")
-    _plot(a0, s.get("force_desired"), "desired f_d", color="k", linestyle="--")
+    _plot(a0, s.get("force_desired"), "desired: the user's command, ramped", color="k", linestyle="--")
+    _plot(a0, s.get("force_desired_controller"), "the controller's own f_d", color="tab:orange", linestyle=":")
     a0.set_ylabel("f_press [N]")
     _plot(a1, s.get("force_error_truth"), "ground truth", color="tab:green", linewidth=0.8)
     _plot(a1, s.get("force_error_filtered"), "filtered", color="tab:blue")
@@ -789,7 +894,8 @@ def figure_quaternion(s: Signals, phases: list[mx.Phase], path: Path) -> Path | 
     a0.set_ylabel("vector part")
     _plot(a1, s.get("quaternion"), "q_0", column=3, color="0.3")
     a1.set_ylabel("scalar part")
-    _plot(a2, s.get("quaternion_norm"), "||q|| (vector part)", color="tab:orange")
+    _plot(a2, s.get("quaternion_norm"), "||q|| (vector part), the controller's", color="tab:orange")
+    _plot(a2, s.get("quaternion_error_truth"), "||e|| from the ground-truth wrench", color="tab:green", linewidth=0.8)
     a2.set_ylabel("norm")
     _mark_phases([a0, a1, a2], phases)
     return _save(fig, path)

@@ -98,3 +98,136 @@ def test_claims_pass_only_within_the_papers_bound() -> None:
     assert paper_results.paper_scenario("planet") is None
     for name in paper_results.SCENARIOS:
         assert paper_results.claims_for(name), name
+
+
+# ----------------------------------------------------------------------------- the judge
+
+
+def test_ramped_force_reference_is_the_papers_first_order_ramp_of_the_command() -> None:
+    t = np.array([0.0, 1.0, 5.0, 10.0])
+    np.testing.assert_allclose(mx.ramped_force_reference(t, [0.0], [10.0], 0.0, 0.2),
+                               10.0 * (1.0 - np.exp(-0.2 * t)), rtol=0, atol=1e-12)  # Sec. VI: 10 (1 - e^-0.2t) N
+    # a new command mid-ramp: the ramp continues from where it was, towards the new command
+    f5 = 10.0 * (1.0 - np.exp(-1.0))
+    got = mx.ramped_force_reference(np.array([4.0, 5.0, 7.0]), [0.0, 5.0], [10.0, 4.0], 0.0, 0.2)
+    np.testing.assert_allclose(got, [10.0 * (1.0 - np.exp(-0.8)), f5, 4.0 + (f5 - 4.0) * np.exp(-0.4)], atol=1e-12)
+    # nothing before engage; the ramp starts from 0 at engage, whatever was commanded before
+    got = mx.ramped_force_reference(np.array([-1.0, 1.0, 2.0, 3.0]), [0.0], [10.0], 2.0, 2.0)
+    np.testing.assert_allclose(got, [0.0, 0.0, 0.0, 10.0 * (1.0 - np.exp(-2.0))], atol=1e-12)
+    # no command yet at engage: 0 until the first one
+    got = mx.ramped_force_reference(np.array([0.0, 3.0, 4.0]), [3.0], [6.0], 0.0, 1.0)
+    np.testing.assert_allclose(got, [0.0, 0.0, 6.0 * (1.0 - np.exp(-1.0))], atol=1e-12)
+
+
+def _tilted_contact(theta: float, force: float, tool) -> tuple[np.ndarray, np.ndarray]:
+    """Frictionless wrench of the tool's sphere (centre r_off behind the sensor, radius r_R)
+    on a surface whose inward normal is tilted by ``theta`` from tool z, about tool x."""
+    n = np.array([0.0, np.sin(theta), np.cos(theta)])
+    r = np.array([0.0, 0.0, -tool.r_off]) + tool.r_R * n  # contact point, sensor frame
+    f = -force * n
+    return f[None], np.cross(r, f)[None]
+
+
+def test_quaternion_error_norm_of_ground_truth_wrenches() -> None:
+    from phri_controller.description.robot import ToolGeometry
+
+    tool = ToolGeometry()
+    r_m, tip = tool.lever_bound, tool.tip_offset
+    for deg in (0.0, 0.5, 1.0, 3.0, 10.0):
+        th = np.radians(deg)
+        f, tau = _tilted_contact(th, 10.0, tool)
+        # q' (eq. 69) and q_d (eq. 70) turn about opposite axes by asin(r_off sin th / r_m) and
+        # asin(tip sin th / r_m): e turns by their sum
+        expected = np.sin(0.5 * (np.arcsin(tool.r_off * np.sin(th) / r_m) + np.arcsin(tip * np.sin(th) / r_m)))
+        assert mx.quaternion_error_norm(f, tau, tip, r_m, 0.5)[0] == pytest.approx(expected, rel=1e-9, abs=1e-15)
+    # aligned, pressing through the tip, with friction: q' = q_d, so e = 0 although q' is not the identity
+    f = np.array([[1.5, -0.7, -10.0]])
+    tau = np.cross(np.array([0.0, 0.0, tip]), f[0])[None]
+    assert mx.quaternion_error_norm(f, tau, tip, r_m, 0.5)[0] == pytest.approx(0.0, abs=1e-15)
+    assert mx.quaternion_error_norm(f, tau, tip + 0.01, r_m, 0.5)[0] > 1e-3  # another tool: not aligned
+    # no contact: the law's identity
+    f, tau = _tilted_contact(np.radians(10.0), 0.4, tool)
+    assert mx.quaternion_error_norm(f, tau, tip, r_m, 0.5)[0] == 0.0
+
+
+def test_tilting_torque_error_of_ground_truth_wrenches() -> None:
+    from phri_controller.description.robot import ToolGeometry
+
+    tool = ToolGeometry()
+    th = np.radians(2.0)
+    f, tau = _tilted_contact(th, 10.0, tool)
+    # tau - r_d x f = F r_R (z x n): the whole sphere radius is the lever of a tilt
+    assert mx.tilting_torque_error(f, tau, tool.tip_offset)[0] == pytest.approx(10.0 * tool.r_R * np.sin(th), rel=1e-12)
+    f = np.array([[1.5, -0.7, -10.0]])  # aligned, with friction: the desired torque exactly
+    tau = np.cross(np.array([0.0, 0.0, tool.tip_offset]), f[0])[None]
+    assert mx.tilting_torque_error(f, tau, tool.tip_offset)[0] == pytest.approx(0.0, abs=1e-15)
+
+
+def _bag_of(record: dict[str, str], wrenches: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]):
+    """A decoded bag (no file) with a run record and wrench topics {topic: (stamp, force, torque)}."""
+    from pathlib import Path
+
+    from phri_controller.analysis import report
+
+    series = {topic: {"stamp": t, "force": f, "torque": tau, "log_ns": (t * 1e9).astype(np.int64)}
+              for topic, (t, f, tau) in wrenches.items()}
+    return report.Bag(path=Path("synthetic"), files=[], series=series, counts={k: len(v[0]) for k, v in wrenches.items()},
+                      schemas={}, metadata={report.RUN_METADATA: record}, problems=[])
+
+
+def test_report_judges_the_force_against_the_users_command_not_the_controllers_target() -> None:
+    """A controller that lowered its own target (10 % below the command, e.g. a draining energy
+    tank) and tracked that exactly looks perfect to itself; the report must see the 10 %."""
+    import json
+
+    from phri_controller.analysis import report
+    from phri_controller.description import topics
+    from phri_controller.description.robot import ToolGeometry
+    from phri_controller.description.timeline import Timeline, run_announcement
+
+    runner = {"duration": 6.0, "engage_at": 0.0, "timeline": [{"t": 0.0, "phase": "align", "force": 10.0, "velocity": [0.0, 0.0]},
+                                                              {"t": 3.0, "phase": "hold", "velocity": [0.0, 0.0]}]}
+    tool = ToolGeometry(r_off=0.04, r_R=0.1)  # not the default tool: the report must use the recorded one
+    run = json.loads(run_announcement("unknown_scenario", Timeline.from_dict(runner), 0.0, force_ramp_rate=2.0, tool=tool))
+    record = {"scenario": run["scenario"], "timeline": json.dumps(run["timeline"]),
+              "force_ramp_rate": str(run["force_ramp_rate"]), "tool": json.dumps(run["tool"])}
+    t = np.arange(0.0, 6.0, 0.01)
+    f_user = 10.0 * (1.0 - np.exp(-2.0 * t))
+    press = 0.9 * f_user
+    force = np.stack([np.full(t.size, 1.5), np.full(t.size, -0.7), -press], axis=1)  # with friction
+    torque = np.cross(np.array([0.0, 0.0, tool.tip_offset]), force)  # aligned: pressing through the tip
+    zero = np.zeros((t.size, 3))
+    reference = np.stack([np.zeros(t.size), np.zeros(t.size), -press], axis=1)
+    bag = _bag_of(record, {topics.CONTACT_WRENCH: (t, force, torque), topics.WRENCH_FILTERED: (t, force, torque),
+                           topics.WRENCH_REFERENCE: (t, reference, zero)})
+    phases = mx.phases_from_timeline(runner, 6.0)
+    s = report.derive_signals(bag, 0.0, phases, report.Thresholds())
+    assert s.notes == []  # everything the judge needs came from the record
+    np.testing.assert_allclose(s.get("force_error_truth")[1], -0.1 * f_user, atol=1e-12)
+    np.testing.assert_allclose(s.get("force_desired")[1], f_user, atol=1e-12)
+    np.testing.assert_allclose(s.get("force_error_controller")[1], 0.0, atol=1e-12)  # its own view: perfect
+    # aligned with the recorded tool: no quaternion error, no tilting-torque error (the default
+    # tool's tip offset would see both)
+    assert np.max(s.get("quaternion_error_truth")[1]) < 1e-12
+    assert np.max(s.get("torque_error_xy_truth")[1]) < 1e-12
+
+    # an older record without the ramp rate and tool: still judged, with the defaults, noted
+    old = _bag_of({"scenario": "unknown_scenario", "timeline": record["timeline"]}, {topics.CONTACT_WRENCH: (t, force, torque)})
+    s = report.derive_signals(old, 0.0, phases, report.Thresholds())
+    assert any("force ramp rate" in n for n in s.notes) and any("tool geometry" in n for n in s.notes)
+    np.testing.assert_allclose(s.get("force_desired")[1], 10.0 * (1.0 - np.exp(-0.2 * t)), atol=1e-12)
+    assert np.max(s.get("quaternion_error_truth")[1]) > 1e-3  # the default tool: not the one that pressed
+
+
+def test_older_bags_take_the_judge_from_the_installed_scenario() -> None:
+    from phri_controller.analysis import report
+    from phri_controller.description import topics
+
+    t = np.arange(0.0, 1.0, 0.1)
+    wrench = np.zeros((t.size, 3))
+    bag = _bag_of({"scenario": "plane_friction", "timeline": '{"timeline": [{"t": 0, "force": 10}]}'},
+                  {topics.CONTACT_WRENCH: (t, wrench, wrench)})
+    judge = report.judge_settings(bag)
+    assert judge.force_ramp_rate == 2.0 and judge.tool.r_R == 0.08  # config/scenarios/plane_friction.yaml
+    assert judge.notes == ("the run record lacks force_ramp_rate and tool: taken from the installed scenario "
+                           "file 'plane_friction'",)
