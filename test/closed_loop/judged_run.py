@@ -1,0 +1,101 @@
+"""A headless run judged the way ``phri report`` judges a bag: from ground truth, against what
+the user commanded, never against the controller's view of itself.
+
+Ground truth here: the sim's noise-free contact wrench and surface normal; the tool velocity
+v_e, which the controller computes from the *exact* joint states through its kinematic model
+(its model errors are dynamic only: gravity and inertia scales; its tool position matches the
+sim's to 4e-8 m). The user's command: the scenario's timeline (force, velocity), the force
+after the paper's ramp, computed here from the scenario alone (``force_ramp_rate``, from 0
+at ``engage_at``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from phri_controller.analysis import metrics as mx
+from phri_controller.apps.headless import run_scenario
+from phri_controller.control.params import ControllerParams
+from phri_controller.description.scenario import load_scenario, tool_geometry
+from phri_controller.description.timeline import Timeline
+
+
+@dataclass(frozen=True)
+class JudgedRun:
+    """Per-sample (1 kHz) judged signals of one run; masks select windows by timeline phase."""
+
+    scenario: str
+    wall_seconds: float
+    timeline: Timeline
+    t: np.ndarray
+    force_error: np.ndarray  # ground-truth pressing force - the user's ramped command, N
+    position_error: np.ndarray  # norm of int(commanded v) - int(v_e) over tool x, y, from t = 0, m
+    torque_error: np.ndarray  # norm_xy(tau - r_d x f), ground-truth wrench, N*m
+    torque_xy: np.ndarray  # norm(tau_x, tau_y), ground-truth wrench, N*m
+    lever: np.ndarray  # equivalent lever of the ground-truth wrench, m (NaN below 1 N)
+    quaternion_error: np.ndarray  # ||e|| of eq. (57) from the ground-truth wrench
+    misalignment_deg: np.ndarray  # ground truth (surface normal), NaN out of contact
+    v_e: np.ndarray  # tool-frame velocity, m/s
+
+    def phase(self, name: str) -> np.ndarray:
+        """Samples of the timeline phase ``name`` (the last phase runs to the end of the data)."""
+        spans = self.timeline.phases()
+        for i, (phase, start, end) in enumerate(spans):
+            if phase == name:
+                return (self.t >= start) & ((self.t < end) | (i == len(spans) - 1))
+        raise KeyError(f"{self.scenario}: no phase {name!r} in {[p for p, _, _ in spans]}")
+
+    @property
+    def alignment(self) -> np.ndarray:
+        """The first phase (the paper's initial alignment)."""
+        return self.phase(self.timeline.segments[0].phase)
+
+    @property
+    def after_alignment(self) -> np.ndarray:
+        return ~self.alignment
+
+    @property
+    def moving(self) -> np.ndarray:
+        """The phases with a non-zero commanded tangential velocity."""
+        moving = np.zeros(self.t.shape, dtype=bool)
+        for segment in self.timeline.segments:
+            if np.hypot(*segment.velocity) > 0.0:
+                moving |= self.phase(segment.phase)
+        return moving
+
+    def last(self, seconds: float) -> np.ndarray:
+        return self.t >= self.t[-1] - seconds - 1e-9
+
+
+def judge_run(scenario: str, duration: float | None = None) -> JudgedRun:
+    """Run ``scenario`` headless (lockstep, seed 0, every step sampled), for ``duration`` s of
+    sim time if given (a prefix of the scenario's timeline), and judge it."""
+    sc = load_scenario(scenario)
+    tool = tool_geometry(sc)
+    params = ControllerParams.from_dict(sc["phri_controller"])
+    timeline = Timeline.from_dict(sc["runner"])
+    result = run_scenario(scenario, duration=duration, sample_every=1)
+    a = result.trace.arrays()
+    t, wrench = a["t"], a["contact_wrench"]
+    force, torque = wrench[:, :3], wrench[:, 3:]
+    f_user = mx.ramped_force_reference(t, [s.t for s in timeline.segments], [s.force for s in timeline.segments],
+                                       timeline.engage_at, params.force_ramp_rate)
+    commanded_v = np.array([timeline.at(tk).velocity for tk in t])
+    position_error = mx.cumulative_integral(t, commanded_v) - mx.cumulative_integral(t, a["v_e"][:, :2])
+    return JudgedRun(
+        scenario=scenario,
+        wall_seconds=result.wall_seconds,
+        timeline=timeline,
+        t=t,
+        force_error=mx.force_error(mx.pressing_force(force[:, 2]), f_user),
+        position_error=mx.row_norm(position_error),
+        torque_error=mx.tilting_torque_error(force, torque, tool.tip_offset),
+        torque_xy=mx.row_norm(torque[:, :2]),
+        lever=mx.equivalent_lever(torque, force, 1.0),
+        quaternion_error=mx.quaternion_error_norm(force, torque, tool.tip_offset, tool.lever_bound,
+                                                  params.contact_force_min),
+        misalignment_deg=a["misalignment_deg"],
+        v_e=a["v_e"],
+    )
