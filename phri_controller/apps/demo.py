@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import random
 import signal
@@ -29,11 +30,10 @@ from typing import Any, Sequence
 
 from phri_controller.control.params import ControllerParams
 from phri_controller.description import topics
-from phri_controller.description.robot import ToolGeometry
+from phri_controller.description.robot import TOOL_FRAME, ToolGeometry
 from phri_controller.description.scenario import load_scenario, scenario_names, tool_geometry
-from phri_controller.description.timeline import Timeline, run_announcement
+from phri_controller.description.timeline import Timeline, TimelinePlayer, run_announcement
 
-VELOCITY_REFRESH = 0.1  # s of sim time
 STARTUP_TIMEOUT = 60.0  # s of wall time for the graph to come up
 STOP_TIMEOUT = 20.0  # s of wall time for a node to finish after SIGINT
 RECORDER_SETTLE = 0.1  # s of sim time between the recorder's subscriptions appearing and t = 0
@@ -141,18 +141,15 @@ class Runner:
         from std_srvs.srv import SetBool, Trigger
 
         from phri_controller.ros.messages import stamp_to_sec
-
-        from phri_controller.ros.process import init_context
+        from phri_controller.ros.process import SpinLoop, init_context
 
         self._rclpy = rclpy
         self._stamp_to_sec = stamp_to_sec
         self.context = init_context([])
         self.node = rclpy.create_node("phri_runner", context=self.context,
                                       parameter_overrides=[Parameter("use_sim_time", Parameter.Type.BOOL, True)])
-        from rclpy.executors import SingleThreadedExecutor
-
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
+        self.loop = SpinLoop(self.context, max_wait=0.05)
+        self.loop.add_node(self.node)
         self.scenario, self.timeline = scenario, timeline
         self.force_ramp_rate, self.tool = force_ramp_rate, tool  # announced on /phri/run for the report
         self.sim_time: float | None = None
@@ -179,18 +176,19 @@ class Runner:
     def _on_reference(self, msg) -> None:
         self.reference_z = msg.wrench.force.z
 
-    def spin_until(self, predicate, timeout: float, graph: Graph | None = None, what: str = "") -> None:
-        deadline = time.monotonic() + timeout
-        while not predicate():
-            if time.monotonic() > deadline:
-                raise TimeoutError(f"timed out after {timeout:.0f} s waiting for {what}")
+    def wait(self, predicate, timeout: float, what: str, graph: Graph | None = None) -> None:
+        """Spin until ``predicate()``; TimeoutError after ``timeout`` s, RuntimeError if a node died."""
+        def ready() -> bool:
             if graph is not None:
                 graph.check_alive()
-            self.executor.spin_once(timeout_sec=0.05)
+            return bool(predicate())
+
+        if not self.loop.spin_until(ready, timeout):
+            raise TimeoutError(f"timed out after {timeout:.0f} s waiting for {what}")
 
     def call(self, client, request, timeout: float = 10.0):
         future = client.call_async(request)
-        self.spin_until(future.done, timeout, what=f"the {client.srv_name} service")
+        self.wait(future.done, timeout, f"the {client.srv_name} service")
         return future.result()
 
     def recorder_subscribed(self) -> bool:
@@ -199,56 +197,49 @@ class Runner:
                    for topic in RECORDED_TOPICS)
 
     def wait_ready(self, graph: Graph) -> None:
-        self.spin_until(lambda: self.engage_client.service_is_ready(), STARTUP_TIMEOUT, graph, f"{topics.ENGAGE}")
-        self.spin_until(lambda: self.sim_time is not None and self.wrench_z is not None, STARTUP_TIMEOUT, graph,
-                        "the sim's /clock and the controller's telemetry")
-        self.spin_until(self.recorder_subscribed, STARTUP_TIMEOUT, graph, "the recorder to subscribe every topic")
+        self.wait(lambda: self.engage_client.service_is_ready(), STARTUP_TIMEOUT, f"{topics.ENGAGE}", graph)
+        self.wait(lambda: self.sim_time is not None and self.wrench_z is not None, STARTUP_TIMEOUT,
+                  "the sim's /clock and the controller's telemetry", graph)
+        self.wait(self.recorder_subscribed, STARTUP_TIMEOUT, "the recorder to subscribe every topic", graph)
         settled = float(self.sim_time) + RECORDER_SETTLE
-        self.spin_until(lambda: self.sim_time >= settled, STARTUP_TIMEOUT, graph, "the sim to run")
+        self.wait(lambda: self.sim_time >= settled, STARTUP_TIMEOUT, "the sim to run", graph)
 
     def play(self, graph: Graph, show_progress: bool = True) -> float:
-        """Play the timeline; returns its time offset (sim time of its t = 0)."""
+        """Play the timeline (:class:`TimelinePlayer`); returns its time offset (sim time of its t = 0)."""
         Float64, TwistStamped, String, SetBool, Trigger = self._msgs
         t0 = float(self.sim_time)
         self.pub_run.publish(String(data=run_announcement(self.scenario, self.timeline, t0,
                                                           force_ramp_rate=self.force_ramp_rate, tool=self.tool)))
-        zeroed = self.timeline.zero_ft_at is None
-        engaged = False
-        segment = None
-        last_velocity = -1e9
-        last_print = -1e9
+        player = TimelinePlayer(self.timeline)
+        last_print = -math.inf
         velocity = TwistStamped()
-        velocity.header.frame_id = "tool"
+        velocity.header.frame_id = TOOL_FRAME
         tty = sys.stdout.isatty()
         while True:
             graph.check_alive()
-            self.executor.spin_once(timeout_sec=0.01)
+            self.loop.spin_once(0.01)
             t = float(self.sim_time) - t0
             if t >= self.timeline.duration:
                 break
-            if not zeroed and t >= self.timeline.zero_ft_at:
-                self.call(self.zero_client, Trigger.Request())
-                zeroed = True
-            current = self.timeline.at(t)
-            changed = current is not segment
-            if changed:
-                segment = current
-                self.pub_force.publish(Float64(data=current.force))
-            if changed or t - last_velocity >= VELOCITY_REFRESH:
-                velocity.header.stamp = self.node.get_clock().now().to_msg()
-                velocity.twist.linear.x, velocity.twist.linear.y = current.velocity
-                self.pub_velocity.publish(velocity)
-                last_velocity = t
-            if not engaged and t >= self.timeline.engage_at:
-                result = self.call(self.engage_client, SetBool.Request(data=True))
-                if not result.success:
-                    raise RuntimeError(f"engage refused: {result.message}")
-                engaged = True
+            segment, commands = player.due(t)
+            for command in commands:
+                if command.kind == "zero_ft":
+                    self.call(self.zero_client, Trigger.Request())
+                elif command.kind == "force":
+                    self.pub_force.publish(Float64(data=command.value))
+                elif command.kind == "velocity":
+                    velocity.header.stamp = self.node.get_clock().now().to_msg()
+                    velocity.twist.linear.x, velocity.twist.linear.y = command.value
+                    self.pub_velocity.publish(velocity)
+                else:
+                    result = self.call(self.engage_client, SetBool.Request(data=True))
+                    if not result.success:
+                        raise RuntimeError(f"engage refused: {result.message}")
             if show_progress and t - last_print >= 1.0:
                 last_print = t
                 press = -self.wrench_z if self.wrench_z is not None else float("nan")
                 desired = -self.reference_z if self.reference_z is not None else float("nan")
-                line = (f"  sim t = {t:6.1f} / {self.timeline.duration:.0f} s  [{current.phase:>8s}]  "
+                line = (f"  sim t = {t:6.1f} / {self.timeline.duration:.0f} s  [{segment.phase:>8s}]  "
                         f"force {press:6.2f} N (desired {desired:5.2f}, error {press - desired:+6.2f})")
                 print(f"\r{line}" if tty else line, end="" if tty else "\n", flush=True)
         if show_progress and tty:
@@ -257,7 +248,7 @@ class Runner:
         return t0
 
     def close(self) -> None:
-        self.executor.shutdown()
+        self.loop.shutdown()
         self.node.destroy_node()
         if self.context.ok():
             self._rclpy.shutdown(context=self.context)

@@ -16,7 +16,6 @@ wrench, their stamps, drop either message or the user's commands, or reach into 
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -33,15 +32,12 @@ from phri_controller.control.supervisor import InputSupervisor
 from phri_controller.description import topics
 from phri_controller.description.robot import JOINT_NAMES, SENSOR_FRAME, TOOL_FRAME, ToolGeometry
 from phri_controller.description.scenario import load_scenario, tool_geometry
-from phri_controller.description.timeline import Segment, Timeline, run_announcement
+from phri_controller.description.timeline import Segment, Timeline, TimelinePlayer, run_announcement
 from phri_controller.recording.bag import BagWriter, QosProfileDescription, write_run_metadata
 from phri_controller.ros.messages import (TELEMETRY_TYPES, JointStateBuffer, TelemetryMessages, fill_float64_array,
                                           fill_stamp, fill_vector3, fill_wrench)
 from sim_bridge.config import SimConfig
 from sim_bridge.world import SimWorld
-
-VELOCITY_REFRESH = 0.1  # s: the runner re-sends the desired velocity like a user's 10 Hz publisher
-
 
 @dataclass
 class Trace:
@@ -110,45 +106,37 @@ class HeadlessResult:
 
 
 class UserSide:
-    """What a user (``phri demo``'s runner) sends the controller while a timeline plays: the
-    segment's force and velocity when it starts, the velocity again every VELOCITY_REFRESH s
-    (the deadman), zero_ft and engage at their times. Commands arrive between control steps,
-    as they do over ROS."""
+    """The user's side of a headless run: the timeline's commands (:class:`TimelinePlayer`, the
+    same as ``phri demo`` plays over ROS) sent to the controller's input supervisor, and to the
+    bag as the user's messages. Commands arrive between control steps, as they do over ROS; a
+    refused command stops the run (the scenario asks for something the controller refuses)."""
 
-    def __init__(self, timeline: Timeline, supervisor: InputSupervisor, dt: float) -> None:
-        self.timeline, self.sup, self.dt = timeline, supervisor, dt
-        self.segment: Segment | None = None
-        self.last_velocity_sent = -math.inf
+    def __init__(self, timeline: Timeline, supervisor: InputSupervisor) -> None:
+        self.player = TimelinePlayer(timeline)
+        self.sup = supervisor
 
     def send(self, t: float, recorder: _BagTopics | None, k: int, delivered: bool = True) -> Segment:
-        current = self.timeline.at(t)
         if not delivered:
-            self.segment = current  # the user's publisher is dead: nothing arrives
-            return current
-        if current is not self.segment:
-            self.segment = current
-            self.sup.on_desired_force(current.force)
-            self._velocity(t, current)
-            if recorder is not None:
-                recorder.write_commands(k, current.force, current.velocity)
-        elif t - self.last_velocity_sent >= VELOCITY_REFRESH - 1e-9:
-            self._velocity(t, current)
-            if recorder is not None:
-                recorder.write_commands(k, None, current.velocity)
-        zero_ft_at, half = self.timeline.zero_ft_at, self.dt / 2
-        if zero_ft_at is not None and abs(t - zero_ft_at) < half:
-            ok, message = self.sup.zero_ft()
+            return self.player.skip(t)  # the user's publisher is dead: nothing arrives
+        segment, commands = self.player.due(t)
+        for command in commands:
+            if command.kind == "zero_ft":
+                ok, message = self.sup.zero_ft()
+            elif command.kind == "engage":
+                ok, message = self.sup.engage(True, t)
+            elif command.kind == "force":
+                ok, message = self.sup.on_desired_force(command.value), self.sup.last_rejection
+                if recorder is not None:
+                    recorder.write_force(k, command.value)
+            else:
+                vx, vy = command.value
+                ok = self.sup.on_desired_velocity((vx, vy, 0.0, 0.0, 0.0, 0.0), TOOL_FRAME)
+                message = self.sup.last_rejection
+                if recorder is not None:
+                    recorder.write_velocity(k, command.value)
             if not ok:
-                raise RuntimeError(f"zero_ft refused at t = {t:.3f} s: {message}")
-        if abs(t - self.timeline.engage_at) < half:
-            ok, message = self.sup.engage(True, t)
-            if not ok:
-                raise RuntimeError(f"engage refused at t = {t:.3f} s: {message}")
-        return current
-
-    def _velocity(self, t: float, segment: Segment) -> None:
-        self.sup.on_desired_velocity((segment.velocity[0], segment.velocity[1], 0.0, 0.0, 0.0, 0.0), TOOL_FRAME)
-        self.last_velocity_sent = t
+                raise RuntimeError(f"{command.kind} {command.value} refused at t = {t:.3f} s: {message}")
+        return segment
 
 
 def run_scenario(
@@ -171,7 +159,7 @@ def run_scenario(
     ctl = HybridController(params, tool)
     sup = InputSupervisor(ctl)
     timeline = Timeline.from_dict(sc["runner"])
-    user = UserSide(timeline, sup, world.dt)
+    user = UserSide(timeline, sup)
     end = timeline.duration if duration is None else duration
     writer = _open_bag(bag_dir, sc["name"], timeline) if bag_dir is not None else None
     recorder = _BagTopics(writer, params.joints) if writer is not None else None
@@ -285,11 +273,12 @@ class _BagTopics:
         announcement = run_announcement(scenario, timeline, 0.0, force_ramp_rate=force_ramp_rate, tool=tool)
         self.writer.write_msg(topics.RUN, String(data=announcement), 0)
 
-    def write_commands(self, k: int, force: float | None, velocity: tuple[float, float]) -> None:
+    def write_force(self, k: int, force: float) -> None:
+        self.desired_force.data = float(force)
+        self.writer.write_msg(topics.DESIRED_FORCE, self.desired_force, k * 1_000_000)
+
+    def write_velocity(self, k: int, velocity: tuple[float, float]) -> None:
         ns = k * 1_000_000
-        if force is not None:
-            self.desired_force.data = float(force)
-            self.writer.write_msg(topics.DESIRED_FORCE, self.desired_force, ns)
         fill_stamp(self.desired_velocity.header.stamp, ns)
         self.desired_velocity.twist.linear.x, self.desired_velocity.twist.linear.y = (float(v) for v in velocity)
         self.writer.write_msg(topics.DESIRED_VELOCITY, self.desired_velocity, ns)

@@ -68,6 +68,7 @@ class InputSupervisor:
         self.have_wrench = False
         self.steps = 0  # control steps run
         self.rejected: dict[str, int] = {}
+        self.last_rejection = ""  # the message of the latest rejected input
         self.input_problem: str | None = None  # a stale input right now (not latched)
 
     # ------------------------------------------------------------------ parameters
@@ -79,6 +80,7 @@ class InputSupervisor:
     # ------------------------------------------------------------------ sensor inputs
     def _reject(self, key: str, message: str) -> None:
         self.rejected[key] = self.rejected.get(key, 0) + 1
+        self.last_rejection = message
         self.on_reject(key, message)
 
     def on_wrench(self, values: Sequence[float] | np.ndarray, frame_id: str, stamp: float,

@@ -99,6 +99,62 @@ class Timeline:
         })
 
 
+VELOCITY_REFRESH = 0.1  # s: the desired velocity is re-sent this often, as a user's 10 Hz publisher would
+
+
+@dataclass(frozen=True)
+class Command:
+    """One thing the user sends: ``zero_ft``, ``force`` (N), ``velocity`` ((vx, vy), m/s) or ``engage``."""
+
+    kind: str
+    value: Any = None
+
+
+class TimelinePlayer:
+    """What a user sends while a timeline plays, and when (the same for ``phri demo`` over ROS
+    and for a headless run).
+
+    Call :meth:`due` with increasing times t (s since the timeline's t = 0): it returns the
+    segment in force and the commands due now, in this order: ``zero_ft`` once t reaches
+    ``zero_ft_at``; the segment's ``force`` and ``velocity`` when a segment starts; the
+    ``velocity`` again every ``refresh`` s (the controller's deadman must not stop a slide);
+    ``engage`` once t reaches ``engage_at``.
+    """
+
+    def __init__(self, timeline: Timeline, refresh: float = VELOCITY_REFRESH) -> None:
+        self.timeline = timeline
+        self.refresh = refresh
+        self.segment: Segment | None = None
+        self.last_velocity = -math.inf
+        self.zeroed = timeline.zero_ft_at is None
+        self.engaged = False
+
+    def due(self, t: float) -> tuple[Segment, list[Command]]:
+        timeline = self.timeline
+        commands: list[Command] = []
+        if not self.zeroed and t >= timeline.zero_ft_at - 1e-9:  # type: ignore[operator]
+            self.zeroed = True
+            commands.append(Command("zero_ft"))
+        current = timeline.at(t)
+        if current is not self.segment:
+            self.segment = current
+            commands.append(Command("force", current.force))
+            commands.append(Command("velocity", current.velocity))
+            self.last_velocity = t
+        elif t - self.last_velocity >= self.refresh - 1e-9:
+            commands.append(Command("velocity", current.velocity))
+            self.last_velocity = t
+        if not self.engaged and t >= timeline.engage_at - 1e-9:
+            self.engaged = True
+            commands.append(Command("engage"))
+        return current, commands
+
+    def skip(self, t: float) -> Segment:
+        """Time passes but nothing is sent (the user's publisher died): the segment in force."""
+        self.segment = self.timeline.at(t)
+        return self.segment
+
+
 def run_announcement(scenario: str, timeline: Timeline, time_offset: float, *,
                      force_ramp_rate: float | None = None, tool: ToolGeometry | None = None) -> str:
     """The JSON of ``/phri/run``: which scenario, its timeline, and the sim time of its t = 0;
