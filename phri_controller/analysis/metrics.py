@@ -113,19 +113,6 @@ def force_error(f_press: np.ndarray, f_desired: np.ndarray) -> np.ndarray:
     return np.asarray(f_press, dtype=float) - np.asarray(f_desired, dtype=float)
 
 
-def misalignment_angle_deg(normal_tool: np.ndarray) -> np.ndarray:
-    """Angle between the tool z axis and the inward surface normal, degrees.
-
-    ``normal_tool`` (N, 3) is the outward unit normal in the tool frame; aligned means the
-    tool z axis points straight into the surface, n = (0, 0, -1): angle = arccos(-n_z / |n|),
-    computed as atan2(|n_xy|, -n_z), which is the same angle but accurate near 0. A zero
-    normal (no contact) gives NaN."""
-    n = np.asarray(normal_tool, dtype=float)
-    angle = np.degrees(np.arctan2(np.hypot(n[:, 0], n[:, 1]), -n[:, 2]))
-    angle[~(np.linalg.norm(n, axis=1) > 0)] = np.nan
-    return angle
-
-
 def equivalent_lever(torque: np.ndarray, force: np.ndarray, min_force: float) -> np.ndarray:
     """Equivalent lever r_tan = sqrt(tau_x^2 + tau_y^2) / |F_z| in metres (Sec. IV-C, in the
     dimensionally right form of DESIGN.md), NaN where |F_z| < ``min_force`` (no contact)."""

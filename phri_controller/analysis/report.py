@@ -27,6 +27,7 @@ from mcap_ros2.decoder import DecoderFactory
 
 from phri_controller.analysis import metrics as mx
 from phri_controller.analysis import claims as paper_results
+from phri_controller.description.robot import misalignment_angle_deg
 from phri_controller.description import topics
 from phri_controller.description.robot import JOINT_NAMES, ToolGeometry
 from phri_controller.recording.bag import BagError, ChannelInfo, RawMessage, read_mcap
@@ -580,7 +581,7 @@ def derive_signals(bag: Bag, t0: float, phases: list[mx.Phase], th: Thresholds) 
         s.put("quaternion_norm", t, mx.quaternion_vector_norm(mis["quaternion"]))
     normal = series.get(topics.SURFACE_NORMAL)
     if normal is not None:
-        s.put("misalignment_deg", _times(normal, t0), mx.misalignment_angle_deg(normal["vector"]))
+        s.put("misalignment_deg", _times(normal, t0), misalignment_angle_deg(normal["vector"]))
     sliding = series.get(topics.SLIDING_SURFACE)
     if sliding is not None and sliding["velocity"].size:
         t = _times(sliding, t0)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from phri_controller.description.robot import misalignment_angle_deg
 from phri_controller.analysis import metrics as mx
 from phri_controller.analysis import claims as paper_results
 
@@ -40,8 +41,8 @@ def test_lever_is_masked_below_the_contact_force() -> None:
 def test_misalignment_angle_of_known_normals() -> None:
     angles = np.radians([0.0, 0.001, 30.0, 90.0, 180.0])
     normals = np.stack([np.sin(angles), np.zeros_like(angles), -np.cos(angles)], axis=1) * 3.0  # not unit
-    np.testing.assert_allclose(mx.misalignment_angle_deg(normals), np.degrees(angles), rtol=1e-12, atol=1e-12)
-    assert np.isnan(mx.misalignment_angle_deg(np.zeros((1, 3)))[0])
+    np.testing.assert_allclose(misalignment_angle_deg(normals), np.degrees(angles), rtol=1e-12, atol=1e-12)
+    assert np.isnan(misalignment_angle_deg(np.zeros((1, 3)))[0])
 
 
 def test_hold_and_log_time_mapping() -> None:
