@@ -145,7 +145,10 @@ class ControllerApp:
     def _on_engage(self, request: SetBool.Request, response: SetBool.Response) -> SetBool.Response:
         response.success, response.message = self.sup.engage(bool(request.data), self._sim_now(), time.monotonic())
         self._report_new_fault()  # a stale input found while checking faults the controller
-        (self.node.get_logger().info if response.success else self.node.get_logger().warning)(response.message)
+        if response.success:  # (rclpy's logger refuses one call site with two severities)
+            self.node.get_logger().info(response.message)
+        else:
+            self.node.get_logger().warning(response.message)
         return response
 
     def _on_zero_ft(self, _request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
