@@ -291,11 +291,17 @@ def read_bag(path: Path | str) -> Bag:
 
 def run_record_from_topic(message: RawMessage) -> dict[str, str] | None:
     """The ``phri_run`` record from a ``/phri/run`` message (ROS runs publish the timeline and
-    its sim-time origin there, see phri_controller.apps.demo): keys scenario, timeline, t0."""
+    its sim-time origin there, see phri_controller.apps.demo): keys scenario, timeline, t0, and
+    force_ramp_rate and tool where the run announced them."""
     try:
         run = json.loads(cdr_decoder(message.channel)(message.data).data)
-        return {"scenario": str(run["scenario"]), "timeline": json.dumps(run["timeline"]),
-                "t0": str(float(run["time_offset"]))}
+        record = {"scenario": str(run["scenario"]), "timeline": json.dumps(run["timeline"]),
+                  "t0": str(float(run["time_offset"]))}
+        if "force_ramp_rate" in run:
+            record["force_ramp_rate"] = str(float(run["force_ramp_rate"]))
+        if "tool" in run:
+            record["tool"] = json.dumps(run["tool"])
+        return record
     except Exception:  # noqa: BLE001 - a malformed message is reported, not raised
         return None
 

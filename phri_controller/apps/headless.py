@@ -16,6 +16,7 @@ wrench, their stamps, drop either message or the user's commands, or reach into 
 
 from __future__ import annotations
 
+import json
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -32,7 +33,7 @@ from phri_controller.control.supervisor import InputSupervisor
 from phri_controller.description import topics
 from phri_controller.description.robot import JOINT_NAMES, SENSOR_FRAME, TOOL_FRAME, ToolGeometry
 from phri_controller.description.scenario import load_scenario, tool_geometry
-from phri_controller.description.timeline import Segment, Timeline, TimelinePlayer, run_announcement
+from phri_controller.description.timeline import Segment, Timeline, TimelinePlayer, run_announcement, tool_record
 from phri_controller.recording.bag import BagWriter, QosProfileDescription, write_run_metadata
 from phri_controller.ros.messages import (TELEMETRY_TYPES, JointStateBuffer, TelemetryMessages, fill_float64_array,
                                           fill_stamp, fill_vector3, fill_wrench)
@@ -161,7 +162,7 @@ def run_scenario(
     timeline = Timeline.from_dict(sc["runner"])
     user = UserSide(timeline, sup)
     end = timeline.duration if duration is None else duration
-    writer = _open_bag(bag_dir, sc["name"], timeline) if bag_dir is not None else None
+    writer = _open_bag(bag_dir, sc["name"], timeline, params.force_ramp_rate, tool) if bag_dir is not None else None
     recorder = _BagTopics(writer, params.joints) if writer is not None else None
     if recorder is not None:
         recorder.write_run(sc["name"], timeline, params.force_ramp_rate, tool)
@@ -223,16 +224,12 @@ def _sample(trace: Trace, t: float, phase: str, world: SimWorld, ctl: HybridCont
     trace.excess_work.append(tm.excess_work)
 
 
-def _open_bag(bag_dir: Path, scenario: str, timeline: Timeline) -> BagWriter:
+def _open_bag(bag_dir: Path, scenario: str, timeline: Timeline, force_ramp_rate: float, tool: ToolGeometry) -> BagWriter:
+    """The bag, with the ``phri_run`` record a report reads (what ``/phri/run`` announces)."""
     writer = BagWriter(Path(bag_dir))
-    write_run_metadata(writer, scenario, _timeline_dict(timeline), mode="headless")
+    write_run_metadata(writer, scenario, json.loads(timeline.to_json()), mode="headless",
+                       force_ramp_rate=str(float(force_ramp_rate)), tool=json.dumps(tool_record(tool)))
     return writer
-
-
-def _timeline_dict(timeline: Timeline) -> dict:
-    import json
-
-    return json.loads(timeline.to_json())
 
 
 class _BagTopics:

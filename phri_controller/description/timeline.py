@@ -165,8 +165,13 @@ def run_announcement(scenario: str, timeline: Timeline, time_offset: float, *,
     if force_ramp_rate is not None:
         run["force_ramp_rate"] = float(force_ramp_rate)
     if tool is not None:
-        run["tool"] = {"r_off": float(tool.r_off), "r_R": float(tool.r_R), "mass": float(tool.mass)}
+        run["tool"] = tool_record(tool)
     return json.dumps(run)
+
+
+def tool_record(tool: ToolGeometry) -> dict[str, float]:
+    """The tool as a run records it (``/phri/run``, a bag's ``phri_run`` record)."""
+    return {"r_off": float(tool.r_off), "r_R": float(tool.r_R), "mass": float(tool.mass)}
 
 
 def _finite(name: str, value: Any) -> float:

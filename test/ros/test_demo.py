@@ -84,13 +84,15 @@ def test_phri_demo_records_the_run_and_writes_its_report(ros_env, tmp_path):
     assert metrics["scenario"] == "plane_friction" and metrics["phases_source"] == "metadata"
     assert [p["name"] for p in metrics["phases"]][0] == "align"
     assert metrics["events"]["peak_contact_force_N"] < 20.0
+    # the run announced what the report judges with: no fallback to the installed scenario file
+    assert not [n for n in metrics["notes"] if "lacks" in n or "assumed" in n], metrics["notes"]
     report = (out / "report" / "report.md").read_text()
     assert "## The scene" in report and (out / "report" / "scene_0.png").stat().st_size > 10_000
 
 
 def test_headless_demo_writes_the_same_topics(ros_env, tmp_path):
     out = tmp_path / "runs" / "headless"
-    done = _demo(["--headless", "--scenario", "plane_friction", "--duration", "1", "--out", str(out), "--no-report"], ros_env)
+    done = _demo(["--headless", "--scenario", "plane_friction", "--duration", "1", "--out", str(out)], ros_env)
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
     _check_bag_reads_back(out)
     counts = _bag_topics(out)
@@ -98,4 +100,6 @@ def test_headless_demo_writes_the_same_topics(ros_env, tmp_path):
     assert set(RECORDED_TOPICS) - ros_only <= set(counts), set(RECORDED_TOPICS) - set(counts)
     assert counts["/phri/run"] == 1 and counts["/phri_controller/desired_force"] == 1
     assert counts["/phri_controller/desired_velocity"] == 11  # t = 0 and every 0.1 s, like the ROS runner
+    metrics = json.loads((out / "report" / "metrics.json").read_text())
+    assert not [n for n in metrics["notes"] if "lacks" in n or "assumed" in n], metrics["notes"]
     assert counts["/joint_states"] == 1001  # t = 0 ... 1 s at 1 kHz, deterministic

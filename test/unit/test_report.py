@@ -132,7 +132,8 @@ def write_bag(path: Path, sig: Signals, *, skip: tuple[str, ...] = (), metadata:
                 {"layout": {"dim": [], "data_offset": 0}, "data": list(sig.efforts[k])}, t + 400e-6)
         if metadata:
             writer.add_metadata(report.RUN_METADATA, {"scenario": "plane_friction_test",
-                                                      "timeline": json.dumps(TIMELINE)})
+                                                      "timeline": json.dumps(TIMELINE), "force_ramp_rate": "0.2",
+                                                      "tool": json.dumps({"r_off": 0.05, "r_R": 0.08, "mass": 0.3})})
         writer.finish()
     return path
 
