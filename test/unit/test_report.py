@@ -17,7 +17,7 @@ import pytest
 from mcap_ros2.writer import Writer
 from rosbags.typesys import Stores, get_typestore
 
-from phri_controller.analysis import claims as paper_results, report
+from phri_controller.analysis import claims, figures, report, signals
 
 from phri_controller.description import topics
 from phri_controller.description.robot import JOINT_NAMES
@@ -67,7 +67,7 @@ class Signals:
         self.v = self.v_d + np.stack([0.001 * np.sin(t), np.zeros_like(t)], axis=1)
         self.theta = np.radians(THETA0_DEG) * np.exp(-t / TAU_ALIGN)
         self.S = 0.01 * np.outer(np.exp(-t), np.arange(1, 8))
-        self.limits = report.effort_limits()
+        self.limits = signals.effort_limits()
         self.efforts = np.tile(0.3 * self.limits, (t.size, 1))
         self.spike_index = int(round(SPIKE_T * RATE))
         self.efforts[self.spike_index, 3] = 0.9 * self.limits[3]
@@ -131,7 +131,7 @@ def write_bag(path: Path, sig: Signals, *, skip: tuple[str, ...] = (), metadata:
             put(topics.EFFORT_COMMANDS, "std_msgs/msg/Float64MultiArray",
                 {"layout": {"dim": [], "data_offset": 0}, "data": list(sig.efforts[k])}, t + 400e-6)
         if metadata:
-            writer.add_metadata(report.RUN_METADATA, {"scenario": "plane_friction_test",
+            writer.add_metadata(signals.RUN_METADATA, {"scenario": "plane_friction_test",
                                                       "timeline": json.dumps(TIMELINE), "force_ramp_rate": "0.2",
                                                       "tool": json.dumps({"r_off": 0.05, "r_R": 0.08, "mass": 0.3})})
         writer.finish()
@@ -166,7 +166,7 @@ def test_report_files_beside_the_bag(full_report: tuple[Path, dict]) -> None:
     # a synthetic bag of an uninstalled scenario: only the scene frames cannot be drawn
     assert metrics["notes"] == ["no scene frames: scenario 'plane_friction_test' is not installed"]
     assert [p["name"] for p in metrics["phases"]] == ["align", "slide+", "slide-", "stop"]
-    for _, filename, _ in report.FIGURES:
+    for _, filename, _ in figures.FIGURES:
         png = md.parent / filename
         data = png.read_bytes()
         assert data[:8] == b"\x89PNG\r\n\x1a\n", filename
@@ -269,15 +269,15 @@ def test_events_efforts_passivity_contact_force(full_report: tuple[Path, dict], 
 def test_claims_table_uses_the_papers_numbers(full_report: tuple[Path, dict]) -> None:
     md, m = full_report
     text = md.read_text()
-    claims = paper_results.claims_for("plane_friction_test")
-    assert {c.figure for c in claims} >= {"Fig. 10", "Fig. 11", "Fig. 12", "Fig. 13"}
-    fig10 = next(c for c in claims if c.figure == "Fig. 10")
-    value, ok = paper_results.evaluate(fig10, m)
+    applicable = claims.claims_for("plane_friction_test")
+    assert {c.figure for c in applicable} >= {"Fig. 10", "Fig. 11", "Fig. 12", "Fig. 13"}
+    fig10 = next(c for c in applicable if c.figure == "Fig. 10")
+    value, ok = claims.evaluate(fig10, m)
     # judged on the ground-truth wrench when the bag has it (a constant 0.1 N error here; the
     # filtered estimate's 0.3 N sinusoid is the controller's view, not the force on the person)
     assert value == pytest.approx(0.1, abs=1e-6) and ok is True
-    fig11 = next(c for c in claims if c.figure == "Fig. 11")
-    value, ok = paper_results.evaluate(fig11, m)
+    fig11 = next(c for c in applicable if c.figure == "Fig. 11")
+    value, ok = claims.evaluate(fig11, m)
     assert ok is (value <= 0.01)
     assert "| claim | figure | paper | this run | pass? |" in text
     assert "<= 0.5 N" in text and "Fig. 10, Sec. V-C" in text
@@ -285,7 +285,7 @@ def test_claims_table_uses_the_papers_numbers(full_report: tuple[Path, dict]) ->
 
 def test_bag_missing_topics_still_reports(tmp_path: Path, sig: Signals) -> None:
     keep = {topics.WRIST_FT, topics.TWIST_REFERENCE, topics.TOOL_TWIST}
-    skip = tuple(t for t in report.USED_TOPICS if t not in keep)
+    skip = tuple(t for t in signals.USED_TOPICS if t not in keep)
     bag = write_bag(tmp_path / "partial.mcap", sig, skip=skip, metadata=False)
     md = report.make_report(bag, tmp_path / "out")
     m = json.loads((tmp_path / "out" / "metrics.json").read_text())
@@ -311,7 +311,7 @@ def test_empty_and_truncated_bags(tmp_path: Path, sig: Signals) -> None:
         Writer(stream).finish()
     md = report.make_report(empty)
     m = json.loads((md.parent / "metrics.json").read_text())
-    assert set(m["missing_topics"]) == set(report.USED_TOPICS)
+    assert set(m["missing_topics"]) == set(signals.USED_TOPICS)
     # a bag cut in the middle (a killed recorder) keeps the messages before the cut
     whole = write_bag(tmp_path / "whole" / "w.mcap", sig)
     data = whole.read_bytes()
@@ -341,13 +341,13 @@ def test_decoders_equal_rosbags(tmp_path: Path, sig: Signals) -> None:
     decoder otherwise) equals rosbags' deserializer; varying frame_id lengths (no fixed layout)
     fall back to mcap_ros2's decoder with the same values."""
     bag = write_bag(tmp_path / "frames.mcap", sig, skip=(), frame_ids={topics.WRENCH_FILTERED: ["a", "ft_sensor_x"]})
-    by_topic, metadata, problems = report.read_messages([bag])
-    assert problems == [] and json.loads(metadata[report.RUN_METADATA]["timeline"]) == TIMELINE
+    by_topic, metadata, problems = signals.read_messages([bag])
+    assert problems == [] and json.loads(metadata[signals.RUN_METADATA]["timeline"]) == TIMELINE
     for topic in (topics.WRIST_FT, topics.WRENCH_FILTERED, topics.TOOL_POSE, topics.MISALIGNMENT, topics.JOINT_STATES,
                   topics.CLOCK, topics.EFFORT_COMMANDS):
         messages = by_topic[topic]
         schema = messages[0].channel.msg_type
-        decoded = report.decode_topic(messages)
+        decoded = signals.decode_topic(messages)
         msgs = [STORE.deserialize_cdr(m.data, schema) for m in messages]
         np.testing.assert_array_equal(decoded["log_ns"], [m.log_time_ns for m in messages])
         if schema.endswith("Clock"):
@@ -367,8 +367,8 @@ def test_decoders_equal_rosbags(tmp_path: Path, sig: Signals) -> None:
             np.testing.assert_array_equal(decoded["position"], [m.position for m in msgs])
         else:
             np.testing.assert_array_equal(decoded["quaternion"][:, 0], [m.quaternion.x for m in msgs])
-    assert report.decode_fixed_stamped([m.data for m in by_topic[topics.WRENCH_FILTERED]], 6) is None
-    assert report.decode_fixed_stamped([m.data for m in by_topic[topics.WRIST_FT]], 6) is not None
+    assert signals.decode_fixed_stamped([m.data for m in by_topic[topics.WRENCH_FILTERED]], 6) is None
+    assert signals.decode_fixed_stamped([m.data for m in by_topic[topics.WRIST_FT]], 6) is not None
 
 
 def test_rosbags_written_directory_bag(tmp_path: Path) -> None:
@@ -405,8 +405,8 @@ def test_every_claim_names_a_metric_the_report_computes(full_report: tuple[Path,
     """A typo in a claim's metric path would silently show "not measured": the full synthetic
     bag must give every claim of every scenario a number."""
     _, m = full_report
-    for claim in paper_results.CLAIMS:
-        value = paper_results.lookup(m, claim.metric)
+    for claim in claims.CLAIMS:
+        value = claims.lookup(m, claim.metric)
         assert isinstance(value, (int, float)), (claim.scenario, claim.figure, claim.metric, value)
     moving = _window(sig, 3.0, 10.0)  # slide+ and slide-
     assert m["moving"]["velocity_error"]["rms"] == pytest.approx(

@@ -7,7 +7,7 @@ import pytest
 
 from phri_controller.description.robot import misalignment_angle_deg
 from phri_controller.analysis import metrics as mx
-from phri_controller.analysis import claims as paper_results
+from phri_controller.analysis import claims, signals
 
 
 def test_time_to_settle_needs_the_rest_of_the_window_below() -> None:
@@ -85,20 +85,20 @@ def test_phases_inferred_from_velocity_ignore_blips() -> None:
 
 
 def test_claims_pass_only_within_the_papers_bound() -> None:
-    claim = next(c for c in paper_results.CLAIMS if c.scenario == "plane_friction" and c.figure == "Fig. 12")
+    claim = next(c for c in claims.CLAIMS if c.scenario == "plane_friction" and c.figure == "Fig. 12")
     assert claim.paper_value == 0.2 and claim.unit == "cm"
-    assert paper_results.evaluate(claim, {"after_alignment": {"position_error": {"max_abs": 0.0019}}}) == (
+    assert claims.evaluate(claim, {"after_alignment": {"position_error": {"max_abs": 0.0019}}}) == (
         pytest.approx(0.19), True)
-    assert paper_results.evaluate(claim, {"after_alignment": {"position_error": {"max_abs": 0.0021}}})[1] is False
-    assert paper_results.evaluate(claim, {"after_alignment": None}) == (None, None)
-    conv = next(c for c in paper_results.CLAIMS if c.relation == "->0" and c.figure == "Fig. 13")
-    assert paper_results.evaluate(conv, {"phases": [{"misalignment_deg": {"steady": 1.5}}]})[1] is False
-    assert paper_results.evaluate(conv, {"phases": [{}, {"misalignment_deg": {"steady": 0.5}}]})[1] is True
-    assert paper_results.paper_scenario("plane_frictionless") == "plane_frictionless"
-    assert paper_results.paper_scenario("plane_friction_short") == "plane_friction"
-    assert paper_results.paper_scenario("planet") is None
-    for name in paper_results.SCENARIOS:
-        assert paper_results.claims_for(name), name
+    assert claims.evaluate(claim, {"after_alignment": {"position_error": {"max_abs": 0.0021}}})[1] is False
+    assert claims.evaluate(claim, {"after_alignment": None}) == (None, None)
+    conv = next(c for c in claims.CLAIMS if c.relation == "->0" and c.figure == "Fig. 13")
+    assert claims.evaluate(conv, {"phases": [{"misalignment_deg": {"steady": 1.5}}]})[1] is False
+    assert claims.evaluate(conv, {"phases": [{}, {"misalignment_deg": {"steady": 0.5}}]})[1] is True
+    assert claims.paper_scenario("plane_frictionless") == "plane_frictionless"
+    assert claims.paper_scenario("plane_friction_short") == "plane_friction"
+    assert claims.paper_scenario("planet") is None
+    for name in claims.SCENARIOS:
+        assert claims.claims_for(name), name
 
 
 # ----------------------------------------------------------------------------- the judge
@@ -168,12 +168,11 @@ def _bag_of(record: dict[str, str], wrenches: dict[str, tuple[np.ndarray, np.nda
     """A decoded bag (no file) with a run record and wrench topics {topic: (stamp, force, torque)}."""
     from pathlib import Path
 
-    from phri_controller.analysis import report
 
     series = {topic: {"stamp": t, "force": f, "torque": tau, "log_ns": (t * 1e9).astype(np.int64)}
               for topic, (t, f, tau) in wrenches.items()}
-    return report.Bag(path=Path("synthetic"), files=[], series=series, counts={k: len(v[0]) for k, v in wrenches.items()},
-                      schemas={}, metadata={report.RUN_METADATA: record}, problems=[])
+    return signals.Bag(path=Path("synthetic"), files=[], series=series, counts={k: len(v[0]) for k, v in wrenches.items()},
+                      schemas={}, metadata={signals.RUN_METADATA: record}, problems=[])
 
 
 def test_report_judges_the_force_against_the_users_command_not_the_controllers_target() -> None:
@@ -181,7 +180,6 @@ def test_report_judges_the_force_against_the_users_command_not_the_controllers_t
     tank) and tracked that exactly looks perfect to itself; the report must see the 10 %."""
     import json
 
-    from phri_controller.analysis import report
     from phri_controller.description import topics
     from phri_controller.description.robot import ToolGeometry
     from phri_controller.description.timeline import Timeline, run_announcement
@@ -202,7 +200,7 @@ def test_report_judges_the_force_against_the_users_command_not_the_controllers_t
     bag = _bag_of(record, {topics.CONTACT_WRENCH: (t, force, torque), topics.WRENCH_FILTERED: (t, force, torque),
                            topics.WRENCH_REFERENCE: (t, reference, zero)})
     phases = mx.phases_from_timeline(runner, 6.0)
-    s = report.derive_signals(bag, 0.0, phases, report.Thresholds())
+    s = signals.derive_signals(bag, 0.0, phases, signals.Thresholds())
     assert s.notes == []  # everything the judge needs came from the record
     np.testing.assert_allclose(s.get("force_error_truth")[1], -0.1 * f_user, atol=1e-12)
     np.testing.assert_allclose(s.get("force_desired")[1], f_user, atol=1e-12)
@@ -214,21 +212,20 @@ def test_report_judges_the_force_against_the_users_command_not_the_controllers_t
 
     # an older record without the ramp rate and tool: still judged, with the defaults, noted
     old = _bag_of({"scenario": "unknown_scenario", "timeline": record["timeline"]}, {topics.CONTACT_WRENCH: (t, force, torque)})
-    s = report.derive_signals(old, 0.0, phases, report.Thresholds())
+    s = signals.derive_signals(old, 0.0, phases, signals.Thresholds())
     assert any("force ramp rate" in n for n in s.notes) and any("tool geometry" in n for n in s.notes)
     np.testing.assert_allclose(s.get("force_desired")[1], 10.0 * (1.0 - np.exp(-0.2 * t)), atol=1e-12)
     assert np.max(s.get("quaternion_error_truth")[1]) > 1e-3  # the default tool: not the one that pressed
 
 
 def test_older_bags_take_the_judge_from_the_installed_scenario() -> None:
-    from phri_controller.analysis import report
     from phri_controller.description import topics
 
     t = np.arange(0.0, 1.0, 0.1)
     wrench = np.zeros((t.size, 3))
     bag = _bag_of({"scenario": "plane_friction", "timeline": '{"timeline": [{"t": 0, "force": 10}]}'},
                   {topics.CONTACT_WRENCH: (t, wrench, wrench)})
-    judge = report.judge_settings(bag)
+    judge = signals.judge_settings(bag)
     assert judge.force_ramp_rate == 2.0 and judge.tool.r_R == 0.08  # config/scenarios/plane_friction.yaml
     assert judge.notes == ("the run record lacks force_ramp_rate and tool: taken from the installed scenario "
                            "file 'plane_friction'",)
