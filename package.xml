@@ -30,6 +30,10 @@
   <!-- not in rosdep's base keys: installed with pip (requirements.txt) -->
   <!-- pybullet, example-robot-data, mcap, mcap-ros2-support -->
 
+  <test_depend>ament_copyright</test_depend>
+  <test_depend>ament_flake8</test_depend>
+  <test_depend>ament_pep257</test_depend>
+  <test_depend>python3-mypy</test_depend>
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-hypothesis</test_depend>
 
