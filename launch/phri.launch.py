@@ -32,20 +32,45 @@ from launch_ros.actions import Node
 
 
 def generate_launch_description() -> LaunchDescription:
-    scenario = LaunchConfiguration("scenario")
-    lockstep = LaunchConfiguration("lockstep")
-    record = LaunchConfiguration("record")
-    stamp = datetime.now().strftime("%Y%m%d_%H%M%S")
+    scenario = LaunchConfiguration('scenario')
+    lockstep = LaunchConfiguration('lockstep')
+    record = LaunchConfiguration('record')
+    stamp = datetime.now().strftime('%Y%m%d_%H%M%S')
     output = PythonExpression(["'runs/' + '", scenario, f"' + '_{stamp}'"])
-    return LaunchDescription([
-        DeclareLaunchArgument("scenario", default_value="plane_friction",
-                              description="scenario name (config/scenarios/NAME.yaml) or a YAML path"),
-        DeclareLaunchArgument("lockstep", default_value="true", description="sim waits for each effort command"),
-        DeclareLaunchArgument("record", default_value="true", description="record every topic to an MCAP bag"),
-        Node(package="phri_controller", executable="recorder_node", name="recorder", output="screen",
-             parameters=[{"output": output}], condition=IfCondition(record)),
-        Node(package="phri_controller", executable="controller_node", name="phri_controller", output="screen",
-             parameters=[{"scenario": scenario, "use_sim_time": True}]),
-        Node(package="phri_controller", executable="sim_bridge_node", name="sim_bridge", output="screen",
-             parameters=[{"scenario": scenario, "lockstep": lockstep}]),
-    ])
+    return LaunchDescription(
+        [
+            DeclareLaunchArgument(
+                'scenario',
+                default_value='plane_friction',
+                description='scenario name (config/scenarios/NAME.yaml) or a YAML path',
+            ),
+            DeclareLaunchArgument(
+                'lockstep', default_value='true', description='sim waits for each effort command'
+            ),
+            DeclareLaunchArgument(
+                'record', default_value='true', description='record every topic to an MCAP bag'
+            ),
+            Node(
+                package='phri_controller',
+                executable='recorder_node',
+                name='recorder',
+                output='screen',
+                parameters=[{'output': output}],
+                condition=IfCondition(record),
+            ),
+            Node(
+                package='phri_controller',
+                executable='controller_node',
+                name='phri_controller',
+                output='screen',
+                parameters=[{'scenario': scenario, 'use_sim_time': True}],
+            ),
+            Node(
+                package='phri_controller',
+                executable='sim_bridge_node',
+                name='sim_bridge',
+                output='screen',
+                parameters=[{'scenario': scenario, 'lockstep': lockstep}],
+            ),
+        ]
+    )

@@ -65,8 +65,8 @@ import numpy as np
 
 from phri_controller.description.robot import JOINT_NAMES
 
-ROOT = "sim_bridge"
-SURFACE_TYPES = ("plane", "ball", "mannequin")
+ROOT = 'sim_bridge'
+SURFACE_TYPES = ('plane', 'ball', 'mannequin')
 
 # Table I of the paper (joint friction of eq. 68, environment of eq. 12).
 TABLE_I_F_C = (0.07, 0.07, 0.07, 0.07, 0.014, 0.014, 0.0035)
@@ -87,45 +87,54 @@ DEFAULT_HOLD_KD = (15.0, 15.0, 8.0, 8.0, 1.0, 1.0, 0.2)
 # small validators; each names the full dotted path of the value it rejects
 
 
-def _mapping(value: Any, path: str, allowed: set[str] | tuple[str, ...], required: tuple[str, ...] = ()) -> Mapping[str, Any]:
+def _mapping(
+    value: Any, path: str, allowed: set[str] | tuple[str, ...], required: tuple[str, ...] = ()
+) -> Mapping[str, Any]:
     if value is None:
         value = {}
     if not isinstance(value, Mapping):
-        raise ValueError(f"{path}: must be a mapping, got {type(value).__name__}")
+        raise ValueError(f'{path}: must be a mapping, got {type(value).__name__}')
     for key in value:
         if key not in allowed:
-            raise ValueError(f"{path}.{key}: unknown key; allowed: {sorted(allowed)}")
+            raise ValueError(f'{path}.{key}: unknown key; allowed: {sorted(allowed)}')
     for key in required:
         if key not in value:
-            raise ValueError(f"{path}.{key}: missing (required)")
+            raise ValueError(f'{path}.{key}: missing (required)')
     return value
 
 
-def _float(value: Any, path: str, *, lo: float | None = None, hi: float | None = None, lo_open: bool = False) -> float:
+def _float(
+    value: Any,
+    path: str,
+    *,
+    lo: float | None = None,
+    hi: float | None = None,
+    lo_open: bool = False,
+) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ValueError(f"{path}: must be a number, got {value!r}")
+        raise ValueError(f'{path}: must be a number, got {value!r}')
     x = float(value)
     if not math.isfinite(x):
-        raise ValueError(f"{path}: must be finite, got {value!r}")
+        raise ValueError(f'{path}: must be finite, got {value!r}')
     if lo is not None and (x <= lo if lo_open else x < lo):
-        raise ValueError(f"{path}: must be {'>' if lo_open else '>='} {lo}, got {x}")
+        raise ValueError(f'{path}: must be {">" if lo_open else ">="} {lo}, got {x}')
     if hi is not None and x > hi:
-        raise ValueError(f"{path}: must be <= {hi}, got {x}")
+        raise ValueError(f'{path}: must be <= {hi}, got {x}')
     return x
 
 
 def _bool(value: Any, path: str) -> bool:
     if not isinstance(value, bool):
-        raise ValueError(f"{path}: must be true or false, got {value!r}")
+        raise ValueError(f'{path}: must be true or false, got {value!r}')
     return value
 
 
 def _vector(value: Any, path: str, n: int, *, lo: float | None = None) -> tuple[float, ...]:
-    if isinstance(value, (str, bytes, Mapping)) or not hasattr(value, "__len__"):
-        raise ValueError(f"{path}: must be a list of {n} numbers, got {value!r}")
+    if isinstance(value, (str, bytes, Mapping)) or not hasattr(value, '__len__'):
+        raise ValueError(f'{path}: must be a list of {n} numbers, got {value!r}')
     if len(value) != n:
-        raise ValueError(f"{path}: must have {n} elements, got {len(value)}")
-    return tuple(_float(v, f"{path}[{i}]", lo=lo) for i, v in enumerate(value))
+        raise ValueError(f'{path}: must have {n} elements, got {len(value)}')
+    return tuple(_float(v, f'{path}[{i}]', lo=lo) for i, v in enumerate(value))
 
 
 def _get(d: Mapping[str, Any], key: str, default: Any) -> Any:
@@ -146,9 +155,9 @@ class PlaneSize:
     thickness: float = 0.05
 
     @classmethod
-    def from_dict(cls, d: Any, path: str) -> "PlaneSize":
-        d = _mapping(d, path, ("length", "width", "thickness"))
-        return cls(**{k: _float(v, f"{path}.{k}", lo=0.0, lo_open=True) for k, v in d.items()})
+    def from_dict(cls, d: Any, path: str) -> 'PlaneSize':
+        d = _mapping(d, path, ('length', 'width', 'thickness'))
+        return cls(**{k: _float(v, f'{path}.{k}', lo=0.0, lo_open=True) for k, v in d.items()})
 
 
 @dataclass(frozen=True)
@@ -158,9 +167,9 @@ class BallSize:
     radius: float = 0.325
 
     @classmethod
-    def from_dict(cls, d: Any, path: str) -> "BallSize":
-        d = _mapping(d, path, ("radius",))
-        return cls(**{k: _float(v, f"{path}.{k}", lo=0.0, lo_open=True) for k, v in d.items()})
+    def from_dict(cls, d: Any, path: str) -> 'BallSize':
+        d = _mapping(d, path, ('radius',))
+        return cls(**{k: _float(v, f'{path}.{k}', lo=0.0, lo_open=True) for k, v in d.items()})
 
 
 @dataclass(frozen=True)
@@ -185,15 +194,26 @@ class MannequinSize:
     scapula_foot_radius: float = 0.12  # concave foot of the rim (keep > r_R, see docs/sim.md)
 
     @classmethod
-    def from_dict(cls, d: Any, path: str) -> "MannequinSize":
+    def from_dict(cls, d: Any, path: str) -> 'MannequinSize':
         d = _mapping(d, path, tuple(cls.__dataclass_fields__))
-        values = {k: _float(v, f"{path}.{k}", lo=0.0) for k, v in d.items()}
-        for k in ("length", "width", "resolution", "spine_width", "scapula_half_length", "scapula_half_width", "scapula_rim_radius", "scapula_foot_radius"):
+        values = {k: _float(v, f'{path}.{k}', lo=0.0) for k, v in d.items()}
+        for k in (
+            'length',
+            'width',
+            'resolution',
+            'spine_width',
+            'scapula_half_length',
+            'scapula_half_width',
+            'scapula_rim_radius',
+            'scapula_foot_radius',
+        ):
             if k in values and values[k] <= 0.0:
-                raise ValueError(f"{path}.{k}: must be > 0, got {values[k]}")
+                raise ValueError(f'{path}.{k}: must be > 0, got {values[k]}')
         out = cls(**values)
         if out.resolution > min(out.length, out.width) / 8:
-            raise ValueError(f"{path}.resolution: {out.resolution} m is too coarse for a {out.length} x {out.width} m back")
+            raise ValueError(
+                f'{path}.resolution: {out.resolution} m is too coarse for a {out.length} x {out.width} m back'
+            )
         return out
 
 
@@ -208,25 +228,27 @@ class Placement:
     anchor: tuple[float, float] = (0.0, 0.0)
 
     @classmethod
-    def from_dict(cls, d: Any, path: str, surface_type: str) -> "Placement":
-        d = _mapping(d, path, ("tilt_deg", "tilt_axis", "depth", "yaw_deg", "anchor"))
+    def from_dict(cls, d: Any, path: str, surface_type: str) -> 'Placement':
+        d = _mapping(d, path, ('tilt_deg', 'tilt_axis', 'depth', 'yaw_deg', 'anchor'))
         kw: dict[str, Any] = {}
-        if "tilt_deg" in d:
-            kw["tilt_deg"] = _float(d["tilt_deg"], f"{path}.tilt_deg", lo=-80.0, hi=80.0)
-        if "tilt_axis" in d:
-            axis = np.array(_vector(d["tilt_axis"], f"{path}.tilt_axis", 3))
+        if 'tilt_deg' in d:
+            kw['tilt_deg'] = _float(d['tilt_deg'], f'{path}.tilt_deg', lo=-80.0, hi=80.0)
+        if 'tilt_axis' in d:
+            axis = np.array(_vector(d['tilt_axis'], f'{path}.tilt_axis', 3))
             axis[2] = 0.0  # only the part perpendicular to the tool axis tilts it
             if np.linalg.norm(axis) < 1e-9:
-                raise ValueError(f"{path}.tilt_axis: needs a component perpendicular to the tool z axis")
-            kw["tilt_axis"] = tuple(float(v) for v in axis / np.linalg.norm(axis))
-        if "depth" in d:
-            kw["depth"] = _float(d["depth"], f"{path}.depth", lo=-0.05, hi=0.04)
-        if "yaw_deg" in d:
-            kw["yaw_deg"] = _float(d["yaw_deg"], f"{path}.yaw_deg", lo=-360.0, hi=360.0)
-        if "anchor" in d:
-            if surface_type == "ball":
-                raise ValueError(f"{path}.anchor: a ball has no anchor (it is symmetric)")
-            kw["anchor"] = _vector(d["anchor"], f"{path}.anchor", 2)
+                raise ValueError(
+                    f'{path}.tilt_axis: needs a component perpendicular to the tool z axis'
+                )
+            kw['tilt_axis'] = tuple(float(v) for v in axis / np.linalg.norm(axis))
+        if 'depth' in d:
+            kw['depth'] = _float(d['depth'], f'{path}.depth', lo=-0.05, hi=0.04)
+        if 'yaw_deg' in d:
+            kw['yaw_deg'] = _float(d['yaw_deg'], f'{path}.yaw_deg', lo=-360.0, hi=360.0)
+        if 'anchor' in d:
+            if surface_type == 'ball':
+                raise ValueError(f'{path}.anchor: a ball has no anchor (it is symmetric)')
+            kw['anchor'] = _vector(d['anchor'], f'{path}.anchor', 2)
         return cls(**kw)
 
 
@@ -241,13 +263,13 @@ class ContactParams:
     mu_v_eps: float = 1e-3
 
     @classmethod
-    def from_dict(cls, d: Any, path: str) -> "ContactParams":
-        d = _mapping(d, path, ("k_e", "b_e", "d_n", "mu", "mu_v_eps"))
-        kw = {k: _float(v, f"{path}.{k}", lo=0.0) for k, v in d.items()}
-        if "k_e" in kw and kw["k_e"] <= 0.0:
-            raise ValueError(f"{path}.k_e: must be > 0, got {kw['k_e']}")
-        if "mu_v_eps" in kw and kw["mu_v_eps"] <= 0.0:
-            raise ValueError(f"{path}.mu_v_eps: must be > 0, got {kw['mu_v_eps']}")
+    def from_dict(cls, d: Any, path: str) -> 'ContactParams':
+        d = _mapping(d, path, ('k_e', 'b_e', 'd_n', 'mu', 'mu_v_eps'))
+        kw = {k: _float(v, f'{path}.{k}', lo=0.0) for k, v in d.items()}
+        if 'k_e' in kw and kw['k_e'] <= 0.0:
+            raise ValueError(f'{path}.k_e: must be > 0, got {kw["k_e"]}')
+        if 'mu_v_eps' in kw and kw['mu_v_eps'] <= 0.0:
+            raise ValueError(f'{path}.mu_v_eps: must be > 0, got {kw["mu_v_eps"]}')
         return cls(**kw)
 
 
@@ -259,17 +281,17 @@ class SurfaceConfig:
     contact: ContactParams
 
     @classmethod
-    def from_dict(cls, d: Any, path: str) -> "SurfaceConfig":
-        d = _mapping(d, path, ("type", "size", "placement", "contact"), required=("type",))
-        kind = d["type"]
+    def from_dict(cls, d: Any, path: str) -> 'SurfaceConfig':
+        d = _mapping(d, path, ('type', 'size', 'placement', 'contact'), required=('type',))
+        kind = d['type']
         if kind not in SURFACE_TYPES:
-            raise ValueError(f"{path}.type: must be one of {list(SURFACE_TYPES)}, got {kind!r}")
-        size_cls = {"plane": PlaneSize, "ball": BallSize, "mannequin": MannequinSize}[kind]
+            raise ValueError(f'{path}.type: must be one of {list(SURFACE_TYPES)}, got {kind!r}')
+        size_cls = {'plane': PlaneSize, 'ball': BallSize, 'mannequin': MannequinSize}[kind]
         return cls(
             type=kind,
-            size=size_cls.from_dict(d.get("size"), f"{path}.size"),
-            placement=Placement.from_dict(d.get("placement"), f"{path}.placement", kind),
-            contact=ContactParams.from_dict(d.get("contact"), f"{path}.contact"),
+            size=size_cls.from_dict(d.get('size'), f'{path}.size'),
+            placement=Placement.from_dict(d.get('placement'), f'{path}.placement', kind),
+            contact=ContactParams.from_dict(d.get('contact'), f'{path}.contact'),
         )
 
 
@@ -285,20 +307,20 @@ class JointFrictionConfig:
     sign_eps: float = 0.0
 
     @classmethod
-    def from_dict(cls, d: Any, path: str) -> "JointFrictionConfig":
-        d = _mapping(d, path, ("enabled", "F_c", "F_s", "F_v", "v_s", "sign_eps"))
+    def from_dict(cls, d: Any, path: str) -> 'JointFrictionConfig':
+        d = _mapping(d, path, ('enabled', 'F_c', 'F_s', 'F_v', 'v_s', 'sign_eps'))
         kw: dict[str, Any] = {}
         for k, v in d.items():
-            if k == "enabled":
-                kw[k] = _bool(v, f"{path}.{k}")
-            elif k == "sign_eps":
-                kw[k] = _float(v, f"{path}.{k}", lo=0.0)
+            if k == 'enabled':
+                kw[k] = _bool(v, f'{path}.{k}')
+            elif k == 'sign_eps':
+                kw[k] = _float(v, f'{path}.{k}', lo=0.0)
             else:
-                kw[k] = _vector(v, f"{path}.{k}", len(JOINT_NAMES), lo=0.0)
-        if "v_s" in kw:
-            for i, v in enumerate(kw["v_s"]):
+                kw[k] = _vector(v, f'{path}.{k}', len(JOINT_NAMES), lo=0.0)
+        if 'v_s' in kw:
+            for i, v in enumerate(kw['v_s']):
                 if v <= 0.0:
-                    raise ValueError(f"{path}.v_s[{i}]: must be > 0, got {v}")
+                    raise ValueError(f'{path}.v_s[{i}]: must be > 0, got {v}')
         return cls(**kw)
 
 
@@ -310,17 +332,17 @@ class SensorConfig:
     bias: tuple[float, ...] = (0.0,) * 6
 
     @classmethod
-    def from_dict(cls, d: Any, path: str) -> "SensorConfig":
-        d = _mapping(d, path, ("noise", "noise_mean", "noise_sigma", "bias"))
+    def from_dict(cls, d: Any, path: str) -> 'SensorConfig':
+        d = _mapping(d, path, ('noise', 'noise_mean', 'noise_sigma', 'bias'))
         kw: dict[str, Any] = {}
-        if "noise" in d:
-            kw["noise"] = _bool(d["noise"], f"{path}.noise")
-        if "noise_mean" in d:
-            kw["noise_mean"] = _float(d["noise_mean"], f"{path}.noise_mean")
-        if "noise_sigma" in d:
-            kw["noise_sigma"] = _float(d["noise_sigma"], f"{path}.noise_sigma", lo=0.0)
-        if "bias" in d:
-            kw["bias"] = _vector(d["bias"], f"{path}.bias", 6)
+        if 'noise' in d:
+            kw['noise'] = _bool(d['noise'], f'{path}.noise')
+        if 'noise_mean' in d:
+            kw['noise_mean'] = _float(d['noise_mean'], f'{path}.noise_mean')
+        if 'noise_sigma' in d:
+            kw['noise_sigma'] = _float(d['noise_sigma'], f'{path}.noise_sigma', lo=0.0)
+        if 'bias' in d:
+            kw['bias'] = _vector(d['bias'], f'{path}.bias', 6)
         return cls(**kw)
 
 
@@ -330,9 +352,11 @@ class HoldConfig:
     kd: tuple[float, ...] = DEFAULT_HOLD_KD
 
     @classmethod
-    def from_dict(cls, d: Any, path: str) -> "HoldConfig":
-        d = _mapping(d, path, ("kp", "kd"))
-        return cls(**{k: _vector(v, f"{path}.{k}", len(JOINT_NAMES), lo=0.0) for k, v in d.items()})
+    def from_dict(cls, d: Any, path: str) -> 'HoldConfig':
+        d = _mapping(d, path, ('kp', 'kd'))
+        return cls(
+            **{k: _vector(v, f'{path}.{k}', len(JOINT_NAMES), lo=0.0) for k, v in d.items()}
+        )
 
 
 @dataclass(frozen=True)
@@ -346,13 +370,22 @@ class SimConfig:
     hold: HoldConfig = field(default_factory=HoldConfig)
 
     @classmethod
-    def from_dict(cls, d: Mapping[str, Any]) -> "SimConfig":
-        d = _mapping(d, ROOT, ("start_joints", "surface", "joint_friction", "sensor", "hold"), required=("start_joints", "surface"))
-        joints = _mapping(d["start_joints"], f"{ROOT}.start_joints", JOINT_NAMES, required=JOINT_NAMES)
+    def from_dict(cls, d: Mapping[str, Any]) -> 'SimConfig':
+        d = _mapping(
+            d,
+            ROOT,
+            ('start_joints', 'surface', 'joint_friction', 'sensor', 'hold'),
+            required=('start_joints', 'surface'),
+        )
+        joints = _mapping(
+            d['start_joints'], f'{ROOT}.start_joints', JOINT_NAMES, required=JOINT_NAMES
+        )
         return cls(
-            start_joints=tuple(_float(joints[n], f"{ROOT}.start_joints.{n}") for n in JOINT_NAMES),
-            surface=SurfaceConfig.from_dict(d["surface"], f"{ROOT}.surface"),
-            joint_friction=JointFrictionConfig.from_dict(d.get("joint_friction"), f"{ROOT}.joint_friction"),
-            sensor=SensorConfig.from_dict(d.get("sensor"), f"{ROOT}.sensor"),
-            hold=HoldConfig.from_dict(d.get("hold"), f"{ROOT}.hold"),
+            start_joints=tuple(_float(joints[n], f'{ROOT}.start_joints.{n}') for n in JOINT_NAMES),
+            surface=SurfaceConfig.from_dict(d['surface'], f'{ROOT}.surface'),
+            joint_friction=JointFrictionConfig.from_dict(
+                d.get('joint_friction'), f'{ROOT}.joint_friction'
+            ),
+            sensor=SensorConfig.from_dict(d.get('sensor'), f'{ROOT}.sensor'),
+            hold=HoldConfig.from_dict(d.get('hold'), f'{ROOT}.hold'),
         )

@@ -42,7 +42,11 @@ def joint_friction_torque(
     qd = np.asarray(qd, dtype=float)
     s = np.tanh(qd / sign_eps) if sign_eps > 0.0 else np.sign(qd)
     stribeck = np.exp(-(qd**2) / np.asarray(v_s, dtype=float))
-    return np.asarray(F_c) * s * (1.0 - stribeck) + np.asarray(F_s) * s * stribeck + np.asarray(F_v) * qd
+    return (
+        np.asarray(F_c) * s * (1.0 - stribeck)
+        + np.asarray(F_s) * s * stribeck
+        + np.asarray(F_v) * qd
+    )
 
 
 def contact_force(
@@ -78,7 +82,9 @@ def contact_force(
     return f
 
 
-def wrench_in_frame(force: np.ndarray, point: np.ndarray, origin: np.ndarray, rotation: np.ndarray) -> np.ndarray:
+def wrench_in_frame(
+    force: np.ndarray, point: np.ndarray, origin: np.ndarray, rotation: np.ndarray
+) -> np.ndarray:
     """[f; tau] of a force acting at ``point`` (all in the world), expressed in a frame with
     ``origin`` and ``rotation`` (world_R_frame), torque about the frame origin: tau = r x f with
     r from the origin to the point (eq. 13)."""

@@ -67,7 +67,7 @@ from phri_controller.ros.process import ThrottledLog, run_node
 from phri_controller.description.scenario import load_scenario, scenario_path, tool_geometry
 from sim_bridge.policy import Action, LockstepPolicy, RealtimePolicy, reject_reason
 
-NODE_NAME = "sim_bridge"
+NODE_NAME = 'sim_bridge'
 STATE_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 COMMAND_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 REJECT_LOG_PERIOD = 1.0  # s of wall time between two logs of the same rejection reason
@@ -84,7 +84,7 @@ def _check_scenario(value: str) -> str | None:
 
 def _check_joints(value: tuple) -> str | None:
     if sorted(value) != sorted(JOINT_NAMES):
-        return f"must list each of {list(JOINT_NAMES)} once, got {list(value)}"
+        return f'must list each of {list(JOINT_NAMES)} once, got {list(value)}'
     return None
 
 
@@ -92,29 +92,60 @@ def _check_joints(value: tuple) -> str | None:
 class SimNodeParams(Parameters):
     """Every parameter of sim_bridge_node (docs/sim_node.md, docs/parameters.md)."""
 
-    scenario: str = param("plane_friction", "scenario name (a file config/scenarios/NAME.yaml) or path to a scenario "
-                          "YAML file; the sim reads its sim_bridge and tool sections", read_only=True,
-                          check=_check_scenario)
-    joints: tuple[str, ...] = param(JOINT_NAMES, "order of the values in /effort_commands (ros2_control's "
-                                    "JointGroupEffortController convention: the same list as the controller's "
-                                    "`joints`)", read_only=True, check=_check_joints)
-    lockstep: bool = param(True, "true: each physics step waits for the effort command answering the latest state; "
-                           "false: step on the wall clock with the latest command", read_only=True)
-    command_timeout: float = param(0.2, "without a valid effort command for this long the arm holds its position "
-                                   "(wall time in lockstep, sim time otherwise), s", positive=True)
-    publish_rate: float = param(1000.0, "rate of /joint_states, /wrist_ft and the ground truth, Hz; must divide the "
-                                "physics rate (1/dt); /clock is published every physics step", positive=True,
-                                read_only=True)
-    seed: int = param(0, "seed of the sensor noise generator", minimum=0, read_only=True)
-    gui: bool = param(False, "open the PyBullet GUI (needs a display)", read_only=True)
-    publish_ground_truth: bool = param(True, "publish /sim/contact_wrench and /sim/surface_normal")
-    realtime_factor: float = param(1.0, "target sim seconds per wall second when stepping on the wall clock "
-                                   "(lockstep:=false, and lockstep's position-hold fallback)", positive=True,
-                                   maximum=100.0)
-    resync_window: float = param(0.02, "wall time the command stream must be quiet before lockstep resumes after a "
-                                 "hold, start or reset (drops commands that answered older states), s",
-                                 minimum=0.0, maximum=1.0)
-    diagnostics_rate: float = param(2.0, "rate of /diagnostics on the wall clock, Hz", positive=True, maximum=100.0)
+    scenario: str = param(
+        'plane_friction',
+        'scenario name (a file config/scenarios/NAME.yaml) or path to a scenario '
+        'YAML file; the sim reads its sim_bridge and tool sections',
+        read_only=True,
+        check=_check_scenario,
+    )
+    joints: tuple[str, ...] = param(
+        JOINT_NAMES,
+        "order of the values in /effort_commands (ros2_control's "
+        "JointGroupEffortController convention: the same list as the controller's "
+        '`joints`)',
+        read_only=True,
+        check=_check_joints,
+    )
+    lockstep: bool = param(
+        True,
+        'true: each physics step waits for the effort command answering the latest state; '
+        'false: step on the wall clock with the latest command',
+        read_only=True,
+    )
+    command_timeout: float = param(
+        0.2,
+        'without a valid effort command for this long the arm holds its position '
+        '(wall time in lockstep, sim time otherwise), s',
+        positive=True,
+    )
+    publish_rate: float = param(
+        1000.0,
+        'rate of /joint_states, /wrist_ft and the ground truth, Hz; must divide the '
+        'physics rate (1/dt); /clock is published every physics step',
+        positive=True,
+        read_only=True,
+    )
+    seed: int = param(0, 'seed of the sensor noise generator', minimum=0, read_only=True)
+    gui: bool = param(False, 'open the PyBullet GUI (needs a display)', read_only=True)
+    publish_ground_truth: bool = param(True, 'publish /sim/contact_wrench and /sim/surface_normal')
+    realtime_factor: float = param(
+        1.0,
+        'target sim seconds per wall second when stepping on the wall clock '
+        "(lockstep:=false, and lockstep's position-hold fallback)",
+        positive=True,
+        maximum=100.0,
+    )
+    resync_window: float = param(
+        0.02,
+        'wall time the command stream must be quiet before lockstep resumes after a '
+        'hold, start or reset (drops commands that answered older states), s',
+        minimum=0.0,
+        maximum=1.0,
+    )
+    diagnostics_rate: float = param(
+        2.0, 'rate of /diagnostics on the wall clock, Hz', positive=True, maximum=100.0
+    )
 
 
 PARAMS_FILE_HEADER = """Defaults of sim_bridge_node (node name sim_bridge), in ros__parameters form:
@@ -128,8 +159,11 @@ def publish_decimation(publish_rate: float, dt: float) -> int:
     steps = 1.0 / (publish_rate * dt)
     n = round(steps)
     if n < 1 or abs(steps - n) > 1e-6 * steps:
-        raise ParameterError("publish_rate", f"must divide the physics rate {1.0 / dt:g} Hz "
-                                             f"(e.g. {1.0 / dt:g}, {0.5 / dt:g}, {0.1 / dt:g}), got {publish_rate:g}")
+        raise ParameterError(
+            'publish_rate',
+            f'must divide the physics rate {1.0 / dt:g} Hz '
+            f'(e.g. {1.0 / dt:g}, {0.5 / dt:g}, {0.1 / dt:g}), got {publish_rate:g}',
+        )
     return n
 
 
@@ -154,17 +188,22 @@ class SimBridge:
         self.log = self.node.get_logger()
         self.params = declare(self.node, SimNodeParams)
         on_set(self.node, [(lambda: self.params, self._on_parameters)])
-        require_parameter_value(self.node, "use_sim_time", False, "the simulator is the source of /clock")
+        require_parameter_value(
+            self.node, 'use_sim_time', False, 'the simulator is the source of /clock'
+        )
 
         try:
             scenario = load_scenario(self.params.scenario)
             tool = tool_geometry(scenario)
-            from sim_bridge.world import SimConfig, SimWorld  # PyBullet only once parameters are good
+            from sim_bridge.world import (
+                SimConfig,
+                SimWorld,
+            )  # PyBullet only once parameters are good
 
-            config = SimConfig.from_dict(scenario["sim_bridge"])
+            config = SimConfig.from_dict(scenario['sim_bridge'])
         except ValueError as err:
-            raise ParameterError("scenario", f"{self.params.scenario!r}: {err}") from err
-        self.scenario_name = str(scenario["name"])
+            raise ParameterError('scenario', f'{self.params.scenario!r}: {err}') from err
+        self.scenario_name = str(scenario['name'])
         self.world = SimWorld(config, tool, seed=self.params.seed, gui=self.params.gui)
         self.dt = float(self.world.dt)
         self.dt_ns = round(self.dt * 1e9)
@@ -175,7 +214,9 @@ class SimBridge:
             raise
         self.n_joints = len(self.world.joint_names)
         if tuple(self.world.joint_names) != JOINT_NAMES:
-            raise RuntimeError(f"SimWorld joints {self.world.joint_names} differ from JOINT_NAMES {JOINT_NAMES}")
+            raise RuntimeError(
+                f'SimWorld joints {self.world.joint_names} differ from JOINT_NAMES {JOINT_NAMES}'
+            )
         self.effort_limits = np.asarray(self.world.effort_limits, dtype=np.float64)
         self.command_joints = tuple(self.params.joints)
         self.command_order = np.array([JOINT_NAMES.index(name) for name in self.command_joints])
@@ -185,8 +226,9 @@ class SimBridge:
         self.command_timeout = float(self.params.command_timeout)
         self.timeout_steps = self._timeout_steps(self.command_timeout)
         self.publish_ground_truth = bool(self.params.publish_ground_truth)
-        self.lockstep_policy = LockstepPolicy(self.command_timeout, self.params.resync_window,
-                                              self.dt / self.params.realtime_factor)
+        self.lockstep_policy = LockstepPolicy(
+            self.command_timeout, self.params.resync_window, self.dt / self.params.realtime_factor
+        )
         self.realtime_policy = RealtimePolicy(self.dt / self.params.realtime_factor)
         self.diagnostics_period = 1.0 / self.params.diagnostics_rate
 
@@ -224,9 +266,13 @@ class SimBridge:
         self.pub_wrist_ft = n.create_publisher(WrenchStamped, topics.WRIST_FT, STATE_QOS)
         self.pub_contact = n.create_publisher(WrenchStamped, topics.CONTACT_WRENCH, STATE_QOS)
         self.pub_normal = n.create_publisher(Vector3Stamped, topics.SURFACE_NORMAL, STATE_QOS)
-        self.pub_joint_states = n.create_publisher(type(self.joint_state.msg), topics.JOINT_STATES, STATE_QOS)
+        self.pub_joint_states = n.create_publisher(
+            type(self.joint_state.msg), topics.JOINT_STATES, STATE_QOS
+        )
         self.pub_diagnostics = n.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10)
-        self.sub_effort = n.create_subscription(Float64MultiArray, topics.EFFORT_COMMANDS, self._on_effort, COMMAND_QOS)
+        self.sub_effort = n.create_subscription(
+            Float64MultiArray, topics.EFFORT_COMMANDS, self._on_effort, COMMAND_QOS
+        )
         self.srv_reset = n.create_service(Trigger, topics.SIM_RESET, self._on_reset)
 
         # diagnostics bookkeeping
@@ -240,9 +286,10 @@ class SimBridge:
         self.last_status: tuple[int, str] | None = None
 
         self.log.info(
-            f"scenario {self.scenario_name!r}, {'lockstep' if self.lockstep else 'real-time'} mode, "
-            f"dt {self.dt * 1e3:g} ms, states every {self.decimation} step(s), command_timeout "
-            f"{self.command_timeout:g} s")
+            f'scenario {self.scenario_name!r}, {"lockstep" if self.lockstep else "real-time"} mode, '
+            f'dt {self.dt * 1e3:g} ms, states every {self.decimation} step(s), command_timeout '
+            f'{self.command_timeout:g} s'
+        )
         self._start(now)
 
     # ------------------------------------------------------------------ stepping
@@ -293,7 +340,9 @@ class SimBridge:
         if self.publish_ground_truth:
             self.pub_contact.publish(fill_wrench(self.contact_wrench, self.world.contact_wrench()))
             normal = self.world.surface_normal()
-            self.pub_normal.publish(fill_vector3(self.surface_normal, self.zero3 if normal is None else normal))
+            self.pub_normal.publish(
+                fill_vector3(self.surface_normal, self.zero3 if normal is None else normal)
+            )
         q, qdot, effort = self.world.joint_state()
         self.pub_joint_states.publish(self.joint_state.fill(q, qdot, effort))
 
@@ -303,9 +352,9 @@ class SimBridge:
         self.holding = holding
         if holding:
             self.hold_since_wall = now
-            self.log.warning(f"no effort command for {self.command_timeout:g} s: holding position")
+            self.log.warning(f'no effort command for {self.command_timeout:g} s: holding position')
         else:
-            self.log.info("effort commands resumed: leaving position hold")
+            self.log.info('effort commands resumed: leaving position hold')
         self._publish_diagnostics(now)
 
     # ------------------------------------------------------------------ callbacks
@@ -331,25 +380,31 @@ class SimBridge:
             self._set_holding(False, now)
 
     def _reject(self, reason: str, values: np.ndarray) -> None:
-        if reason == "length":
+        if reason == 'length':
             self.counters.rejected_length += 1
-            self.reject_log.warn("length", f"rejected effort command with {values.size} values: expected "
-                                           f"{self.n_joints}, in the order {list(self.command_joints)}; not applied "
-                                           f"({self.counters.rejected_length} rejected so far)")
+            self.reject_log.warn(
+                'length',
+                f'rejected effort command with {values.size} values: expected '
+                f'{self.n_joints}, in the order {list(self.command_joints)}; not applied '
+                f'({self.counters.rejected_length} rejected so far)',
+            )
         else:
             self.counters.rejected_nonfinite += 1
             bad = [JOINT_NAMES[i] for i in np.flatnonzero(~np.isfinite(values))]
-            self.reject_log.warn("nonfinite", f"rejected effort command with NaN/inf for {bad}; not applied "
-                                              f"({self.counters.rejected_nonfinite} rejected so far)")
+            self.reject_log.warn(
+                'nonfinite',
+                f'rejected effort command with NaN/inf for {bad}; not applied '
+                f'({self.counters.rejected_nonfinite} rejected so far)',
+            )
 
     def _on_reset(self, _request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         self.world.reset()
         now = time.monotonic()
         self._start(now)
-        self.log.info("reset: time back to 0")
+        self.log.info('reset: time back to 0')
         self._publish_diagnostics(now)
         response.success = True
-        response.message = f"scenario {self.scenario_name!r} reset, sim time 0"
+        response.message = f'scenario {self.scenario_name!r} reset, sim time 0'
         return response
 
     def _on_parameters(self, new: SimNodeParams) -> None:
@@ -406,14 +461,21 @@ class SimBridge:
         """(level, message) of the effort command status."""
         if self.holding:
             if self.lockstep:
-                age = now - (self.last_command_wall if self.have_command else self.hold_since_wall
-                             - self.command_timeout)
+                age = now - (
+                    self.last_command_wall
+                    if self.have_command
+                    else self.hold_since_wall - self.command_timeout
+                )
             else:
-                age = (self.steps - self.command_step) * self.dt if self.have_command else self.steps * self.dt
-            return DiagnosticStatus.WARN, f"no effort command for {age:.2f} s: holding position"
+                age = (
+                    (self.steps - self.command_step) * self.dt
+                    if self.have_command
+                    else self.steps * self.dt
+                )
+            return DiagnosticStatus.WARN, f'no effort command for {age:.2f} s: holding position'
         if self.lockstep:
-            return DiagnosticStatus.OK, f"lockstep: {self.lockstep_policy.phase.value}"
-        return DiagnosticStatus.OK, "real-time: applying the latest effort command"
+            return DiagnosticStatus.OK, f'lockstep: {self.lockstep_policy.phase.value}'
+        return DiagnosticStatus.OK, 'real-time: applying the latest effort command'
 
     def _publish_diagnostics(self, now: float) -> None:
         wall = now - self.diag_last_wall
@@ -424,29 +486,38 @@ class SimBridge:
         c = self.counters
 
         sim_status = DiagnosticStatus(
-            level=DiagnosticStatus.OK, name=f"{NODE_NAME}: simulation", hardware_id="pybullet",
-            message=f"{'lockstep' if self.lockstep else 'real-time'}, t = {self.steps * self.dt:.3f} s",
+            level=DiagnosticStatus.OK,
+            name=f'{NODE_NAME}: simulation',
+            hardware_id='pybullet',
+            message=f'{"lockstep" if self.lockstep else "real-time"}, t = {self.steps * self.dt:.3f} s',
             values=[
-                KeyValue(key="mode", value="lockstep" if self.lockstep else "realtime"),
-                KeyValue(key="scenario", value=self.scenario_name),
-                KeyValue(key="sim_time", value=f"{self.steps * self.dt:.6f}"),
-                KeyValue(key="steps", value=str(self.steps)),
-                KeyValue(key="real_time_factor", value=f"{rtf:.3f}"),
-                KeyValue(key="step_time_mean_ms", value=f"{mean_step * 1e3:.4f}"),
-                KeyValue(key="step_time_max_ms", value=f"{self.diag_step_max * 1e3:.4f}"),
-            ])
+                KeyValue(key='mode', value='lockstep' if self.lockstep else 'realtime'),
+                KeyValue(key='scenario', value=self.scenario_name),
+                KeyValue(key='sim_time', value=f'{self.steps * self.dt:.6f}'),
+                KeyValue(key='steps', value=str(self.steps)),
+                KeyValue(key='real_time_factor', value=f'{rtf:.3f}'),
+                KeyValue(key='step_time_mean_ms', value=f'{mean_step * 1e3:.4f}'),
+                KeyValue(key='step_time_max_ms', value=f'{self.diag_step_max * 1e3:.4f}'),
+            ],
+        )
         cmd_status = DiagnosticStatus(
-            level=level, name=f"{NODE_NAME}: effort commands", hardware_id="pybullet", message=message,
+            level=level,
+            name=f'{NODE_NAME}: effort commands',
+            hardware_id='pybullet',
+            message=message,
             values=[
-                KeyValue(key="holding", value=str(self.holding).lower()),
-                KeyValue(key="commands_received", value=str(c.commands)),
-                KeyValue(key="commands_rejected", value=str(c.rejected_length + c.rejected_nonfinite)),
-                KeyValue(key="rejected_wrong_length", value=str(c.rejected_length)),
-                KeyValue(key="rejected_non_finite", value=str(c.rejected_nonfinite)),
-                KeyValue(key="commands_over_effort_limit", value=str(c.saturated)),
-                KeyValue(key="hold_steps", value=str(c.hold_steps)),
-                KeyValue(key="command_timeout", value=f"{self.command_timeout:g}"),
-            ])
+                KeyValue(key='holding', value=str(self.holding).lower()),
+                KeyValue(key='commands_received', value=str(c.commands)),
+                KeyValue(
+                    key='commands_rejected', value=str(c.rejected_length + c.rejected_nonfinite)
+                ),
+                KeyValue(key='rejected_wrong_length', value=str(c.rejected_length)),
+                KeyValue(key='rejected_non_finite', value=str(c.rejected_nonfinite)),
+                KeyValue(key='commands_over_effort_limit', value=str(c.saturated)),
+                KeyValue(key='hold_steps', value=str(c.hold_steps)),
+                KeyValue(key='command_timeout', value=f'{self.command_timeout:g}'),
+            ],
+        )
         msg = DiagnosticArray(status=[sim_status, cmd_status])
         msg.header.stamp = Time(sec=self.stamp.sec, nanosec=self.stamp.nanosec)
         self.pub_diagnostics.publish(msg)
@@ -469,26 +540,31 @@ class SimBridge:
 
 
 def _help_text() -> str:
-    return ("parameters (-p NAME:=VALUE after --ros-args, or --params-file config/sim_bridge.yaml):\n"
-            + SimNodeParams.help_text() + "\n  use_sim_time must stay false: this node is the source of /clock")
+    return (
+        'parameters (-p NAME:=VALUE after --ros-args, or --params-file config/sim_bridge.yaml):\n'
+        + SimNodeParams.help_text()
+        + '\n  use_sim_time must stay false: this node is the source of /clock'
+    )
 
 
 def parse_args(argv: Sequence[str]) -> argparse.Namespace:
     parser = argparse.ArgumentParser(
-        prog="sim_bridge_node",
+        prog='sim_bridge_node',
         description="Simulated Baxter right arm with wrist F/T sensor (PyBullet), node 'sim_bridge'. "
-                    "Publishes /clock, /wrist_ft, /sim/contact_wrench, /sim/surface_normal, "
-                    "/joint_states and /diagnostics; subscribes /effort_commands; serves /sim/reset.",
-        epilog=_help_text() + "\n\nexample: sim_bridge_node --ros-args -p scenario:=ball_align -p lockstep:=false",
-        formatter_class=argparse.RawDescriptionHelpFormatter)
+        'Publishes /clock, /wrist_ft, /sim/contact_wrench, /sim/surface_normal, '
+        '/joint_states and /diagnostics; subscribes /effort_commands; serves /sim/reset.',
+        epilog=_help_text()
+        + '\n\nexample: sim_bridge_node --ros-args -p scenario:=ball_align -p lockstep:=false',
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     return parser.parse_args(list(argv))
 
 
 def main(args: Sequence[str] | None = None) -> int:
     argv = list(sys.argv if args is None else args)
     parse_args(remove_ros_args(argv)[1:])  # --help, and refuses unknown non-ROS arguments
-    return run_node(lambda context: SimBridge(context), argv, program="sim_bridge_node")
+    return run_node(lambda context: SimBridge(context), argv, program='sim_bridge_node')
 
 
-if __name__ == "__main__":
+if __name__ == '__main__':
     sys.exit(main())

@@ -31,11 +31,10 @@ import numpy as np
 MAX_LAG = 0.05  # s: further behind than this, the pacing drops the backlog instead of racing
 
 
-
 class Phase(Enum):
-    WAIT = "waiting for the effort command answering the latest state"
-    RESYNC = "resynchronising with the effort command stream"
-    HOLD = "holding position"
+    WAIT = 'waiting for the effort command answering the latest state'
+    RESYNC = 'resynchronising with the effort command stream'
+    HOLD = 'holding position'
 
 
 class Action(Enum):
@@ -80,8 +79,10 @@ class LockstepPolicy:
         if self.phase is Phase.WAIT and now - self.wait_since >= self.command_timeout:
             self.phase = Phase.HOLD
             self.next_hold_step = now
-        if self.phase is Phase.RESYNC and (now - self.last_command >= self.resync_window
-                                           or now - self.resync_since >= self.command_timeout):
+        if self.phase is Phase.RESYNC and (
+            now - self.last_command >= self.resync_window
+            or now - self.resync_since >= self.command_timeout
+        ):
             self.phase = Phase.WAIT
             self.sync_needed = False
             self.wait_since = now
@@ -96,7 +97,9 @@ class LockstepPolicy:
         if self.phase is Phase.WAIT:
             return self.wait_since + self.command_timeout
         if self.phase is Phase.RESYNC:
-            return min(self.last_command + self.resync_window, self.resync_since + self.command_timeout)
+            return min(
+                self.last_command + self.resync_window, self.resync_since + self.command_timeout
+            )
         return self.next_hold_step
 
     def holding(self) -> bool:
@@ -127,9 +130,7 @@ class RealtimePolicy:
 def reject_reason(values: np.ndarray, n: int) -> str | None:
     """Why an effort command must not reach the physics, or None when it is fine."""
     if values.shape != (n,):
-        return "length"
+        return 'length'
     if not np.isfinite(values).all():
-        return "nonfinite"
+        return 'nonfinite'
     return None
-
-

@@ -55,7 +55,9 @@ def rim_profile(t: np.ndarray, height: float, rim_radius: float, foot_radius: fl
     s = t - t1
     convex = height - 0.5 * k1 * t**2
     concave = height - 0.5 * k1 * t1**2 - k1 * t1 * s + 0.5 * k2 * s**2
-    return np.where(t <= 0.0, height, np.where(t <= t1, convex, np.where(t <= t1 + t2, concave, 0.0)))
+    return np.where(
+        t <= 0.0, height, np.where(t <= t1, convex, np.where(t <= t1 + t2, concave, 0.0))
+    )
 
 
 def mannequin_height(x: np.ndarray, y: np.ndarray, s: MannequinSize) -> np.ndarray:
@@ -71,7 +73,9 @@ def mannequin_height(x: np.ndarray, y: np.ndarray, s: MannequinSize) -> np.ndarr
     y = np.asarray(y, dtype=float)
     half_w = 0.5 * s.width
     half_l = 0.5 * s.length
-    torso = s.torso_height * (1.0 - 0.55 * (y / half_w) ** 2) + 0.25 * s.torso_height * np.cos(np.pi * x / (2.2 * half_l))
+    torso = s.torso_height * (1.0 - 0.55 * (y / half_w) ** 2) + 0.25 * s.torso_height * np.cos(
+        np.pi * x / (2.2 * half_l)
+    )
     taper = 1.0 - 0.4 * (x / half_l) ** 2
     groove = -s.spine_depth * taper * np.exp(-0.5 * (y / s.spine_width) ** 2)
     blades = np.zeros_like(x + y)
@@ -80,7 +84,9 @@ def mannequin_height(x: np.ndarray, y: np.ndarray, s: MannequinSize) -> np.ndarr
         rho = np.sqrt((dx / s.scapula_half_length) ** 2 + (dy / s.scapula_half_width) ** 2)
         # distance outside the elliptical rim along the ray from the blade's centre
         t = np.sqrt(dx**2 + dy**2) * (1.0 - 1.0 / np.maximum(rho, 1e-12))
-        blades = blades + rim_profile(t, s.scapula_height, s.scapula_rim_radius, s.scapula_foot_radius)
+        blades = blades + rim_profile(
+            t, s.scapula_height, s.scapula_rim_radius, s.scapula_foot_radius
+        )
     return torso + groove + blades
 
 
@@ -99,11 +105,13 @@ def mannequin_mesh(s: MannequinSize) -> tuple[np.ndarray, np.ndarray]:
     ny = int(np.ceil(s.width / s.resolution)) + 1
     xs = np.linspace(-0.5 * s.length, 0.5 * s.length, nx)
     ys = np.linspace(-0.5 * s.width, 0.5 * s.width, ny)
-    gx, gy = np.meshgrid(xs, ys, indexing="ij")
+    gx, gy = np.meshgrid(xs, ys, indexing='ij')
     verts = np.stack([gx, gy, mannequin_height(gx, gy, s)], axis=-1).reshape(-1, 3)
     idx = np.arange(nx * ny).reshape(nx, ny)
     a, b, c, d = idx[:-1, :-1], idx[1:, :-1], idx[1:, 1:], idx[:-1, 1:]
-    tris = np.concatenate([np.stack([a, b, c], -1).reshape(-1, 3), np.stack([a, c, d], -1).reshape(-1, 3)])
+    tris = np.concatenate(
+        [np.stack([a, b, c], -1).reshape(-1, 3), np.stack([a, c, d], -1).reshape(-1, 3)]
+    )
     return verts, tris
 
 
@@ -111,14 +119,16 @@ def write_mannequin_obj(s: MannequinSize) -> Path:
     """The mannequin mesh as an OBJ file in the cache folder (named by its parameters)."""
     verts, tris = mannequin_mesh(s)
     key = hashlib.sha1(repr(s).encode()).hexdigest()[:12]
-    folder = Path(os.environ.get("PHRI_CACHE_DIR", Path(tempfile.gettempdir()) / "phri_controller"))
+    folder = Path(
+        os.environ.get('PHRI_CACHE_DIR', Path(tempfile.gettempdir()) / 'phri_controller')
+    )
     folder.mkdir(parents=True, exist_ok=True)
-    path = folder / f"mannequin_{key}.obj"
+    path = folder / f'mannequin_{key}.obj'
     if not path.exists():
-        lines = [f"v {v[0]:.7f} {v[1]:.7f} {v[2]:.7f}" for v in verts]
-        lines += [f"f {t[0] + 1} {t[1] + 1} {t[2] + 1}" for t in tris]
-        tmp = path.with_suffix(f".{os.getpid()}.tmp")
-        tmp.write_text("\n".join(lines) + "\n")
+        lines = [f'v {v[0]:.7f} {v[1]:.7f} {v[2]:.7f}' for v in verts]
+        lines += [f'f {t[0] + 1} {t[1] + 1} {t[2] + 1}' for t in tris]
+        tmp = path.with_suffix(f'.{os.getpid()}.tmp')
+        tmp.write_text('\n'.join(lines) + '\n')
         tmp.replace(path)
     return path
 
@@ -132,9 +142,13 @@ def local_anchor(surface: SurfaceConfig) -> tuple[np.ndarray, np.ndarray]:
         return np.array([0.0, 0.0, size.radius]), np.array([0.0, 0.0, 1.0])
     if isinstance(size, MannequinSize):
         if abs(ax) > 0.5 * size.length or abs(ay) > 0.5 * size.width:
-            raise ValueError(f"sim_bridge.surface.placement.anchor: {(ax, ay)} lies outside the {size.length} x {size.width} m back")
-        return np.array([ax, ay, float(mannequin_height(ax, ay, size))]), mannequin_normal(ax, ay, size)
-    raise TypeError(f"unknown surface size {size!r}")
+            raise ValueError(
+                f'sim_bridge.surface.placement.anchor: {(ax, ay)} lies outside the {size.length} x {size.width} m back'
+            )
+        return np.array([ax, ay, float(mannequin_height(ax, ay, size))]), mannequin_normal(
+            ax, ay, size
+        )
+    raise TypeError(f'unknown surface size {size!r}')
 
 
 def rotation_about(axis: np.ndarray, angle: float) -> np.ndarray:
@@ -156,7 +170,9 @@ def _tangent_frame(normal: np.ndarray, hint: np.ndarray) -> np.ndarray:
 
 def inward_normal_in_tool(placement: Placement) -> np.ndarray:
     """The start inward surface normal in the tool frame: +z_tool turned by tilt about tilt_axis."""
-    return rotation_about(np.array(placement.tilt_axis), np.radians(placement.tilt_deg)) @ np.array([0.0, 0.0, 1.0])
+    return rotation_about(
+        np.array(placement.tilt_axis), np.radians(placement.tilt_deg)
+    ) @ np.array([0.0, 0.0, 1.0])
 
 
 @dataclass(frozen=True)
@@ -165,7 +181,9 @@ class SurfacePose:
     rotation: np.ndarray  # world_R_surface
 
 
-def place_surface(surface: SurfaceConfig, sphere_centre: np.ndarray, tool_rotation: np.ndarray, r_R: float) -> SurfacePose:
+def place_surface(
+    surface: SurfaceConfig, sphere_centre: np.ndarray, tool_rotation: np.ndarray, r_R: float
+) -> SurfacePose:
     """Where the surface goes so that, at the start pose, the tool sphere (``sphere_centre``,
     radius ``r_R``, tool axes ``tool_rotation`` = world_R_tool) touches its anchor with
     penetration ``depth`` and the angle between z_tool and the inward normal is ``tilt_deg``."""
@@ -208,5 +226,10 @@ class MannequinNormals:
         i, j = min(int(fx), self.nx - 2), min(int(fy), self.ny - 2)
         u, v = fx - i, fy - j
         n = self.normals
-        m = (1 - u) * (1 - v) * n[i, j] + u * (1 - v) * n[i + 1, j] + u * v * n[i + 1, j + 1] + (1 - u) * v * n[i, j + 1]
+        m = (
+            (1 - u) * (1 - v) * n[i, j]
+            + u * (1 - v) * n[i + 1, j]
+            + u * v * n[i + 1, j + 1]
+            + (1 - u) * v * n[i, j + 1]
+        )
         return m / np.linalg.norm(m)

@@ -41,15 +41,21 @@ import numpy as np
 import pybullet as p
 from pybullet_utils.bullet_client import BulletClient
 
-from phri_controller.description.robot import (JOINT_NAMES, SENSOR_FRAME, TOOL_FRAME, ToolGeometry,
-                                              misalignment_angle_deg, write_urdf)
+from phri_controller.description.robot import (
+    JOINT_NAMES,
+    SENSOR_FRAME,
+    TOOL_FRAME,
+    ToolGeometry,
+    misalignment_angle_deg,
+    write_urdf,
+)
 from sim_bridge.config import BallSize, MannequinSize, PlaneSize, SimConfig
 from sim_bridge.models import contact_force, joint_friction_torque, wrench_in_frame
 from sim_bridge.surfaces import MannequinNormals, SurfacePose, place_surface, write_mannequin_obj
 
 DT = 1e-3
 GRAVITY = (0.0, 0.0, -9.81)
-TOOL_BODY_LINK = "phri_tool_body"
+TOOL_BODY_LINK = 'phri_tool_body'
 # Closest points are searched this far outside the surface (only penetration makes force).
 QUERY_MARGIN = 0.005
 # Mannequin: Gauss-Newton closest-point iterations per step (warm-started) and tolerance, m.
@@ -78,7 +84,9 @@ def quaternion_from_matrix(r: np.ndarray) -> np.ndarray:
     tr = np.trace(m)
     if tr > 0.0:
         s = 2.0 * np.sqrt(tr + 1.0)
-        q = np.array([(m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s, 0.25 * s])
+        q = np.array(
+            [(m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s, 0.25 * s]
+        )
     else:
         i = int(np.argmax(np.diag(m)))
         j, k = (i + 1) % 3, (i + 2) % 3
@@ -97,7 +105,7 @@ class SimWorld:
 
     def __init__(self, config: SimConfig, tool: ToolGeometry, *, seed: int = 0, gui: bool = False):
         if not isinstance(config, SimConfig):
-            raise TypeError(f"config must be a SimConfig, got {type(config).__name__}")
+            raise TypeError(f'config must be a SimConfig, got {type(config).__name__}')
         self.config = config
         self.tool = tool
         self.seed = int(seed)
@@ -108,23 +116,48 @@ class SimWorld:
         c = self._client
         c.setGravity(*GRAVITY)
         c.setPhysicsEngineParameter(fixedTimeStep=DT, numSubSteps=0)
-        self.robot = c.loadURDF(str(write_urdf(tool)), useFixedBase=True, flags=p.URDF_USE_INERTIA_FROM_FILE)
-        self._links = {c.getJointInfo(self.robot, j)[12].decode(): j for j in range(c.getNumJoints(self.robot))}
-        by_joint = {c.getJointInfo(self.robot, j)[1].decode(): j for j in range(c.getNumJoints(self.robot))}
+        self.robot = c.loadURDF(
+            str(write_urdf(tool)), useFixedBase=True, flags=p.URDF_USE_INERTIA_FROM_FILE
+        )
+        self._links = {
+            c.getJointInfo(self.robot, j)[12].decode(): j
+            for j in range(c.getNumJoints(self.robot))
+        }
+        by_joint = {
+            c.getJointInfo(self.robot, j)[1].decode(): j for j in range(c.getNumJoints(self.robot))
+        }
         self._joints = [by_joint[n] for n in JOINT_NAMES]
-        self.effort_limits: np.ndarray = np.array([c.getJointInfo(self.robot, j)[10] for j in self._joints], dtype=float)
+        self.effort_limits: np.ndarray = np.array(
+            [c.getJointInfo(self.robot, j)[10] for j in self._joints], dtype=float
+        )
         self._tool_link = self._links[TOOL_BODY_LINK]
         for link in range(-1, c.getNumJoints(self.robot)):
-            c.changeDynamics(self.robot, link, linearDamping=0.0, angularDamping=0.0, jointDamping=0.0)
-        c.setJointMotorControlArray(self.robot, self._joints, p.VELOCITY_CONTROL, forces=[0.0] * len(self._joints))
+            c.changeDynamics(
+                self.robot, link, linearDamping=0.0, angularDamping=0.0, jointDamping=0.0
+            )
+        c.setJointMotorControlArray(
+            self.robot, self._joints, p.VELOCITY_CONTROL, forces=[0.0] * len(self._joints)
+        )
 
         jf = config.joint_friction
-        self._friction = (np.array(jf.F_c), np.array(jf.F_s), np.array(jf.F_v), np.array(jf.v_s), jf.sign_eps)
+        self._friction = (
+            np.array(jf.F_c),
+            np.array(jf.F_s),
+            np.array(jf.F_v),
+            np.array(jf.v_s),
+            jf.sign_eps,
+        )
         self._kp = np.array(config.hold.kp)
         self._kd = np.array(config.hold.kd)
         self._bias = np.array(config.sensor.bias, dtype=float)
         contact = config.surface.contact
-        self._contact_params = (contact.k_e, contact.b_e, contact.d_n, contact.mu, contact.mu_v_eps)
+        self._contact_params = (
+            contact.k_e,
+            contact.b_e,
+            contact.d_n,
+            contact.mu,
+            contact.mu_v_eps,
+        )
 
         self._set_joints(np.array(config.start_joints), np.zeros(7))
         centre, rot = self._sphere_centre_and_rotation()
@@ -142,26 +175,47 @@ class SimWorld:
         if isinstance(s, PlaneSize):
             half = [0.5 * s.length, 0.5 * s.width, 0.5 * s.thickness]
             offset = [0.0, 0.0, -0.5 * s.thickness]
-            col = c.createCollisionShape(p.GEOM_BOX, halfExtents=half, collisionFramePosition=offset)
-            vis = c.createVisualShape(p.GEOM_BOX, halfExtents=half, visualFramePosition=offset, rgbaColor=[0.55, 0.7, 0.85, 1])
+            col = c.createCollisionShape(
+                p.GEOM_BOX, halfExtents=half, collisionFramePosition=offset
+            )
+            vis = c.createVisualShape(
+                p.GEOM_BOX,
+                halfExtents=half,
+                visualFramePosition=offset,
+                rgbaColor=[0.55, 0.7, 0.85, 1],
+            )
         elif isinstance(s, BallSize):
             col = c.createCollisionShape(p.GEOM_SPHERE, radius=s.radius)
-            vis = c.createVisualShape(p.GEOM_SPHERE, radius=s.radius, rgbaColor=[0.35, 0.6, 0.95, 1])
+            vis = c.createVisualShape(
+                p.GEOM_SPHERE, radius=s.radius, rgbaColor=[0.35, 0.6, 0.95, 1]
+            )
         elif isinstance(s, MannequinSize):
             # The mesh is queried by rays in a client of its own (nothing else there for a ray
             # to hit); the main client shows it (visual only, the tool never collides with it).
             obj = str(write_mannequin_obj(s))
             quat = list(quaternion_from_matrix(self.surface_pose.rotation))
             self._geometry = BulletClient(connection_mode=p.DIRECT)
-            mesh = self._geometry.createCollisionShape(p.GEOM_MESH, fileName=obj, flags=p.GEOM_FORCE_CONCAVE_TRIMESH)
-            self._mesh_body = self._geometry.createMultiBody(0.0, mesh, -1, basePosition=list(self.surface_pose.position), baseOrientation=quat)
+            mesh = self._geometry.createCollisionShape(
+                p.GEOM_MESH, fileName=obj, flags=p.GEOM_FORCE_CONCAVE_TRIMESH
+            )
+            self._mesh_body = self._geometry.createMultiBody(
+                0.0, mesh, -1, basePosition=list(self.surface_pose.position), baseOrientation=quat
+            )
             self._mesh_normals = MannequinNormals(s)
             vis = c.createVisualShape(p.GEOM_MESH, fileName=obj, rgbaColor=[0.93, 0.78, 0.68, 1])
-            return c.createMultiBody(0.0, -1, vis, basePosition=list(self.surface_pose.position), baseOrientation=quat)
+            return c.createMultiBody(
+                0.0, -1, vis, basePosition=list(self.surface_pose.position), baseOrientation=quat
+            )
         else:
-            raise TypeError(f"unknown surface size {s!r}")
+            raise TypeError(f'unknown surface size {s!r}')
         quat = quaternion_from_matrix(self.surface_pose.rotation)
-        return c.createMultiBody(0.0, col, vis, basePosition=list(self.surface_pose.position), baseOrientation=list(quat))
+        return c.createMultiBody(
+            0.0,
+            col,
+            vis,
+            basePosition=list(self.surface_pose.position),
+            baseOrientation=list(quat),
+        )
 
     # -- state --------------------------------------------------------------------------------
 
@@ -193,7 +247,9 @@ class SimWorld:
             return None
         return rot.T @ (np.array(hit[3]) - pos)
 
-    def _mesh_project(self, c_l: np.ndarray, x: float, y: float) -> tuple[np.ndarray, np.ndarray] | None:
+    def _mesh_project(
+        self, c_l: np.ndarray, x: float, y: float
+    ) -> tuple[np.ndarray, np.ndarray] | None:
         """Foot point of the local point ``c_l`` on the mannequin mesh, searched from (x, y):
         the (x, y) where c_l - S(x, y) is along the interpolated normal N(x, y), i.e. the
         tangents T(x, y) satisfy T (c_l - S) = 0; heights S by PyBullet ray casts. Gauss-Newton
@@ -243,7 +299,10 @@ class SimWorld:
         best: tuple[np.ndarray, np.ndarray] | None = None
         for x, y in seeds:
             found = self._mesh_project(c_l, x, y)
-            if found is not None and (best is None or np.linalg.norm(c_l - found[0]) < np.linalg.norm(c_l - best[0]) - 1e-9):
+            if found is not None and (
+                best is None
+                or np.linalg.norm(c_l - found[0]) < np.linalg.norm(c_l - best[0]) - 1e-9
+            ):
                 best = found
         if best is not None:
             self._mesh_guess = (float(best[0][0]), float(best[0][1]))
@@ -261,11 +320,15 @@ class SimWorld:
             rot = self.surface_pose.rotation
             point_l, normal_l = found
             normal = rot @ normal_l
-            penetration = self.tool.r_R - float(np.linalg.norm(centre - (self.surface_pose.position + rot @ point_l)))
+            penetration = self.tool.r_R - float(
+                np.linalg.norm(centre - (self.surface_pose.position + rot @ point_l))
+            )
             if penetration < -QUERY_MARGIN:
                 return None
             return penetration, centre - self.tool.r_R * normal, normal
-        points = self._client.getClosestPoints(self.robot, self.surface, QUERY_MARGIN, linkIndexA=self._tool_link, linkIndexB=-1)
+        points = self._client.getClosestPoints(
+            self.robot, self.surface, QUERY_MARGIN, linkIndexA=self._tool_link, linkIndexB=-1
+        )
         if not points:
             return None
         deepest = min(points, key=lambda pt: pt[8])
@@ -279,7 +342,9 @@ class SimWorld:
         if found is None:
             return ContactState(False, -QUERY_MARGIN, None, None, None, np.zeros(3))
         penetration, point, normal = found
-        ls = c.getLinkState(self.robot, self._tool_link, computeLinkVelocity=1, computeForwardKinematics=1)
+        ls = c.getLinkState(
+            self.robot, self._tool_link, computeLinkVelocity=1, computeForwardKinematics=1
+        )
         velocity = np.array(ls[6]) + np.cross(np.array(ls[7]), point - np.array(ls[0]))
         force = contact_force(penetration, normal, velocity, *self._contact_params)
         return ContactState(penetration > 0.0, penetration, point, normal, velocity, force)
@@ -290,11 +355,17 @@ class SimWorld:
         self._sensor_pos, self._sensor_rot = self._link_frame(self._links[SENSOR_FRAME])
         self._contact = self._compute_contact()
         if self._contact.in_contact:
-            self._contact_wrench = wrench_in_frame(self._contact.force, self._contact.point, self._sensor_pos, self._sensor_rot)
+            self._contact_wrench = wrench_in_frame(
+                self._contact.force, self._contact.point, self._sensor_pos, self._sensor_rot
+            )
         else:
             self._contact_wrench = np.zeros(6)
         sensor = self.config.sensor
-        self._noise = self._rng.normal(sensor.noise_mean, sensor.noise_sigma, 6) if sensor.noise else np.zeros(6)
+        self._noise = (
+            self._rng.normal(sensor.noise_mean, sensor.noise_sigma, 6)
+            if sensor.noise
+            else np.zeros(6)
+        )
 
     def reset(self) -> None:
         """Back to the scenario start: start joints at rest, time 0, no hold, noise stream restarted."""
@@ -311,8 +382,8 @@ class SimWorld:
     def set_joint_state(self, q: np.ndarray, qdot: np.ndarray | None = None) -> None:
         """Teleport the arm (tests, tools): joint positions/velocities in JOINT_NAMES order.
         Time is unchanged; a running position hold re-latches at the next ``step(None)``."""
-        q = self._validated(q, "q")
-        qd = np.zeros(7) if qdot is None else self._validated(qdot, "qdot")
+        q = self._validated(q, 'q')
+        qd = np.zeros(7) if qdot is None else self._validated(qdot, 'qdot')
         self._set_joints(q, qd)
         self._holding = False
         self._mesh_guess = None
@@ -323,12 +394,14 @@ class SimWorld:
         try:
             arr = np.asarray(value, dtype=float)
         except (TypeError, ValueError) as exc:
-            raise ValueError(f"{name}: not numeric ({exc})") from None
+            raise ValueError(f'{name}: not numeric ({exc})') from None
         if arr.shape != (len(JOINT_NAMES),):
-            raise ValueError(f"{name}: expected {len(JOINT_NAMES)} values in order {list(JOINT_NAMES)}, got shape {arr.shape}")
+            raise ValueError(
+                f'{name}: expected {len(JOINT_NAMES)} values in order {list(JOINT_NAMES)}, got shape {arr.shape}'
+            )
         if not np.all(np.isfinite(arr)):
             bad = [JOINT_NAMES[i] for i in np.flatnonzero(~np.isfinite(arr))]
-            raise ValueError(f"{name}: non-finite value(s) for {bad}")
+            raise ValueError(f'{name}: non-finite value(s) for {bad}')
         return arr
 
     # -- stepping -----------------------------------------------------------------------------
@@ -336,7 +409,11 @@ class SimWorld:
     def gravity_torque(self, q: np.ndarray | None = None) -> np.ndarray:
         """G(q) of the simulated arm (PyBullet inverse dynamics at zero velocity/acceleration)."""
         q = self._q if q is None else np.asarray(q, dtype=float)
-        return np.array(self._client.calculateInverseDynamics(self.robot, list(map(float, q)), [0.0] * 7, [0.0] * 7))
+        return np.array(
+            self._client.calculateInverseDynamics(
+                self.robot, list(map(float, q)), [0.0] * 7, [0.0] * 7
+            )
+        )
 
     def hold_torque(self) -> np.ndarray:
         """Position hold: PD around the position latched when the hold began, plus G(q)."""
@@ -352,7 +429,7 @@ class SimWorld:
                 self._holding = True
             command = self.hold_torque()
         else:
-            command = self._validated(effort, "effort")
+            command = self._validated(effort, 'effort')
             self._holding = False
         self._effort = np.clip(command, -self.effort_limits, self.effort_limits)
         if self.config.joint_friction.enabled:
@@ -360,9 +437,20 @@ class SimWorld:
         else:
             self._friction_torque = np.zeros(7)
         c = self._client
-        c.setJointMotorControlArray(self.robot, self._joints, p.TORQUE_CONTROL, forces=list(self._effort - self._friction_torque))
+        c.setJointMotorControlArray(
+            self.robot,
+            self._joints,
+            p.TORQUE_CONTROL,
+            forces=list(self._effort - self._friction_torque),
+        )
         if self._contact.in_contact:
-            c.applyExternalForce(self.robot, self._tool_link, list(self._contact.force), list(self._contact.point), p.WORLD_FRAME)
+            c.applyExternalForce(
+                self.robot,
+                self._tool_link,
+                list(self._contact.force),
+                list(self._contact.point),
+                p.WORLD_FRAME,
+            )
         c.stepSimulation()
         self._steps += 1
         self._refresh()
@@ -418,7 +506,9 @@ class SimWorld:
         """Position (3,) and quaternion xyzw (4,) of a robot frame ("ft_sensor", "tool", any
         URDF link) in the base frame."""
         if frame not in self._links:
-            raise ValueError(f"frame_pose: unknown frame {frame!r}; try {SENSOR_FRAME!r} or {TOOL_FRAME!r}")
+            raise ValueError(
+                f'frame_pose: unknown frame {frame!r}; try {SENSOR_FRAME!r} or {TOOL_FRAME!r}'
+            )
         ls = self._client.getLinkState(self.robot, self._links[frame], computeForwardKinematics=1)
         q = np.array(ls[5])
         return np.array(ls[4]), (q if q[3] >= 0.0 else -q)
@@ -444,7 +534,7 @@ class SimWorld:
             finally:
                 self._client = None
 
-    def __enter__(self) -> "SimWorld":
+    def __enter__(self) -> 'SimWorld':
         return self
 
     def __exit__(self, *exc: object) -> None:

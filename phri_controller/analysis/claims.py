@@ -52,95 +52,311 @@ class Claim:
 
     def paper_text(self) -> str:
         """The paper's side of the table, e.g. '<= 0.5 N' or '-> 0'."""
-        if self.relation == "<=":
-            return f"<= {self.paper_value:g} {self.unit}".strip()
-        if self.relation == "->0":
-            return "-> 0"
-        return "(qualitative)" if self.paper_value is None else f"~{self.paper_value:g} {self.unit}".strip()
-
+        if self.relation == '<=':
+            return f'<= {self.paper_value:g} {self.unit}'.strip()
+        if self.relation == '->0':
+            return '-> 0'
+        return (
+            '(qualitative)'
+            if self.paper_value is None
+            else f'~{self.paper_value:g} {self.unit}'.strip()
+        )
 
 
 CLAIMS: tuple[Claim, ...] = (
     # ---- Sec. IV-C, frictionless plane, Figs. 4-8 (0-5 s align, +/-1.5 cm/s along y, stop)
-    Claim("plane_frictionless", "Fig. 4", "Sec. IV-C", "force error, last phase (mean abs. over last 1 s)",
-          "the force error along the end-effector z axis is regulated to zero after the initial alignment",
-          "->0", None, "N", "phases[-1].force_error_truth.steady_abs|phases[-1].force_error_filtered.steady_abs", threshold=0.1),
-    Claim("plane_frictionless", "Fig. 5", "Sec. IV-C", "tangential velocity error after alignment (RMS)",
-          "the tangential velocity tracks the desired velocity with nearly zero error",
-          "->0", None, "cm/s", "after_alignment.velocity_error.rms", threshold=0.2, scale=100.0),
-    Claim("plane_frictionless", "Fig. 6", "Sec. IV-C", "tangential position error after alignment (max)",
-          "position (integral of the velocity) tracks the integral of the desired velocity",
-          "->0", None, "cm", "after_alignment.position_error_commanded.max_abs|after_alignment.position_error.max_abs", threshold=0.2, scale=100.0),
-    Claim("plane_frictionless", "Fig. 7", "Sec. IV-C", "norm of q at the end (mean over last 1 s)",
-          "the norm of the misalignment quaternion (vector part q) decreases to 0",
-          "->0", None, "", "phases[-1].quaternion_norm.steady", threshold=0.01),
-    Claim("plane_frictionless", "Fig. 8 (top)", "Sec. IV-C", "misalignment angle at the end (mean over last 1 s)",
-          "the misalignment angle between tool z and the surface normal decreases to 0",
-          "->0", None, "deg", "phases[-1].misalignment_deg.steady", threshold=1.0),
-    Claim("plane_frictionless", "Fig. 8 (bottom)", "Sec. IV-C", "equivalent lever at the end (median)",
-          "the equivalent lever r_tan converges to 0 when the tool is aligned",
-          "->0", None, "mm", "phases[-1].lever_truth_m.median|phases[-1].lever_filtered_m.median", threshold=1.0, scale=1000.0),
+    Claim(
+        'plane_frictionless',
+        'Fig. 4',
+        'Sec. IV-C',
+        'force error, last phase (mean abs. over last 1 s)',
+        'the force error along the end-effector z axis is regulated to zero after the initial alignment',
+        '->0',
+        None,
+        'N',
+        'phases[-1].force_error_truth.steady_abs|phases[-1].force_error_filtered.steady_abs',
+        threshold=0.1,
+    ),
+    Claim(
+        'plane_frictionless',
+        'Fig. 5',
+        'Sec. IV-C',
+        'tangential velocity error after alignment (RMS)',
+        'the tangential velocity tracks the desired velocity with nearly zero error',
+        '->0',
+        None,
+        'cm/s',
+        'after_alignment.velocity_error.rms',
+        threshold=0.2,
+        scale=100.0,
+    ),
+    Claim(
+        'plane_frictionless',
+        'Fig. 6',
+        'Sec. IV-C',
+        'tangential position error after alignment (max)',
+        'position (integral of the velocity) tracks the integral of the desired velocity',
+        '->0',
+        None,
+        'cm',
+        'after_alignment.position_error_commanded.max_abs|after_alignment.position_error.max_abs',
+        threshold=0.2,
+        scale=100.0,
+    ),
+    Claim(
+        'plane_frictionless',
+        'Fig. 7',
+        'Sec. IV-C',
+        'norm of q at the end (mean over last 1 s)',
+        'the norm of the misalignment quaternion (vector part q) decreases to 0',
+        '->0',
+        None,
+        '',
+        'phases[-1].quaternion_norm.steady',
+        threshold=0.01,
+    ),
+    Claim(
+        'plane_frictionless',
+        'Fig. 8 (top)',
+        'Sec. IV-C',
+        'misalignment angle at the end (mean over last 1 s)',
+        'the misalignment angle between tool z and the surface normal decreases to 0',
+        '->0',
+        None,
+        'deg',
+        'phases[-1].misalignment_deg.steady',
+        threshold=1.0,
+    ),
+    Claim(
+        'plane_frictionless',
+        'Fig. 8 (bottom)',
+        'Sec. IV-C',
+        'equivalent lever at the end (median)',
+        'the equivalent lever r_tan converges to 0 when the tool is aligned',
+        '->0',
+        None,
+        'mm',
+        'phases[-1].lever_truth_m.median|phases[-1].lever_filtered_m.median',
+        threshold=1.0,
+        scale=1000.0,
+    ),
     # ---- Sec. V-C, frictional plane, Figs. 10-14
-    Claim("plane_friction", "Fig. 10", "Sec. V-C", "max abs. force error after alignment",
-          "the force error along z is regulated within 0.5 N (the y force is the surface friction)",
-          "<=", 0.5, "N", "after_alignment.force_error_truth.max_abs|after_alignment.force_error_filtered.max_abs"),
-    Claim("plane_friction", "Fig. 11", "Sec. V-C", "max norm of the quaternion error e after alignment",
-          "the quaternion error is regulated within 0.01 (e -> 0, e_0 -> 1)",
-          "<=", 0.01, "", "after_alignment.quaternion_error_truth.max|after_alignment.quaternion_norm.max"),
-    Claim("plane_friction", "Fig. 12", "Sec. V-C", "max tangential position error after alignment",
-          "velocity and position tracking along x and y: tracking error within 0.2 cm",
-          "<=", 0.2, "cm", "after_alignment.position_error_commanded.max_abs|after_alignment.position_error.max_abs", scale=100.0),
-    Claim("plane_friction", "Fig. 13", "Sec. V-C", "misalignment angle at the end (mean over last 1 s)",
-          "the misalignment angle converges to 0",
-          "->0", None, "deg", "phases[-1].misalignment_deg.steady", threshold=1.0),
-    Claim("plane_friction", "Fig. 14", "Sec. V-C", "max abs. S_i over the last 1 s",
-          "the sliding-mode signal compensates the disturbances; the dynamics converge to the desired ones",
-          "info", None, "rad/s", "phases[-1].sliding_surface.steady_max_abs"),
+    Claim(
+        'plane_friction',
+        'Fig. 10',
+        'Sec. V-C',
+        'max abs. force error after alignment',
+        'the force error along z is regulated within 0.5 N (the y force is the surface friction)',
+        '<=',
+        0.5,
+        'N',
+        'after_alignment.force_error_truth.max_abs|after_alignment.force_error_filtered.max_abs',
+    ),
+    Claim(
+        'plane_friction',
+        'Fig. 11',
+        'Sec. V-C',
+        'max norm of the quaternion error e after alignment',
+        'the quaternion error is regulated within 0.01 (e -> 0, e_0 -> 1)',
+        '<=',
+        0.01,
+        '',
+        'after_alignment.quaternion_error_truth.max|after_alignment.quaternion_norm.max',
+    ),
+    Claim(
+        'plane_friction',
+        'Fig. 12',
+        'Sec. V-C',
+        'max tangential position error after alignment',
+        'velocity and position tracking along x and y: tracking error within 0.2 cm',
+        '<=',
+        0.2,
+        'cm',
+        'after_alignment.position_error_commanded.max_abs|after_alignment.position_error.max_abs',
+        scale=100.0,
+    ),
+    Claim(
+        'plane_friction',
+        'Fig. 13',
+        'Sec. V-C',
+        'misalignment angle at the end (mean over last 1 s)',
+        'the misalignment angle converges to 0',
+        '->0',
+        None,
+        'deg',
+        'phases[-1].misalignment_deg.steady',
+        threshold=1.0,
+    ),
+    Claim(
+        'plane_friction',
+        'Fig. 14',
+        'Sec. V-C',
+        'max abs. S_i over the last 1 s',
+        'the sliding-mode signal compensates the disturbances; the dynamics converge to the desired ones',
+        'info',
+        None,
+        'rad/s',
+        'phases[-1].sliding_surface.steady_max_abs',
+    ),
     # ---- Sec. VI, experiment 1: alignment on a yoga ball, Figs. 15-19
-    Claim("ball_align", "Fig. 15", "Sec. VI", "max abs. force error after alignment",
-          "with SMC the force along z is regulated to 10 N with +/-0.5 N error",
-          "<=", 0.5, "N", "after_alignment.force_error_truth.max_abs|after_alignment.force_error_filtered.max_abs"),
-    Claim("ball_align", "Fig. 18", "Sec. VI", "max position error after alignment",
-          "the position error is less than 0.2 cm after the tool aligned with the surface",
-          "<=", 0.2, "cm", "after_alignment.position_error_commanded.max_abs|after_alignment.position_error.max_abs", scale=100.0),
-    Claim("ball_align", "Fig. 16", "Sec. VI", "tilting torque norm(tau_x, tau_y) at the end (mean over last 1 s)",
-          "the interaction torque decreases to less than 0.005 N*m",
-          "<=", 0.005, "N*m", "phases[-1].torque_xy_truth.steady|phases[-1].torque_xy.steady"),
-    Claim("ball_align", "Fig. 19", "Sec. VI", "equivalent lever at the end (median)",
-          "the equivalent lever converges to about 0.3 mm",
-          "<=", 0.3, "mm", "phases[-1].lever_truth_m.median|phases[-1].lever_filtered_m.median", scale=1000.0),
+    Claim(
+        'ball_align',
+        'Fig. 15',
+        'Sec. VI',
+        'max abs. force error after alignment',
+        'with SMC the force along z is regulated to 10 N with +/-0.5 N error',
+        '<=',
+        0.5,
+        'N',
+        'after_alignment.force_error_truth.max_abs|after_alignment.force_error_filtered.max_abs',
+    ),
+    Claim(
+        'ball_align',
+        'Fig. 18',
+        'Sec. VI',
+        'max position error after alignment',
+        'the position error is less than 0.2 cm after the tool aligned with the surface',
+        '<=',
+        0.2,
+        'cm',
+        'after_alignment.position_error_commanded.max_abs|after_alignment.position_error.max_abs',
+        scale=100.0,
+    ),
+    Claim(
+        'ball_align',
+        'Fig. 16',
+        'Sec. VI',
+        'tilting torque norm(tau_x, tau_y) at the end (mean over last 1 s)',
+        'the interaction torque decreases to less than 0.005 N*m',
+        '<=',
+        0.005,
+        'N*m',
+        'phases[-1].torque_xy_truth.steady|phases[-1].torque_xy.steady',
+    ),
+    Claim(
+        'ball_align',
+        'Fig. 19',
+        'Sec. VI',
+        'equivalent lever at the end (median)',
+        'the equivalent lever converges to about 0.3 mm',
+        '<=',
+        0.3,
+        'mm',
+        'phases[-1].lever_truth_m.median|phases[-1].lever_filtered_m.median',
+        scale=1000.0,
+    ),
     # ---- Sec. VI, experiment 2: moving on the ball, Figs. 21-25
-    Claim("ball_move", "Fig. 21", "Sec. VI", "max abs. force error while moving",
-          "the force along z is regulated around 10 N while moving (no bound given)",
-          "info", None, "N", "moving.force_error_truth.max_abs|moving.force_error_filtered.max_abs"),
-    Claim("ball_move", "Fig. 22", "Sec. VI", "max tilting-torque error norm(tau_xy - tau_d,xy) while moving",
-          "a small pitch torque error of about +/-0.015 N*m during the movement",
-          "<=", 0.015, "N*m", "moving.torque_error_xy_truth.max_abs|moving.torque_error_xy.max_abs"),
+    Claim(
+        'ball_move',
+        'Fig. 21',
+        'Sec. VI',
+        'max abs. force error while moving',
+        'the force along z is regulated around 10 N while moving (no bound given)',
+        'info',
+        None,
+        'N',
+        'moving.force_error_truth.max_abs|moving.force_error_filtered.max_abs',
+    ),
+    Claim(
+        'ball_move',
+        'Fig. 22',
+        'Sec. VI',
+        'max tilting-torque error norm(tau_xy - tau_d,xy) while moving',
+        'a small pitch torque error of about +/-0.015 N*m during the movement',
+        '<=',
+        0.015,
+        'N*m',
+        'moving.torque_error_xy_truth.max_abs|moving.torque_error_xy.max_abs',
+    ),
     # ---- Sec. VI, experiment 3: mannequin back, Figs. 27-31
-    Claim("mannequin", "Fig. 27", "Sec. VI", "max abs. force error in the alignment phase",
-          "during the initial alignment the force error is less than 0.5 N",
-          "<=", 0.5, "N", "phases[0].force_error_truth.max_abs|phases[0].force_error_filtered.max_abs"),
-    Claim("mannequin", "Fig. 27", "Sec. VI", "max abs. force error after alignment",
-          "while moving, force error below 2 N except over sharp curvature, where it reaches 4 N",
-          "<=", 4.0, "N", "after_alignment.force_error_truth.max_abs|after_alignment.force_error_filtered.max_abs"),
-    Claim("mannequin", "Fig. 27", "Sec. VI", "longest time with abs. force error > 2 N after alignment",
-          "the excursions beyond 2 N last less than 0.2 s",
-          "<=", 0.2, "s", "after_alignment.force_error_truth.longest_above_s|after_alignment.force_error_filtered.longest_above_s"),
-    Claim("mannequin", "Fig. 28", "Sec. VI", "max tilting-torque error after alignment",
-          "torque error up to 0.1 N*m while reorienting over curvature changes",
-          "<=", 0.1, "N*m", "after_alignment.torque_error_xy_truth.max_abs|after_alignment.torque_error_xy.max_abs"),
-    Claim("mannequin", "Fig. 28", "Sec. VI", "95th percentile of the tilting-torque error after alignment",
-          "otherwise the torque error stays within 0.05 N*m",
-          "<=", 0.05, "N*m", "after_alignment.torque_error_xy_truth.p95|after_alignment.torque_error_xy.p95"),
-    Claim("mannequin", "Fig. 30", "Sec. VI", "max position error after alignment",
-          "over sharp curvature the position error increases up to 0.6 cm",
-          "<=", 0.6, "cm", "after_alignment.position_error_commanded.max_abs|after_alignment.position_error.max_abs", scale=100.0),
-    Claim("mannequin", "Fig. 31", "Sec. VI", "max equivalent lever after alignment",
-          "the equivalent lever peaks between 1 and 1.5 cm over sharp curvature, then recovers",
-          "<=", 1.5, "cm", "after_alignment.lever_truth_m.max|after_alignment.lever_filtered_m.max", scale=100.0),
+    Claim(
+        'mannequin',
+        'Fig. 27',
+        'Sec. VI',
+        'max abs. force error in the alignment phase',
+        'during the initial alignment the force error is less than 0.5 N',
+        '<=',
+        0.5,
+        'N',
+        'phases[0].force_error_truth.max_abs|phases[0].force_error_filtered.max_abs',
+    ),
+    Claim(
+        'mannequin',
+        'Fig. 27',
+        'Sec. VI',
+        'max abs. force error after alignment',
+        'while moving, force error below 2 N except over sharp curvature, where it reaches 4 N',
+        '<=',
+        4.0,
+        'N',
+        'after_alignment.force_error_truth.max_abs|after_alignment.force_error_filtered.max_abs',
+    ),
+    Claim(
+        'mannequin',
+        'Fig. 27',
+        'Sec. VI',
+        'longest time with abs. force error > 2 N after alignment',
+        'the excursions beyond 2 N last less than 0.2 s',
+        '<=',
+        0.2,
+        's',
+        'after_alignment.force_error_truth.longest_above_s|after_alignment.force_error_filtered.longest_above_s',
+    ),
+    Claim(
+        'mannequin',
+        'Fig. 28',
+        'Sec. VI',
+        'max tilting-torque error after alignment',
+        'torque error up to 0.1 N*m while reorienting over curvature changes',
+        '<=',
+        0.1,
+        'N*m',
+        'after_alignment.torque_error_xy_truth.max_abs|after_alignment.torque_error_xy.max_abs',
+    ),
+    Claim(
+        'mannequin',
+        'Fig. 28',
+        'Sec. VI',
+        '95th percentile of the tilting-torque error after alignment',
+        'otherwise the torque error stays within 0.05 N*m',
+        '<=',
+        0.05,
+        'N*m',
+        'after_alignment.torque_error_xy_truth.p95|after_alignment.torque_error_xy.p95',
+    ),
+    Claim(
+        'mannequin',
+        'Fig. 30',
+        'Sec. VI',
+        'max position error after alignment',
+        'over sharp curvature the position error increases up to 0.6 cm',
+        '<=',
+        0.6,
+        'cm',
+        'after_alignment.position_error_commanded.max_abs|after_alignment.position_error.max_abs',
+        scale=100.0,
+    ),
+    Claim(
+        'mannequin',
+        'Fig. 31',
+        'Sec. VI',
+        'max equivalent lever after alignment',
+        'the equivalent lever peaks between 1 and 1.5 cm over sharp curvature, then recovers',
+        '<=',
+        1.5,
+        'cm',
+        'after_alignment.lever_truth_m.max|after_alignment.lever_filtered_m.max',
+        scale=100.0,
+    ),
 )
 
-SCENARIOS: tuple[str, ...] = ("plane_frictionless", "plane_friction", "ball_align", "ball_move", "mannequin")
+SCENARIOS: tuple[str, ...] = (
+    'plane_frictionless',
+    'plane_friction',
+    'ball_align',
+    'ball_move',
+    'mannequin',
+)
 
 
 def paper_scenario(name: str | None) -> str | None:
@@ -148,7 +364,7 @@ def paper_scenario(name: str | None) -> str | None:
     if not name:
         return None
     for paper in sorted(SCENARIOS, key=len, reverse=True):
-        if name == paper or name.startswith(paper + "_"):
+        if name == paper or name.startswith(paper + '_'):
             return paper
     return None
 
@@ -162,17 +378,17 @@ def claims_for(name: str | None) -> list[Claim]:
 def lookup(metrics: dict[str, Any], path: str) -> Any:
     """The value at a dotted path like ``phases[-1].misalignment_deg.steady`` (None if absent);
     ``a|b`` is the value at ``a`` if present, else at ``b``."""
-    if "|" in path:
-        for alternative in path.split("|"):
+    if '|' in path:
+        for alternative in path.split('|'):
             value = lookup(metrics, alternative)
             if value is not None:
                 return value
         return None
     node: Any = metrics
-    for part in path.split("."):
+    for part in path.split('.'):
         index = None
-        if part.endswith("]") and "[" in part:
-            part, _, idx = part[:-1].partition("[")
+        if part.endswith(']') and '[' in part:
+            part, _, idx = part[:-1].partition('[')
             index = int(idx)
         if not isinstance(node, dict) or part not in node:
             return None
@@ -191,8 +407,8 @@ def evaluate(claim: Claim, metrics: dict[str, Any]) -> tuple[float | None, bool 
     if not isinstance(raw, (int, float)) or isinstance(raw, bool):
         return None, None
     value = float(raw) * claim.scale
-    if claim.relation == "<=":
+    if claim.relation == '<=':
         return value, value <= float(claim.paper_value)  # type: ignore[arg-type]
-    if claim.relation == "->0":
+    if claim.relation == '->0':
         return value, value <= float(claim.threshold)  # type: ignore[arg-type]
     return value, None

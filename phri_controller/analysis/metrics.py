@@ -93,19 +93,24 @@ def hold_at(t_ref: np.ndarray, v_ref: np.ndarray, t: np.ndarray) -> np.ndarray:
     out_shape = (t.size,) + v_ref.shape[1:]
     if t_ref.size == 0:
         return np.full(out_shape, np.nan)
-    idx = np.searchsorted(t_ref, t, side="right") - 1
+    idx = np.searchsorted(t_ref, t, side='right') - 1
     out = v_ref[np.clip(idx, 0, None)].astype(float, copy=True)
     out[idx < 0] = np.nan
     return out
 
 
-def log_to_sim_time(log_ns: np.ndarray, ref_log_ns: np.ndarray, ref_sim_s: np.ndarray) -> np.ndarray:
+def log_to_sim_time(
+    log_ns: np.ndarray, ref_log_ns: np.ndarray, ref_sim_s: np.ndarray
+) -> np.ndarray:
     """Sim time of messages without a header (``/effort_commands``): the sim time of the
     nearest preceding reference message (``/clock`` or ``/joint_states``) by receive (log)
     time. A command logged before any reference gets NaN."""
-    order = np.argsort(ref_log_ns, kind="stable")
-    return hold_at(np.asarray(ref_log_ns, dtype=float)[order], np.asarray(ref_sim_s, dtype=float)[order],
-                   np.asarray(log_ns, dtype=float))
+    order = np.argsort(ref_log_ns, kind='stable')
+    return hold_at(
+        np.asarray(ref_log_ns, dtype=float)[order],
+        np.asarray(ref_sim_s, dtype=float)[order],
+        np.asarray(log_ns, dtype=float),
+    )
 
 
 def window_mask(t: np.ndarray, start: float, end: float) -> np.ndarray:
@@ -167,7 +172,7 @@ def path_displacement_in_tool_frame(position: np.ndarray, q_xyzw: np.ndarray) ->
         return out
     rot = rotation_matrices(np.asarray(q_xyzw, dtype=float)[:-1])
     dp = np.diff(p, axis=0)
-    out[1:] = np.cumsum(np.einsum("nji,nj->ni", rot, dp), axis=0)
+    out[1:] = np.cumsum(np.einsum('nji,nj->ni', rot, dp), axis=0)
     return out
 
 
@@ -194,8 +199,9 @@ def effort_ratio(effort: np.ndarray, limits: np.ndarray) -> np.ndarray:
 # ----------------------------------------------------------------------------- the judge: the user's command, ground truth
 
 
-def ramped_force_reference(t: np.ndarray, command_t: np.ndarray, command_force: np.ndarray,
-                           engage_at: float, rate: float) -> np.ndarray:
+def ramped_force_reference(
+    t: np.ndarray, command_t: np.ndarray, command_force: np.ndarray, engage_at: float, rate: float
+) -> np.ndarray:
     """The pressing force the user asked for, shaped by the paper's first-order ramp (Sec. VI:
     a 10 N command becomes 10 (1 - e^{-0.2 t}) N), at the times ``t``.
 
@@ -214,15 +220,16 @@ def ramped_force_reference(t: np.ndarray, command_t: np.ndarray, command_force: 
     for k in range(1, knot_t.size):
         decay = np.exp(-rate * (knot_t[k] - knot_t[k - 1]))
         knot_f[k] = knot_cmd[k - 1] + (knot_f[k - 1] - knot_cmd[k - 1]) * decay
-    idx = np.searchsorted(knot_t, t, side="right") - 1
+    idx = np.searchsorted(knot_t, t, side='right') - 1
     k = np.clip(idx, 0, None)
     out = knot_cmd[k] + (knot_f[k] - knot_cmd[k]) * np.exp(-rate * (t - knot_t[k]))
     out[idx < 0] = 0.0
     return out
 
 
-def quaternion_error_norm(force: np.ndarray, torque: np.ndarray, tip_offset: float, lever_bound: float,
-                          f_min: float) -> np.ndarray:
+def quaternion_error_norm(
+    force: np.ndarray, torque: np.ndarray, tip_offset: float, lever_bound: float, f_min: float
+) -> np.ndarray:
     """||e|| of eq. (57) that each wrench (N, 3) + (N, 3) implies, with the frictional law's own
     functions: e = q_d^-1 o q', q' of eq. (69) (the rotation between r_e and f, lever bound
     r_m), q_d of eq. (70) (between r_d = tip_offset z and f). Fed the noise-free ground-truth
@@ -231,7 +238,9 @@ def quaternion_error_norm(force: np.ndarray, torque: np.ndarray, tip_offset: flo
     from phri_controller.control import law
 
     out = np.empty(len(force))
-    for k, (f, tau) in enumerate(zip(np.asarray(force, dtype=float), np.asarray(torque, dtype=float))):
+    for k, (f, tau) in enumerate(
+        zip(np.asarray(force, dtype=float), np.asarray(torque, dtype=float))
+    ):
         q0, q = law.misalignment_quaternion(f, tau, lever_bound, f_min)
         qd0, qd = law.desired_quaternion(f, tip_offset, lever_bound, f_min)
         out[k] = np.linalg.norm(law.quaternion_error(qd0, qd, q0, q)[1])
@@ -295,7 +304,7 @@ def error_stats(e: np.ndarray) -> dict[str, float | int | None]:
     e = np.asarray(e, dtype=float)
     if e.ndim == 2:
         e = row_norm(e)
-    return {"rms": rms(e), "max_abs": max_abs(e), "mean": mean(e), "n": int(np.isfinite(e).sum())}
+    return {'rms': rms(e), 'max_abs': max_abs(e), 'mean': mean(e), 'n': int(np.isfinite(e).sum())}
 
 
 # ----------------------------------------------------------------------------- phases
@@ -317,8 +326,13 @@ class Phase:
         return bool(np.hypot(*self.velocity) > 0.0)
 
     def as_dict(self) -> dict[str, Any]:
-        return {"name": self.name, "start": self.start, "end": self.end,
-                "velocity": list(self.velocity), "force": self.force}
+        return {
+            'name': self.name,
+            'start': self.start,
+            'end': self.end,
+            'velocity': list(self.velocity),
+            'force': self.force,
+        }
 
 
 def phases_from_timeline(runner: dict[str, Any], data_end: float) -> list[Phase]:
@@ -326,36 +340,41 @@ def phases_from_timeline(runner: dict[str, Any], data_end: float) -> list[Phase]
     .., "velocity": [vx, vy], "phase": name}, ...]}``. Each entry starts a phase that lasts
     until the next one; the last until ``duration`` (else ``data_end``). ``force`` and
     ``velocity`` carry over from the previous entry when an entry omits them."""
-    timeline = runner.get("timeline")
+    timeline = runner.get('timeline')
     if not isinstance(timeline, list) or not timeline:
-        raise ValueError("runner.timeline: must be a non-empty list of {t, force, velocity, phase}")
+        raise ValueError(
+            'runner.timeline: must be a non-empty list of {t, force, velocity, phase}'
+        )
     entries = []
     for i, entry in enumerate(timeline):
-        if not isinstance(entry, dict) or "t" not in entry:
+        if not isinstance(entry, dict) or 't' not in entry:
             raise ValueError(f"runner.timeline[{i}]: must be a mapping with a 't' key")
         entries.append(entry)
-    entries.sort(key=lambda e: float(e["t"]))
-    duration = runner.get("duration")
+    entries.sort(key=lambda e: float(e['t']))
+    duration = runner.get('duration')
     end_all = float(duration) if duration is not None else float(data_end)
     phases: list[Phase] = []
     velocity: tuple[float, float] = (0.0, 0.0)
     force: float | None = None
     for i, entry in enumerate(entries):
-        if "velocity" in entry and entry["velocity"] is not None:
-            v = [float(c) for c in entry["velocity"]]
+        if 'velocity' in entry and entry['velocity'] is not None:
+            v = [float(c) for c in entry['velocity']]
             if len(v) != 2:
-                raise ValueError(f"runner.timeline[{i}].velocity: expected [vx, vy], got {entry['velocity']!r}")
+                raise ValueError(
+                    f'runner.timeline[{i}].velocity: expected [vx, vy], got {entry["velocity"]!r}'
+                )
             velocity = (v[0], v[1])
-        if entry.get("force") is not None:
-            force = float(entry["force"])
-        start = float(entry["t"])
-        end = float(entries[i + 1]["t"]) if i + 1 < len(entries) else max(end_all, start)
-        phases.append(Phase(str(entry.get("phase", f"phase{i}")), start, end, velocity, force))
+        if entry.get('force') is not None:
+            force = float(entry['force'])
+        start = float(entry['t'])
+        end = float(entries[i + 1]['t']) if i + 1 < len(entries) else max(end_all, start)
+        phases.append(Phase(str(entry.get('phase', f'phase{i}')), start, end, velocity, force))
     return phases
 
 
-def phases_from_velocity(t: np.ndarray, v_xy: np.ndarray, tolerance: float = 1e-6,
-                         min_duration: float = 0.1) -> list[Phase]:
+def phases_from_velocity(
+    t: np.ndarray, v_xy: np.ndarray, tolerance: float = 1e-6, min_duration: float = 0.1
+) -> list[Phase]:
     """Phases inferred from a piecewise constant desired velocity (used when the bag carries no
     timeline): a new phase starts where the velocity differs from the current phase's by more
     than ``tolerance``; segments shorter than ``min_duration`` merge into the one before."""
@@ -379,5 +398,5 @@ def phases_from_velocity(t: np.ndarray, v_xy: np.ndarray, tolerance: float = 1e-
     for i, (k, value) in enumerate(merged):
         end = float(t[merged[i + 1][0]]) if i + 1 < len(merged) else float(t[-1])
         vel = (float(value[0]), float(value[1]))
-        phases.append(Phase(f"{i}: v=({vel[0]:+.4g}, {vel[1]:+.4g}) m/s", float(t[k]), end, vel))
+        phases.append(Phase(f'{i}: v=({vel[0]:+.4g}, {vel[1]:+.4g}) m/s', float(t[k]), end, vel))
     return phases

@@ -35,11 +35,22 @@ from phri_controller.analysis import claims
 from phri_controller.analysis import metrics as mx
 from phri_controller.description import topics
 from phri_controller.analysis.figures import FIGURES, make_figures
-from phri_controller.analysis.signals import (USED_TOPICS, Bag, Signals, Thresholds, derive_signals, read_bag,
-                                              run_description, times_since, timeline_origin)
+from phri_controller.analysis.signals import (
+    USED_TOPICS,
+    Bag,
+    Signals,
+    Thresholds,
+    derive_signals,
+    read_bag,
+    run_description,
+    times_since,
+    timeline_origin,
+)
 
-DESCRIPTION = ("From a recorded run (bag) alone: metrics.json, PNG figures like the paper's and "
-               "report.md with the paper's numbers beside this run's.")
+DESCRIPTION = (
+    "From a recorded run (bag) alone: metrics.json, PNG figures like the paper's and "
+    "report.md with the paper's numbers beside this run's."
+)
 
 
 # ============================================================================ metrics
@@ -48,8 +59,9 @@ DESCRIPTION = ("From a recorded run (bag) alone: metrics.json, PNG figures like 
 Intervals = list[tuple[float, float]]
 
 
-def _windowed(sig: tuple[np.ndarray, np.ndarray] | None, intervals: Intervals
-              ) -> tuple[np.ndarray, np.ndarray] | None:
+def _windowed(
+    sig: tuple[np.ndarray, np.ndarray] | None, intervals: Intervals
+) -> tuple[np.ndarray, np.ndarray] | None:
     if sig is None:
         return None
     t, v = sig
@@ -68,122 +80,183 @@ def window_metrics(s: Signals, intervals: Intervals, th: Thresholds) -> dict[str
     whole run, after alignment, while moving). A statistic whose signal is missing is ``None``;
     "steady" values are means over the window's last ``steady_window`` seconds of data."""
     out: dict[str, Any] = {}
-    for name in ("force_error_filtered", "force_error_raw", "force_error_truth", "force_error_controller"):
+    for name in (
+        'force_error_filtered',
+        'force_error_raw',
+        'force_error_truth',
+        'force_error_controller',
+    ):
         w = _windowed(s.get(name), intervals)
         if w is None:
             out[name] = None
             continue
         t, e = w
         stats = mx.error_stats(e)
-        stats["steady_abs"] = _steady(t, np.abs(e), th)
-        stats["longest_above_s"] = mx.longest_excursion(t, np.abs(e), th.force_excursion)
+        stats['steady_abs'] = _steady(t, np.abs(e), th)
+        stats['longest_above_s'] = mx.longest_excursion(t, np.abs(e), th.force_excursion)
         out[name] = stats
-    for name in ("velocity_error", "position_error", "position_error_commanded"):
+    for name in ('velocity_error', 'position_error', 'position_error_commanded'):
         w = _windowed(s.get(name), intervals)
         out[name] = None if w is None else mx.error_stats(w[1])
-    w = _windowed(s.get("misalignment_deg"), intervals)
-    out["misalignment_deg"] = None if w is None else {
-        "mean": mx.mean(w[1]), "max": mx.max_abs(w[1]), "steady": _steady(*w, th)}
-    for name in ("quaternion_norm", "quaternion_error_truth"):
+    w = _windowed(s.get('misalignment_deg'), intervals)
+    out['misalignment_deg'] = (
+        None
+        if w is None
+        else {'mean': mx.mean(w[1]), 'max': mx.max_abs(w[1]), 'steady': _steady(*w, th)}
+    )
+    for name in ('quaternion_norm', 'quaternion_error_truth'):
         w = _windowed(s.get(name), intervals)
-        out[name] = None if w is None else {"mean": mx.mean(w[1]), "max": mx.max_abs(w[1]), "steady": _steady(*w, th)}
-    for name in ("lever_filtered_m", "lever_truth_m"):
+        out[name] = (
+            None
+            if w is None
+            else {'mean': mx.mean(w[1]), 'max': mx.max_abs(w[1]), 'steady': _steady(*w, th)}
+        )
+    for name in ('lever_filtered_m', 'lever_truth_m'):
         w = _windowed(s.get(name), intervals)
-        out[name] = None if w is None else {
-            "median": mx.median(w[1]), "max": mx.max_abs(w[1]), "steady": _steady(*w, th),
-            "n_contact": int(np.isfinite(w[1]).sum())}
-    for suffix in ("", "_truth"):
-        w = _windowed(s.get(f"torque_xy{suffix}"), intervals)
-        out[f"torque_xy{suffix}"] = None if w is None else {"max": mx.max_abs(w[1]), "steady": _steady(*w, th)}
-        w = _windowed(s.get(f"torque_error_xy{suffix}"), intervals)
-        out[f"torque_error_xy{suffix}"] = None if w is None else dict(
-            mx.error_stats(w[1]), p95=mx.percentile(w[1], 95.0),
-            longest_above_s=mx.longest_excursion(w[0], w[1], th.torque_excursion))
-    w = _windowed(s.get("sliding_surface"), intervals)
-    out["sliding_surface"] = None if w is None else {
-        "max_abs": mx.max_abs(w[1]),
-        "steady_max_abs": mx.max_abs(w[1][mx.steady_window_mask(w[0], float(w[0][-1]), th.steady_window)])}
-    w = _windowed(s.get("contact_force"), intervals)
-    out["contact_force_peak_N"] = None if w is None else mx.max_abs(w[1])
-    w = _windowed(s.get("effort_ratio"), intervals)
-    out["effort_ratio_max"] = None if w is None else mx.max_abs(w[1])
+        out[name] = (
+            None
+            if w is None
+            else {
+                'median': mx.median(w[1]),
+                'max': mx.max_abs(w[1]),
+                'steady': _steady(*w, th),
+                'n_contact': int(np.isfinite(w[1]).sum()),
+            }
+        )
+    for suffix in ('', '_truth'):
+        w = _windowed(s.get(f'torque_xy{suffix}'), intervals)
+        out[f'torque_xy{suffix}'] = (
+            None if w is None else {'max': mx.max_abs(w[1]), 'steady': _steady(*w, th)}
+        )
+        w = _windowed(s.get(f'torque_error_xy{suffix}'), intervals)
+        out[f'torque_error_xy{suffix}'] = (
+            None
+            if w is None
+            else dict(
+                mx.error_stats(w[1]),
+                p95=mx.percentile(w[1], 95.0),
+                longest_above_s=mx.longest_excursion(w[0], w[1], th.torque_excursion),
+            )
+        )
+    w = _windowed(s.get('sliding_surface'), intervals)
+    out['sliding_surface'] = (
+        None
+        if w is None
+        else {
+            'max_abs': mx.max_abs(w[1]),
+            'steady_max_abs': mx.max_abs(
+                w[1][mx.steady_window_mask(w[0], float(w[0][-1]), th.steady_window)]
+            ),
+        }
+    )
+    w = _windowed(s.get('contact_force'), intervals)
+    out['contact_force_peak_N'] = None if w is None else mx.max_abs(w[1])
+    w = _windowed(s.get('effort_ratio'), intervals)
+    out['effort_ratio_max'] = None if w is None else mx.max_abs(w[1])
     return out
 
 
 def event_metrics(s: Signals, phases: list[mx.Phase], th: Thresholds) -> dict[str, Any]:
     """Whole-run numbers: time to align, peak contact force, final passivity energies."""
-    out: dict[str, Any] = {"time_to_align_s": None, "time_to_align_run_s": None}
-    angle = s.get("misalignment_deg")
+    out: dict[str, Any] = {'time_to_align_s': None, 'time_to_align_run_s': None}
+    angle = s.get('misalignment_deg')
     if angle is not None:
         t, a = angle
         a, t = a[t >= 0.0], t[t >= 0.0]
         if phases:
             first = mx.window_mask(t, phases[0].start, phases[0].end)
-            out["time_to_align_s"] = mx.time_to_settle(t[first], a[first], th.align_deg)
-        out["time_to_align_run_s"] = mx.time_to_settle(t, a, th.align_deg)
-    force = s.get("contact_force")
-    out["peak_contact_force_N"] = None if force is None else mx.max_abs(force[1])
-    passivity = s.get("passivity")
+            out['time_to_align_s'] = mx.time_to_settle(t[first], a[first], th.align_deg)
+        out['time_to_align_run_s'] = mx.time_to_settle(t, a, th.align_deg)
+    force = s.get('contact_force')
+    out['peak_contact_force_N'] = None if force is None else mx.max_abs(force[1])
+    passivity = s.get('passivity')
     if passivity is not None and passivity[1].size:
         last = passivity[1][-1]
-        out.update(final_W=float(last[0]), final_W_excess=float(last[1]), final_tank=float(last[2]),
-                   max_W_excess=mx.max_abs(np.maximum(passivity[1][:, 1], 0.0)),
-                   min_tank=mx.min_finite(passivity[1][:, 2]))
+        out.update(
+            final_W=float(last[0]),
+            final_W_excess=float(last[1]),
+            final_tank=float(last[2]),
+            max_W_excess=mx.max_abs(np.maximum(passivity[1][:, 1], 0.0)),
+            min_tank=mx.min_finite(passivity[1][:, 2]),
+        )
     else:
-        out.update(final_W=None, final_W_excess=None, final_tank=None, max_W_excess=None, min_tank=None)
-    ratio = s.get("effort_ratio")
-    out["effort_ratio_max"] = None if ratio is None else mx.max_abs(ratio[1])
+        out.update(
+            final_W=None, final_W_excess=None, final_tank=None, max_W_excess=None, min_tank=None
+        )
+    ratio = s.get('effort_ratio')
+    out['effort_ratio_max'] = None if ratio is None else mx.max_abs(ratio[1])
     return out
 
 
-def compute_metrics(bag: Bag, th: Thresholds = Thresholds()) -> tuple[dict[str, Any], Signals, list[mx.Phase]]:
+def compute_metrics(
+    bag: Bag, th: Thresholds = Thresholds()
+) -> tuple[dict[str, Any], Signals, list[mx.Phase]]:
     """metrics.json's content, with the derived signals and phases (for the figures)."""
     scenario, runner, notes = run_description(bag)
     t0 = timeline_origin(bag, runner)
-    ends = [float(np.max(s["stamp"])) - t0 for s in bag.series.values() if "stamp" in s and len(s["stamp"])]
+    ends = [
+        float(np.max(s['stamp'])) - t0
+        for s in bag.series.values()
+        if 'stamp' in s and len(s['stamp'])
+    ]
     data_end = max(ends) if ends else 0.0
     phases: list[mx.Phase] = []
-    source = "none"
+    source = 'none'
     if runner is not None:
         try:
             phases = mx.phases_from_timeline(runner, data_end)
-            source = "metadata"
+            source = 'metadata'
         except ValueError as exc:
-            notes.append(f"timeline unusable ({exc}): phases inferred instead")
+            notes.append(f'timeline unusable ({exc}): phases inferred instead')
     if not phases:
         vref = bag.series.get(topics.TWIST_REFERENCE)
-        if vref is not None and len(vref["stamp"]):
-            phases = mx.phases_from_velocity(times_since(vref, t0), vref["linear"][:, :2])
+        if vref is not None and len(vref['stamp']):
+            phases = mx.phases_from_velocity(times_since(vref, t0), vref['linear'][:, :2])
             source = topics.TWIST_REFERENCE
     if not phases:
-        phases = [mx.Phase("run", 0.0, data_end, (0.0, 0.0))]
-        notes.append("no timeline and no desired velocity: one phase over the whole run")
+        phases = [mx.Phase('run', 0.0, data_end, (0.0, 0.0))]
+        notes.append('no timeline and no desired velocity: one phase over the whole run')
     signals = derive_signals(bag, t0, phases, th)
     empty = [p.name for p in phases if p.start >= data_end]
     if empty:
-        notes.append(f"the data ends at t = {data_end:.3f} s, before phase(s) {', '.join(empty)} "
-                     "started: their numbers are not measured")
+        notes.append(
+            f'the data ends at t = {data_end:.3f} s, before phase(s) {", ".join(empty)} '
+            'started: their numbers are not measured'
+        )
     last_end = max(phases[-1].end, data_end) + 1e-9  # the last phase runs to the end of the data
     bounds = [(p.start, p.end if i + 1 < len(phases) else last_end) for i, p in enumerate(phases)]
     moving = [b for p, b in zip(phases, bounds) if p.moving]
     metrics: dict[str, Any] = {
-        "bag": str(bag.path),
-        "scenario": scenario,
-        "paper_scenario": claims.paper_scenario(scenario),
-        "t0_sim_s": t0,
-        "data_end_s": data_end,
-        "phases_source": source,
-        "thresholds": th.as_dict(),
-        "topics": {t: bag.counts.get(t, 0) for t in USED_TOPICS},
-        "missing_topics": [t for t in USED_TOPICS if t not in bag.series],
-        "notes": notes + signals.notes + bag.problems,
-        "phases": [dict(p.as_dict(), **window_metrics(signals, [b], th)) for p, b in zip(phases, bounds)],
-        "overall": dict(window_metrics(signals, [(0.0, last_end)], th), intervals=[[0.0, data_end]]),
-        "after_alignment": (dict(window_metrics(signals, [(bounds[1][0], last_end)], th),
-                                 intervals=[[bounds[1][0], data_end]]) if len(phases) > 1 else None),
-        "moving": (dict(window_metrics(signals, moving, th), intervals=[list(b) for b in moving])
-                   if moving else None),
-        "events": event_metrics(signals, phases, th),
+        'bag': str(bag.path),
+        'scenario': scenario,
+        'paper_scenario': claims.paper_scenario(scenario),
+        't0_sim_s': t0,
+        'data_end_s': data_end,
+        'phases_source': source,
+        'thresholds': th.as_dict(),
+        'topics': {t: bag.counts.get(t, 0) for t in USED_TOPICS},
+        'missing_topics': [t for t in USED_TOPICS if t not in bag.series],
+        'notes': notes + signals.notes + bag.problems,
+        'phases': [
+            dict(p.as_dict(), **window_metrics(signals, [b], th)) for p, b in zip(phases, bounds)
+        ],
+        'overall': dict(
+            window_metrics(signals, [(0.0, last_end)], th), intervals=[[0.0, data_end]]
+        ),
+        'after_alignment': (
+            dict(
+                window_metrics(signals, [(bounds[1][0], last_end)], th),
+                intervals=[[bounds[1][0], data_end]],
+            )
+            if len(phases) > 1
+            else None
+        ),
+        'moving': (
+            dict(window_metrics(signals, moving, th), intervals=[list(b) for b in moving])
+            if moving
+            else None
+        ),
+        'events': event_metrics(signals, phases, th),
     }
     return metrics, signals, phases
 
@@ -193,103 +266,149 @@ def compute_metrics(bag: Bag, th: Thresholds = Thresholds()) -> tuple[dict[str, 
 
 def _fmt(value: Any, scale: float = 1.0, digits: int = 4) -> str:
     if value is None or (isinstance(value, float) and not math.isfinite(value)):
-        return "-"
-    return f"{float(value) * scale:.{digits}g}"
+        return '-'
+    return f'{float(value) * scale:.{digits}g}'
 
 
 def _cell(text: str) -> str:
     """Text safe inside a markdown table cell (a bare '|' would split the cell)."""
-    return text.replace("|", "&#124;")
+    return text.replace('|', '&#124;')
 
 
 def claims_table(metrics: dict[str, Any]) -> list[str]:
-    applicable = claims.claims_for(metrics.get("scenario"))
+    applicable = claims.claims_for(metrics.get('scenario'))
     if not applicable:
-        return [f"No paper claims apply to scenario `{metrics.get('scenario')}` (the paper's scenarios: "
-                f"{', '.join(claims.SCENARIOS)})."]
-    lines = ["| claim | figure | paper | this run | pass? |", "|---|---|---|---|---|"]
+        return [
+            f"No paper claims apply to scenario `{metrics.get('scenario')}` (the paper's scenarios: "
+            f'{", ".join(claims.SCENARIOS)}).'
+        ]
+    lines = ['| claim | figure | paper | this run | pass? |', '|---|---|---|---|---|']
     for c in applicable:
         value, ok = claims.evaluate(c, metrics)
-        ours = "- (not measured)" if value is None else f"{value:.4g} {c.unit}".strip()
-        verdict = "n/a" if ok is None else ("yes" if ok else "**no**")
+        ours = '- (not measured)' if value is None else f'{value:.4g} {c.unit}'.strip()
+        verdict = 'n/a' if ok is None else ('yes' if ok else '**no**')
         paper = c.paper_text()
-        if c.relation == "->0":
-            paper += f" (we require <= {c.threshold:g} {c.unit})".replace(" )", ")")
-        lines.append(f"| {_cell(c.quantity)}: {_cell(c.text)} | {c.figure}, {c.section} | {_cell(paper)} "
-                     f"| {_cell(ours)} | {verdict} |")
+        if c.relation == '->0':
+            paper += f' (we require <= {c.threshold:g} {c.unit})'.replace(' )', ')')
+        lines.append(
+            f'| {_cell(c.quantity)}: {_cell(c.text)} | {c.figure}, {c.section} | {_cell(paper)} '
+            f'| {_cell(ours)} | {verdict} |'
+        )
     return lines
 
 
 def _window_rows(name: str, m: dict[str, Any] | None) -> str:
     if m is None:
-        return f"| {name} | - | - | - | - | - | - | - | - |"
+        return f'| {name} | - | - | - | - | - | - | - | - |'
 
     def get(key: str, sub: str) -> Any:
         entry = m.get(key)
         return None if entry is None else entry.get(sub)
 
-    return (f"| {name} | {_fmt(get('force_error_filtered', 'rms'))} | {_fmt(get('force_error_filtered', 'max_abs'))}"
-            f" | {_fmt(get('force_error_truth', 'rms'))} | {_fmt(get('velocity_error', 'rms'), 100)}"
-            f" | {_fmt(get('position_error', 'max_abs'), 100)} | {_fmt(get('misalignment_deg', 'steady'))}"
-            f" | {_fmt(get('quaternion_norm', 'max'))} | {_fmt(get('lever_filtered_m', 'median'), 1000)} |")
+    return (
+        f'| {name} | {_fmt(get("force_error_filtered", "rms"))} | {_fmt(get("force_error_filtered", "max_abs"))}'
+        f' | {_fmt(get("force_error_truth", "rms"))} | {_fmt(get("velocity_error", "rms"), 100)}'
+        f' | {_fmt(get("position_error", "max_abs"), 100)} | {_fmt(get("misalignment_deg", "steady"))}'
+        f' | {_fmt(get("quaternion_norm", "max"))} | {_fmt(get("lever_filtered_m", "median"), 1000)} |'
+    )
 
 
 def render_report(metrics: dict[str, Any], figures: dict[str, Path], out_dir: Path) -> str:
-    ev = metrics["events"]
-    lines = [f"# Run report: {metrics.get('scenario') or '(unknown scenario)'}", "",
-             f"Bag: `{metrics['bag']}`  ", f"Timeline t = 0 at sim time {metrics['t0_sim_s']:g} s; data until "
-             f"t = {metrics['data_end_s']:.3f} s; phases from: {metrics['phases_source']}.", ""]
-    if metrics["missing_topics"]:
-        lines += ["## Missing topics", "", "This bag lacks these topics; what depends on them is left out:", ""]
-        lines += [f"- `{t}`: {USED_TOPICS[t]}" for t in metrics["missing_topics"]] + [""]
-    if metrics["notes"]:
-        lines += ["## Notes", ""] + [f"- {n}" for n in metrics["notes"]] + [""]
-    lines += ["## The paper's claims beside this run", ""] + claims_table(metrics) + [""]
-    lines += ["## Headline numbers", "",
-              "| | value |", "|---|---|",
-              f"| time to align (< {metrics['thresholds']['align_deg']:g} deg for the rest of the alignment phase) "
-              f"| {_fmt(ev['time_to_align_s'])} s |",
-              f"| time to align (... for the rest of the run) | {_fmt(ev['time_to_align_run_s'])} s |",
-              f"| peak contact force | {_fmt(ev['peak_contact_force_N'])} N |",
-              f"| final W / W - int v_d^T B_e v_d / tank | {_fmt(ev['final_W'])} / {_fmt(ev['final_W_excess'])} / "
-              f"{_fmt(ev['final_tank'])} J |",
-              f"| max joint effort / limit | {_fmt(ev['effort_ratio_max'], 100)} % |", ""]
-    lines += ["## Per phase", "",
-              "Force error = f_press - f_d (N); velocity error RMS (cm/s); position error max (cm); "
-              "misalignment = mean over the last second (deg); norm(q) = max of the quaternion's vector-part "
-              "norm; lever median (mm).", "",
-              "| window | f err RMS (filt.) | f err max (filt.) | f err RMS (truth) | v err RMS | p err max "
-              "| misalign. steady | norm(q) max | lever median |",
-              "|---|---|---|---|---|---|---|---|---|"]
-    for p in metrics["phases"]:
-        end = "end" if p["end"] is None else f"{p['end']:g}"
-        lines.append(_window_rows(f"{p['name']} [{p['start']:g}, {end}) s", p))
-    lines.append(_window_rows("after alignment", metrics["after_alignment"]))
-    lines.append(_window_rows("while moving", metrics["moving"]))
-    lines.append(_window_rows("overall", metrics["overall"]))
-    lines += ["", "All numbers, with their definitions, are in `metrics.json` (see docs/report.md).", ""]
-    if metrics.get("scene"):
-        lines += ["## The scene", "", "Rendered from the recorded joint states (PyBullet, headless).", "",
-                  " ".join(f"![{f['label']} (t = {f['t']:.1f} s)]({f['file']})" for f in metrics["scene"]), "",
-                  " | ".join(f"{f['label']}: t = {f['t']:.1f} s" for f in metrics["scene"]), ""]
-    lines += ["## Figures", ""]
+    ev = metrics['events']
+    lines = [
+        f'# Run report: {metrics.get("scenario") or "(unknown scenario)"}',
+        '',
+        f'Bag: `{metrics["bag"]}`  ',
+        f'Timeline t = 0 at sim time {metrics["t0_sim_s"]:g} s; data until '
+        f't = {metrics["data_end_s"]:.3f} s; phases from: {metrics["phases_source"]}.',
+        '',
+    ]
+    if metrics['missing_topics']:
+        lines += [
+            '## Missing topics',
+            '',
+            'This bag lacks these topics; what depends on them is left out:',
+            '',
+        ]
+        lines += [f'- `{t}`: {USED_TOPICS[t]}' for t in metrics['missing_topics']] + ['']
+    if metrics['notes']:
+        lines += ['## Notes', ''] + [f'- {n}' for n in metrics['notes']] + ['']
+    lines += ["## The paper's claims beside this run", ''] + claims_table(metrics) + ['']
+    lines += [
+        '## Headline numbers',
+        '',
+        '| | value |',
+        '|---|---|',
+        f'| time to align (< {metrics["thresholds"]["align_deg"]:g} deg for the rest of the alignment phase) '
+        f'| {_fmt(ev["time_to_align_s"])} s |',
+        f'| time to align (... for the rest of the run) | {_fmt(ev["time_to_align_run_s"])} s |',
+        f'| peak contact force | {_fmt(ev["peak_contact_force_N"])} N |',
+        f'| final W / W - int v_d^T B_e v_d / tank | {_fmt(ev["final_W"])} / {_fmt(ev["final_W_excess"])} / '
+        f'{_fmt(ev["final_tank"])} J |',
+        f'| max joint effort / limit | {_fmt(ev["effort_ratio_max"], 100)} % |',
+        '',
+    ]
+    lines += [
+        '## Per phase',
+        '',
+        'Force error = f_press - f_d (N); velocity error RMS (cm/s); position error max (cm); '
+        "misalignment = mean over the last second (deg); norm(q) = max of the quaternion's vector-part "
+        'norm; lever median (mm).',
+        '',
+        '| window | f err RMS (filt.) | f err max (filt.) | f err RMS (truth) | v err RMS | p err max '
+        '| misalign. steady | norm(q) max | lever median |',
+        '|---|---|---|---|---|---|---|---|---|',
+    ]
+    for p in metrics['phases']:
+        end = 'end' if p['end'] is None else f'{p["end"]:g}'
+        lines.append(_window_rows(f'{p["name"]} [{p["start"]:g}, {end}) s', p))
+    lines.append(_window_rows('after alignment', metrics['after_alignment']))
+    lines.append(_window_rows('while moving', metrics['moving']))
+    lines.append(_window_rows('overall', metrics['overall']))
+    lines += [
+        '',
+        'All numbers, with their definitions, are in `metrics.json` (see docs/report.md).',
+        '',
+    ]
+    if metrics.get('scene'):
+        lines += [
+            '## The scene',
+            '',
+            'Rendered from the recorded joint states (PyBullet, headless).',
+            '',
+            ' '.join(
+                f'![{f["label"]} (t = {f["t"]:.1f} s)]({f["file"]})' for f in metrics['scene']
+            ),
+            '',
+            ' | '.join(f'{f["label"]}: t = {f["t"]:.1f} s' for f in metrics['scene']),
+            '',
+        ]
+    lines += ['## Figures', '']
     for key, filename, caption in FIGURES:
         if key in figures:
-            lines += [f"### {caption}", "", f"![{caption}]({figures[key].relative_to(out_dir).as_posix()})", ""]
+            lines += [
+                f'### {caption}',
+                '',
+                f'![{caption}]({figures[key].relative_to(out_dir).as_posix()})',
+                '',
+            ]
         else:
-            lines += [f"### {caption}", "", "_Not produced: the bag lacks the data for it._", ""]
-    return "\n".join(lines)
+            lines += [f'### {caption}', '', '_Not produced: the bag lacks the data for it._', '']
+    return '\n'.join(lines)
 
 
 def default_out_dir(bag_path: Path) -> Path:
     """Where the report goes by default: ``<bag dir>/report`` for a rosbag2 directory,
     ``<stem>_report`` beside a lone ``.mcap`` file."""
     bag_path = Path(bag_path)
-    return bag_path / "report" if bag_path.is_dir() else bag_path.with_name(bag_path.stem + "_report")
+    return (
+        bag_path / 'report' if bag_path.is_dir() else bag_path.with_name(bag_path.stem + '_report')
+    )
 
 
-def make_report(bag_path: Path | str, out_dir: Path | str | None = None,
-                thresholds: Thresholds = Thresholds()) -> Path:
+def make_report(
+    bag_path: Path | str, out_dir: Path | str | None = None, thresholds: Thresholds = Thresholds()
+) -> Path:
     """Read the bag, write ``metrics.json``, the PNG figures and ``report.md`` into ``out_dir``
     (default :func:`default_out_dir`); returns the path of ``report.md``."""
     bag = read_bag(bag_path)
@@ -297,37 +416,39 @@ def make_report(bag_path: Path | str, out_dir: Path | str | None = None,
     out.mkdir(parents=True, exist_ok=True)
     metrics, signals, phases = compute_metrics(bag, thresholds)
     figures, problems = make_figures(signals, phases, out, thresholds)
-    metrics["notes"] += problems
-    metrics["scene"] = scene_frames(bag, metrics, phases, out)
-    metrics["figures"] = {k: p.name for k, p in figures.items()}
+    metrics['notes'] += problems
+    metrics['scene'] = scene_frames(bag, metrics, phases, out)
+    metrics['figures'] = {k: p.name for k, p in figures.items()}
     metrics = json_safe(metrics)
-    (out / "metrics.json").write_text(json.dumps(metrics, indent=2, allow_nan=False))
-    report = out / "report.md"
+    (out / 'metrics.json').write_text(json.dumps(metrics, indent=2, allow_nan=False))
+    report = out / 'report.md'
     report.write_text(render_report(metrics, figures, out))
     return report
 
 
-def scene_frames(bag: Bag, metrics: dict[str, Any], phases: list[mx.Phase], out: Path) -> list[dict[str, Any]]:
+def scene_frames(
+    bag: Bag, metrics: dict[str, Any], phases: list[mx.Phase], out: Path
+) -> list[dict[str, Any]]:
     """Rendered frames of the arm at key moments (needs the scenario and /joint_states)."""
     from phri_controller.analysis import scene
 
     states = bag.series.get(topics.JOINT_STATES)
-    scenario = metrics.get("scenario")
-    if states is None or not len(states.get("stamp", [])) or not scenario:
-        metrics["notes"].append("no scene frames: the bag lacks /joint_states or a scenario name")
+    scenario = metrics.get('scenario')
+    if states is None or not len(states.get('stamp', [])) or not scenario:
+        metrics['notes'].append('no scene frames: the bag lacks /joint_states or a scenario name')
         return []
-    t0 = float(metrics["t0_sim_s"])
+    t0 = float(metrics['t0_sim_s'])
     base = str(scenario)
     try:
         scene.load_scenario(base)
     except ValueError:
-        metrics["notes"].append(f"no scene frames: scenario {base!r} is not installed")
+        metrics['notes'].append(f'no scene frames: scenario {base!r} is not installed')
         return []
     spans = [(p.name, p.start, p.end) for p in phases]
-    t_end = float(states["stamp"][-1]) - t0
+    t_end = float(states['stamp'][-1]) - t0
     moments = [(label, t + t0) for label, t in scene.key_times(spans, t_end)]
-    frames = scene.render_frames(base, states["stamp"], states["position"], moments, out)
-    return [{"label": label, "t": t - t0, "file": path.name} for label, t, path in frames]
+    frames = scene.render_frames(base, states['stamp'], states['position'], moments, out)
+    return [{'label': label, 't': t - t0, 'file': path.name} for label, t, path in frames]
 
 
 def json_safe(value: Any) -> Any:
@@ -352,8 +473,9 @@ def json_safe(value: Any) -> Any:
 
 def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     """Register ``phri report`` on the umbrella CLI's subparsers."""
-    parser = subparsers.add_parser("report", help="bag -> metrics.json, PNG figures, report.md",
-                                   description=DESCRIPTION)
+    parser = subparsers.add_parser(
+        'report', help='bag -> metrics.json, PNG figures, report.md', description=DESCRIPTION
+    )
     configure_parser(parser)
     parser.set_defaults(_run=run)
     return parser
@@ -361,57 +483,85 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
 
 def configure_parser(parser: argparse.ArgumentParser) -> None:
     d = Thresholds()
-    parser.add_argument("bag", type=Path, help="rosbag2 directory (metadata.yaml + .mcap) or a lone .mcap file")
-    parser.add_argument("--out", type=Path, default=None,
-                        help="output directory (default: BAG/report, or STEM_report beside a .mcap file)")
-    parser.add_argument("--align-deg", type=float, default=d.align_deg,
-                        help=f"aligned below this misalignment angle, deg (default {d.align_deg:g})")
-    parser.add_argument("--contact-force", type=float, default=d.contact_force,
-                        help=f"|F_z| below this is no contact for the lever, N (default {d.contact_force:g})")
-    parser.add_argument("--steady-window", type=float, default=d.steady_window,
-                        help=f"steady state = mean over this last part of a phase, s (default {d.steady_window:g})")
+    parser.add_argument(
+        'bag', type=Path, help='rosbag2 directory (metadata.yaml + .mcap) or a lone .mcap file'
+    )
+    parser.add_argument(
+        '--out',
+        type=Path,
+        default=None,
+        help='output directory (default: BAG/report, or STEM_report beside a .mcap file)',
+    )
+    parser.add_argument(
+        '--align-deg',
+        type=float,
+        default=d.align_deg,
+        help=f'aligned below this misalignment angle, deg (default {d.align_deg:g})',
+    )
+    parser.add_argument(
+        '--contact-force',
+        type=float,
+        default=d.contact_force,
+        help=f'|F_z| below this is no contact for the lever, N (default {d.contact_force:g})',
+    )
+    parser.add_argument(
+        '--steady-window',
+        type=float,
+        default=d.steady_window,
+        help=f'steady state = mean over this last part of a phase, s (default {d.steady_window:g})',
+    )
 
 
 def run(args: argparse.Namespace) -> int:
-    for name in ("align_deg", "contact_force", "steady_window"):
+    for name in ('align_deg', 'contact_force', 'steady_window'):
         value = getattr(args, name)
         if not (math.isfinite(value) and value > 0):
-            raise SystemExit(f"phri report: --{name.replace('_', '-')} must be a positive number, got {value}")
-    th = Thresholds(contact_force=args.contact_force, align_deg=args.align_deg, steady_window=args.steady_window)
+            raise SystemExit(
+                f'phri report: --{name.replace("_", "-")} must be a positive number, got {value}'
+            )
+    th = Thresholds(
+        contact_force=args.contact_force,
+        align_deg=args.align_deg,
+        steady_window=args.steady_window,
+    )
     try:
         report = make_report(args.bag, args.out, th)
     except (FileNotFoundError, ValueError) as exc:
-        raise SystemExit(f"phri report: {exc}") from exc
-    print(f"report: {report}")
-    print(f"metrics: {report.parent / 'metrics.json'}")
-    print("\n".join(summary_lines(json.loads((report.parent / "metrics.json").read_text()))))
+        raise SystemExit(f'phri report: {exc}') from exc
+    print(f'report: {report}')
+    print(f'metrics: {report.parent / "metrics.json"}')
+    print('\n'.join(summary_lines(json.loads((report.parent / 'metrics.json').read_text()))))
     return 0
 
 
 def summary_lines(metrics: dict[str, Any]) -> list[str]:
     """The headline numbers and the paper's claims, for a terminal."""
-    after = metrics.get("after_alignment") or metrics["overall"]
-    fe = after.get("force_error_truth") or after.get("force_error_filtered") or {}
-    pe = after.get("position_error_commanded") or after.get("position_error") or {}
-    lines = [f"after alignment: force error RMS {_fmt(fe.get('rms'))} N, max {_fmt(fe.get('max_abs'))} N; "
-             f"position error max {_fmt(pe.get('max_abs'), 100)} cm; time to align "
-             f"{_fmt(metrics['events']['time_to_align_s'])} s; peak contact force "
-             f"{_fmt(metrics['events']['peak_contact_force_N'])} N"]
-    for c in claims.claims_for(metrics.get("scenario")):
+    after = metrics.get('after_alignment') or metrics['overall']
+    fe = after.get('force_error_truth') or after.get('force_error_filtered') or {}
+    pe = after.get('position_error_commanded') or after.get('position_error') or {}
+    lines = [
+        f'after alignment: force error RMS {_fmt(fe.get("rms"))} N, max {_fmt(fe.get("max_abs"))} N; '
+        f'position error max {_fmt(pe.get("max_abs"), 100)} cm; time to align '
+        f'{_fmt(metrics["events"]["time_to_align_s"])} s; peak contact force '
+        f'{_fmt(metrics["events"]["peak_contact_force_N"])} N'
+    ]
+    for c in claims.claims_for(metrics.get('scenario')):
         value, ok = claims.evaluate(c, metrics)
-        verdict = "n/a" if ok is None else ("pass" if ok else "FAIL")
-        ours = "not measured" if value is None else f"{value:.4g} {c.unit}".strip()
-        lines.append(f"  [{verdict:>4s}] {c.figure}: {c.quantity}: paper {c.paper_text()}, this run {ours}")
-    if metrics["missing_topics"]:
-        lines.append(f"missing topics: {', '.join(metrics['missing_topics'])}")
+        verdict = 'n/a' if ok is None else ('pass' if ok else 'FAIL')
+        ours = 'not measured' if value is None else f'{value:.4g} {c.unit}'.strip()
+        lines.append(
+            f'  [{verdict:>4s}] {c.figure}: {c.quantity}: paper {c.paper_text()}, this run {ours}'
+        )
+    if metrics['missing_topics']:
+        lines.append(f'missing topics: {", ".join(metrics["missing_topics"])}')
     return lines
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="phri report", description=DESCRIPTION)
+    parser = argparse.ArgumentParser(prog='phri report', description=DESCRIPTION)
     configure_parser(parser)
     return run(parser.parse_args(argv))
 
 
-if __name__ == "__main__":
+if __name__ == '__main__':
     raise SystemExit(main())

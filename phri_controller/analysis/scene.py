@@ -34,16 +34,24 @@ from phri_controller.description.scenario import load_scenario, tool_geometry
 
 def key_times(phases: list[tuple[str, float, float]], t_end: float) -> list[tuple[str, float]]:
     """(label, time): the start, the end of each phase (just before the next one), the end."""
-    out = [("start", 0.0)]
+    out = [('start', 0.0)]
     for name, start, end in phases:
         t = min(end, t_end) - 0.05
         if t > start:
-            out.append((f"end of {name}", t))
+            out.append((f'end of {name}', t))
     return out
 
 
-def render_frames(scenario: str, stamps: np.ndarray, positions: np.ndarray, moments: list[tuple[str, float]],
-                  out_dir: Path, *, width: int = 480, height: int = 360) -> list[tuple[str, float, Path]]:
+def render_frames(
+    scenario: str,
+    stamps: np.ndarray,
+    positions: np.ndarray,
+    moments: list[tuple[str, float]],
+    out_dir: Path,
+    *,
+    width: int = 480,
+    height: int = 360,
+) -> list[tuple[str, float, Path]]:
     """Render the joint positions recorded nearest each moment (sim time) to PNG files."""
     import matplotlib.image as mpimg
 
@@ -53,12 +61,12 @@ def render_frames(scenario: str, stamps: np.ndarray, positions: np.ndarray, mome
     sc = load_scenario(scenario)
     frames = []
     with _quiet_stdout():  # PyBullet's C code prints its build time and URDF warnings
-        world = SimWorld(SimConfig.from_dict(sc["sim_bridge"]), tool_geometry(sc))
+        world = SimWorld(SimConfig.from_dict(sc['sim_bridge']), tool_geometry(sc))
     with world:
         for k, (label, t) in enumerate(moments):
             i = int(np.clip(np.searchsorted(stamps, t), 0, len(stamps) - 1))
             world.set_joint_state(positions[i])
-            path = out_dir / f"scene_{k}.png"
+            path = out_dir / f'scene_{k}.png'
             mpimg.imsave(path, world.render(width, height))
             frames.append((label, float(stamps[i]), path))
     return frames
@@ -70,7 +78,7 @@ def _quiet_stdout() -> Iterator[None]:
     sys.stdout.flush()
     saved = os.dup(1)
     try:
-        with open(os.devnull, "w") as null:
+        with open(os.devnull, 'w') as null:
             os.dup2(null.fileno(), 1)
             yield
     finally:

@@ -43,20 +43,20 @@ from phri_controller.recording.bag import BagError, ChannelInfo, RawMessage, rea
 
 # topics the report uses, and what is lost without each
 USED_TOPICS: dict[str, str] = {
-    topics.WRIST_FT: "raw force in the force figure",
-    topics.CONTACT_WRENCH: "ground-truth force error, peak contact force, ground-truth lever",
-    topics.SURFACE_NORMAL: "misalignment angle and time to align",
-    topics.JOINT_STATES: "log-to-sim time map of /effort_commands (fallback)",
-    topics.EFFORT_COMMANDS: "joint efforts vs limits",
-    topics.CLOCK: "log-to-sim time map of /effort_commands",
-    topics.WRENCH_FILTERED: "force error, torques, friction forces, equivalent lever",
+    topics.WRIST_FT: 'raw force in the force figure',
+    topics.CONTACT_WRENCH: 'ground-truth force error, peak contact force, ground-truth lever',
+    topics.SURFACE_NORMAL: 'misalignment angle and time to align',
+    topics.JOINT_STATES: 'log-to-sim time map of /effort_commands (fallback)',
+    topics.EFFORT_COMMANDS: 'joint efforts vs limits',
+    topics.CLOCK: 'log-to-sim time map of /effort_commands',
+    topics.WRENCH_FILTERED: 'force error, torques, friction forces, equivalent lever',
     topics.WRENCH_REFERENCE: "desired force and torque (the timeline's force is used instead)",
-    topics.TOOL_POSE: "pose-based path displacement (figure only)",
-    topics.TOOL_TWIST: "velocity and position tracking",
+    topics.TOOL_POSE: 'pose-based path displacement (figure only)',
+    topics.TOOL_TWIST: 'velocity and position tracking',
     topics.TWIST_REFERENCE: "desired velocity (the timeline's velocity is used instead)",
-    topics.MISALIGNMENT: "quaternion figure and ||q|| / ||e|| metrics",
-    topics.SLIDING_SURFACE: "sliding surface figure and metrics",
-    topics.PASSIVITY: "passivity energy figure, final W and W-excess",
+    topics.MISALIGNMENT: 'quaternion figure and ||q|| / ||e|| metrics',
+    topics.SLIDING_SURFACE: 'sliding surface figure and metrics',
+    topics.PASSIVITY: 'passivity energy figure, final W and W-excess',
 }
 
 
@@ -71,9 +71,13 @@ class Thresholds:
     torque_excursion: float = 0.05  # N*m: same for the tilting-torque error
 
     def as_dict(self) -> dict[str, float]:
-        return {"contact_force_N": self.contact_force, "align_deg": self.align_deg,
-                "steady_window_s": self.steady_window, "force_excursion_N": self.force_excursion,
-                "torque_excursion_Nm": self.torque_excursion}
+        return {
+            'contact_force_N': self.contact_force,
+            'align_deg': self.align_deg,
+            'steady_window_s': self.steady_window,
+            'force_excursion_N': self.force_excursion,
+            'torque_excursion_Nm': self.torque_excursion,
+        }
 
 
 # ============================================================================ reading the bag
@@ -98,18 +102,20 @@ def mcap_files(path: Path) -> list[Path]:
     (split bags in name order)."""
     path = Path(path)
     if path.is_file():
-        if path.suffix != ".mcap":
-            raise ValueError(f"bag {path}: not an .mcap file")
+        if path.suffix != '.mcap':
+            raise ValueError(f'bag {path}: not an .mcap file')
         return [path]
     if path.is_dir():
-        files = sorted(path.glob("*.mcap"))
+        files = sorted(path.glob('*.mcap'))
         if not files:
-            raise ValueError(f"bag {path}: directory holds no .mcap file")
+            raise ValueError(f'bag {path}: directory holds no .mcap file')
         return files
-    raise FileNotFoundError(f"bag {path}: no such file or directory")
+    raise FileNotFoundError(f'bag {path}: no such file or directory')
 
 
-def read_messages(files: list[Path]) -> tuple[dict[str, list[RawMessage]], dict[str, dict[str, str]], list[str]]:
+def read_messages(
+    files: list[Path],
+) -> tuple[dict[str, list[RawMessage]], dict[str, dict[str, str]], list[str]]:
     """The messages per topic (file order), the metadata records and the problems of the files,
     through the recorder's tolerant reader (:func:`phri_controller.recording.bag.read_mcap`:
     files without a summary, e.g. after the recorder was killed, and cut or damaged files up to
@@ -121,12 +127,15 @@ def read_messages(files: list[Path]) -> tuple[dict[str, list[RawMessage]], dict[
         try:
             contents = read_mcap(file)
         except (BagError, OSError) as exc:
-            problems.append(f"{file.name}: unreadable ({exc})")
+            problems.append(f'{file.name}: unreadable ({exc})')
             continue
         for message in contents.messages:
             by_topic.setdefault(message.topic, []).append(message)
         metadata.update(contents.metadata)
-        problems += [f"{file.name}: {p}; the report uses the messages before that point" for p in contents.problems]
+        problems += [
+            f'{file.name}: {p}; the report uses the messages before that point'
+            for p in contents.problems
+        ]
     return by_topic, metadata, problems
 
 
@@ -135,17 +144,19 @@ def cdr_decoder(channel: ChannelInfo) -> Callable[[bytes], Any]:
     attributes, like the ROS message)."""
     decoder = DecoderFactory().decoder_for(channel.message_encoding, channel.schema)
     if decoder is None:
-        raise ValueError(f"{channel.topic}: no CDR decoder for {channel.message_encoding!r} / {channel.msg_type!r}")
+        raise ValueError(
+            f'{channel.topic}: no CDR decoder for {channel.message_encoding!r} / {channel.msg_type!r}'
+        )
     return decoder
 
 
 # fixed-layout stamped types: number of float64 after the header
 _FIXED_STAMPED = {
-    "geometry_msgs/msg/WrenchStamped": 6,
-    "geometry_msgs/msg/TwistStamped": 6,
-    "geometry_msgs/msg/PoseStamped": 7,
-    "geometry_msgs/msg/Vector3Stamped": 3,
-    "geometry_msgs/msg/QuaternionStamped": 4,
+    'geometry_msgs/msg/WrenchStamped': 6,
+    'geometry_msgs/msg/TwistStamped': 6,
+    'geometry_msgs/msg/PoseStamped': 7,
+    'geometry_msgs/msg/Vector3Stamped': 3,
+    'geometry_msgs/msg/QuaternionStamped': 4,
 }
 
 
@@ -159,18 +170,18 @@ def decode_fixed_stamped(data: list[bytes], n_floats: int) -> tuple[np.ndarray, 
     length = len(data[0])
     if length < 16 or any(len(d) != length for d in data):
         return None
-    buf = np.frombuffer(b"".join(data), dtype=np.uint8).reshape(len(data), length)
+    buf = np.frombuffer(b''.join(data), dtype=np.uint8).reshape(len(data), length)
     if not (np.all(buf[:, 1] == 1) and np.all(buf[:, 0] == 0)):  # CDR_LE encapsulation
         return None
-    strlen = buf[:, 12:16].copy().view("<u4")[:, 0]
+    strlen = buf[:, 12:16].copy().view('<u4')[:, 0]
     if np.any(strlen != strlen[0]):
         return None
     start = 4 + int(math.ceil((16 + int(strlen[0]) - 4) / 8.0)) * 8
     if start + 8 * n_floats != length:
         return None
-    sec = buf[:, 4:8].copy().view("<i4")[:, 0].astype(float)
-    nsec = buf[:, 8:12].copy().view("<u4")[:, 0].astype(float)
-    values = buf[:, start:].copy().view("<f8").reshape(len(data), n_floats)
+    sec = buf[:, 4:8].copy().view('<i4')[:, 0].astype(float)
+    nsec = buf[:, 8:12].copy().view('<u4')[:, 0].astype(float)
+    values = buf[:, start:].copy().view('<f8').reshape(len(data), n_floats)
     return sec + 1e-9 * nsec, values
 
 
@@ -183,29 +194,29 @@ def _vec(v: Any) -> list[float]:
 
 
 def _fixed_values(msg: Any, schema: str) -> list[float]:
-    if schema.endswith("WrenchStamped"):
+    if schema.endswith('WrenchStamped'):
         return _vec(msg.wrench.force) + _vec(msg.wrench.torque)
-    if schema.endswith("TwistStamped"):
+    if schema.endswith('TwistStamped'):
         return _vec(msg.twist.linear) + _vec(msg.twist.angular)
-    if schema.endswith("PoseStamped"):
+    if schema.endswith('PoseStamped'):
         o = msg.pose.orientation
         return _vec(msg.pose.position) + [float(o.x), float(o.y), float(o.z), float(o.w)]
-    if schema.endswith("Vector3Stamped"):
+    if schema.endswith('Vector3Stamped'):
         return _vec(msg.vector)
     q = msg.quaternion
     return [float(q.x), float(q.y), float(q.z), float(q.w)]
 
 
 def _series_of_fixed(schema: str, stamp: np.ndarray, values: np.ndarray) -> dict[str, np.ndarray]:
-    if schema.endswith("WrenchStamped"):
-        return {"stamp": stamp, "force": values[:, 0:3], "torque": values[:, 3:6]}
-    if schema.endswith("TwistStamped"):
-        return {"stamp": stamp, "linear": values[:, 0:3], "angular": values[:, 3:6]}
-    if schema.endswith("PoseStamped"):
-        return {"stamp": stamp, "position": values[:, 0:3], "orientation": values[:, 3:7]}
-    if schema.endswith("Vector3Stamped"):
-        return {"stamp": stamp, "vector": values}
-    return {"stamp": stamp, "quaternion": values}
+    if schema.endswith('WrenchStamped'):
+        return {'stamp': stamp, 'force': values[:, 0:3], 'torque': values[:, 3:6]}
+    if schema.endswith('TwistStamped'):
+        return {'stamp': stamp, 'linear': values[:, 0:3], 'angular': values[:, 3:6]}
+    if schema.endswith('PoseStamped'):
+        return {'stamp': stamp, 'position': values[:, 0:3], 'orientation': values[:, 3:7]}
+    if schema.endswith('Vector3Stamped'):
+        return {'stamp': stamp, 'vector': values}
+    return {'stamp': stamp, 'quaternion': values}
 
 
 def _joint_order(names: list[str]) -> list[int] | None:
@@ -225,13 +236,16 @@ def decode_topic(messages: list[RawMessage]) -> dict[str, np.ndarray]:
         if fast is None:
             decode = cdr_decoder(channel)
             msgs = [decode(m.data) for m in messages]
-            fast = (np.array([_stamp(m) for m in msgs]), np.array([_fixed_values(m, schema) for m in msgs], dtype=float))
+            fast = (
+                np.array([_stamp(m) for m in msgs]),
+                np.array([_fixed_values(m, schema) for m in msgs], dtype=float),
+            )
         out = _series_of_fixed(schema, *fast)
-        out["log_ns"] = log_ns
+        out['log_ns'] = log_ns
         return out
     decode = cdr_decoder(channel)
     msgs = [decode(m.data) for m in messages]
-    if schema == "sensor_msgs/msg/JointState":
+    if schema == 'sensor_msgs/msg/JointState':
         stamp, pos, vel, eff, used = [], [], [], [], []
         names: list[str] | None = None
         for k, m in enumerate(msgs):
@@ -246,20 +260,29 @@ def decode_topic(messages: list[RawMessage]) -> dict[str, np.ndarray]:
             used.append(k)
             for target, src in ((pos, m.position), (vel, m.velocity), (eff, m.effort)):
                 arr = np.asarray(src, dtype=float)
-                target.append(arr[order] if arr.size >= len(order) else np.full(len(order), np.nan))
-        return {"stamp": np.asarray(stamp), "position": np.asarray(pos), "velocity": np.asarray(vel),
-                "effort": np.asarray(eff), "log_ns": log_ns[used]}
-    if schema == "rosgraph_msgs/msg/Clock":
-        return {"clock": np.array([float(m.clock.sec) + 1e-9 * float(m.clock.nanosec) for m in msgs]),
-                "log_ns": log_ns}
-    if schema == "std_msgs/msg/Float64MultiArray":
+                target.append(
+                    arr[order] if arr.size >= len(order) else np.full(len(order), np.nan)
+                )
+        return {
+            'stamp': np.asarray(stamp),
+            'position': np.asarray(pos),
+            'velocity': np.asarray(vel),
+            'effort': np.asarray(eff),
+            'log_ns': log_ns[used],
+        }
+    if schema == 'rosgraph_msgs/msg/Clock':
+        return {
+            'clock': np.array([float(m.clock.sec) + 1e-9 * float(m.clock.nanosec) for m in msgs]),
+            'log_ns': log_ns,
+        }
+    if schema == 'std_msgs/msg/Float64MultiArray':
         widths = {len(m.data) for m in msgs}
         width = max(widths) if widths else 0
         data = np.full((len(msgs), width), np.nan)
         for i, m in enumerate(msgs):
             data[i, : len(m.data)] = m.data
-        return {"data": data, "log_ns": log_ns}
-    return {"log_ns": log_ns}
+        return {'data': data, 'log_ns': log_ns}
+    return {'log_ns': log_ns}
 
 
 def read_bag(path: Path | str) -> Bag:
@@ -271,7 +294,7 @@ def read_bag(path: Path | str) -> Bag:
     if RUN_METADATA not in metadata and by_topic.get(topics.RUN):
         record = run_record_from_topic(by_topic[topics.RUN][-1])
         if record is None:
-            problems.append(f"{topics.RUN}: message is not the JSON the runner publishes")
+            problems.append(f'{topics.RUN}: message is not the JSON the runner publishes')
         else:
             metadata[RUN_METADATA] = record
     series: dict[str, dict[str, np.ndarray]] = {}
@@ -281,14 +304,23 @@ def read_bag(path: Path | str) -> Bag:
         try:
             decoded = decode_topic(messages)
         except Exception as exc:  # noqa: BLE001 - a bad topic must not take the report down
-            problems.append(f"{topic}: could not decode {messages[0].channel.msg_type} ({type(exc).__name__}: {exc})")
+            problems.append(
+                f'{topic}: could not decode {messages[0].channel.msg_type} ({type(exc).__name__}: {exc})'
+            )
             continue
-        if "stamp" in decoded:
-            order = np.argsort(decoded["stamp"], kind="stable")
+        if 'stamp' in decoded:
+            order = np.argsort(decoded['stamp'], kind='stable')
             decoded = {k: v[order] if len(v) == len(order) else v for k, v in decoded.items()}
         series[topic] = decoded
-    return Bag(path, files, series, {t: len(m) for t, m in by_topic.items()},
-               {t: m[0].channel.msg_type for t, m in by_topic.items()}, metadata, problems)
+    return Bag(
+        path,
+        files,
+        series,
+        {t: len(m) for t, m in by_topic.items()},
+        {t: m[0].channel.msg_type for t, m in by_topic.items()},
+        metadata,
+        problems,
+    )
 
 
 # ============================================================================ run description
@@ -300,12 +332,15 @@ def run_record_from_topic(message: RawMessage) -> dict[str, str] | None:
     force_ramp_rate and tool where the run announced them."""
     try:
         run = json.loads(cdr_decoder(message.channel)(message.data).data)
-        record = {"scenario": str(run["scenario"]), "timeline": json.dumps(run["timeline"]),
-                  "t0": str(float(run["time_offset"]))}
-        if "force_ramp_rate" in run:
-            record["force_ramp_rate"] = str(float(run["force_ramp_rate"]))
-        if "tool" in run:
-            record["tool"] = json.dumps(run["tool"])
+        record = {
+            'scenario': str(run['scenario']),
+            'timeline': json.dumps(run['timeline']),
+            't0': str(float(run['time_offset'])),
+        }
+        if 'force_ramp_rate' in run:
+            record['force_ramp_rate'] = str(float(run['force_ramp_rate']))
+        if 'tool' in run:
+            record['tool'] = json.dumps(run['tool'])
         return record
     except Exception:  # noqa: BLE001 - a malformed message is reported, not raised
         return None
@@ -316,28 +351,34 @@ def run_description(bag: Bag) -> tuple[str | None, dict[str, Any] | None, list[s
     notes: list[str] = []
     record = bag.metadata.get(RUN_METADATA)
     if record is None:
-        return None, None, [f"no '{RUN_METADATA}' metadata record: phases inferred from "
-                            f"{topics.TWIST_REFERENCE}"]
-    scenario: Any = record.get("scenario")
-    if isinstance(scenario, str) and scenario.strip().startswith("{"):
+        return (
+            None,
+            None,
+            [
+                f"no '{RUN_METADATA}' metadata record: phases inferred from "
+                f'{topics.TWIST_REFERENCE}'
+            ],
+        )
+    scenario: Any = record.get('scenario')
+    if isinstance(scenario, str) and scenario.strip().startswith('{'):
         try:
-            scenario = json.loads(scenario).get("name")
+            scenario = json.loads(scenario).get('name')
         except (ValueError, AttributeError):
             notes.append("metadata 'scenario' is not valid JSON")
             scenario = None
     runner = None
-    if "timeline" in record:
+    if 'timeline' in record:
         try:
-            runner = json.loads(record["timeline"])
+            runner = json.loads(record['timeline'])
             if isinstance(runner, list):
-                runner = {"timeline": runner}
+                runner = {'timeline': runner}
             if not isinstance(runner, dict):
-                raise ValueError("not a mapping")
+                raise ValueError('not a mapping')
         except ValueError as exc:
             notes.append(f"metadata 'timeline' unusable ({exc}): phases inferred instead")
             runner = None
-    if runner is not None and "t0" in record:
-        runner = dict(runner, t0=record["t0"])
+    if runner is not None and 't0' in record:
+        runner = dict(runner, t0=record['t0'])
     return (str(scenario) if scenario else None), runner, notes
 
 
@@ -345,9 +386,9 @@ def timeline_origin(bag: Bag, runner: dict[str, Any] | None) -> float:
     """Sim time (s) of the timeline's t = 0: the ``t0`` metadata key if the runner wrote one;
     else 0 (sim time starts at 0 with the sim) when the bag's earliest header stamp is a sim
     time (< 1e6 s); else (wall-clock stamps) the earliest stamp."""
-    if runner is not None and runner.get("t0") is not None:
-        return float(runner["t0"])
-    stamps = [s["stamp"][0] for s in bag.series.values() if "stamp" in s and len(s["stamp"])]
+    if runner is not None and runner.get('t0') is not None:
+        return float(runner['t0'])
+    stamps = [s['stamp'][0] for s in bag.series.values() if 'stamp' in s and len(s['stamp'])]
     earliest = min(stamps) if stamps else 0.0
     return 0.0 if earliest < 1e6 else float(earliest)
 
@@ -376,14 +417,19 @@ def effort_limits() -> np.ndarray:
 
 def times_since(series: dict[str, np.ndarray], t0: float) -> np.ndarray:
     """A topic's stamps in s since the timeline's t = 0."""
-    return series["stamp"] - t0
+    return series['stamp'] - t0
 
 
 def _phase_reference(phases: list[mx.Phase], t: np.ndarray, what: str) -> np.ndarray:
     """The timeline's commanded force (N) or velocity (m/s, (N, 2)) held over each phase."""
     starts = np.array([p.start for p in phases])
-    values = np.array([(np.nan if p.force is None else p.force) if what == "force" else p.velocity
-                       for p in phases], dtype=float)
+    values = np.array(
+        [
+            (np.nan if p.force is None else p.force) if what == 'force' else p.velocity
+            for p in phases
+        ],
+        dtype=float,
+    )
     return mx.hold_at(starts, values, t)
 
 
@@ -444,28 +490,42 @@ def judge_settings(bag: Bag) -> Judge:
     scenario, runner, _ = run_description(bag)
     record = bag.metadata.get(RUN_METADATA) or {}
     try:
-        engage_at = float((runner or {}).get("engage_at", 0.0))
+        engage_at = float((runner or {}).get('engage_at', 0.0))
     except (TypeError, ValueError):
         engage_at = 0.0
-    rate = _positive_number(record.get("force_ramp_rate"))
-    tool = _tool_from_record(record.get("tool"))
+    rate = _positive_number(record.get('force_ramp_rate'))
+    tool = _tool_from_record(record.get('tool'))
     notes: list[str] = []
     if rate is None or tool is None:
-        missing = " and ".join(k for k, v in (("force_ramp_rate", rate), ("tool", tool)) if v is None)
+        missing = ' and '.join(
+            k for k, v in (('force_ramp_rate', rate), ('tool', tool)) if v is None
+        )
         sc = _installed_scenario(scenario)
         if sc is not None:
             try:
-                rate = rate if rate is not None else ControllerParams.from_dict(sc["phri_controller"]).force_ramp_rate
+                rate = (
+                    rate
+                    if rate is not None
+                    else ControllerParams.from_dict(sc['phri_controller']).force_ramp_rate
+                )
                 tool = tool if tool is not None else tool_geometry(sc)
-                notes.append(f"the run record lacks {missing}: taken from the installed scenario file {scenario!r}")
+                notes.append(
+                    f'the run record lacks {missing}: taken from the installed scenario file {scenario!r}'
+                )
             except ValueError as exc:
-                notes.append(f"the run record lacks {missing}, and scenario {scenario!r} is unusable ({exc})")
+                notes.append(
+                    f'the run record lacks {missing}, and scenario {scenario!r} is unusable ({exc})'
+                )
         if rate is None:
             rate = ControllerParams().force_ramp_rate
-            notes.append(f"no force ramp rate known: the controller's default {rate:g}/s is assumed")
+            notes.append(
+                f"no force ramp rate known: the controller's default {rate:g}/s is assumed"
+            )
         if tool is None:
             tool = ToolGeometry()
-            notes.append(f"no tool geometry known: the default one (r_off {tool.r_off:g} m, r_R {tool.r_R:g} m) is assumed")
+            notes.append(
+                f'no tool geometry known: the default one (r_off {tool.r_off:g} m, r_R {tool.r_R:g} m) is assumed'
+            )
     return Judge(rate, engage_at, tool, tuple(notes))
 
 
@@ -476,8 +536,13 @@ def user_force_reference(phases: list[mx.Phase], judge: Judge, t: np.ndarray) ->
     commanded = [p for p in phases if p.force is not None]
     if not commanded:
         return np.full(np.shape(t), np.nan)
-    return mx.ramped_force_reference(t, [p.start for p in commanded], [p.force for p in commanded],
-                                     judge.engage_at, judge.force_ramp_rate)
+    return mx.ramped_force_reference(
+        t,
+        [p.start for p in commanded],
+        [p.force for p in commanded],
+        judge.engage_at,
+        judge.force_ramp_rate,
+    )
 
 
 def derive_signals(bag: Bag, t0: float, phases: list[mx.Phase], th: Thresholds) -> Signals:
@@ -493,125 +558,164 @@ def derive_signals(bag: Bag, t0: float, phases: list[mx.Phase], th: Thresholds) 
     ref = series.get(topics.WRENCH_REFERENCE)
     if ref is not None:
         t_ref = times_since(ref, t0)
-        s.put("force_desired_controller", t_ref, mx.pressing_force(ref["force"][:, 2]))
-        s.put("torque_desired", t_ref, ref["torque"])
+        s.put('force_desired_controller', t_ref, mx.pressing_force(ref['force'][:, 2]))
+        s.put('torque_desired', t_ref, ref['torque'])
 
     def controller_force_at(t: np.ndarray) -> np.ndarray:
-        return mx.hold_at(times_since(ref, t0), mx.pressing_force(ref["force"][:, 2]), t)
+        return mx.hold_at(times_since(ref, t0), mx.pressing_force(ref['force'][:, 2]), t)
 
     commanded = any(p.force is not None for p in phases)
 
     def desired_force_at(t: np.ndarray) -> np.ndarray:
-        return user_force_reference(phases, judge, t) if commanded or ref is None else controller_force_at(t)
+        return (
+            user_force_reference(phases, judge, t)
+            if commanded or ref is None
+            else controller_force_at(t)
+        )
 
     if not commanded and ref is not None:
-        s.notes.append(f"desired force: no commanded force in the timeline, the controller's own f_d "
-                       f"({topics.WRENCH_REFERENCE}) is used")
-    for name, topic in (("filtered", topics.WRENCH_FILTERED), ("raw", topics.WRIST_FT),
-                        ("truth", topics.CONTACT_WRENCH)):
+        s.notes.append(
+            f"desired force: no commanded force in the timeline, the controller's own f_d "
+            f'({topics.WRENCH_REFERENCE}) is used'
+        )
+    for name, topic in (
+        ('filtered', topics.WRENCH_FILTERED),
+        ('raw', topics.WRIST_FT),
+        ('truth', topics.CONTACT_WRENCH),
+    ):
         w = series.get(topic)
         if w is None:
             continue
         t = times_since(w, t0)
-        f_press = mx.pressing_force(w["force"][:, 2])
-        s.put(f"force_press_{name}", t, f_press)
-        s.put(f"force_error_{name}", t, mx.force_error(f_press, desired_force_at(t)))
-        if s.get("force_desired") is None:
-            s.put("force_desired", t, desired_force_at(t))
-        if name == "filtered" and ref is not None:
-            s.put("force_error_controller", t, mx.force_error(f_press, controller_force_at(t)))
-        if name == "truth":
-            s.put("quaternion_error_truth", t, mx.quaternion_error_norm(
-                w["force"], w["torque"], judge.tool.tip_offset, judge.tool.lever_bound, th.contact_force))
-        s.put(f"force_{name}", t, w["force"])
-        s.put(f"torque_{name}", t, w["torque"])
-        if name != "raw":
-            s.put(f"lever_{name}_m", t, mx.equivalent_lever(w["torque"], w["force"], th.contact_force))
-        if name in ("filtered", "truth"):  # the controller's view, and the torque on the person
-            suffix = "" if name == "filtered" else "_truth"
-            s.put(f"torque_xy{suffix}", t, mx.row_norm(w["torque"][:, :2]))
-            if name == "truth":  # tau_d = r_d x f of the true force, not the controller's tau_d
-                s.put("torque_error_xy_truth", t, mx.tilting_torque_error(w["force"], w["torque"], judge.tool.tip_offset))
+        f_press = mx.pressing_force(w['force'][:, 2])
+        s.put(f'force_press_{name}', t, f_press)
+        s.put(f'force_error_{name}', t, mx.force_error(f_press, desired_force_at(t)))
+        if s.get('force_desired') is None:
+            s.put('force_desired', t, desired_force_at(t))
+        if name == 'filtered' and ref is not None:
+            s.put('force_error_controller', t, mx.force_error(f_press, controller_force_at(t)))
+        if name == 'truth':
+            s.put(
+                'quaternion_error_truth',
+                t,
+                mx.quaternion_error_norm(
+                    w['force'],
+                    w['torque'],
+                    judge.tool.tip_offset,
+                    judge.tool.lever_bound,
+                    th.contact_force,
+                ),
+            )
+        s.put(f'force_{name}', t, w['force'])
+        s.put(f'torque_{name}', t, w['torque'])
+        if name != 'raw':
+            s.put(
+                f'lever_{name}_m',
+                t,
+                mx.equivalent_lever(w['torque'], w['force'], th.contact_force),
+            )
+        if name in ('filtered', 'truth'):  # the controller's view, and the torque on the person
+            suffix = '' if name == 'filtered' else '_truth'
+            s.put(f'torque_xy{suffix}', t, mx.row_norm(w['torque'][:, :2]))
+            if name == 'truth':  # tau_d = r_d x f of the true force, not the controller's tau_d
+                s.put(
+                    'torque_error_xy_truth',
+                    t,
+                    mx.tilting_torque_error(w['force'], w['torque'], judge.tool.tip_offset),
+                )
             elif ref is not None:
-                tau_d = mx.hold_at(times_since(ref, t0), ref["torque"], t)
-                s.put("torque_error_xy", t, mx.row_norm((w["torque"] - tau_d)[:, :2]))
-    for name in ("truth", "filtered", "raw"):
-        f = s.get(f"force_{name}")
+                tau_d = mx.hold_at(times_since(ref, t0), ref['torque'], t)
+                s.put('torque_error_xy', t, mx.row_norm((w['torque'] - tau_d)[:, :2]))
+    for name in ('truth', 'filtered', 'raw'):
+        f = s.get(f'force_{name}')
         if f is not None:
-            s.put("contact_force", f[0], mx.row_norm(f[1]))
-            if name != "truth":
-                s.notes.append(f"peak contact force from the {name} wrench (no ground truth)")
+            s.put('contact_force', f[0], mx.row_norm(f[1]))
+            if name != 'truth':
+                s.notes.append(f'peak contact force from the {name} wrench (no ground truth)')
             break
 
     twist = series.get(topics.TOOL_TWIST)
     vref = series.get(topics.TWIST_REFERENCE)
     if vref is not None:
-        s.put("velocity_desired", times_since(vref, t0), vref["linear"][:, :2])
+        s.put('velocity_desired', times_since(vref, t0), vref['linear'][:, :2])
     if twist is not None:
         t = times_since(twist, t0)
         keep = t >= 0.0
         t = t[keep]
-        v = twist["linear"][keep, :2]
+        v = twist['linear'][keep, :2]
         if vref is not None:
-            v_d = mx.hold_at(times_since(vref, t0), vref["linear"][:, :2], t)
+            v_d = mx.hold_at(times_since(vref, t0), vref['linear'][:, :2], t)
         elif phases:
-            v_d = _phase_reference(phases, t, "velocity")
-            s.notes.append(f"desired velocity: {topics.TWIST_REFERENCE} missing, the timeline's "
-                           "velocity command is used")
+            v_d = _phase_reference(phases, t, 'velocity')
+            s.notes.append(
+                f"desired velocity: {topics.TWIST_REFERENCE} missing, the timeline's "
+                'velocity command is used'
+            )
         else:
             v_d = np.full(v.shape, np.nan)
-        s.put("velocity", t, v)
-        s.put("velocity_desired_held", t, v_d)
-        s.put("velocity_error", t, v_d - v)
+        s.put('velocity', t, v)
+        s.put('velocity_desired_held', t, v_d)
+        s.put('velocity_error', t, v_d - v)
         p, p_d = mx.cumulative_integral(t, v), mx.cumulative_integral(t, v_d)
-        s.put("position", t, p)
-        s.put("position_desired", t, p_d)
-        s.put("position_error", t, p_d - p)
+        s.put('position', t, p)
+        s.put('position_desired', t, p_d)
+        s.put('position_error', t, p_d - p)
         if phases:  # the paper's definition: against the user's command, not the shaped reference
-            p_cmd = mx.cumulative_integral(t, _phase_reference(phases, t, "velocity"))
-            s.put("position_desired_commanded", t, p_cmd)
-            s.put("position_error_commanded", t, p_cmd - p)
+            p_cmd = mx.cumulative_integral(t, _phase_reference(phases, t, 'velocity'))
+            s.put('position_desired_commanded', t, p_cmd)
+            s.put('position_error_commanded', t, p_cmd - p)
     pose = series.get(topics.TOOL_POSE)
     if pose is not None:
         t = times_since(pose, t0)
         keep = t >= 0.0
-        s.put("position_from_pose", t[keep],
-              mx.path_displacement_in_tool_frame(pose["position"][keep], pose["orientation"][keep]))
+        s.put(
+            'position_from_pose',
+            t[keep],
+            mx.path_displacement_in_tool_frame(pose['position'][keep], pose['orientation'][keep]),
+        )
 
     mis = series.get(topics.MISALIGNMENT)
     if mis is not None:
         t = times_since(mis, t0)
-        s.put("quaternion", t, mis["quaternion"])
-        s.put("quaternion_norm", t, mx.quaternion_vector_norm(mis["quaternion"]))
+        s.put('quaternion', t, mis['quaternion'])
+        s.put('quaternion_norm', t, mx.quaternion_vector_norm(mis['quaternion']))
     normal = series.get(topics.SURFACE_NORMAL)
     if normal is not None:
-        s.put("misalignment_deg", times_since(normal, t0), misalignment_angle_deg(normal["vector"]))
+        s.put(
+            'misalignment_deg', times_since(normal, t0), misalignment_angle_deg(normal['vector'])
+        )
     sliding = series.get(topics.SLIDING_SURFACE)
-    if sliding is not None and sliding["velocity"].size:
+    if sliding is not None and sliding['velocity'].size:
         t = times_since(sliding, t0)
-        s.put("sliding_surface_joints", t, sliding["velocity"])
-        s.put("sliding_surface", t, _rowwise_nanmax(np.abs(sliding["velocity"])))
+        s.put('sliding_surface_joints', t, sliding['velocity'])
+        s.put('sliding_surface', t, _rowwise_nanmax(np.abs(sliding['velocity'])))
     passivity = series.get(topics.PASSIVITY)
     if passivity is not None:
-        s.put("passivity", times_since(passivity, t0), passivity["vector"])
+        s.put('passivity', times_since(passivity, t0), passivity['vector'])
 
     efforts = series.get(topics.EFFORT_COMMANDS)
-    if efforts is not None and efforts["data"].size:
+    if efforts is not None and efforts['data'].size:
         clock = series.get(topics.CLOCK)
         states = series.get(topics.JOINT_STATES)
-        if clock is not None and clock["clock"].size:
-            t = mx.log_to_sim_time(efforts["log_ns"], clock["log_ns"], clock["clock"]) - t0
-        elif states is not None and states["stamp"].size:
-            t = mx.log_to_sim_time(efforts["log_ns"], states["log_ns"], states["stamp"]) - t0
+        if clock is not None and clock['clock'].size:
+            t = mx.log_to_sim_time(efforts['log_ns'], clock['log_ns'], clock['clock']) - t0
+        elif states is not None and states['stamp'].size:
+            t = mx.log_to_sim_time(efforts['log_ns'], states['log_ns'], states['stamp']) - t0
         else:
             t = None
-            s.notes.append(f"{topics.EFFORT_COMMANDS}: no {topics.CLOCK} or {topics.JOINT_STATES} "
-                           "to place the commands in sim time; efforts left out")
+            s.notes.append(
+                f'{topics.EFFORT_COMMANDS}: no {topics.CLOCK} or {topics.JOINT_STATES} '
+                'to place the commands in sim time; efforts left out'
+            )
         if t is not None:
             good = np.isfinite(t)
-            order = np.argsort(t[good], kind="stable")
-            eff = efforts["data"][good][order]
-            s.put("efforts", t[good][order], eff)
+            order = np.argsort(t[good], kind='stable')
+            eff = efforts['data'][good][order]
+            s.put('efforts', t[good][order], eff)
             if eff.shape[1] == len(JOINT_NAMES):
-                s.put("effort_ratio", t[good][order], _rowwise_nanmax(mx.effort_ratio(eff, effort_limits())))
+                s.put(
+                    'effort_ratio',
+                    t[good][order],
+                    _rowwise_nanmax(mx.effort_ratio(eff, effort_limits())),
+                )
     return s

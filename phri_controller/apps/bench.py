@@ -37,13 +37,13 @@ from sim_bridge.world import SimWorld
 
 def main(argv: list[str] | None = None) -> int:
     args = sys.argv[1:] if argv is None else argv
-    scenario = args[0] if args else "plane_friction"
+    scenario = args[0] if args else 'plane_friction'
     seconds = float(args[1]) if len(args) > 1 else 5.0
     sc = load_scenario(scenario)
     tool = tool_geometry(sc)
-    world = SimWorld(SimConfig.from_dict(sc["sim_bridge"]), tool)
-    ctl = HybridController(ControllerParams.from_dict(sc["phri_controller"]), tool)
-    segment = Timeline.from_dict(sc["runner"]).at(0.0)
+    world = SimWorld(SimConfig.from_dict(sc['sim_bridge']), tool)
+    ctl = HybridController(ControllerParams.from_dict(sc['phri_controller']), tool)
+    segment = Timeline.from_dict(sc['runner']).at(0.0)
     ctl.set_desired_force(segment.force)
     ctl.engage(True)
     steps = int(seconds / world.dt)
@@ -61,12 +61,16 @@ def main(argv: list[str] | None = None) -> int:
         t_sim[k] = time.perf_counter() - b
         t_ctl[k] = b - a
     world.close()
-    for name, t in (("controller update", t_ctl), ("sim step", t_sim)):
-        print(f"{name:18s} median {np.median(t) * 1e6:7.1f} us, p99 {np.percentile(t, 99) * 1e6:7.1f} us "
-              f"-> {1.0 / np.median(t) / 1000:5.1f} x real time alone")
-    print(f"controller / sim time ratio: {np.median(t_ctl) / np.median(t_sim):.2f} ({scenario}, {steps} steps)")
+    for name, t in (('controller update', t_ctl), ('sim step', t_sim)):
+        print(
+            f'{name:18s} median {np.median(t) * 1e6:7.1f} us, p99 {np.percentile(t, 99) * 1e6:7.1f} us '
+            f'-> {1.0 / np.median(t) / 1000:5.1f} x real time alone'
+        )
+    print(
+        f'controller / sim time ratio: {np.median(t_ctl) / np.median(t_sim):.2f} ({scenario}, {steps} steps)'
+    )
     return 0
 
 
-if __name__ == "__main__":
+if __name__ == '__main__':
     sys.exit(main())

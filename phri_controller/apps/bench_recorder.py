@@ -49,44 +49,78 @@ from phri_controller.description.robot import JOINT_NAMES
 
 
 def cpu_seconds(pid: int) -> float:
-    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+    fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
 
 
 def main() -> None:
     parser = argparse.ArgumentParser()
-    parser.add_argument("--seconds", type=float, default=10.0)
-    parser.add_argument("--executor", default="events")
+    parser.add_argument('--seconds', type=float, default=10.0)
+    parser.add_argument('--executor', default='events')
     args = parser.parse_args()
-    tmp = Path(tempfile.mkdtemp(prefix="bench_rec_"))
-    env = dict(os.environ, ROS_DOMAIN_ID=str(random.randint(150, 200)), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
-               ROS_LOG_DIR=str(tmp / "log"))
+    tmp = Path(tempfile.mkdtemp(prefix='bench_rec_'))
+    env = dict(
+        os.environ,
+        ROS_DOMAIN_ID=str(random.randint(150, 200)),
+        ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
+        ROS_LOG_DIR=str(tmp / 'log'),
+    )
     os.environ.update(env)
-    names = [topics.JOINT_STATES, topics.WRIST_FT, topics.CLOCK, topics.WRENCH_FILTERED, topics.TOOL_POSE,
-             topics.TOOL_TWIST, topics.EFFORT_COMMANDS]
-    output = tmp / "bench"
+    names = [
+        topics.JOINT_STATES,
+        topics.WRIST_FT,
+        topics.CLOCK,
+        topics.WRENCH_FILTERED,
+        topics.TOOL_POSE,
+        topics.TOOL_TWIST,
+        topics.EFFORT_COMMANDS,
+    ]
+    output = tmp / 'bench'
     recorder = subprocess.Popen(
-        [str(Path(sys.executable).parent / "recorder_node"), "--ros-args", "-p", f"output:={output}",
-         "-p", "topics:=[" + ",".join(names) + "]", "-p", f"executor:={args.executor}", "-p", "min_free_mb:=1"],
-        env=env, stdout=subprocess.DEVNULL, stderr=open(tmp / "recorder.err", "w"))
+        [
+            str(Path(sys.executable).parent / 'recorder_node'),
+            '--ros-args',
+            '-p',
+            f'output:={output}',
+            '-p',
+            'topics:=[' + ','.join(names) + ']',
+            '-p',
+            f'executor:={args.executor}',
+            '-p',
+            'min_free_mb:=1',
+        ],
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=open(tmp / 'recorder.err', 'w'),
+    )
     context = Context()
     rclpy.init(args=[], context=context, signal_handler_options=SignalHandlerOptions.NO)
-    node = rclpy.create_node("bench_publisher", context=context)
+    node = rclpy.create_node('bench_publisher', context=context)
     qos = QoSProfile(depth=100)
-    types = [JointState, WrenchStamped, Clock, WrenchStamped, PoseStamped, TwistStamped, Float64MultiArray]
+    types = [
+        JointState,
+        WrenchStamped,
+        Clock,
+        WrenchStamped,
+        PoseStamped,
+        TwistStamped,
+        Float64MultiArray,
+    ]
     pubs = [node.create_publisher(cls, name, qos) for cls, name in zip(types, names)]
     deadline = time.monotonic() + 30
     while time.monotonic() < deadline and not all(p.get_subscription_count() for p in pubs):
         time.sleep(0.05)
     rng = random.Random(0)
-    js = JointState(name=list(JOINT_NAMES), position=[0.0] * 7, velocity=[0.0] * 7, effort=[0.0] * 7)
-    js.header.frame_id = "base"
+    js = JointState(
+        name=list(JOINT_NAMES), position=[0.0] * 7, velocity=[0.0] * 7, effort=[0.0] * 7
+    )
+    js.header.frame_id = 'base'
     ft = WrenchStamped()
-    ft.header.frame_id = "ft_sensor"
+    ft.header.frame_id = 'ft_sensor'
     pose = PoseStamped()
-    pose.header.frame_id = "base"
+    pose.header.frame_id = 'base'
     twist = TwistStamped()
-    twist.header.frame_id = "tool"
+    twist.header.frame_id = 'tool'
     cmd = Float64MultiArray(data=[0.0] * 7)
     clock = Clock()
     sent = 0
@@ -120,13 +154,15 @@ def main() -> None:
     contents = read_mcap(output, with_data=False)
     size = contents.path.stat().st_size
     sim_seconds = step / 1000
-    print(f"executor={args.executor} exit={code} wall={wall:.1f}s sent={sent} recorded={len(contents.messages)} "
-          f"({len(contents.messages) / sent:.1%}) recorder CPU={used / wall:.1%} of one core, "
-          f"bag={size / 1e6:.2f} MB = {size / sim_seconds / 1e3:.1f} kB per simulated second "
-          f"({size / max(len(contents.messages), 1):.1f} B/message)")
+    print(
+        f'executor={args.executor} exit={code} wall={wall:.1f}s sent={sent} recorded={len(contents.messages)} '
+        f'({len(contents.messages) / sent:.1%}) recorder CPU={used / wall:.1%} of one core, '
+        f'bag={size / 1e6:.2f} MB = {size / sim_seconds / 1e3:.1f} kB per simulated second '
+        f'({size / max(len(contents.messages), 1):.1f} B/message)'
+    )
     node.destroy_node()
     rclpy.shutdown(context=context)
 
 
-if __name__ == "__main__":
+if __name__ == '__main__':
     main()

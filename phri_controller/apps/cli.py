@@ -23,19 +23,21 @@ import importlib
 import sys
 
 COMMAND_MODULES = (
-    "phri_controller.recording.recorder_node",  # record
-    "phri_controller.recording.replay",  # replay
-    "phri_controller.recording.bag",  # bag info | bag repair
-    "phri_controller.analysis.report",  # report
-    "phri_controller.apps.demo",  # demo
-    "phri_controller.apps.user_commands",  # pub, engage, zero-ft, reset
-    "phri_controller.apps.params",  # params
+    'phri_controller.recording.recorder_node',  # record
+    'phri_controller.recording.replay',  # replay
+    'phri_controller.recording.bag',  # bag info | bag repair
+    'phri_controller.analysis.report',  # report
+    'phri_controller.apps.demo',  # demo
+    'phri_controller.apps.user_commands',  # pub, engage, zero-ft, reset
+    'phri_controller.apps.params',  # params
 )
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="phri", description="phri_controller: run, record, replay and report")
-    subparsers = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    parser = argparse.ArgumentParser(
+        prog='phri', description='phri_controller: run, record, replay and report'
+    )
+    subparsers = parser.add_subparsers(dest='command', required=True, metavar='COMMAND')
     for name in COMMAND_MODULES:
         importlib.import_module(name).add_parser(subparsers)
     return parser
@@ -46,5 +48,5 @@ def main(argv: list[str] | None = None) -> int:
     return int(args._run(args) or 0)
 
 
-if __name__ == "__main__":
+if __name__ == '__main__':
     sys.exit(main())

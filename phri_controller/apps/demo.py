@@ -53,37 +53,57 @@ STOP_TIMEOUT = 20.0  # s of wall time for a node to finish after SIGINT
 RECORDER_SETTLE = 0.1  # s of sim time between the recorder's subscriptions appearing and t = 0
 
 RECORDED_TOPICS = (
-    topics.CLOCK, topics.JOINT_STATES, topics.WRIST_FT, topics.CONTACT_WRENCH, topics.SURFACE_NORMAL,
-    topics.EFFORT_COMMANDS, topics.DIAGNOSTICS, topics.DESIRED_FORCE, topics.DESIRED_VELOCITY,
-    topics.WRENCH_FILTERED, topics.WRENCH_REFERENCE, topics.TOOL_POSE, topics.TOOL_TWIST,
-    topics.TWIST_REFERENCE, topics.MISALIGNMENT, topics.SLIDING_SURFACE, topics.PASSIVITY, topics.RUN,
+    topics.CLOCK,
+    topics.JOINT_STATES,
+    topics.WRIST_FT,
+    topics.CONTACT_WRENCH,
+    topics.SURFACE_NORMAL,
+    topics.EFFORT_COMMANDS,
+    topics.DIAGNOSTICS,
+    topics.DESIRED_FORCE,
+    topics.DESIRED_VELOCITY,
+    topics.WRENCH_FILTERED,
+    topics.WRENCH_REFERENCE,
+    topics.TOOL_POSE,
+    topics.TOOL_TWIST,
+    topics.TWIST_REFERENCE,
+    topics.MISALIGNMENT,
+    topics.SLIDING_SURFACE,
+    topics.PASSIVITY,
+    topics.RUN,
 )
 
 
 def node_command(module: str, ros_args: Sequence[str]) -> list[str]:
     """The command line of one of the package's nodes, run with this interpreter."""
-    return [sys.executable, "-m", module, "--ros-args", *ros_args]
+    return [sys.executable, '-m', module, '--ros-args', *ros_args]
 
 
 def graph_commands(scenario: str, bag: Path, *, realtime: bool = False) -> dict[str, list[str]]:
     """What `phri demo` (and the launch file) start, in start order."""
     return {
-        "recorder": node_command("phri_controller.recording.recorder_node", [
-            "-p", f"output:={bag}", "-p", "topics:=[" + ",".join(RECORDED_TOPICS) + "]"]),
-        "controller": node_command("phri_controller.ros.controller_node", [
-            "-p", f"scenario:={scenario}", "-p", "use_sim_time:=true"]),
-        "sim": node_command("sim_bridge.node", [
-            "-p", f"scenario:={scenario}", "-p", f"lockstep:={'false' if realtime else 'true'}"]),
+        'recorder': node_command(
+            'phri_controller.recording.recorder_node',
+            ['-p', f'output:={bag}', '-p', 'topics:=[' + ','.join(RECORDED_TOPICS) + ']'],
+        ),
+        'controller': node_command(
+            'phri_controller.ros.controller_node',
+            ['-p', f'scenario:={scenario}', '-p', 'use_sim_time:=true'],
+        ),
+        'sim': node_command(
+            'sim_bridge.node',
+            ['-p', f'scenario:={scenario}', '-p', f'lockstep:={"false" if realtime else "true"}'],
+        ),
     }
 
 
 def ros_environment(log_dir: Path) -> dict[str, str]:
     """The nodes' environment: a private DDS domain unless the user chose one, logs in the run."""
     env = dict(os.environ)
-    env.setdefault("ROS_DOMAIN_ID", str(random.SystemRandom().randint(1, 101)))
-    env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    env["ROS_LOG_DIR"] = str(log_dir)
-    env.setdefault("RCUTILS_COLORIZED_OUTPUT", "0")
+    env.setdefault('ROS_DOMAIN_ID', str(random.SystemRandom().randint(1, 101)))
+    env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    env['ROS_LOG_DIR'] = str(log_dir)
+    env.setdefault('RCUTILS_COLORIZED_OUTPUT', '0')
     return env
 
 
@@ -95,31 +115,36 @@ class Graph:
         self.logs: dict[str, Any] = {}
         log_dir.mkdir(parents=True, exist_ok=True)
         for name, cmd in commands.items():
-            self.logs[name] = open(log_dir / f"{name}.log", "w")
-            self.procs[name] = subprocess.Popen(cmd, env=env, stdout=self.logs[name], stderr=subprocess.STDOUT,
-                                                start_new_session=True)
+            self.logs[name] = open(log_dir / f'{name}.log', 'w')
+            self.procs[name] = subprocess.Popen(
+                cmd,
+                env=env,
+                stdout=self.logs[name],
+                stderr=subprocess.STDOUT,
+                start_new_session=True,
+            )
         self.log_dir = log_dir
 
     def check_alive(self) -> None:
         for name, proc in self.procs.items():
             code = proc.poll()
             if code is not None:
-                tail = (self.log_dir / f"{name}.log").read_text()[-2000:]
-                raise RuntimeError(f"{name} exited early with code {code}; its log ends:\n{tail}")
+                tail = (self.log_dir / f'{name}.log').read_text()[-2000:]
+                raise RuntimeError(f'{name} exited early with code {code}; its log ends:\n{tail}')
 
     def cpu_seconds(self) -> dict[str, float]:
         """User + system CPU time of each running node so far (Linux /proc; empty elsewhere)."""
         out: dict[str, float] = {}
-        ticks = os.sysconf("SC_CLK_TCK") if hasattr(os, "sysconf") else 100
+        ticks = os.sysconf('SC_CLK_TCK') if hasattr(os, 'sysconf') else 100
         for name, proc in self.procs.items():
             try:
-                fields = Path(f"/proc/{proc.pid}/stat").read_text().rsplit(")", 1)[1].split()
+                fields = Path(f'/proc/{proc.pid}/stat').read_text().rsplit(')', 1)[1].split()
                 out[name] = (int(fields[11]) + int(fields[12])) / ticks
             except (OSError, IndexError, ValueError):
                 pass
         return out
 
-    def stop(self, order: Sequence[str] = ("sim", "controller", "recorder")) -> dict[str, int]:
+    def stop(self, order: Sequence[str] = ('sim', 'controller', 'recorder')) -> dict[str, int]:
         codes: dict[str, int] = {}
         for name in order:
             proc = self.procs.get(name)
@@ -141,11 +166,17 @@ class Graph:
 class Runner:
     """The user's side of the run: an rclpy node on sim time that plays the timeline."""
 
-    def __init__(self, env: dict[str, str], scenario: str, timeline: Timeline,
-                 force_ramp_rate: float | None = None, tool: ToolGeometry | None = None) -> None:
-        os.environ["ROS_DOMAIN_ID"] = env["ROS_DOMAIN_ID"]
-        os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = env["ROS_AUTOMATIC_DISCOVERY_RANGE"]
-        os.environ.setdefault("ROS_LOG_DIR", env["ROS_LOG_DIR"])
+    def __init__(
+        self,
+        env: dict[str, str],
+        scenario: str,
+        timeline: Timeline,
+        force_ramp_rate: float | None = None,
+        tool: ToolGeometry | None = None,
+    ) -> None:
+        os.environ['ROS_DOMAIN_ID'] = env['ROS_DOMAIN_ID']
+        os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = env['ROS_AUTOMATIC_DISCOVERY_RANGE']
+        os.environ.setdefault('ROS_LOG_DIR', env['ROS_LOG_DIR'])
         import rclpy
         from geometry_msgs.msg import TwistStamped, WrenchStamped
         from rclpy.parameter import Parameter
@@ -160,12 +191,18 @@ class Runner:
         self._rclpy = rclpy
         self._stamp_to_sec = stamp_to_sec
         self.context = init_context([])
-        self.node = rclpy.create_node("phri_runner", context=self.context,
-                                      parameter_overrides=[Parameter("use_sim_time", Parameter.Type.BOOL, True)])
+        self.node = rclpy.create_node(
+            'phri_runner',
+            context=self.context,
+            parameter_overrides=[Parameter('use_sim_time', Parameter.Type.BOOL, True)],
+        )
         self.loop = SpinLoop(self.context, max_wait=0.05)
         self.loop.add_node(self.node)
         self.scenario, self.timeline = scenario, timeline
-        self.force_ramp_rate, self.tool = force_ramp_rate, tool  # announced on /phri/run for the report
+        self.force_ramp_rate, self.tool = (
+            force_ramp_rate,
+            tool,
+        )  # announced on /phri/run for the report
         self.sim_time: float | None = None
         self.wrench_z: float | None = None
         self.reference_z: float | None = None
@@ -175,7 +212,11 @@ class Runner:
         n.create_subscription(WrenchStamped, topics.WRENCH_REFERENCE, self._on_reference, 10)
         self.pub_force = n.create_publisher(Float64, topics.DESIRED_FORCE, 10)
         self.pub_velocity = n.create_publisher(TwistStamped, topics.DESIRED_VELOCITY, 10)
-        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        latched = QoSProfile(
+            depth=1,
+            reliability=ReliabilityPolicy.RELIABLE,
+            durability=DurabilityPolicy.TRANSIENT_LOCAL,
+        )
         self.pub_run = n.create_publisher(String, topics.RUN, latched)
         self.engage_client = n.create_client(SetBool, topics.ENGAGE)
         self.zero_client = n.create_client(Trigger, topics.ZERO_FT)
@@ -192,38 +233,67 @@ class Runner:
 
     def wait(self, predicate, timeout: float, what: str, graph: Graph | None = None) -> None:
         """Spin until ``predicate()``; TimeoutError after ``timeout`` s, RuntimeError if a node died."""
+
         def ready() -> bool:
             if graph is not None:
                 graph.check_alive()
             return bool(predicate())
 
         if not self.loop.spin_until(ready, timeout):
-            raise TimeoutError(f"timed out after {timeout:.0f} s waiting for {what}")
+            raise TimeoutError(f'timed out after {timeout:.0f} s waiting for {what}')
 
     def call(self, client, request, timeout: float = 10.0):
         future = client.call_async(request)
-        self.wait(future.done, timeout, f"the {client.srv_name} service")
+        self.wait(future.done, timeout, f'the {client.srv_name} service')
         return future.result()
 
     def recorder_subscribed(self) -> bool:
         """The recorder subscribes a topic only once it has seen its publisher (it needs the type)."""
-        return all(any(info.node_name == "recorder" for info in self.node.get_subscriptions_info_by_topic(topic))
-                   for topic in RECORDED_TOPICS)
+        return all(
+            any(
+                info.node_name == 'recorder'
+                for info in self.node.get_subscriptions_info_by_topic(topic)
+            )
+            for topic in RECORDED_TOPICS
+        )
 
     def wait_ready(self, graph: Graph) -> None:
-        self.wait(lambda: self.engage_client.service_is_ready(), STARTUP_TIMEOUT, f"{topics.ENGAGE}", graph)
-        self.wait(lambda: self.sim_time is not None and self.wrench_z is not None, STARTUP_TIMEOUT,
-                  "the sim's /clock and the controller's telemetry", graph)
-        self.wait(self.recorder_subscribed, STARTUP_TIMEOUT, "the recorder to subscribe every topic", graph)
+        self.wait(
+            lambda: self.engage_client.service_is_ready(),
+            STARTUP_TIMEOUT,
+            f'{topics.ENGAGE}',
+            graph,
+        )
+        self.wait(
+            lambda: self.sim_time is not None and self.wrench_z is not None,
+            STARTUP_TIMEOUT,
+            "the sim's /clock and the controller's telemetry",
+            graph,
+        )
+        self.wait(
+            self.recorder_subscribed,
+            STARTUP_TIMEOUT,
+            'the recorder to subscribe every topic',
+            graph,
+        )
         settled = float(self.sim_time) + RECORDER_SETTLE
-        self.wait(lambda: self.sim_time >= settled, STARTUP_TIMEOUT, "the sim to run", graph)
+        self.wait(lambda: self.sim_time >= settled, STARTUP_TIMEOUT, 'the sim to run', graph)
 
     def play(self, graph: Graph, show_progress: bool = True) -> float:
         """Play the timeline (:class:`TimelinePlayer`); returns its time offset (sim time of its t = 0)."""
         Float64, TwistStamped, String, SetBool, Trigger = self._msgs
         t0 = float(self.sim_time)
-        self.pub_run.publish(String(data=run_announcement(self.scenario, self.timeline, t0,
-                                                          force_ramp_rate=self.force_ramp_rate, tool=self.tool)))
+        self.pub_run.publish(
+            String(
+                data=run_announcement(
+                    self.scenario,
+                    self.timeline,
+                    t0,
+                    force_ramp_rate=self.force_ramp_rate,
+                    tool=self.tool,
+                )
+            )
+        )
         player = TimelinePlayer(self.timeline)
         last_print = -math.inf
         velocity = TwistStamped()
@@ -237,25 +307,27 @@ class Runner:
                 break
             segment, commands = player.due(t)
             for command in commands:
-                if command.kind == "zero_ft":
+                if command.kind == 'zero_ft':
                     self.call(self.zero_client, Trigger.Request())
-                elif command.kind == "force":
+                elif command.kind == 'force':
                     self.pub_force.publish(Float64(data=command.value))
-                elif command.kind == "velocity":
+                elif command.kind == 'velocity':
                     velocity.header.stamp = self.node.get_clock().now().to_msg()
                     velocity.twist.linear.x, velocity.twist.linear.y = command.value
                     self.pub_velocity.publish(velocity)
                 else:
                     result = self.call(self.engage_client, SetBool.Request(data=True))
                     if not result.success:
-                        raise RuntimeError(f"engage refused: {result.message}")
+                        raise RuntimeError(f'engage refused: {result.message}')
             if show_progress and t - last_print >= 1.0:
                 last_print = t
-                press = -self.wrench_z if self.wrench_z is not None else float("nan")
-                desired = -self.reference_z if self.reference_z is not None else float("nan")
-                line = (f"  sim t = {t:6.1f} / {self.timeline.duration:.0f} s  [{segment.phase:>8s}]  "
-                        f"force {press:6.2f} N (desired {desired:5.2f}, error {press - desired:+6.2f})")
-                print(f"\r{line}" if tty else line, end="" if tty else "\n", flush=True)
+                press = -self.wrench_z if self.wrench_z is not None else float('nan')
+                desired = -self.reference_z if self.reference_z is not None else float('nan')
+                line = (
+                    f'  sim t = {t:6.1f} / {self.timeline.duration:.0f} s  [{segment.phase:>8s}]  '
+                    f'force {press:6.2f} N (desired {desired:5.2f}, error {press - desired:+6.2f})'
+                )
+                print(f'\r{line}' if tty else line, end='' if tty else '\n', flush=True)
         if show_progress and tty:
             print()
         self.call(self.engage_client, SetBool.Request(data=False))
@@ -268,56 +340,81 @@ class Runner:
             self._rclpy.shutdown(context=self.context)
 
 
-def run_ros(scenario: str, out: Path, *, duration: float | None = None, show_progress: bool = True) -> Path:
+def run_ros(
+    scenario: str, out: Path, *, duration: float | None = None, show_progress: bool = True
+) -> Path:
     """Run ``scenario`` over ROS; returns the bag directory."""
     sc = load_scenario(scenario)
-    runner_section = dict(sc["runner"])
+    runner_section = dict(sc['runner'])
     if duration is not None:
-        runner_section["duration"] = duration
+        runner_section['duration'] = duration
     timeline = Timeline.from_dict(runner_section)
-    log_dir = out.parent / ".logs" / out.name
+    log_dir = out.parent / '.logs' / out.name
     env = ros_environment(log_dir)
     graph = Graph(graph_commands(scenario, out), env, log_dir)
     runner = None
     try:
-        ramp_rate = ControllerParams.from_dict(sc["phri_controller"]).force_ramp_rate
-        runner = Runner(env, sc["name"], timeline, ramp_rate, tool_geometry(sc))
+        ramp_rate = ControllerParams.from_dict(sc['phri_controller']).force_ramp_rate
+        runner = Runner(env, sc['name'], timeline, ramp_rate, tool_geometry(sc))
         runner.wait_ready(graph)
         cpu_start, wall_start = graph.cpu_seconds(), time.monotonic()
         runner.play(graph, show_progress)
         cpu_end, wall = graph.cpu_seconds(), time.monotonic() - wall_start
-        shares = ", ".join(f"{name} {100 * (cpu_end[name] - cpu_start.get(name, 0.0)) / wall:.0f} %" for name in cpu_end)
-        print(f"phri demo: {timeline.duration:g} s of sim time in {wall:.1f} s of wall time "
-              f"(real-time factor {timeline.duration / wall:.2f}); CPU per node (of one core): {shares}", flush=True)
+        shares = ', '.join(
+            f'{name} {100 * (cpu_end[name] - cpu_start.get(name, 0.0)) / wall:.0f} %'
+            for name in cpu_end
+        )
+        print(
+            f'phri demo: {timeline.duration:g} s of sim time in {wall:.1f} s of wall time '
+            f'(real-time factor {timeline.duration / wall:.2f}); CPU per node (of one core): {shares}',
+            flush=True,
+        )
     finally:
         if runner is not None:
             runner.close()
         codes = graph.stop()
     bad = {k: v for k, v in codes.items() if v not in (0, -signal.SIGINT)}
     if bad:
-        raise RuntimeError(f"nodes exited with errors {bad}; logs in {log_dir}")
+        raise RuntimeError(f'nodes exited with errors {bad}; logs in {log_dir}')
     return out
 
 
-def default_run_dir(scenario: str, root: Path = Path("runs")) -> Path:
-    return root / f"{Path(scenario).stem}_{datetime.now().strftime('%Y%m%d_%H%M%S')}"
+def default_run_dir(scenario: str, root: Path = Path('runs')) -> Path:
+    return root / f'{Path(scenario).stem}_{datetime.now().strftime("%Y%m%d_%H%M%S")}'
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
-    for name, helptext in (("demo", "full ROS run of a scenario (sim, controller, recorder), then its report"),):
+    for name, helptext in (
+        ('demo', 'full ROS run of a scenario (sim, controller, recorder), then its report'),
+    ):
         p = subparsers.add_parser(name, help=helptext)
-        p.add_argument("--scenario", default="plane_friction", help=f"one of {scenario_names()} or a YAML path")
-        p.add_argument("--duration", type=float, default=None, help="s of sim time (default: the scenario's)")
-        p.add_argument("--out", type=Path, default=None, help="bag directory (default runs/<scenario>_<time>)")
-        p.add_argument("--headless", action="store_true", help="no ROS graph: sim and controller in one process")
-        p.add_argument("--no-report", action="store_true")
-        p.add_argument("--quiet", action="store_true", help="no progress line")
+        p.add_argument(
+            '--scenario',
+            default='plane_friction',
+            help=f'one of {scenario_names()} or a YAML path',
+        )
+        p.add_argument(
+            '--duration', type=float, default=None, help="s of sim time (default: the scenario's)"
+        )
+        p.add_argument(
+            '--out', type=Path, default=None, help='bag directory (default runs/<scenario>_<time>)'
+        )
+        p.add_argument(
+            '--headless',
+            action='store_true',
+            help='no ROS graph: sim and controller in one process',
+        )
+        p.add_argument('--no-report', action='store_true')
+        p.add_argument('--quiet', action='store_true', help='no progress line')
         p.set_defaults(_run=run)
 
 
 def run(args: argparse.Namespace) -> int:
     out = args.out or default_run_dir(args.scenario)
-    print(f"phri demo: scenario {args.scenario} -> {out} ({'headless' if args.headless else 'ROS graph'})", flush=True)
+    print(
+        f'phri demo: scenario {args.scenario} -> {out} ({"headless" if args.headless else "ROS graph"})',
+        flush=True,
+    )
     started = time.monotonic()
     if args.headless:
         from phri_controller.apps.headless import run_scenario
@@ -326,14 +423,14 @@ def run(args: argparse.Namespace) -> int:
         bag = result.bag
     else:
         bag = run_ros(args.scenario, out, duration=args.duration, show_progress=not args.quiet)
-    print(f"phri demo: bag written in {time.monotonic() - started:.0f} s: {bag}", flush=True)
+    print(f'phri demo: bag written in {time.monotonic() - started:.0f} s: {bag}', flush=True)
     if not args.no_report:
         from phri_controller.analysis.report import make_report
 
         report = make_report(bag)
-        print(f"phri demo: bag:    {bag}")
-        print(f"phri demo: report: {report}")
-        headline(Path(report).parent / "metrics.json")
+        print(f'phri demo: bag:    {bag}')
+        print(f'phri demo: report: {report}')
+        headline(Path(report).parent / 'metrics.json')
     return 0
 
 
@@ -342,4 +439,4 @@ def headline(metrics_path: Path) -> None:
     from phri_controller.analysis.report import summary_lines
 
     if metrics_path.is_file():
-        print("\n".join(summary_lines(json.loads(metrics_path.read_text()))))
+        print('\n'.join(summary_lines(json.loads(metrics_path.read_text()))))

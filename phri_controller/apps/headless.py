@@ -47,12 +47,26 @@ from phri_controller.control.supervisor import InputSupervisor
 from phri_controller.description import topics
 from phri_controller.description.robot import JOINT_NAMES, SENSOR_FRAME, TOOL_FRAME, ToolGeometry
 from phri_controller.description.scenario import load_scenario, tool_geometry
-from phri_controller.description.timeline import Segment, Timeline, TimelinePlayer, run_announcement, tool_record
+from phri_controller.description.timeline import (
+    Segment,
+    Timeline,
+    TimelinePlayer,
+    run_announcement,
+    tool_record,
+)
 from phri_controller.recording.bag import BagWriter, QosProfileDescription, write_run_metadata
-from phri_controller.ros.messages import (TELEMETRY_TYPES, JointStateBuffer, TelemetryMessages, fill_float64_array,
-                                          fill_stamp, fill_vector3, fill_wrench)
+from phri_controller.ros.messages import (
+    TELEMETRY_TYPES,
+    JointStateBuffer,
+    TelemetryMessages,
+    fill_float64_array,
+    fill_stamp,
+    fill_vector3,
+    fill_wrench,
+)
 from sim_bridge.config import SimConfig
 from sim_bridge.world import SimWorld
+
 
 @dataclass
 class Trace:
@@ -75,7 +89,9 @@ class Trace:
     retracting: list[bool] = field(default_factory=list)
     tank: list[float] = field(default_factory=list)  # J
     excess_work: list[float] = field(default_factory=list)  # W - int v_d^T B_e v_d, J
-    holding: list[bool] = field(default_factory=list)  # the sim's position hold (no command this step)
+    holding: list[bool] = field(
+        default_factory=list
+    )  # the sim's position hold (no command this step)
 
     def arrays(self) -> dict[str, np.ndarray]:
         return {k: np.array(v) for k, v in self.__dict__.items()}
@@ -130,16 +146,18 @@ class UserSide:
         self.player = TimelinePlayer(timeline)
         self.sup = supervisor
 
-    def send(self, t: float, recorder: _BagTopics | None, k: int, delivered: bool = True) -> Segment:
+    def send(
+        self, t: float, recorder: _BagTopics | None, k: int, delivered: bool = True
+    ) -> Segment:
         if not delivered:
             return self.player.skip(t)  # the user's publisher is dead: nothing arrives
         segment, commands = self.player.due(t)
         for command in commands:
-            if command.kind == "zero_ft":
+            if command.kind == 'zero_ft':
                 ok, message = self.sup.zero_ft()
-            elif command.kind == "engage":
+            elif command.kind == 'engage':
                 ok, message = self.sup.engage(True, t)
-            elif command.kind == "force":
+            elif command.kind == 'force':
                 ok, message = self.sup.on_desired_force(command.value), self.sup.last_rejection
                 if recorder is not None:
                     recorder.write_force(k, command.value)
@@ -150,7 +168,9 @@ class UserSide:
                 if recorder is not None:
                     recorder.write_velocity(k, command.value)
             if not ok:
-                raise RuntimeError(f"{command.kind} {command.value} refused at t = {t:.3f} s: {message}")
+                raise RuntimeError(
+                    f'{command.kind} {command.value} refused at t = {t:.3f} s: {message}'
+                )
         return segment
 
 
@@ -169,17 +189,21 @@ def run_scenario(
     ``inject``: a fault injector called every step (see :class:`StepInputs`)."""
     sc = load_scenario(scenario)
     tool = tool_geometry(sc)
-    world = SimWorld(SimConfig.from_dict(sc["sim_bridge"]), tool, seed=seed)
-    params = ControllerParams.from_dict({**sc["phri_controller"], **(controller_overrides or {})})
+    world = SimWorld(SimConfig.from_dict(sc['sim_bridge']), tool, seed=seed)
+    params = ControllerParams.from_dict({**sc['phri_controller'], **(controller_overrides or {})})
     ctl = HybridController(params, tool)
     sup = InputSupervisor(ctl)
-    timeline = Timeline.from_dict(sc["runner"])
+    timeline = Timeline.from_dict(sc['runner'])
     user = UserSide(timeline, sup)
     end = timeline.duration if duration is None else duration
-    writer = _open_bag(bag_dir, sc["name"], timeline, params.force_ramp_rate, tool) if bag_dir is not None else None
+    writer = (
+        _open_bag(bag_dir, sc['name'], timeline, params.force_ramp_rate, tool)
+        if bag_dir is not None
+        else None
+    )
     recorder = _BagTopics(writer, params.joints) if writer is not None else None
     if recorder is not None:
-        recorder.write_run(sc["name"], timeline, params.force_ramp_rate, tool)
+        recorder.write_run(sc['name'], timeline, params.force_ramp_rate, tool)
     trace = Trace()
     effort = np.empty(len(JOINT_NAMES))
     steps = int(round(end / world.dt))
@@ -195,8 +219,11 @@ def run_scenario(
             if io.deliver_wrench:
                 sup.on_wrench(io.wrench, SENSOR_FRAME, io.wrench_time)
             sup.check_inputs(t, None)  # the controller's main-loop watchdog against /clock
-            command = (sup.on_joint_state(JOINT_NAMES, io.q, io.qdot, io.joint_state_time)
-                       if io.deliver_joint_state else None)
+            command = (
+                sup.on_joint_state(JOINT_NAMES, io.q, io.qdot, io.joint_state_time)
+                if io.deliver_joint_state
+                else None
+            )
             if command is not None:
                 effort[ctl.command_order] = command  # back to model order for the sim
             if recorder is not None:
@@ -214,7 +241,9 @@ def run_scenario(
         if writer is not None:
             writer.close()
         world.close()
-    return HeadlessResult(sc["name"], end, time.perf_counter() - started, trace, writer.directory if writer else None)
+    return HeadlessResult(
+        sc['name'], end, time.perf_counter() - started, trace, writer.directory if writer else None
+    )
 
 
 def _sample(trace: Trace, t: float, phase: str, world: SimWorld, ctl: HybridController) -> None:
@@ -225,7 +254,7 @@ def _sample(trace: Trace, t: float, phase: str, world: SimWorld, ctl: HybridCont
     trace.contact_wrench.append(world.contact_wrench())
     trace.filtered_force_z.append(float(tm.wrench[2]))
     mis = world.misalignment_deg()
-    trace.misalignment_deg.append(float("nan") if mis is None else float(mis))
+    trace.misalignment_deg.append(float('nan') if mis is None else float(mis))
     trace.quaternion_error.append(float(np.linalg.norm(tm.misalignment[1:])))
     trace.v_e.append(tm.v_e.copy())
     trace.v_d.append(tm.v_d.copy())
@@ -238,11 +267,19 @@ def _sample(trace: Trace, t: float, phase: str, world: SimWorld, ctl: HybridCont
     trace.excess_work.append(tm.excess_work)
 
 
-def _open_bag(bag_dir: Path, scenario: str, timeline: Timeline, force_ramp_rate: float, tool: ToolGeometry) -> BagWriter:
+def _open_bag(
+    bag_dir: Path, scenario: str, timeline: Timeline, force_ramp_rate: float, tool: ToolGeometry
+) -> BagWriter:
     """The bag, with the ``phri_run`` record a report reads (what ``/phri/run`` announces)."""
     writer = BagWriter(Path(bag_dir))
-    write_run_metadata(writer, scenario, json.loads(timeline.to_json()), mode="headless",
-                       force_ramp_rate=str(float(force_ramp_rate)), tool=json.dumps(tool_record(tool)))
+    write_run_metadata(
+        writer,
+        scenario,
+        json.loads(timeline.to_json()),
+        mode='headless',
+        force_ramp_rate=str(float(force_ramp_rate)),
+        tool=json.dumps(tool_record(tool)),
+    )
     return writer
 
 
@@ -260,12 +297,12 @@ class _BagTopics:
         self.effort = Float64MultiArray()
         self.telemetry = TelemetryMessages(joints)
         self.sim_topics = [
-            (topics.CLOCK, "rosgraph_msgs/msg/Clock"),
-            (topics.WRIST_FT, "geometry_msgs/msg/WrenchStamped"),
-            (topics.CONTACT_WRENCH, "geometry_msgs/msg/WrenchStamped"),
-            (topics.SURFACE_NORMAL, "geometry_msgs/msg/Vector3Stamped"),
-            (topics.JOINT_STATES, "sensor_msgs/msg/JointState"),
-            (topics.EFFORT_COMMANDS, "std_msgs/msg/Float64MultiArray"),
+            (topics.CLOCK, 'rosgraph_msgs/msg/Clock'),
+            (topics.WRIST_FT, 'geometry_msgs/msg/WrenchStamped'),
+            (topics.CONTACT_WRENCH, 'geometry_msgs/msg/WrenchStamped'),
+            (topics.SURFACE_NORMAL, 'geometry_msgs/msg/Vector3Stamped'),
+            (topics.JOINT_STATES, 'sensor_msgs/msg/JointState'),
+            (topics.EFFORT_COMMANDS, 'std_msgs/msg/Float64MultiArray'),
         ]
         for topic, msg_type in self.sim_topics:
             writer.add_topic(topic, msg_type)
@@ -274,14 +311,20 @@ class _BagTopics:
         # what the user's side publishes in a ROS run (bringup.Runner)
         self.desired_force, self.desired_velocity = Float64(), TwistStamped()
         self.desired_velocity.header.frame_id = TOOL_FRAME
-        writer.add_topic(topics.DESIRED_FORCE, "std_msgs/msg/Float64")
-        writer.add_topic(topics.DESIRED_VELOCITY, "geometry_msgs/msg/TwistStamped")
-        writer.add_topic(topics.RUN, "std_msgs/msg/String", QosProfileDescription(durability="transient_local"))
+        writer.add_topic(topics.DESIRED_FORCE, 'std_msgs/msg/Float64')
+        writer.add_topic(topics.DESIRED_VELOCITY, 'geometry_msgs/msg/TwistStamped')
+        writer.add_topic(
+            topics.RUN, 'std_msgs/msg/String', QosProfileDescription(durability='transient_local')
+        )
         self.decimation = 5  # like controller_node's default telemetry_decimation
         self.steps = 0  # control steps recorded (telemetry every `decimation` of them)
 
-    def write_run(self, scenario: str, timeline: Timeline, force_ramp_rate: float, tool: ToolGeometry) -> None:
-        announcement = run_announcement(scenario, timeline, 0.0, force_ramp_rate=force_ramp_rate, tool=tool)
+    def write_run(
+        self, scenario: str, timeline: Timeline, force_ramp_rate: float, tool: ToolGeometry
+    ) -> None:
+        announcement = run_announcement(
+            scenario, timeline, 0.0, force_ramp_rate=force_ramp_rate, tool=tool
+        )
         self.writer.write_msg(topics.RUN, String(data=announcement), 0)
 
     def write_force(self, k: int, force: float) -> None:
@@ -291,11 +334,20 @@ class _BagTopics:
     def write_velocity(self, k: int, velocity: tuple[float, float]) -> None:
         ns = k * 1_000_000
         fill_stamp(self.desired_velocity.header.stamp, ns)
-        self.desired_velocity.twist.linear.x, self.desired_velocity.twist.linear.y = (float(v) for v in velocity)
+        self.desired_velocity.twist.linear.x, self.desired_velocity.twist.linear.y = (
+            float(v) for v in velocity
+        )
         self.writer.write_msg(topics.DESIRED_VELOCITY, self.desired_velocity, ns)
 
-    def write(self, k: int, world: SimWorld, io: StepInputs, applied: np.ndarray, command: np.ndarray | None,
-              ctl: HybridController) -> None:
+    def write(
+        self,
+        k: int,
+        world: SimWorld,
+        io: StepInputs,
+        applied: np.ndarray,
+        command: np.ndarray | None,
+        ctl: HybridController,
+    ) -> None:
         """One step's messages as a ROS run records them: what the sim published (a lost
         message is absent), the controller's answer (none when it did not step) and, every
         ``decimation`` steps, its telemetry."""
@@ -309,7 +361,11 @@ class _BagTopics:
             w.write_msg(topics.WRIST_FT, fill_wrench(self.wrist_ft, io.wrench), ns)
         w.write_msg(topics.CONTACT_WRENCH, fill_wrench(self.contact, world.contact_wrench()), ns)
         normal = world.surface_normal()  # like sim_bridge_node: the zero vector out of contact
-        w.write_msg(topics.SURFACE_NORMAL, fill_vector3(self.normal, np.zeros(3) if normal is None else normal), ns)
+        w.write_msg(
+            topics.SURFACE_NORMAL,
+            fill_vector3(self.normal, np.zeros(3) if normal is None else normal),
+            ns,
+        )
         if io.deliver_joint_state:
             w.write_msg(topics.JOINT_STATES, self.joint_state.fill(io.q, io.qdot, applied), ns)
         if command is None:
@@ -317,10 +373,12 @@ class _BagTopics:
         w.write_msg(topics.EFFORT_COMMANDS, fill_float64_array(self.effort, command), ns)
         self.steps += 1
         if self.steps % self.decimation == 0:
-            for topic, msg in self.telemetry.fill(ctl.telemetry, self.clock.clock, ctl.command_order):
+            for topic, msg in self.telemetry.fill(
+                ctl.telemetry, self.clock.clock, ctl.command_order
+            ):
                 w.write_msg(topic, msg, ns)
 
 
 def _type_name(cls: type) -> str:
-    module = cls.__module__.split(".")[0]
-    return f"{module}/msg/{cls.__name__}"
+    module = cls.__module__.split('.')[0]
+    return f'{module}/msg/{cls.__name__}'

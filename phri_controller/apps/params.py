@@ -51,12 +51,31 @@ class NodeParameters:
 
 
 NODES = (
-    NodeParameters("phri_controller", "controller_node", "config/phri_controller.yaml", CONTROLLER_HEADER,
-                   (("the node", ControllerNodeParams),
-                    ("the control law (changeable at run time unless read-only)", ControllerParams))),
-    NodeParameters("sim_bridge", "sim_bridge_node", "config/sim_bridge.yaml", SIM_HEADER, (("the node", SimNodeParams),),
-                   (("use_sim_time", False),)),
-    NodeParameters("recorder", "recorder_node", "config/recorder.yaml", RECORDER_HEADER, (("the node", RecorderParams),)),
+    NodeParameters(
+        'phri_controller',
+        'controller_node',
+        'config/phri_controller.yaml',
+        CONTROLLER_HEADER,
+        (
+            ('the node', ControllerNodeParams),
+            ('the control law (changeable at run time unless read-only)', ControllerParams),
+        ),
+    ),
+    NodeParameters(
+        'sim_bridge',
+        'sim_bridge_node',
+        'config/sim_bridge.yaml',
+        SIM_HEADER,
+        (('the node', SimNodeParams),),
+        (('use_sim_time', False),),
+    ),
+    NodeParameters(
+        'recorder',
+        'recorder_node',
+        'config/recorder.yaml',
+        RECORDER_HEADER,
+        (('the node', RecorderParams),),
+    ),
 )
 
 DOCS_HEADER = """# Parameters
@@ -73,46 +92,64 @@ refused and the old value stays. An integer is accepted for a double (`-p timeou
 
 def generated() -> dict[Path, str]:
     """Every file that comes from the declarations, by path in the source tree."""
-    out = {SOURCE / n.file: params_file(n.node, n.header, [g for _, g in n.groups], dict(n.extra)) for n in NODES}
+    out = {
+        SOURCE / n.file: params_file(n.node, n.header, [g for _, g in n.groups], dict(n.extra))
+        for n in NODES
+    }
     parts = [DOCS_HEADER]
     for n in NODES:
-        parts.append(f"\n## `{n.executable}` (node `{n.node}`, defaults in `{n.file}`)\n")
+        parts.append(f'\n## `{n.executable}` (node `{n.node}`, defaults in `{n.file}`)\n')
         for title, group in n.groups:
             if len(n.groups) > 1:
-                parts.append(f"\n### {title[0].upper() + title[1:]} (`{group.__name__}`)\n")
-            parts.append("\n" + group.markdown_table())
-    out[SOURCE / "docs" / "parameters.md"] = "".join(parts)
+                parts.append(f'\n### {title[0].upper() + title[1:]} (`{group.__name__}`)\n')
+            parts.append('\n' + group.markdown_table())
+    out[SOURCE / 'docs' / 'parameters.md'] = ''.join(parts)
     return out
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
-    parser = subparsers.add_parser("params", help="print every node's parameters, or regenerate their files",
-                                   description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = subparsers.add_parser(
+        'params',
+        help="print every node's parameters, or regenerate their files",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     mode = parser.add_mutually_exclusive_group()
-    mode.add_argument("--write", action="store_true", help="regenerate config/*.yaml and docs/parameters.md")
-    mode.add_argument("--check", action="store_true", help="exit 1 if a generated file is out of date")
+    mode.add_argument(
+        '--write', action='store_true', help='regenerate config/*.yaml and docs/parameters.md'
+    )
+    mode.add_argument(
+        '--check', action='store_true', help='exit 1 if a generated file is out of date'
+    )
     parser.set_defaults(_run=run)
 
 
 def run(args: argparse.Namespace) -> int:
     files = generated()
-    if (args.write or args.check) and not (SOURCE / "package.xml").is_file():
-        print(f"phri params: --write/--check work in a source checkout; {SOURCE} is not one", file=sys.stderr)
+    if (args.write or args.check) and not (SOURCE / 'package.xml').is_file():
+        print(
+            f'phri params: --write/--check work in a source checkout; {SOURCE} is not one',
+            file=sys.stderr,
+        )
         return 2
     if args.write:
         for path, text in files.items():
             path.write_text(text)
-            print(f"wrote {path.relative_to(SOURCE)}")
+            print(f'wrote {path.relative_to(SOURCE)}')
         return 0
     if args.check:
-        stale = [str(p.relative_to(SOURCE)) for p, text in files.items() if not p.is_file() or p.read_text() != text]
+        stale = [
+            str(p.relative_to(SOURCE))
+            for p, text in files.items()
+            if not p.is_file() or p.read_text() != text
+        ]
         if stale:
-            print(f"out of date (run `phri params --write`): {stale}", file=sys.stderr)
+            print(f'out of date (run `phri params --write`): {stale}', file=sys.stderr)
             return 1
         return 0
     for n in NODES:
-        print(f"{n.executable} (node {n.node}):")
+        print(f'{n.executable} (node {n.node}):')
         for title, group in n.groups:
-            print(f" {title}:")
+            print(f' {title}:')
             print(group.help_text())
     return 0

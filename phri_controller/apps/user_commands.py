@@ -53,68 +53,105 @@ def _finite(text: str) -> float:
     try:
         value = float(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+        raise argparse.ArgumentTypeError(f'not a number: {text!r}') from None
     if not math.isfinite(value):
-        raise argparse.ArgumentTypeError(f"must be finite, got {text!r}")
+        raise argparse.ArgumentTypeError(f'must be finite, got {text!r}')
     return value
 
 
 def _force(text: str) -> float:
     value = _finite(text)
     if value < 0.0:
-        raise argparse.ArgumentTypeError(f"desired force must be >= 0 N (a pressing force), got {value:g}")
+        raise argparse.ArgumentTypeError(
+            f'desired force must be >= 0 N (a pressing force), got {value:g}'
+        )
     return value
 
 
 def _rate(text: str) -> float:
     value = _finite(text)
     if not 0.5 <= value <= 1000.0:
-        raise argparse.ArgumentTypeError(f"rate must be in [0.5, 1000] Hz, got {text}")
+        raise argparse.ArgumentTypeError(f'rate must be in [0.5, 1000] Hz, got {text}')
     return value
 
 
 def _timeout(text: str) -> float:
     value = _finite(text)
     if value <= 0.0:
-        raise argparse.ArgumentTypeError(f"must be > 0 s, got {value:g}")
+        raise argparse.ArgumentTypeError(f'must be > 0 s, got {value:g}')
     return value
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     """Add ``pub``, ``engage``, ``zero-ft`` and ``reset`` to the ``phri`` dispatcher."""
     common = argparse.ArgumentParser(add_help=False)
-    common.add_argument("--timeout", type=_timeout, default=DEFAULT_TIMEOUT,
-                        help=f"seconds to wait for the controller / sim (default {DEFAULT_TIMEOUT:g})")
+    common.add_argument(
+        '--timeout',
+        type=_timeout,
+        default=DEFAULT_TIMEOUT,
+        help=f'seconds to wait for the controller / sim (default {DEFAULT_TIMEOUT:g})',
+    )
 
-    pub = subparsers.add_parser("pub", help="publish a desired force or velocity to the controller",
-                                description="Publish one command to the running controller_node.")
-    what = pub.add_subparsers(dest="what", required=True, metavar="WHAT")
-    force = what.add_parser("force", parents=[common], help=f"pressing force, N (>= 0) -> {topics.DESIRED_FORCE}",
-                            description=f"Publish std_msgs/Float64 on {topics.DESIRED_FORCE}.")
-    force.add_argument("newtons", type=_force, metavar="F", help="pressing force along the tool axis, N, >= 0")
-    force.set_defaults(_run=run, _command="pub_force")
+    pub = subparsers.add_parser(
+        'pub',
+        help='publish a desired force or velocity to the controller',
+        description='Publish one command to the running controller_node.',
+    )
+    what = pub.add_subparsers(dest='what', required=True, metavar='WHAT')
+    force = what.add_parser(
+        'force',
+        parents=[common],
+        help=f'pressing force, N (>= 0) -> {topics.DESIRED_FORCE}',
+        description=f'Publish std_msgs/Float64 on {topics.DESIRED_FORCE}.',
+    )
+    force.add_argument(
+        'newtons', type=_force, metavar='F', help='pressing force along the tool axis, N, >= 0'
+    )
+    force.set_defaults(_run=run, _command='pub_force')
     velocity = what.add_parser(
-        "velocity", parents=[common], help=f"tangential velocity in the tool frame, m/s -> {topics.DESIRED_VELOCITY}",
-        description=f"Publish geometry_msgs/TwistStamped (frame_id '{TOOL_FRAME}') on {topics.DESIRED_VELOCITY}.")
-    velocity.add_argument("vx", type=_finite, metavar="VX", help="linear.x in the tool frame, m/s")
-    velocity.add_argument("vy", type=_finite, metavar="VY", help="linear.y in the tool frame, m/s")
-    velocity.add_argument("--rate", type=_rate, default=10.0,
-                          help="re-publish at this rate (Hz) until Ctrl-C, as the controller's deadman "
-                               "(velocity_timeout, 0.5 s) needs (default 10)")
-    velocity.add_argument("--once", action="store_true",
-                          help="publish one message and exit (the controller stops the slide after velocity_timeout)")
-    velocity.set_defaults(_run=run, _command="pub_velocity")
+        'velocity',
+        parents=[common],
+        help=f'tangential velocity in the tool frame, m/s -> {topics.DESIRED_VELOCITY}',
+        description=f"Publish geometry_msgs/TwistStamped (frame_id '{TOOL_FRAME}') on {topics.DESIRED_VELOCITY}.",
+    )
+    velocity.add_argument('vx', type=_finite, metavar='VX', help='linear.x in the tool frame, m/s')
+    velocity.add_argument('vy', type=_finite, metavar='VY', help='linear.y in the tool frame, m/s')
+    velocity.add_argument(
+        '--rate',
+        type=_rate,
+        default=10.0,
+        help="re-publish at this rate (Hz) until Ctrl-C, as the controller's deadman "
+        '(velocity_timeout, 0.5 s) needs (default 10)',
+    )
+    velocity.add_argument(
+        '--once',
+        action='store_true',
+        help='publish one message and exit (the controller stops the slide after velocity_timeout)',
+    )
+    velocity.set_defaults(_run=run, _command='pub_velocity')
 
-    engage = subparsers.add_parser("engage", parents=[common], help=f"start (or --off: stop) contact control ({topics.ENGAGE})",
-                                   description=f"Call std_srvs/SetBool {topics.ENGAGE}.")
-    engage.add_argument("--off", action="store_true", help="disengage: back to the passive hold")
-    engage.set_defaults(_run=run, _command="engage")
-    zero = subparsers.add_parser("zero-ft", parents=[common], help=f"take the F/T sensor bias out ({topics.ZERO_FT})",
-                                 description=f"Call std_srvs/Trigger {topics.ZERO_FT} (do it out of contact).")
-    zero.set_defaults(_run=run, _command="zero_ft")
-    reset = subparsers.add_parser("reset", parents=[common], help=f"restart the simulated scenario ({topics.SIM_RESET})",
-                                  description=f"Call std_srvs/Trigger {topics.SIM_RESET}: sim time goes back to 0.")
-    reset.set_defaults(_run=run, _command="reset")
+    engage = subparsers.add_parser(
+        'engage',
+        parents=[common],
+        help=f'start (or --off: stop) contact control ({topics.ENGAGE})',
+        description=f'Call std_srvs/SetBool {topics.ENGAGE}.',
+    )
+    engage.add_argument('--off', action='store_true', help='disengage: back to the passive hold')
+    engage.set_defaults(_run=run, _command='engage')
+    zero = subparsers.add_parser(
+        'zero-ft',
+        parents=[common],
+        help=f'take the F/T sensor bias out ({topics.ZERO_FT})',
+        description=f'Call std_srvs/Trigger {topics.ZERO_FT} (do it out of contact).',
+    )
+    zero.set_defaults(_run=run, _command='zero_ft')
+    reset = subparsers.add_parser(
+        'reset',
+        parents=[common],
+        help=f'restart the simulated scenario ({topics.SIM_RESET})',
+        description=f'Call std_srvs/Trigger {topics.SIM_RESET}: sim time goes back to 0.',
+    )
+    reset.set_defaults(_run=run, _command='reset')
 
 
 class _Client:
@@ -130,24 +167,35 @@ class _Client:
         self.context = init_context([])
         self.loop = SpinLoop(self.context, max_wait=0.05)
         self.loop.install_signal_handlers()
-        self.node = rclpy.create_node(f"phri_cli_{os.getpid()}", context=self.context,
-                                      parameter_overrides=[Parameter("use_sim_time", value=True)])
+        self.node = rclpy.create_node(
+            f'phri_cli_{os.getpid()}',
+            context=self.context,
+            parameter_overrides=[Parameter('use_sim_time', value=True)],
+        )
         self.loop.add_node(self.node)
 
-    def publish_once(self, msg_type: Any, topic: str, fill: Callable[[Any, Any], None], timeout: float) -> int:
+    def publish_once(
+        self, msg_type: Any, topic: str, fill: Callable[[Any, Any], None], timeout: float
+    ) -> int:
         from rclpy.duration import Duration
         from rclpy.qos import QoSProfile, ReliabilityPolicy
 
-        pub = self.node.create_publisher(msg_type, topic, QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE))
+        pub = self.node.create_publisher(
+            msg_type, topic, QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
+        )
         if not self.loop.spin_until(lambda: pub.get_subscription_count() > 0, timeout):
-            return _fail(f"no subscriber on {topic} after {timeout:g} s: is controller_node running "
-                         f"(ROS_DOMAIN_ID={os.environ.get('ROS_DOMAIN_ID', '0')})?")
+            return _fail(
+                f'no subscriber on {topic} after {timeout:g} s: is controller_node running '
+                f'(ROS_DOMAIN_ID={os.environ.get("ROS_DOMAIN_ID", "0")})?'
+            )
         self.loop.spin_once(0.0)  # pick up /clock if it is there, for the stamp
         msg = msg_type()
         fill(msg, self.node.get_clock().now().to_msg())
         pub.publish(msg)
         if not pub.wait_for_all_acked(Duration(seconds=timeout)):
-            return _fail(f"{topic}: the subscriber did not acknowledge the message within {timeout:g} s")
+            return _fail(
+                f'{topic}: the subscriber did not acknowledge the message within {timeout:g} s'
+            )
         self._last = (pub, msg)
         return 0
 
@@ -168,11 +216,13 @@ class _Client:
     def call(self, srv_type: Any, name: str, request: Any, timeout: float) -> tuple[int, Any]:
         client = self.node.create_client(srv_type, name)
         if not self.loop.spin_until(client.service_is_ready, timeout):
-            return _fail(f"service {name} not available after {timeout:g} s: is its node running "
-                         f"(ROS_DOMAIN_ID={os.environ.get('ROS_DOMAIN_ID', '0')})?"), None
+            return _fail(
+                f'service {name} not available after {timeout:g} s: is its node running '
+                f'(ROS_DOMAIN_ID={os.environ.get("ROS_DOMAIN_ID", "0")})?'
+            ), None
         future = client.call_async(request)
         if not self.loop.spin_until(future.done, timeout):
-            return _fail(f"service {name} did not answer within {timeout:g} s"), None
+            return _fail(f'service {name} did not answer within {timeout:g} s'), None
         return 0, future.result()
 
     def close(self) -> None:
@@ -183,7 +233,7 @@ class _Client:
 
 
 def _fail(message: str) -> int:
-    print(f"phri: error: {message}", file=sys.stderr, flush=True)
+    print(f'phri: error: {message}', file=sys.stderr, flush=True)
     return 1
 
 
@@ -191,8 +241,8 @@ def _answer(name: str, code: int, response: Any) -> int:
     if code:
         return code
     if not response.success:
-        return _fail(f"{name} refused: {response.message}")
-    print(f"{name}: {response.message}" if response.message else f"{name}: ok", flush=True)
+        return _fail(f'{name} refused: {response.message}')
+    print(f'{name}: {response.message}' if response.message else f'{name}: ok', flush=True)
     return 0
 
 
@@ -201,7 +251,7 @@ def run(args: argparse.Namespace) -> int:
     client = _Client()
     try:
         command = args._command
-        if command == "pub_force":
+        if command == 'pub_force':
             from std_msgs.msg import Float64
 
             def fill_force(msg: Any, _stamp: Any) -> None:
@@ -209,9 +259,9 @@ def run(args: argparse.Namespace) -> int:
 
             code = client.publish_once(Float64, topics.DESIRED_FORCE, fill_force, args.timeout)
             if code == 0:
-                print(f"{topics.DESIRED_FORCE}: {args.newtons:g} N", flush=True)
+                print(f'{topics.DESIRED_FORCE}: {args.newtons:g} N', flush=True)
             return code
-        if command == "pub_velocity":
+        if command == 'pub_velocity':
             from geometry_msgs.msg import TwistStamped
 
             def fill_velocity(msg: Any, stamp: Any) -> None:
@@ -220,35 +270,42 @@ def run(args: argparse.Namespace) -> int:
                 msg.twist.linear.x = float(args.vx)
                 msg.twist.linear.y = float(args.vy)
 
-            code = client.publish_once(TwistStamped, topics.DESIRED_VELOCITY, fill_velocity, args.timeout)
+            code = client.publish_once(
+                TwistStamped, topics.DESIRED_VELOCITY, fill_velocity, args.timeout
+            )
             if code == 0:
-                repeat = "" if args.once else f", re-sent at {args.rate:g} Hz until Ctrl-C"
-                print(f"{topics.DESIRED_VELOCITY}: vx {args.vx:g} m/s, vy {args.vy:g} m/s (tool frame){repeat}", flush=True)
+                repeat = '' if args.once else f', re-sent at {args.rate:g} Hz until Ctrl-C'
+                print(
+                    f'{topics.DESIRED_VELOCITY}: vx {args.vx:g} m/s, vy {args.vy:g} m/s (tool frame){repeat}',
+                    flush=True,
+                )
             if code == 0 and not args.once:
                 client.republish_until_stopped(fill_velocity, 1.0 / args.rate)
             return code
-        if command == "engage":
+        if command == 'engage':
             from std_srvs.srv import SetBool
 
-            code, response = client.call(SetBool, topics.ENGAGE, SetBool.Request(data=not args.off), args.timeout)
+            code, response = client.call(
+                SetBool, topics.ENGAGE, SetBool.Request(data=not args.off), args.timeout
+            )
             return _answer(topics.ENGAGE, code, response)
-        if command in ("zero_ft", "reset"):
+        if command in ('zero_ft', 'reset'):
             from std_srvs.srv import Trigger
 
-            name = topics.ZERO_FT if command == "zero_ft" else topics.SIM_RESET
+            name = topics.ZERO_FT if command == 'zero_ft' else topics.SIM_RESET
             code, response = client.call(Trigger, name, Trigger.Request(), args.timeout)
             return _answer(name, code, response)
-        raise ValueError(f"unknown user command {command!r}")
+        raise ValueError(f'unknown user command {command!r}')
     finally:
         client.close()
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="phri", description="user commands of phri_controller")
-    add_parser(parser.add_subparsers(dest="command", required=True, metavar="COMMAND"))
+    parser = argparse.ArgumentParser(prog='phri', description='user commands of phri_controller')
+    add_parser(parser.add_subparsers(dest='command', required=True, metavar='COMMAND'))
     args = parser.parse_args(argv)
     return int(args._run(args) or 0)
 
 
-if __name__ == "__main__":
+if __name__ == '__main__':
     sys.exit(main())

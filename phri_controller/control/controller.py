@@ -61,23 +61,23 @@ MAX_DT = 0.02  # a longer gap between samples is not integrated over (stale inpu
 
 
 class Mode(Enum):
-    PASSIVE = "passive"  # disengaged: the passive safe state, nothing latched
-    FAULTED = "faulted"  # the passive safe state with a latched fault reason
-    ENGAGING = "engaging"  # engage requested: integrators restart at the next update
-    APPROACHING = "approaching"  # engaged, no contact: approach speed capped, travel watched
-    IN_CONTACT = "in_contact"  # engaged and pressing
-    RETRACTING = "retracting"  # engaged, backing off after max_contact_force (reason latched)
+    PASSIVE = 'passive'  # disengaged: the passive safe state, nothing latched
+    FAULTED = 'faulted'  # the passive safe state with a latched fault reason
+    ENGAGING = 'engaging'  # engage requested: integrators restart at the next update
+    APPROACHING = 'approaching'  # engaged, no contact: approach speed capped, travel watched
+    IN_CONTACT = 'in_contact'  # engaged and pressing
+    RETRACTING = 'retracting'  # engaged, backing off after max_contact_force (reason latched)
 
 
 class Event(Enum):
-    ENGAGE = "engage"
-    DISENGAGE = "disengage"
-    START = "start"  # the first update after ENGAGE
-    CONTACT = "contact"
-    NO_CONTACT = "no contact"
-    OVER_FORCE = "over-force"
-    RETRACT_DONE = "retract done"
-    FAULT = "fault"
+    ENGAGE = 'engage'
+    DISENGAGE = 'disengage'
+    START = 'start'  # the first update after ENGAGE
+    CONTACT = 'contact'
+    NO_CONTACT = 'no contact'
+    OVER_FORCE = 'over-force'
+    RETRACT_DONE = 'retract done'
+    FAULT = 'fault'
 
 
 ENGAGED_MODES = frozenset({Mode.APPROACHING, Mode.IN_CONTACT, Mode.RETRACTING})
@@ -87,12 +87,28 @@ ENGAGED_MODES = frozenset({Mode.APPROACHING, Mode.IN_CONTACT, Mode.RETRACTING})
 TRANSITIONS: dict[Mode, dict[Event, Mode]] = {
     Mode.PASSIVE: {Event.ENGAGE: Mode.ENGAGING, Event.FAULT: Mode.FAULTED},
     Mode.FAULTED: {Event.ENGAGE: Mode.ENGAGING},
-    Mode.ENGAGING: {Event.START: Mode.APPROACHING, Event.DISENGAGE: Mode.PASSIVE, Event.FAULT: Mode.FAULTED},
-    Mode.APPROACHING: {Event.CONTACT: Mode.IN_CONTACT, Event.OVER_FORCE: Mode.RETRACTING,
-                       Event.DISENGAGE: Mode.PASSIVE, Event.FAULT: Mode.FAULTED},
-    Mode.IN_CONTACT: {Event.NO_CONTACT: Mode.APPROACHING, Event.OVER_FORCE: Mode.RETRACTING,
-                      Event.DISENGAGE: Mode.PASSIVE, Event.FAULT: Mode.FAULTED},
-    Mode.RETRACTING: {Event.RETRACT_DONE: Mode.FAULTED, Event.DISENGAGE: Mode.FAULTED, Event.FAULT: Mode.FAULTED},
+    Mode.ENGAGING: {
+        Event.START: Mode.APPROACHING,
+        Event.DISENGAGE: Mode.PASSIVE,
+        Event.FAULT: Mode.FAULTED,
+    },
+    Mode.APPROACHING: {
+        Event.CONTACT: Mode.IN_CONTACT,
+        Event.OVER_FORCE: Mode.RETRACTING,
+        Event.DISENGAGE: Mode.PASSIVE,
+        Event.FAULT: Mode.FAULTED,
+    },
+    Mode.IN_CONTACT: {
+        Event.NO_CONTACT: Mode.APPROACHING,
+        Event.OVER_FORCE: Mode.RETRACTING,
+        Event.DISENGAGE: Mode.PASSIVE,
+        Event.FAULT: Mode.FAULTED,
+    },
+    Mode.RETRACTING: {
+        Event.RETRACT_DONE: Mode.FAULTED,
+        Event.DISENGAGE: Mode.FAULTED,
+        Event.FAULT: Mode.FAULTED,
+    },
 }
 
 
@@ -109,20 +125,30 @@ class Telemetry:
     t: float = 0.0
     mode: Mode = Mode.PASSIVE
     in_contact: bool = False
-    wrench: np.ndarray = field(default_factory=lambda: np.zeros(6))  # filtered, bias-free, sensor frame
-    wrench_reference: np.ndarray = field(default_factory=lambda: np.zeros(6))  # [0, 0, -f_d(t), tau_d]
+    wrench: np.ndarray = field(
+        default_factory=lambda: np.zeros(6)
+    )  # filtered, bias-free, sensor frame
+    wrench_reference: np.ndarray = field(
+        default_factory=lambda: np.zeros(6)
+    )  # [0, 0, -f_d(t), tau_d]
     tool_position: np.ndarray = field(default_factory=lambda: np.zeros(3))  # base
-    tool_orientation: np.ndarray = field(default_factory=lambda: np.array([0.0, 0.0, 0.0, 1.0]))  # xyzw, base
+    tool_orientation: np.ndarray = field(
+        default_factory=lambda: np.array([0.0, 0.0, 0.0, 1.0])
+    )  # xyzw, base
     v_e: np.ndarray = field(default_factory=lambda: np.zeros(3))  # tool frame
     w_e: np.ndarray = field(default_factory=lambda: np.zeros(3))  # tool frame
-    v_d: np.ndarray = field(default_factory=lambda: np.zeros(3))  # tool frame, after rate limit/deadman
-    misalignment: np.ndarray = field(default_factory=lambda: np.array([1.0, 0.0, 0.0, 0.0]))  # (w, x, y, z): q or e
+    v_d: np.ndarray = field(
+        default_factory=lambda: np.zeros(3)
+    )  # tool frame, after rate limit/deadman
+    misalignment: np.ndarray = field(
+        default_factory=lambda: np.array([1.0, 0.0, 0.0, 0.0])
+    )  # (w, x, y, z): q or e
     S: np.ndarray = field(default_factory=lambda: np.zeros(7))
     work: float = 0.0  # W of Theorem 5 since engage, J
     excess_work: float = 0.0  # W - int v_d^T B_e v_d of Theorem 9, J
     tank: float = 0.0  # energy-tank level, J (tank.py)
     tank_scale: float = 1.0  # scale on the injected force and velocity commands, [0, 1]
-    fault: str = ""  # latched reason of the last fault ("" = none); cleared by engage
+    fault: str = ''  # latched reason of the last fault ("" = none); cleared by engage
     effort: np.ndarray = field(default_factory=lambda: np.zeros(7))  # model order, as commanded
 
     @property
@@ -142,7 +168,9 @@ class ControlState:
     q_last: np.ndarray = field(default_factory=lambda: np.zeros(7))  # last finite joint position
     bias: np.ndarray = field(default_factory=lambda: np.zeros(6))  # F/T bias taken by zero_ft
     f_command: float = 0.0  # the user's desired pressing force, N
-    v_command: np.ndarray = field(default_factory=lambda: np.zeros(3))  # the user's desired velocity
+    v_command: np.ndarray = field(
+        default_factory=lambda: np.zeros(3)
+    )  # the user's desired velocity
     v_command_time: float = -math.inf  # when it was last refreshed (the deadman)
     f_ramped: float = 0.0  # the ramped desired force before the tank's scale, N
     v_d: np.ndarray = field(default_factory=lambda: np.zeros(3))  # rate-limited desired velocity
@@ -152,7 +180,9 @@ class ControlState:
     approach_travel: float = 0.0  # m along the tool axis without contact
     retract_left: float = 0.0  # m still to back off
     retract_time_left: float = 0.0  # s before the retract gives up
-    effort: np.ndarray | None = None  # last commanded effort (model order): the torque-rate limiter
+    effort: np.ndarray | None = (
+        None  # last commanded effort (model order): the torque-rate limiter
+    )
 
 
 class HybridController:
@@ -164,7 +194,9 @@ class HybridController:
         self.fault_count = 0  # faults latched since construction (a cheap change detector)
         self.telemetry = Telemetry()
         self.state = ControlState()
-        self._model = RobotModel(tool, ModelErrors(params.gravity_scale, params.inertia_scale_last3))
+        self._model = RobotModel(
+            tool, ModelErrors(params.gravity_scale, params.inertia_scale_last3)
+        )
         self._filter = MovingAverage(params.ft_filter_window, 6)
         self._tank = EnergyTank(params.tank_initial, params.tank_max, params.tank_low)
         self.params = params
@@ -189,15 +221,26 @@ class HybridController:
 
     def _apply(self, p: ControllerParams) -> None:
         """Gains as vectors and the limits that follow from the parameters and the model."""
-        self._M_d, self._B_d, self._K_d = p.vec("M_d"), p.vec("B_d"), p.vec("K_d")
-        self._I_d, self._K1, self._P, self._B_dw = p.vec("I_d"), p.vec("K1"), p.vec("P"), p.vec("B_dw")
-        self._Q, self._K = p.vec("Q"), p.vec("K")
-        self._joint_damping = p.vec("joint_damping")
+        self._M_d, self._B_d, self._K_d = p.vec('M_d'), p.vec('B_d'), p.vec('K_d')
+        self._I_d, self._K1, self._P, self._B_dw = (
+            p.vec('I_d'),
+            p.vec('K1'),
+            p.vec('P'),
+            p.vec('B_dw'),
+        )
+        self._Q, self._K = p.vec('Q'), p.vec('K')
+        self._joint_damping = p.vec('joint_damping')
         # order of /effort_commands relative to the model's joint order
         self._command_order = np.array([JOINT_NAMES.index(n) for n in p.joints])
         m = self._model
-        self._limits = safety.JointLimitWatch(JOINT_NAMES, m.position_lower, m.position_upper, m.velocity_limits,
-                                              p.joint_position_margin, p.joint_velocity_fraction)
+        self._limits = safety.JointLimitWatch(
+            JOINT_NAMES,
+            m.position_lower,
+            m.position_upper,
+            m.velocity_limits,
+            p.joint_position_margin,
+            p.joint_velocity_fraction,
+        )
         self._retract_offset = safety.retract_force_offset(self._B_d[2], p.retract_speed)
 
     @property
@@ -242,7 +285,7 @@ class HybridController:
             self._on(Event.DISENGAGE)
             return
         if self.mode in (Mode.PASSIVE, Mode.FAULTED):
-            self.telemetry.fault = ""
+            self.telemetry.fault = ''
             self._on(Event.ENGAGE)
 
     def fault(self, reason: str) -> None:
@@ -259,8 +302,10 @@ class HybridController:
         s.v_command[:] = 0.0
         s.retract_left = p.retract_distance
         s.retract_time_left = 2.0 * p.retract_distance / p.retract_speed + 0.5
-        self._latch(f"contact force {force:.1f} N above max_contact_force {p.max_contact_force:g} N: "
-                    f"desired force set to 0, retracting {p.retract_distance:g} m along the tool axis")
+        self._latch(
+            f'contact force {force:.1f} N above max_contact_force {p.max_contact_force:g} N: '
+            f'desired force set to 0, retracting {p.retract_distance:g} m along the tool axis'
+        )
         self._on(Event.OVER_FORCE)
 
     # ---------------------------------------------------------------- commands
@@ -278,10 +323,12 @@ class HybridController:
 
     def set_desired_velocity(self, vx: float, vy: float) -> None:
         if not (math.isfinite(vx) and math.isfinite(vy)):
-            raise ValueError(f"desired velocity must be finite, got ({vx}, {vy})")
+            raise ValueError(f'desired velocity must be finite, got ({vx}, {vy})')
         speed = math.hypot(vx, vy)
         if speed > self.params.max_tangential_speed:
-            raise ValueError(f"desired tangential speed {speed:.4f} m/s exceeds max_tangential_speed {self.params.max_tangential_speed}")
+            raise ValueError(
+                f'desired tangential speed {speed:.4f} m/s exceeds max_tangential_speed {self.params.max_tangential_speed}'
+            )
         if self.mode is Mode.RETRACTING:
             return  # the retract stops the slide; the deadman time is not refreshed either
         s = self.state
@@ -289,14 +336,18 @@ class HybridController:
         s.v_command_time = s.t_prev if s.t_prev is not None else 0.0
 
     # ---------------------------------------------------------------- the loop
-    def update(self, t: float, q: np.ndarray, qdot: np.ndarray, wrench_raw: np.ndarray) -> np.ndarray:
+    def update(
+        self, t: float, q: np.ndarray, qdot: np.ndarray, wrench_raw: np.ndarray
+    ) -> np.ndarray:
         """One control step at time ``t`` (s): joint torques in the order of ``params.joints``."""
         s, tm, p = self.state, self.telemetry, self.params
         dt = NOMINAL_DT if s.t_prev is None else min(max(t - s.t_prev, 0.0), MAX_DT)
         s.t_prev = t
         tm.t = t
         if not (np.isfinite(q).all() and np.isfinite(qdot).all()):
-            self.fault("non-finite joint state given to the controller: holding the last good position passively")
+            self.fault(
+                'non-finite joint state given to the controller: holding the last good position passively'
+            )
             q, qdot = s.q_last, np.zeros(7)
         else:
             s.q_last[:] = q
@@ -305,7 +356,7 @@ class HybridController:
             raw_force = wrench_raw[:3] - s.bias[:3]
         else:
             if self.engaged:
-                self.fault("non-finite F/T sample given to the controller")
+                self.fault('non-finite F/T sample given to the controller')
             raw_force = tm.wrench[:3]
         wrench = self._filter.value - s.bias
         tm.wrench[:] = wrench
@@ -331,10 +382,10 @@ class HybridController:
             effort = self._passive_effort(kin, qdot)
         if not np.isfinite(effort).all():  # the last line: never a NaN/inf torque
             if self.engaged:
-                self.fault("non-finite effort from the control law")
+                self.fault('non-finite effort from the control law')
                 effort = self._passive_effort(kin, qdot)
             if not np.isfinite(effort).all():
-                self.fault("non-finite passive effort: commanding zero torque")
+                self.fault('non-finite passive effort: commanding zero torque')
                 effort = np.zeros(7)
         np.clip(effort, -self.effort_limits, self.effort_limits, out=effort)
         if p.max_effort_rate > 0.0 and s.effort is not None:
@@ -359,7 +410,7 @@ class HybridController:
             s.retract_left += v_z * dt  # v_z < 0 while backing off
             s.retract_time_left -= dt
             if s.retract_left <= 0.0 or s.retract_time_left <= 0.0:
-                self._latch("retract finished")
+                self._latch('retract finished')
                 self._on(Event.RETRACT_DONE)
             return
         if raw_force > p.max_contact_force:
@@ -374,11 +425,23 @@ class HybridController:
             self._on(Event.NO_CONTACT)
         s.approach_travel += max(v_z, 0.0) * dt
         if s.approach_travel > p.max_approach_travel:
-            self.fault(f"no contact after {s.approach_travel:.3f} m along the tool axis (max_approach_travel "
-                       f"{p.max_approach_travel:g} m): contact lost or surface removed")
+            self.fault(
+                f'no contact after {s.approach_travel:.3f} m along the tool axis (max_approach_travel '
+                f'{p.max_approach_travel:g} m): contact lost or surface removed'
+            )
 
-    def _contact_control(self, dt: float, q: np.ndarray, qdot: np.ndarray, kin: Kinematics, v_b: np.ndarray,
-                         w_b: np.ndarray, f: np.ndarray, tau: np.ndarray, wrench: np.ndarray) -> np.ndarray:
+    def _contact_control(
+        self,
+        dt: float,
+        q: np.ndarray,
+        qdot: np.ndarray,
+        kin: Kinematics,
+        v_b: np.ndarray,
+        w_b: np.ndarray,
+        f: np.ndarray,
+        tau: np.ndarray,
+        wrench: np.ndarray,
+    ) -> np.ndarray:
         p, s, tm = self.params, self.state, self.telemetry
         R = kin.R
         retracting = self.mode is Mode.RETRACTING
@@ -389,7 +452,11 @@ class HybridController:
         s.f_ramped = first_order_step(s.f_ramped, s.f_command, p.force_ramp_rate, dt)
         f_d = scale * s.f_ramped
         stale = p.velocity_timeout > 0.0 and tm.t - s.v_command_time > p.velocity_timeout
-        target = np.zeros(3) if stale or retracting else (s.v_command if scale == 1.0 else scale * s.v_command)
+        target = (
+            np.zeros(3)
+            if stale or retracting
+            else (s.v_command if scale == 1.0 else scale * s.v_command)
+        )
         v_d_new = rate_limited_step(s.v_d, target, p.max_tangential_accel, dt)
         vd_dot = (v_d_new - s.v_d) / dt if dt > 0.0 else np.zeros(3)
         s.v_d[:] = v_d_new
@@ -401,27 +468,32 @@ class HybridController:
         e_f = law.force_error(float(f[2]), f_d)
         if retracting:
             e_f[2] += self._retract_offset
-        a_v = law.translational_acceleration(e_v, s.e_v_integral, e_f, self._M_d, self._B_d, self._K_d)
-        a_v[2] = safety.approach_limited_acceleration(float(a_v[2]), float(tm.v_e[2]), p.max_approach_speed,
-                                                      self._B_d[2], self._M_d[2])
+        a_v = law.translational_acceleration(
+            e_v, s.e_v_integral, e_f, self._M_d, self._B_d, self._K_d
+        )
+        a_v[2] = safety.approach_limited_acceleration(
+            float(a_v[2]), float(tm.v_e[2]), p.max_approach_speed, self._B_d[2], self._M_d[2]
+        )
 
         # attitude
         f_min = p.contact_force_min
         tip = self.tool.tip_offset
         lever_bound = self.tool.lever_bound
         tau_d = law.desired_torque(f, tip) if tm.in_contact else np.zeros(3)
-        if p.attitude_law == "frictionless":
+        if p.attitude_law == 'frictionless':
             q0, qv = law.misalignment_quaternion(f, tau, self.tool.r_off, f_min)
             a_w = law.rotational_acceleration(q0, qv, tm.w_e, self._I_d, self._K1, self._P)
         else:
             qc0, qc = law.misalignment_quaternion(f, tau, lever_bound, f_min)
             qd0, qd = law.desired_quaternion(f, tip, lever_bound, f_min)
             q0, qv = law.quaternion_error(qd0, qd, qc0, qc)
-            if p.attitude_law == "frictional":
+            if p.attitude_law == 'frictional':
                 a_w = law.rotational_acceleration(q0, qv, tm.w_e, self._I_d, self._K1, self._P)
             else:
                 tau_e = tau if tm.in_contact else np.zeros(3)
-                a_w = law.rotational_acceleration_experimental(tau_e, tau_d, tm.w_e, self._I_d, self._B_dw)
+                a_w = law.rotational_acceleration_experimental(
+                    tau_e, tau_d, tm.w_e, self._I_d, self._B_dw
+                )
         tm.misalignment[0] = q0
         tm.misalignment[1:] = qv
         tm.wrench_reference[:3] = (0.0, 0.0, -f_d)
@@ -430,9 +502,15 @@ class HybridController:
         # inner loop: sliding surface (18)-(19), SMC (16)/(71), computed torque (14)
         a_x = np.concatenate((R @ a_v, R @ a_w))
         J = kin.J
-        J_pinv = law.right_pseudoinverse(J, law.singularity_damping(J, p.pinv_sigma_min, p.pinv_damping_max))
-        qdd_ref = law.joint_acceleration_reference(J_pinv, a_x, R @ vd_dot, v_b, w_b, kin.Jdot_qdot)
-        qdd_ref += law.nullspace_acceleration(J, J_pinv, q, qdot, s.q_rest, p.nullspace_stiffness, p.nullspace_damping)
+        J_pinv = law.right_pseudoinverse(
+            J, law.singularity_damping(J, p.pinv_sigma_min, p.pinv_damping_max)
+        )
+        qdd_ref = law.joint_acceleration_reference(
+            J_pinv, a_x, R @ vd_dot, v_b, w_b, kin.Jdot_qdot
+        )
+        qdd_ref += law.nullspace_acceleration(
+            J, J_pinv, q, qdot, s.q_rest, p.nullspace_stiffness, p.nullspace_damping
+        )
         S = qdot - s.s_integral
         tm.S[:] = S
         a_j = law.smc_acceleration(qdd_ref, S, self._Q, self._K, p.smc_boundary)

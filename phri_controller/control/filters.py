@@ -30,7 +30,7 @@ class MovingAverage:
 
     def __init__(self, window: int, size: int) -> None:
         if window < 1:
-            raise ValueError(f"moving average window must be >= 1, got {window}")
+            raise ValueError(f'moving average window must be >= 1, got {window}')
         self.window = window
         self._buf = np.zeros((window, size))
         self._sum = np.zeros(size)
@@ -62,7 +62,9 @@ def first_order_step(value: float, target: float, rate: float, dt: float) -> flo
     return target + (value - target) * math.exp(-rate * dt)
 
 
-def rate_limited_step(value: np.ndarray, target: np.ndarray, max_rate: float, dt: float) -> np.ndarray:
+def rate_limited_step(
+    value: np.ndarray, target: np.ndarray, max_rate: float, dt: float
+) -> np.ndarray:
     """Move ``value`` towards ``target`` by at most ``max_rate * dt`` (Euclidean norm)."""
     delta = target - value
     norm = float(np.linalg.norm(delta))

@@ -42,7 +42,9 @@ _EPS = 1e-12
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """a x b of two 3-vectors. (np.cross handles general shapes and costs ~15 us a call, which
     adds up three times per 1 kHz step; this is the same product for the one shape used here.)"""
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+    return np.array(
+        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    )
 
 
 def skew(v: np.ndarray) -> np.ndarray:
@@ -105,7 +107,9 @@ def _axis_angle_quaternion(axis_vector: np.ndarray, sin_angle: float) -> tuple[f
     return float(np.cos(half)), (-np.sin(half) / norm) * axis_vector
 
 
-def misalignment_quaternion(f: np.ndarray, tau: np.ndarray, lever: float, f_min: float) -> tuple[float, np.ndarray]:
+def misalignment_quaternion(
+    f: np.ndarray, tau: np.ndarray, lever: float, f_min: float
+) -> tuple[float, np.ndarray]:
     """Quaternion (q0, q) between the tool axis and the force direction from one wrench.
 
     Frictionless surface, eqs. (25)-(28): with ``lever = |r_off|``, |tau| = |f| |r_off| sin(theta_m)
@@ -126,7 +130,9 @@ def desired_torque(f: np.ndarray, tip_offset: float) -> np.ndarray:
     return np.array([-tip_offset * f[1], tip_offset * f[0], 0.0])
 
 
-def desired_quaternion(f: np.ndarray, tip_offset: float, lever_bound: float, f_min: float) -> tuple[float, np.ndarray]:
+def desired_quaternion(
+    f: np.ndarray, tip_offset: float, lever_bound: float, f_min: float
+) -> tuple[float, np.ndarray]:
     """q'_d of eq. (70): the rotation between r_d and f, angle from sin = |tau_d| / (r_m |f|)."""
     f_norm = float(np.linalg.norm(f))
     if f_norm < f_min:
@@ -135,7 +141,9 @@ def desired_quaternion(f: np.ndarray, tip_offset: float, lever_bound: float, f_m
     return _axis_angle_quaternion(tau_d, float(np.linalg.norm(tau_d)) / (f_norm * lever_bound))
 
 
-def quaternion_error(qd0: float, qd: np.ndarray, q0: float, q: np.ndarray) -> tuple[float, np.ndarray]:
+def quaternion_error(
+    qd0: float, qd: np.ndarray, q0: float, q: np.ndarray
+) -> tuple[float, np.ndarray]:
     """e = q_d^-1 o q, eq. (57): e0 = q0 qd0 + q.qd, e = qd0 q - q0 qd + q x qd."""
     e0 = q0 * qd0 + float(q @ qd)
     e = qd0 * q - q0 * qd + cross(q, qd)
@@ -185,13 +193,17 @@ def joint_acceleration_reference(
     return J_pinv @ task
 
 
-def smc_acceleration(qddot_ref: np.ndarray, S: np.ndarray, Q: np.ndarray, K: np.ndarray, boundary: float) -> np.ndarray:
+def smc_acceleration(
+    qddot_ref: np.ndarray, S: np.ndarray, Q: np.ndarray, K: np.ndarray, boundary: float
+) -> np.ndarray:
     """a_j of eq. (16) with tanh instead of sign (Sec. V-C), plus the K S term of eq. (71):
     a_j = J+ a_x (...) - K S - Q tanh(S / boundary). ``K = 0`` gives the simulation law (16)."""
     return qddot_ref - K * S - Q * np.tanh(S / boundary)
 
 
-def computed_torque(M_hat: np.ndarray, a_j: np.ndarray, nle_hat: np.ndarray, J: np.ndarray, wrench_base: np.ndarray) -> np.ndarray:
+def computed_torque(
+    M_hat: np.ndarray, a_j: np.ndarray, nle_hat: np.ndarray, J: np.ndarray, wrench_base: np.ndarray
+) -> np.ndarray:
     """Eq. (14): tau = M^ a_j + (C^ qdot + G^) - tau_env, tau_env = J^T F_e with F_e expressed
     in J's frame (base-aligned, about the sensor origin). The -U^ xdot and M^ J+ Rbar vd' terms
     are inside a_j (see :func:`joint_acceleration_reference`)."""
@@ -199,7 +211,13 @@ def computed_torque(M_hat: np.ndarray, a_j: np.ndarray, nle_hat: np.ndarray, J: 
 
 
 def nullspace_acceleration(
-    J: np.ndarray, J_pinv: np.ndarray, q: np.ndarray, qdot: np.ndarray, q_rest: np.ndarray, k: float, d: float
+    J: np.ndarray,
+    J_pinv: np.ndarray,
+    q: np.ndarray,
+    qdot: np.ndarray,
+    q_rest: np.ndarray,
+    k: float,
+    d: float,
 ) -> np.ndarray:
     """(I - J+ J) b, the secondary objective of eq. (2)-(3): a posture spring-damper in the
     null space, so the redundant joint does not drift (the paper takes b = 0)."""

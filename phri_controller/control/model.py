@@ -33,7 +33,13 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
-from phri_controller.description.robot import JOINT_NAMES, SENSOR_FRAME, TOOL_FRAME, ToolGeometry, write_urdf
+from phri_controller.description.robot import (
+    JOINT_NAMES,
+    SENSOR_FRAME,
+    TOOL_FRAME,
+    ToolGeometry,
+    write_urdf,
+)
 
 
 @dataclass(frozen=True)
@@ -49,10 +55,10 @@ class ModelErrors:
     inertia_scale_last3: float = 1.0
 
     def __post_init__(self) -> None:
-        for name in ("gravity_scale", "inertia_scale_last3"):
+        for name in ('gravity_scale', 'inertia_scale_last3'):
             value = getattr(self, name)
             if not (np.isfinite(value) and 0.1 <= value <= 10.0):
-                raise ValueError(f"model error {name} must be in [0.1, 10], got {value}")
+                raise ValueError(f'model error {name} must be in [0.1, 10], got {value}')
 
 
 @dataclass
@@ -72,13 +78,15 @@ class Kinematics:
 class RobotModel:
     """Pinocchio model of Baxter's right arm with the paper's tool, optionally with errors."""
 
-    def __init__(self, tool: ToolGeometry = ToolGeometry(), errors: ModelErrors = ModelErrors()) -> None:
+    def __init__(
+        self, tool: ToolGeometry = ToolGeometry(), errors: ModelErrors = ModelErrors()
+    ) -> None:
         self.tool = tool
         self.errors = errors
         model = pin.buildModelFromUrdf(str(write_urdf(tool)))
         names = tuple(model.names[i] for i in range(1, model.njoints))
         if names != JOINT_NAMES:
-            raise RuntimeError(f"URDF joints {names} are not the expected {JOINT_NAMES}")
+            raise RuntimeError(f'URDF joints {names} are not the expected {JOINT_NAMES}')
         self.model = model
         # gravity G^ from the true masses (scaled); M^ and C^ from the inertia-scaled copy
         self._gravity_model = pin.Model(model)
@@ -108,14 +116,18 @@ class RobotModel:
         pin.updateFramePlacements(model, data)
         pin.computeJointJacobians(model, data, q)
         out.J[:] = pin.getFrameJacobian(model, data, self.sensor_id, pin.LOCAL_WORLD_ALIGNED)
-        acc = pin.getFrameClassicalAcceleration(model, data, self.sensor_id, pin.LOCAL_WORLD_ALIGNED)
+        acc = pin.getFrameClassicalAcceleration(
+            model, data, self.sensor_id, pin.LOCAL_WORLD_ALIGNED
+        )
         out.Jdot_qdot[:3] = acc.linear
         out.Jdot_qdot[3:] = acc.angular
         pin.crba(model, data, q)
         out.M[:] = data.M  # crba fills the upper triangle; mirror it
         out.M[self._lower] = out.M.T[self._lower]
         out.G[:] = pin.computeGeneralizedGravity(self._gravity_model, self._gravity_data, q)
-        out.nle[:] = pin.nonLinearEffects(model, data, q, qdot)  # C qdot (the model has no gravity)
+        out.nle[:] = pin.nonLinearEffects(
+            model, data, q, qdot
+        )  # C qdot (the model has no gravity)
         out.nle += out.G
         placement = data.oMf[self.sensor_id]
         out.R[:] = placement.rotation
@@ -135,4 +147,6 @@ def _scale_last_three_inertias(model: pin.Model, scale: float) -> None:
     first = model.getJointId(JOINT_NAMES[4])
     for joint_id in range(first, model.njoints):
         inertia = model.inertias[joint_id]
-        model.inertias[joint_id] = pin.Inertia(inertia.mass * scale, inertia.lever.copy(), inertia.inertia * scale)
+        model.inertias[joint_id] = pin.Inertia(
+            inertia.mass * scale, inertia.lever.copy(), inertia.inertia * scale
+        )

@@ -31,12 +31,12 @@ import numpy as np
 from phri_controller.description.parameters import ParamValueError, Parameters, param
 from phri_controller.description.robot import JOINT_NAMES
 
-ATTITUDE_LAWS = ("frictionless", "frictional", "experimental")
+ATTITUDE_LAWS = ('frictionless', 'frictional', 'experimental')
 
 
 def _permutation_of_joints(value: tuple) -> str | None:
     if len(set(value)) != len(JOINT_NAMES) or set(value) != set(JOINT_NAMES):
-        return f"must be a permutation of {list(JOINT_NAMES)}, got {list(value)}"
+        return f'must be a permutation of {list(JOINT_NAMES)}, got {list(value)}'
     return None
 
 
@@ -45,72 +45,216 @@ class ControllerParams(Parameters):
     """The control law's parameters (Table I defaults where the paper gives one)."""
 
     # --- law variant -------------------------------------------------------------------
-    attitude_law: str = param("frictional", "attitude law: 'frictionless' (eqs. 25-36), 'frictional' "
-                           "(eqs. 54-61 with the bound r_m, eqs. 69-70) or 'experimental' (eq. 72)",
-                           choices=ATTITUDE_LAWS)
-    joints: tuple[str, ...] = param(JOINT_NAMES, "joint names, in the order of /effort_commands", read_only=True,
-                          check=_permutation_of_joints)
+    attitude_law: str = param(
+        'frictional',
+        "attitude law: 'frictionless' (eqs. 25-36), 'frictional' "
+        "(eqs. 54-61 with the bound r_m, eqs. 69-70) or 'experimental' (eq. 72)",
+        choices=ATTITUDE_LAWS,
+    )
+    joints: tuple[str, ...] = param(
+        JOINT_NAMES,
+        'joint names, in the order of /effort_commands',
+        read_only=True,
+        check=_permutation_of_joints,
+    )
     # --- target dynamics, Table I --------------------------------------------------------
-    M_d: tuple[float, ...] = param((1.0, 1.0, 10.0), "desired mass diag(m_xy, m_xy, m_z), kg (eq. 23)", length=3, positive=True)
-    B_d: tuple[float, ...] = param((10.0, 10.0, 70.0), "desired damping diag(b_xy, b_xy, b_z), N*s/m (eq. 23)", length=3, positive=True)
-    K_d: tuple[float, ...] = param((30.0, 30.0, 0.0), "desired tangential stiffness diag(k_xy, k_xy, 0), N/m (eq. 23)", length=3, nonnegative=True)
-    I_d: tuple[float, ...] = param((0.3, 0.3, 0.3), "desired rotational inertia, kg*m^2 (eqs. 30, 59, 72)", length=3, positive=True)
-    K1: tuple[float, ...] = param((10.0, 10.0, 10.0), "quaternion gain K_1 of r = w + K_1 q (eq. 31)", length=3, positive=True)
-    P: tuple[float, ...] = param((4.0, 4.0, 4.0), "gain P-bar of eqs. (33)-(36)", length=3, positive=True)
-    B_dw: tuple[float, ...] = param((0.4, 0.4, 0.4), "rotational damping of the experimental law (72), N*m*s/rad", length=3, positive=True)
+    M_d: tuple[float, ...] = param(
+        (1.0, 1.0, 10.0),
+        'desired mass diag(m_xy, m_xy, m_z), kg (eq. 23)',
+        length=3,
+        positive=True,
+    )
+    B_d: tuple[float, ...] = param(
+        (10.0, 10.0, 70.0),
+        'desired damping diag(b_xy, b_xy, b_z), N*s/m (eq. 23)',
+        length=3,
+        positive=True,
+    )
+    K_d: tuple[float, ...] = param(
+        (30.0, 30.0, 0.0),
+        'desired tangential stiffness diag(k_xy, k_xy, 0), N/m (eq. 23)',
+        length=3,
+        nonnegative=True,
+    )
+    I_d: tuple[float, ...] = param(
+        (0.3, 0.3, 0.3),
+        'desired rotational inertia, kg*m^2 (eqs. 30, 59, 72)',
+        length=3,
+        positive=True,
+    )
+    K1: tuple[float, ...] = param(
+        (10.0, 10.0, 10.0),
+        'quaternion gain K_1 of r = w + K_1 q (eq. 31)',
+        length=3,
+        positive=True,
+    )
+    P: tuple[float, ...] = param(
+        (4.0, 4.0, 4.0), 'gain P-bar of eqs. (33)-(36)', length=3, positive=True
+    )
+    B_dw: tuple[float, ...] = param(
+        (0.4, 0.4, 0.4),
+        'rotational damping of the experimental law (72), N*m*s/rad',
+        length=3,
+        positive=True,
+    )
     # --- inner loop ------------------------------------------------------------------------
-    Q: tuple[float, ...] = param((24.0, 48.0, 48.0, 60.0, 72.0, 72.0, 84.0), "sliding-mode gain Q (eqs. 16-17), rad/s^2", length=7, positive=True)
-    K: tuple[float, ...] = param((0.0,) * 7, "linear sliding-surface gain K of eq. (71), 1/s (0 = simulation law 16)", length=7, nonnegative=True)
-    smc_boundary: float = param(1.0, "tanh(S / boundary) replaces sign(S) (Sec. V-C), rad/s", positive=True)
-    nullspace_stiffness: float = param(10.0, "null-space posture stiffness (the b of eq. 2), 1/s^2", nonnegative=True)
-    nullspace_damping: float = param(5.0, "null-space posture damping, 1/s", nonnegative=True)
-    pinv_sigma_min: float = param(0.02, "smallest singular value of J below which J+ is damped", positive=True)
-    pinv_damping_max: float = param(0.05, "damping of J+ at a singularity", nonnegative=True)
+    Q: tuple[float, ...] = param(
+        (24.0, 48.0, 48.0, 60.0, 72.0, 72.0, 84.0),
+        'sliding-mode gain Q (eqs. 16-17), rad/s^2',
+        length=7,
+        positive=True,
+    )
+    K: tuple[float, ...] = param(
+        (0.0,) * 7,
+        'linear sliding-surface gain K of eq. (71), 1/s (0 = simulation law 16)',
+        length=7,
+        nonnegative=True,
+    )
+    smc_boundary: float = param(
+        1.0, 'tanh(S / boundary) replaces sign(S) (Sec. V-C), rad/s', positive=True
+    )
+    nullspace_stiffness: float = param(
+        10.0, 'null-space posture stiffness (the b of eq. 2), 1/s^2', nonnegative=True
+    )
+    nullspace_damping: float = param(5.0, 'null-space posture damping, 1/s', nonnegative=True)
+    pinv_sigma_min: float = param(
+        0.02, 'smallest singular value of J below which J+ is damped', positive=True
+    )
+    pinv_damping_max: float = param(0.05, 'damping of J+ at a singularity', nonnegative=True)
     # --- model errors (Sec. V-C) -------------------------------------------------------------
-    gravity_scale: float = param(1.0, "G^ = gravity_scale * G (0.97 = the paper's 3 % error)", minimum=0.1, maximum=10.0)
-    inertia_scale_last3: float = param(1.0, "inertia of the last three links scaled (1.2 = the paper's 20 %)", minimum=0.1, maximum=10.0)
+    gravity_scale: float = param(
+        1.0, "G^ = gravity_scale * G (0.97 = the paper's 3 % error)", minimum=0.1, maximum=10.0
+    )
+    inertia_scale_last3: float = param(
+        1.0,
+        "inertia of the last three links scaled (1.2 = the paper's 20 %)",
+        minimum=0.1,
+        maximum=10.0,
+    )
     # --- sensor side and commands ------------------------------------------------------------------
-    ft_filter_window: int = param(45, "moving-average window of the F/T signal, samples (Sec. VI: 45 at 1 kHz)", minimum=1, maximum=10000)
-    contact_force_min: float = param(0.5, "|f| below this is no contact: no rotation command, N", positive=True)
-    force_ramp_rate: float = param(0.2, "desired force follows commands as f_d (1 - exp(-rate t)), 1/s (Sec. VI: 0.2)", positive=True)
-    max_tangential_accel: float = param(2.0, "rate limit on the desired tangential velocity (keeps d(v_d)/dt of eq. 14 finite), m/s^2", positive=True)
-    max_desired_force: float = param(40.0, "largest accepted desired pressing force, N", positive=True)
-    max_tangential_speed: float = param(0.05, "largest accepted desired tangential speed, m/s", positive=True)
-    velocity_timeout: float = param(0.5, "desired velocity not refreshed for this long goes to zero (deadman), s; 0 = off", nonnegative=True)
-    environment_damping: float = param(100.0, "b_e assumed for the essential dissipation of Theorem 9, N*s/m", nonnegative=True)
-    joint_damping: tuple[float, ...] = param((4.0, 4.0, 4.0, 4.0, 1.0, 1.0, 1.0), "joint damping of the passive hold when disengaged, N*m*s/rad", length=7, nonnegative=True)
+    ft_filter_window: int = param(
+        45,
+        'moving-average window of the F/T signal, samples (Sec. VI: 45 at 1 kHz)',
+        minimum=1,
+        maximum=10000,
+    )
+    contact_force_min: float = param(
+        0.5, '|f| below this is no contact: no rotation command, N', positive=True
+    )
+    force_ramp_rate: float = param(
+        0.2,
+        'desired force follows commands as f_d (1 - exp(-rate t)), 1/s (Sec. VI: 0.2)',
+        positive=True,
+    )
+    max_tangential_accel: float = param(
+        2.0,
+        'rate limit on the desired tangential velocity (keeps d(v_d)/dt of eq. 14 finite), m/s^2',
+        positive=True,
+    )
+    max_desired_force: float = param(
+        40.0, 'largest accepted desired pressing force, N', positive=True
+    )
+    max_tangential_speed: float = param(
+        0.05, 'largest accepted desired tangential speed, m/s', positive=True
+    )
+    velocity_timeout: float = param(
+        0.5,
+        'desired velocity not refreshed for this long goes to zero (deadman), s; 0 = off',
+        nonnegative=True,
+    )
+    environment_damping: float = param(
+        100.0, 'b_e assumed for the essential dissipation of Theorem 9, N*s/m', nonnegative=True
+    )
+    joint_damping: tuple[float, ...] = param(
+        (4.0, 4.0, 4.0, 4.0, 1.0, 1.0, 1.0),
+        'joint damping of the passive hold when disengaged, N*m*s/rad',
+        length=7,
+        nonnegative=True,
+    )
     # --- safety (issue 5, docs/safety.md) ---------------------------------------------------------
-    input_timeout: float = param(0.01, "/joint_states or /wrist_ft older than this (sim time: the wrench behind the joint state, "
-                              "the joint state behind /clock) is a fault -> passive safe state, s", positive=True)
-    input_wall_timeout: float = param(0.25, "no /joint_states or /wrist_ft for this long on the wall clock (a frozen /clock, a "
-                                   "stopped sim) is a fault -> passive safe state, s", positive=True)
-    max_contact_force: float = param(50.0, "|f| above this -> drop the desired force to 0, retract along the tool axis, then the "
-                                  "passive safe state, N (face-safe: ISO/TS 15066 quasi-static face 65, chest 140, back 210 N)",
-                                  positive=True)
-    retract_speed: float = param(0.05, "speed of the retract after max_contact_force was exceeded, m/s", positive=True)
-    retract_distance: float = param(0.02, "distance of that retract along the tool axis before the passive safe state, m", positive=True)
-    max_approach_speed: float = param(0.05, "the tool never approaches along its axis faster than this, m/s", positive=True)
-    max_approach_travel: float = param(0.15, "travel along the tool axis without contact after which the controller gives up "
-                                    "(contact lost, surface removed) -> passive safe state, m", positive=True)
-    joint_position_margin: float = param(0.05, "a joint closer than this to a URDF position limit while engaged -> passive safe state, rad",
-                                      nonnegative=True)
-    joint_velocity_fraction: float = param(0.5, "a joint faster than this fraction of its URDF velocity limit while engaged -> "
-                                        "passive safe state", positive=True, maximum=1.0)
-    max_effort_rate: float = param(0.0, "largest change of a joint torque per second, N*m/s (0 = no torque-rate limit)", nonnegative=True)
-    tank_initial: float = param(1.0, "energy tank level at engage = the bound on W - int v_d^T B_e v_d (Thm 9) per engagement, J",
-                             positive=True)
-    tank_max: float = param(1.0, "energy tank capacity: the most energy stored for a later burst, J", positive=True)
-    tank_low: float = param(0.25, "below this tank level the desired force and velocity are scaled down linearly to 0 at empty, J "
-                         "(0 = no scaling)", nonnegative=True)
+    input_timeout: float = param(
+        0.01,
+        '/joint_states or /wrist_ft older than this (sim time: the wrench behind the joint state, '
+        'the joint state behind /clock) is a fault -> passive safe state, s',
+        positive=True,
+    )
+    input_wall_timeout: float = param(
+        0.25,
+        'no /joint_states or /wrist_ft for this long on the wall clock (a frozen /clock, a '
+        'stopped sim) is a fault -> passive safe state, s',
+        positive=True,
+    )
+    max_contact_force: float = param(
+        50.0,
+        '|f| above this -> drop the desired force to 0, retract along the tool axis, then the '
+        'passive safe state, N (face-safe: ISO/TS 15066 quasi-static face 65, chest 140, back 210 N)',
+        positive=True,
+    )
+    retract_speed: float = param(
+        0.05, 'speed of the retract after max_contact_force was exceeded, m/s', positive=True
+    )
+    retract_distance: float = param(
+        0.02,
+        'distance of that retract along the tool axis before the passive safe state, m',
+        positive=True,
+    )
+    max_approach_speed: float = param(
+        0.05, 'the tool never approaches along its axis faster than this, m/s', positive=True
+    )
+    max_approach_travel: float = param(
+        0.15,
+        'travel along the tool axis without contact after which the controller gives up '
+        '(contact lost, surface removed) -> passive safe state, m',
+        positive=True,
+    )
+    joint_position_margin: float = param(
+        0.05,
+        'a joint closer than this to a URDF position limit while engaged -> passive safe state, rad',
+        nonnegative=True,
+    )
+    joint_velocity_fraction: float = param(
+        0.5,
+        'a joint faster than this fraction of its URDF velocity limit while engaged -> '
+        'passive safe state',
+        positive=True,
+        maximum=1.0,
+    )
+    max_effort_rate: float = param(
+        0.0,
+        'largest change of a joint torque per second, N*m/s (0 = no torque-rate limit)',
+        nonnegative=True,
+    )
+    tank_initial: float = param(
+        1.0,
+        'energy tank level at engage = the bound on W - int v_d^T B_e v_d (Thm 9) per engagement, J',
+        positive=True,
+    )
+    tank_max: float = param(
+        1.0, 'energy tank capacity: the most energy stored for a later burst, J', positive=True
+    )
+    tank_low: float = param(
+        0.25,
+        'below this tank level the desired force and velocity are scaled down linearly to 0 at empty, J '
+        '(0 = no scaling)',
+        nonnegative=True,
+    )
 
     def check(self) -> None:
         if not self.max_contact_force > self.max_desired_force:
-            raise ParamValueError("max_contact_force", f"must exceed max_desired_force ({self.max_desired_force:g} N), "
-                                                       f"got {self.max_contact_force:g}")
+            raise ParamValueError(
+                'max_contact_force',
+                f'must exceed max_desired_force ({self.max_desired_force:g} N), '
+                f'got {self.max_contact_force:g}',
+            )
         if not self.tank_initial <= self.tank_max:
-            raise ParamValueError("tank_initial", f"must be <= tank_max ({self.tank_max:g} J), got {self.tank_initial:g}")
+            raise ParamValueError(
+                'tank_initial',
+                f'must be <= tank_max ({self.tank_max:g} J), got {self.tank_initial:g}',
+            )
         if not self.tank_low <= self.tank_max:
-            raise ParamValueError("tank_low", f"must be <= tank_max ({self.tank_max:g} J), got {self.tank_low:g}")
+            raise ParamValueError(
+                'tank_low', f'must be <= tank_max ({self.tank_max:g} J), got {self.tank_low:g}'
+            )
 
     def vec(self, name: str) -> np.ndarray:
         return np.asarray(getattr(self, name), dtype=float)

@@ -44,9 +44,9 @@ import numpy as np
 
 # ISO/TS 15066:2016 (Annex A), maximum permissible quasi-static contact force per body region, N
 ISO_TS_15066_QUASI_STATIC_FORCE: dict[str, float] = {
-    "back_shoulders": 210.0,
-    "chest": 140.0,
-    "face": 65.0,
+    'back_shoulders': 210.0,
+    'chest': 140.0,
+    'face': 65.0,
 }
 
 
@@ -90,12 +90,16 @@ class InputWatchdog:
         age = stamp - self.wrench_stamp
         if age > self.timeout + 1e-9:  # stamps are whole nanoseconds
             if self.wrench_stamp == -math.inf:
-                return "/wrist_ft: no wrench received"
-            return (f"/wrist_ft stale: newest wrench {age:.4f} s of sim time older than the joint state "
-                    f"(input_timeout {self.timeout:g} s)")
+                return '/wrist_ft: no wrench received'
+            return (
+                f'/wrist_ft stale: newest wrench {age:.4f} s of sim time older than the joint state '
+                f'(input_timeout {self.timeout:g} s)'
+            )
         if wall is not None and wall - self.wrench_wall > self.wall_timeout:
-            return (f"/wrist_ft stale: no wrench for {wall - self.wrench_wall:.3f} s of wall time "
-                    f"(input_wall_timeout {self.wall_timeout:g} s)")
+            return (
+                f'/wrist_ft stale: no wrench for {wall - self.wrench_wall:.3f} s of wall time '
+                f'(input_wall_timeout {self.wall_timeout:g} s)'
+            )
         return None
 
     def joint_state_stale(self, sim_now: float | None, wall_now: float | None) -> str | None:
@@ -104,60 +108,78 @@ class InputWatchdog:
         if self.joint_state_stamp == -math.inf:
             return None
         if sim_now is not None and sim_now - self.joint_state_stamp > self.timeout + 1e-9:
-            return (f"/joint_states stale: newest joint state {sim_now - self.joint_state_stamp:.4f} s of sim time "
-                    f"behind /clock (input_timeout {self.timeout:g} s)")
+            return (
+                f'/joint_states stale: newest joint state {sim_now - self.joint_state_stamp:.4f} s of sim time '
+                f'behind /clock (input_timeout {self.timeout:g} s)'
+            )
         if wall_now is not None and wall_now - self.joint_state_wall > self.wall_timeout:
-            return (f"/joint_states stale: none for {wall_now - self.joint_state_wall:.3f} s of wall time "
-                    f"(input_wall_timeout {self.wall_timeout:g} s; a frozen /clock or a stopped sim)")
+            return (
+                f'/joint_states stale: none for {wall_now - self.joint_state_wall:.3f} s of wall time '
+                f'(input_wall_timeout {self.wall_timeout:g} s; a frozen /clock or a stopped sim)'
+            )
         return None
 
 
 # --------------------------------------------------------------------------- input validation
 
 
-def wrench_rejection(values: Sequence[float], frame_id: str, expected_frame: str) -> tuple[str, str] | None:
+def wrench_rejection(
+    values: Sequence[float], frame_id: str, expected_frame: str
+) -> tuple[str, str] | None:
     """(key, reason) if a /wrist_ft sample must be rejected: non-finite values or the wrong frame."""
     w = np.asarray(values, dtype=float)
     if w.shape != (6,):
-        return "wrench_shape", f"wrench must have 6 values (fx fy fz tx ty tz), got shape {w.shape}"
+        return (
+            'wrench_shape',
+            f'wrench must have 6 values (fx fy fz tx ty tz), got shape {w.shape}',
+        )
     if not np.all(np.isfinite(w)):
-        names = ("force.x", "force.y", "force.z", "torque.x", "torque.y", "torque.z")
+        names = ('force.x', 'force.y', 'force.z', 'torque.x', 'torque.y', 'torque.z')
         bad = [n for n, v in zip(names, w) if not math.isfinite(v)]
-        return "wrench_nonfinite", f"non-finite value in wrench field(s) {bad}"
+        return 'wrench_nonfinite', f'non-finite value in wrench field(s) {bad}'
     if frame_id != expected_frame:
-        return "wrench_frame", f"frame_id '{frame_id}', expected '{expected_frame}'"
+        return 'wrench_frame', f"frame_id '{frame_id}', expected '{expected_frame}'"
     return None
 
 
 def desired_force_rejection(value: float, max_force: float) -> str | None:
     """Reason to refuse a desired pressing force, or None: it must be finite and in [0, max_force] N."""
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        return f"desired force must be a number, got {value!r}"
+        return f'desired force must be a number, got {value!r}'
     if not (math.isfinite(value) and 0.0 <= value <= max_force):
-        return f"desired force must be in [0, {max_force:g}] N (max_desired_force), got {value}"
+        return f'desired force must be in [0, {max_force:g}] N (max_desired_force), got {value}'
     return None
 
 
-def desired_velocity_rejection(twist: Sequence[float], frame_id: str, accepted_frames: Sequence[str],
-                               max_speed: float) -> tuple[str, str] | None:
+def desired_velocity_rejection(
+    twist: Sequence[float], frame_id: str, accepted_frames: Sequence[str], max_speed: float
+) -> tuple[str, str] | None:
     """(key, reason) if a desired tool-frame twist (vx vy vz wx wy wz) must be refused: wrong
     frame, non-finite values, non-zero linear.z or angular parts (the normal direction is
     force-controlled, the attitude follows the surface) or a tangential speed above ``max_speed``."""
     v = np.asarray(twist, dtype=float)
     if v.shape != (6,):
-        return "desired_velocity", f"twist must have 6 values, got shape {v.shape}"
+        return 'desired_velocity', f'twist must have 6 values, got shape {v.shape}'
     if frame_id not in accepted_frames:
-        return "desired_velocity_frame", f"frame_id '{frame_id}', expected one of {list(accepted_frames)}"
+        return (
+            'desired_velocity_frame',
+            f"frame_id '{frame_id}', expected one of {list(accepted_frames)}",
+        )
     if not np.all(np.isfinite(v)):
-        names = ("linear.x", "linear.y", "linear.z", "angular.x", "angular.y", "angular.z")
+        names = ('linear.x', 'linear.y', 'linear.z', 'angular.x', 'angular.y', 'angular.z')
         bad = [n for n, x in zip(names, v) if not math.isfinite(x)]
-        return "desired_velocity", f"non-finite value in field(s) {bad}"
+        return 'desired_velocity', f'non-finite value in field(s) {bad}'
     if np.any(v[2:] != 0.0):
-        return "desired_velocity_axes", ("linear.z and angular must be 0 (the normal direction is "
-                                         "force-controlled, the attitude follows the surface)")
+        return 'desired_velocity_axes', (
+            'linear.z and angular must be 0 (the normal direction is '
+            'force-controlled, the attitude follows the surface)'
+        )
     speed = math.hypot(float(v[0]), float(v[1]))
     if speed > max_speed:
-        return "desired_velocity", f"desired tangential speed {speed:.4f} m/s exceeds max_tangential_speed {max_speed:g}"
+        return (
+            'desired_velocity',
+            f'desired tangential speed {speed:.4f} m/s exceeds max_tangential_speed {max_speed:g}',
+        )
     return None
 
 
@@ -182,45 +204,60 @@ class JointStateValidator:
             return self._index
         if len(set(key)) != len(key):
             dup = sorted({n for n in key if key.count(n) > 1})
-            raise ValueError(f"name: duplicate joint name(s) {dup}")
+            raise ValueError(f'name: duplicate joint name(s) {dup}')
         unknown = [n for n in key if n not in self._known]
         if unknown:
-            raise ValueError(f"name: unknown joint name(s) {unknown}; expected exactly {list(self.names)}")
+            raise ValueError(
+                f'name: unknown joint name(s) {unknown}; expected exactly {list(self.names)}'
+            )
         missing = [n for n in self.names if n not in key]
         if missing:
-            raise ValueError(f"name: missing joint(s) {missing}")
+            raise ValueError(f'name: missing joint(s) {missing}')
         where = {n: i for i, n in enumerate(key)}
         self._index = np.array([where[n] for n in self.names], dtype=np.intp)
         self._key = key
         return self._index
 
-    def read(self, names: Sequence[str], position: Sequence[float], velocity: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
+    def read(
+        self, names: Sequence[str], position: Sequence[float], velocity: Sequence[float]
+    ) -> tuple[np.ndarray, np.ndarray]:
         index = self._index_for(names)
         n = len(names)
         if len(position) != n:
-            raise ValueError(f"position: {len(position)} values for {n} names")
+            raise ValueError(f'position: {len(position)} values for {n} names')
         if len(velocity) not in (0, n):
-            raise ValueError(f"velocity: {len(velocity)} values for {n} names")
+            raise ValueError(f'velocity: {len(velocity)} values for {n} names')
         q = np.asarray(position, dtype=np.float64)[index]
-        qdot = np.asarray(velocity, dtype=np.float64)[index] if len(velocity) else np.zeros(len(self.names))
+        qdot = (
+            np.asarray(velocity, dtype=np.float64)[index]
+            if len(velocity)
+            else np.zeros(len(self.names))
+        )
         if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qdot))):
-            field = "position" if not np.all(np.isfinite(q)) else "velocity"
-            bad = [self.names[i] for i in np.flatnonzero(~np.isfinite(q if field == "position" else qdot))]
-            raise ValueError(f"{field}: non-finite value(s) for {bad}")
+            field = 'position' if not np.all(np.isfinite(q)) else 'velocity'
+            bad = [
+                self.names[i]
+                for i in np.flatnonzero(~np.isfinite(q if field == 'position' else qdot))
+            ]
+            raise ValueError(f'{field}: non-finite value(s) for {bad}')
         return q, qdot
 
 
 # --------------------------------------------------------------------------- output and state limits
 
 
-def passive_effort(G: np.ndarray, qdot: np.ndarray, damping: np.ndarray, velocity_limits: np.ndarray) -> np.ndarray:
+def passive_effort(
+    G: np.ndarray, qdot: np.ndarray, damping: np.ndarray, velocity_limits: np.ndarray
+) -> np.ndarray:
     """The passive safe state: tau = G^(q) - D sat(qdot), gravity compensation plus joint damping.
     The measured speed is clipped to the URDF velocity limits in the damping term, so an absurd
     reading cannot command an absurd torque (the sign, hence dissipation, is kept)."""
     return G - damping * np.clip(qdot, -velocity_limits, velocity_limits)
 
 
-def rate_limited_effort(effort: np.ndarray, previous: np.ndarray, max_rate: float, dt: float) -> np.ndarray:
+def rate_limited_effort(
+    effort: np.ndarray, previous: np.ndarray, max_rate: float, dt: float
+) -> np.ndarray:
     """Each joint torque moves from ``previous`` by at most ``max_rate * dt`` (N*m); in place."""
     step = max_rate * dt
     np.clip(effort, previous - step, previous + step, out=effort)
@@ -231,8 +268,15 @@ class JointLimitWatch:
     """Position-limit margins and joint speeds: :meth:`check` is a few vector comparisons; the
     reason string is built only when a limit is violated."""
 
-    def __init__(self, names: Sequence[str], lower: np.ndarray, upper: np.ndarray, velocity_limits: np.ndarray,
-                 position_margin: float, velocity_fraction: float) -> None:
+    def __init__(
+        self,
+        names: Sequence[str],
+        lower: np.ndarray,
+        upper: np.ndarray,
+        velocity_limits: np.ndarray,
+        position_margin: float,
+        velocity_fraction: float,
+    ) -> None:
         self.names = tuple(names)
         self.position_margin = position_margin
         self.velocity_fraction = velocity_fraction
@@ -246,18 +290,24 @@ class JointLimitWatch:
             return None
         if fast.any():
             i = int(np.flatnonzero(fast)[0])
-            return (f"joint {self.names[i]} at {qdot[i]:.3f} rad/s, above {self.velocity_fraction:g} of its "
-                    f"velocity limit ({self.speed[i]:.3f} rad/s, joint_velocity_fraction)")
+            return (
+                f'joint {self.names[i]} at {qdot[i]:.3f} rad/s, above {self.velocity_fraction:g} of its '
+                f'velocity limit ({self.speed[i]:.3f} rad/s, joint_velocity_fraction)'
+            )
         i = int(np.flatnonzero(low | high)[0])
-        side = "lower" if low[i] else "upper"
-        return (f"joint {self.names[i]} at {q[i]:.4f} rad, within {self.position_margin:g} rad of its {side} "
-                f"limit (joint_position_margin)")
+        side = 'lower' if low[i] else 'upper'
+        return (
+            f'joint {self.names[i]} at {q[i]:.4f} rad, within {self.position_margin:g} rad of its {side} '
+            f'limit (joint_position_margin)'
+        )
 
 
 # --------------------------------------------------------------------------- contact
 
 
-def approach_limited_acceleration(a_z: float, v_z: float, v_max: float, b_z: float, m_z: float) -> float:
+def approach_limited_acceleration(
+    a_z: float, v_z: float, v_max: float, b_z: float, m_z: float
+) -> float:
     """Cap the tool-axis target acceleration (eq. 23's z row, +z = towards the surface) so that
     the approach speed settles at ``v_max`` or below: a_z <= b_z (v_max - v_z) / m_z.
 

@@ -38,7 +38,10 @@ from phri_controller.control.params import ControllerParams
 from phri_controller.description import topics
 from phri_controller.description.robot import JOINT_NAMES, SENSOR_FRAME, TOOL_FRAME
 
-ACCEPTED_VELOCITY_FRAMES = (TOOL_FRAME, "")  # "" is read as the tool frame (convenient for topic pub)
+ACCEPTED_VELOCITY_FRAMES = (
+    TOOL_FRAME,
+    '',
+)  # "" is read as the tool frame (convenient for topic pub)
 
 
 class Level(IntEnum):
@@ -75,21 +78,26 @@ class InputSupervisor:
     def __init__(self, ctl: HybridController, on_reject: Reject = _ignore) -> None:
         self.ctl = ctl
         self.on_reject = on_reject
-        self.reader = safety.JointStateValidator(JOINT_NAMES)  # the controller works in the model's order
+        self.reader = safety.JointStateValidator(
+            JOINT_NAMES
+        )  # the controller works in the model's order
         params = ctl.params
         self.watchdog = safety.InputWatchdog(params.input_timeout, params.input_wall_timeout)
         self.wrench = np.zeros(6)  # the last accepted wrench
         self.have_wrench = False
         self.steps = 0  # control steps run
         self.rejected: dict[str, int] = {}
-        self.last_rejection = ""  # the message of the latest rejected input
+        self.last_rejection = ''  # the message of the latest rejected input
         self.input_problem: str | None = None  # a stale input right now (not latched)
 
     # ------------------------------------------------------------------ parameters
     def set_params(self, params: ControllerParams) -> None:
         """Adopt new (validated) parameters in the controller and the watchdog."""
         self.ctl.set_params(params)
-        self.watchdog.timeout, self.watchdog.wall_timeout = params.input_timeout, params.input_wall_timeout
+        self.watchdog.timeout, self.watchdog.wall_timeout = (
+            params.input_timeout,
+            params.input_wall_timeout,
+        )
 
     # ------------------------------------------------------------------ sensor inputs
     def _reject(self, key: str, message: str) -> None:
@@ -97,27 +105,38 @@ class InputSupervisor:
         self.last_rejection = message
         self.on_reject(key, message)
 
-    def on_wrench(self, values: Sequence[float] | np.ndarray, frame_id: str, stamp: float,
-                  wall: float | None = None) -> bool:
+    def on_wrench(
+        self,
+        values: Sequence[float] | np.ndarray,
+        frame_id: str,
+        stamp: float,
+        wall: float | None = None,
+    ) -> bool:
         """A ``/wrist_ft`` sample (fx fy fz tx ty tz); False if rejected (the last good one stays)."""
         problem = safety.wrench_rejection(values, frame_id, SENSOR_FRAME)
         if problem is not None:
-            self._reject(problem[0], f"rejected {topics.WRIST_FT}: {problem[1]}")
+            self._reject(problem[0], f'rejected {topics.WRIST_FT}: {problem[1]}')
             return False
         self.wrench[:] = values
         self.have_wrench = True
         self.watchdog.note_wrench(stamp, wall)
         return True
 
-    def on_joint_state(self, names: Sequence[str], position: Sequence[float], velocity: Sequence[float],
-                       stamp: float, wall: float | None = None) -> np.ndarray | None:
+    def on_joint_state(
+        self,
+        names: Sequence[str],
+        position: Sequence[float],
+        velocity: Sequence[float],
+        stamp: float,
+        wall: float | None = None,
+    ) -> np.ndarray | None:
         """A ``/joint_states`` message: one control step with the newest wrench. Returns the
         torques in the order of the ``joints`` parameter, or None if the message was rejected
         (no step: the robot keeps its last command or holds)."""
         try:
             q, qdot = self.reader.read(names, position, velocity)
         except ValueError as err:
-            self._reject("joint_state", f"rejected {topics.JOINT_STATES}: {err}")
+            self._reject('joint_state', f'rejected {topics.JOINT_STATES}: {err}')
             return None
         self.watchdog.note_joint_state(stamp, wall)
         stale = self.watchdog.wrench_stale(stamp, wall)
@@ -146,45 +165,58 @@ class InputSupervisor:
         try:
             self.ctl.set_desired_force(value)
         except ValueError as err:
-            self._reject("desired_force", f"rejected {topics.DESIRED_FORCE}: {err}")
+            self._reject('desired_force', f'rejected {topics.DESIRED_FORCE}: {err}')
             return False
         return True
 
     def on_desired_velocity(self, twist: Sequence[float] | np.ndarray, frame_id: str) -> bool:
         """A desired tool-frame twist (vx vy vz wx wy wz); only linear x/y may be non-zero."""
-        problem = safety.desired_velocity_rejection(twist, frame_id, ACCEPTED_VELOCITY_FRAMES,
-                                                    self.ctl.params.max_tangential_speed)
+        problem = safety.desired_velocity_rejection(
+            twist, frame_id, ACCEPTED_VELOCITY_FRAMES, self.ctl.params.max_tangential_speed
+        )
         if problem is not None:
-            self._reject(problem[0], f"rejected {topics.DESIRED_VELOCITY}: {problem[1]}")
+            self._reject(problem[0], f'rejected {topics.DESIRED_VELOCITY}: {problem[1]}')
             return False
         try:
             self.ctl.set_desired_velocity(float(twist[0]), float(twist[1]))
         except ValueError as err:
-            self._reject("desired_velocity", f"rejected {topics.DESIRED_VELOCITY}: {err}")
+            self._reject('desired_velocity', f'rejected {topics.DESIRED_VELOCITY}: {err}')
             return False
         return True
 
-    def engage(self, on: bool, sim_now: float | None = None, wall_now: float | None = None) -> tuple[bool, str]:
+    def engage(
+        self, on: bool, sim_now: float | None = None, wall_now: float | None = None
+    ) -> tuple[bool, str]:
         """Start or stop contact control: (accepted, message). Engaging is refused without a
         wrench or a joint state yet, while inputs are stale, and while retracting."""
         if on:
             if not self.have_wrench:
-                return False, f"no {topics.WRIST_FT} received yet: cannot engage contact control"
+                return False, f'no {topics.WRIST_FT} received yet: cannot engage contact control'
             if self.ctl.telemetry.retracting:
-                return False, "refused: retracting after max_contact_force was exceeded; engage once it has ended"
-            stale = (self.check_inputs(sim_now, wall_now)
-                     or self.watchdog.wrench_stale(self.watchdog.joint_state_stamp, wall_now))
+                return (
+                    False,
+                    'refused: retracting after max_contact_force was exceeded; engage once it has ended',
+                )
+            stale = self.check_inputs(sim_now, wall_now) or self.watchdog.wrench_stale(
+                self.watchdog.joint_state_stamp, wall_now
+            )
             if self.steps == 0 or stale:
-                return False, f"cannot engage contact control: {stale or 'no ' + topics.JOINT_STATES + ' received yet'}"
+                return (
+                    False,
+                    f'cannot engage contact control: {stale or "no " + topics.JOINT_STATES + " received yet"}',
+                )
         self.ctl.engage(on)
-        return True, "contact control engaged" if on else "disengaged: passive hold"
+        return True, 'contact control engaged' if on else 'disengaged: passive hold'
 
     def zero_ft(self) -> tuple[bool, str]:
         """Take the sensor bias: (accepted, message); refused while pressing on something."""
         if self.ctl.telemetry.in_contact and self.ctl.engaged:
-            return False, "refused: zero the F/T sensor out of contact (it would cancel the contact force)"
+            return (
+                False,
+                'refused: zero the F/T sensor out of contact (it would cancel the contact force)',
+            )
         self.ctl.zero_ft()
-        return True, "F/T bias taken"
+        return True, 'F/T bias taken'
 
     # ------------------------------------------------------------------ state
     def status(self) -> Status:
@@ -196,38 +228,43 @@ class InputSupervisor:
         level = Level.OK
         if not self.have_wrench or self.steps == 0:
             level = Level.WARN
-            message = f"waiting for {topics.JOINT_STATES} and {topics.WRIST_FT}"
+            message = f'waiting for {topics.JOINT_STATES} and {topics.WRIST_FT}'
         else:
-            state = "retracting" if tm.retracting else "engaged" if tm.engaged else "disengaged: passive hold"
-            message = state + (", in contact" if tm.in_contact else "")
+            state = (
+                'retracting'
+                if tm.retracting
+                else 'engaged'
+                if tm.engaged
+                else 'disengaged: passive hold'
+            )
+            message = state + (', in contact' if tm.in_contact else '')
         if tm.fault:
             level = Level.ERROR
-            message = f"FAULT: {tm.fault}; " + message + f" (call {topics.ENGAGE} true to resume)"
+            message = f'FAULT: {tm.fault}; ' + message + f' (call {topics.ENGAGE} true to resume)'
         if self.input_problem:
             level = Level.ERROR
-            message += f"; {self.input_problem}"
+            message += f'; {self.input_problem}'
         elif tm.tank_scale < 1.0 and tm.engaged:
             level = max(level, Level.WARN)
-            message += f"; energy tank low ({tm.tank:.3f} J): injected commands scaled by {tm.tank_scale:.2f}"
+            message += f'; energy tank low ({tm.tank:.3f} J): injected commands scaled by {tm.tank_scale:.2f}'
         if any(self.rejected.values()):
             level = max(level, Level.WARN)
-            message += f"; rejected inputs: {dict(self.rejected)}"
+            message += f'; rejected inputs: {dict(self.rejected)}'
         values = (
-            ("engaged", str(tm.engaged)),
-            ("mode", tm.mode.value),
-            ("in_contact", str(tm.in_contact)),
-            ("sim_time", f"{tm.t:.3f}"),
-            ("control_steps", str(self.steps)),
-            ("pressing_force", f"{-float(tm.wrench[2]):.3f}"),
-            ("desired_force", f"{-tm.wrench_reference[2]:.3f}"),
-            ("attitude_law", ctl.params.attitude_law),
-            ("fault", tm.fault),
-            ("faults", str(ctl.fault_count)),
-            ("input_problem", self.input_problem or ""),
-            ("retracting", str(tm.retracting)),
-            ("energy_tank", f"{tm.tank:.4f}"),
-            ("energy_tank_scale", f"{tm.tank_scale:.3f}"),
-            ("excess_work", f"{tm.excess_work:.4f}"),
-        ) + tuple((f"rejected_{k}", str(v)) for k, v in self.rejected.items())
+            ('engaged', str(tm.engaged)),
+            ('mode', tm.mode.value),
+            ('in_contact', str(tm.in_contact)),
+            ('sim_time', f'{tm.t:.3f}'),
+            ('control_steps', str(self.steps)),
+            ('pressing_force', f'{-float(tm.wrench[2]):.3f}'),
+            ('desired_force', f'{-tm.wrench_reference[2]:.3f}'),
+            ('attitude_law', ctl.params.attitude_law),
+            ('fault', tm.fault),
+            ('faults', str(ctl.fault_count)),
+            ('input_problem', self.input_problem or ''),
+            ('retracting', str(tm.retracting)),
+            ('energy_tank', f'{tm.tank:.4f}'),
+            ('energy_tank_scale', f'{tm.tank_scale:.3f}'),
+            ('excess_work', f'{tm.excess_work:.4f}'),
+        ) + tuple((f'rejected_{k}', str(v)) for k, v in self.rejected.items())
         return Status(level, message, values)
-

@@ -70,9 +70,13 @@ class EnergyTank:
 
     def __post_init__(self) -> None:
         if not (0.0 < self.initial <= self.maximum):
-            raise ValueError(f"energy tank: need 0 < tank_initial <= tank_max, got {self.initial}, {self.maximum}")
+            raise ValueError(
+                f'energy tank: need 0 < tank_initial <= tank_max, got {self.initial}, {self.maximum}'
+            )
         if not (0.0 <= self.low <= self.maximum):
-            raise ValueError(f"energy tank: need 0 <= tank_low <= tank_max, got {self.low}, {self.maximum}")
+            raise ValueError(
+                f'energy tank: need 0 <= tank_low <= tank_max, got {self.low}, {self.maximum}'
+            )
         self.level = self.initial
 
     def reset(self) -> None:

@@ -39,14 +39,14 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, Self, TypeVar
 
-P = TypeVar("P", bound="Parameters")
+P = TypeVar('P', bound='Parameters')
 
 
 class ParamValueError(ValueError):
     """A parameter has a bad value; ``name`` is the parameter, ``reason`` says why."""
 
     def __init__(self, name: str, reason: str) -> None:
-        super().__init__(f"{name}: {reason}")
+        super().__init__(f'{name}: {reason}')
         self.name = name
         self.reason = reason
 
@@ -69,84 +69,110 @@ class Rule:
         """The numeric bounds in words, e.g. ``> 0 and <= 5`` ("" without bounds)."""
         parts = []
         if self.minimum is not None:
-            parts.append(f"{'>' if self.exclusive_minimum else '>='} {self.minimum:g}")
+            parts.append(f'{">" if self.exclusive_minimum else ">="} {self.minimum:g}')
         if self.maximum is not None:
-            parts.append(f"<= {self.maximum:g}")
-        return " and ".join(parts)
+            parts.append(f'<= {self.maximum:g}')
+        return ' and '.join(parts)
 
     def constraints(self) -> str:
         """The rules in words (``ros2 param describe``'s additional constraints, the docs)."""
         parts = []
         if self.length is not None:
-            parts.append(f"{self.length} values")
+            parts.append(f'{self.length} values')
         if self.bounds():
-            parts.append(("each " if self.length is not None else "") + self.bounds())
+            parts.append(('each ' if self.length is not None else '') + self.bounds())
         if self.choices is not None:
-            parts.append("one of " + ", ".join(self.choices))
+            parts.append('one of ' + ', '.join(self.choices))
         if self.read_only:
-            parts.append("read-only (fixed at start)")
-        return "; ".join(parts)
+            parts.append('read-only (fixed at start)')
+        return '; '.join(parts)
 
 
-def param(default: Any, description: str, *, minimum: float | None = None, maximum: float | None = None,
-          exclusive_minimum: bool = False, length: int | None = None, choices: tuple[str, ...] | None = None,
-          read_only: bool = False, check: Callable[[Any], str | None] | None = None,
-          positive: bool = False, nonnegative: bool = False, kind: str | None = None) -> Any:
+def param(
+    default: Any,
+    description: str,
+    *,
+    minimum: float | None = None,
+    maximum: float | None = None,
+    exclusive_minimum: bool = False,
+    length: int | None = None,
+    choices: tuple[str, ...] | None = None,
+    read_only: bool = False,
+    check: Callable[[Any], str | None] | None = None,
+    positive: bool = False,
+    nonnegative: bool = False,
+    kind: str | None = None,
+) -> Any:
     """A parameter field. ``positive`` / ``nonnegative`` are shorthands for ``minimum=0``
     (exclusive / inclusive). A tuple default is an array parameter; ``length`` fixes its size."""
     if positive:
         minimum, exclusive_minimum = 0.0, True
     elif nonnegative:
         minimum = 0.0
-    rule = Rule(description, minimum, maximum, exclusive_minimum, length, choices, read_only, check, kind)
+    rule = Rule(
+        description, minimum, maximum, exclusive_minimum, length, choices, read_only, check, kind
+    )
     if isinstance(default, (list, tuple)):
         frozen = tuple(default)
-        return dataclasses.field(default_factory=lambda: frozen, metadata={"rule": rule})
-    return dataclasses.field(default=default, metadata={"rule": rule})
+        return dataclasses.field(default_factory=lambda: frozen, metadata={'rule': rule})
+    return dataclasses.field(default=default, metadata={'rule': rule})
 
 
 def kind_of(default: Any) -> str:
     """The parameter type of a default: bool, int, float, str, float[] or str[]."""
     if isinstance(default, bool):
-        return "bool"
+        return 'bool'
     if isinstance(default, int):
-        return "int"
+        return 'int'
     if isinstance(default, float):
-        return "float"
+        return 'float'
     if isinstance(default, str):
-        return "str"
+        return 'str'
     if isinstance(default, tuple) and default and all(isinstance(v, str) for v in default):
-        return "str[]"
+        return 'str[]'
     if isinstance(default, tuple):
-        return "float[]"
-    raise TypeError(f"no parameter type for a default of type {type(default).__name__}")
+        return 'float[]'
+    raise TypeError(f'no parameter type for a default of type {type(default).__name__}')
 
 
-_KIND_NAMES = {"bool": "bool", "int": "integer", "float": "double", "str": "string",
-               "float[]": "double array", "str[]": "string array"}
+_KIND_NAMES = {
+    'bool': 'bool',
+    'int': 'integer',
+    'float': 'double',
+    'str': 'string',
+    'float[]': 'double array',
+    'str[]': 'string array',
+}
 
 
 def _shown(value: Any) -> str:
     if value is None:
-        return "nothing"
-    name = _KIND_NAMES.get(kind_of(value), type(value).__name__) if isinstance(value, (bool, int, float, str, tuple)) \
+        return 'nothing'
+    name = (
+        _KIND_NAMES.get(kind_of(value), type(value).__name__)
+        if isinstance(value, (bool, int, float, str, tuple))
         else type(value).__name__
-    return f"{name} {value!r}"
+    )
+    return f'{name} {value!r}'
 
 
 def _article(noun: str) -> str:
-    return ("an " if noun[0] in "aeiou" else "a ") + noun
+    return ('an ' if noun[0] in 'aeiou' else 'a ') + noun
 
 
 def coerce(name: str, kind: str, rule: Rule, value: Any) -> Any:
     """``value`` as the parameter's type, checked against its rule; ParamValueError otherwise.
     An integer is accepted for a double (``-p timeout:=1``), a list for an array."""
-    if kind in ("float[]", "str[]"):
-        if isinstance(value, (str, bytes)) or not isinstance(value, Sequence):  # list, tuple, array.array
-            raise ParamValueError(name, f"expected {_article(_KIND_NAMES[kind])}, got {_shown(value)}")
+    if kind in ('float[]', 'str[]'):
+        if isinstance(value, (str, bytes)) or not isinstance(
+            value, Sequence
+        ):  # list, tuple, array.array
+            raise ParamValueError(
+                name, f'expected {_article(_KIND_NAMES[kind])}, got {_shown(value)}'
+            )
         items = tuple(_scalar(name, kind[:-2], v) for v in value)
         if rule.length is not None and len(items) != rule.length:
-            raise ParamValueError(name, f"expected {rule.length} values, got {len(items)}")
+            raise ParamValueError(name, f'expected {rule.length} values, got {len(items)}')
         for v in items:
             _check_bounds(name, rule, v, value)
         out: Any = items
@@ -154,7 +180,7 @@ def coerce(name: str, kind: str, rule: Rule, value: Any) -> Any:
         out = _scalar(name, kind, value)
         _check_bounds(name, rule, out, value)
     if rule.choices is not None and out not in rule.choices:
-        raise ParamValueError(name, f"must be one of {list(rule.choices)}, got {out!r}")
+        raise ParamValueError(name, f'must be one of {list(rule.choices)}, got {out!r}')
     if rule.check is not None:
         reason = rule.check(out)
         if reason:
@@ -163,15 +189,15 @@ def coerce(name: str, kind: str, rule: Rule, value: Any) -> Any:
 
 
 def _scalar(name: str, kind: str, value: Any) -> Any:
-    if kind == "float" and isinstance(value, int) and not isinstance(value, bool):
+    if kind == 'float' and isinstance(value, int) and not isinstance(value, bool):
         value = float(value)
-    if kind == "int" and isinstance(value, float) and value.is_integer():
+    if kind == 'int' and isinstance(value, float) and value.is_integer():
         value = int(value)
-    expected = {"bool": bool, "int": int, "float": float, "str": str}[kind]
+    expected = {'bool': bool, 'int': int, 'float': float, 'str': str}[kind]
     if type(value) is not expected:
-        raise ParamValueError(name, f"expected {_article(_KIND_NAMES[kind])}, got {_shown(value)}")
-    if kind == "float" and not math.isfinite(value):
-        raise ParamValueError(name, f"must be finite, got {value}")
+        raise ParamValueError(name, f'expected {_article(_KIND_NAMES[kind])}, got {_shown(value)}')
+    if kind == 'float' and not math.isfinite(value):
+        raise ParamValueError(name, f'must be finite, got {value}')
     return value
 
 
@@ -179,9 +205,11 @@ def _check_bounds(name: str, rule: Rule, v: Any, whole: Any) -> None:
     if isinstance(v, str) or isinstance(v, bool):
         return
     low, high = rule.minimum, rule.maximum
-    if (low is not None and (v < low or (rule.exclusive_minimum and v == low))) or (high is not None and v > high):
-        what = "each value must be" if isinstance(whole, (list, tuple)) else "must be"
-        raise ParamValueError(name, f"{what} {rule.bounds()}, got {whole!r}")
+    if (low is not None and (v < low or (rule.exclusive_minimum and v == low))) or (
+        high is not None and v > high
+    ):
+        what = 'each value must be' if isinstance(whole, (list, tuple)) else 'must be'
+        raise ParamValueError(name, f'{what} {rule.bounds()}, got {whole!r}')
 
 
 @dataclass(frozen=True)
@@ -203,7 +231,7 @@ class Parameters:
         out = []
         for f in dataclasses.fields(cls):
             default = f.default if f.default is not dataclasses.MISSING else f.default_factory()  # type: ignore[misc]
-            rule = f.metadata["rule"]
+            rule = f.metadata['rule']
             out.append(Spec(f.name, rule.kind or kind_of(default), default, rule))
         return out
 
@@ -223,7 +251,7 @@ class Parameters:
         names = {s.name for s in cls.specs()}
         unknown = sorted(set(values) - names)
         if unknown:
-            raise ParamValueError(unknown[0], f"unknown parameter; known: {sorted(names)}")
+            raise ParamValueError(unknown[0], f'unknown parameter; known: {sorted(names)}')
         return cls(**dict(values))
 
     def replace(self, **changes: Any) -> Self:
@@ -238,44 +266,58 @@ class Parameters:
         lines = []
         for spec in cls.specs():
             constraints = spec.rule.constraints()
-            lines.append(f"  {spec.name} ({_KIND_NAMES[spec.kind]}, default {_yaml_value(spec.default)}): "
-                         f"{spec.rule.description}" + (f" [{constraints}]" if constraints else ""))
-        return "\n".join(lines)
+            lines.append(
+                f'  {spec.name} ({_KIND_NAMES[spec.kind]}, default {_yaml_value(spec.default)}): '
+                f'{spec.rule.description}' + (f' [{constraints}]' if constraints else '')
+            )
+        return '\n'.join(lines)
 
     @classmethod
     def markdown_table(cls) -> str:
         """A Markdown table: name, type, default, rule, description."""
-        rows = ["| parameter | type | default | rule | description |", "|---|---|---|---|---|"]
+        rows = ['| parameter | type | default | rule | description |', '|---|---|---|---|---|']
         for spec in cls.specs():
-            default = _yaml_value(spec.default).replace("|", "\\|")
-            rows.append(f"| `{spec.name}` | {_KIND_NAMES[spec.kind]} | `{default}` | {spec.rule.constraints()} | "
-                        f"{spec.rule.description.replace('|', '/')} |")
-        return "\n".join(rows) + "\n"
+            default = _yaml_value(spec.default).replace('|', '\\|')
+            rows.append(
+                f'| `{spec.name}` | {_KIND_NAMES[spec.kind]} | `{default}` | {spec.rule.constraints()} | '
+                f'{spec.rule.description.replace("|", "/")} |'
+            )
+        return '\n'.join(rows) + '\n'
 
 
-def params_file(node_name: str, header: str, groups: Sequence[type[Parameters]],
-                extra: Mapping[str, Any] | None = None) -> str:
+def params_file(
+    node_name: str,
+    header: str,
+    groups: Sequence[type[Parameters]],
+    extra: Mapping[str, Any] | None = None,
+) -> str:
     """A ROS params file (``--params-file``) for ``node_name``: every parameter of ``groups``
     with its description and rule as a comment and its default, then ``extra`` values."""
-    lines = [f"# {line}".rstrip() for line in header.strip().splitlines()]
-    lines += [f"{node_name}:", "  ros__parameters:"]
+    lines = [f'# {line}'.rstrip() for line in header.strip().splitlines()]
+    lines += [f'{node_name}:', '  ros__parameters:']
     for group in groups:
         for spec in group.specs():
             constraints = spec.rule.constraints()
-            lines.append(f"    # {spec.rule.description}" + (f" [{constraints}]" if constraints else ""))
-            lines.append(f"    {spec.name}: {_yaml_value(spec.default)}")
+            lines.append(
+                f'    # {spec.rule.description}' + (f' [{constraints}]' if constraints else '')
+            )
+            lines.append(f'    {spec.name}: {_yaml_value(spec.default)}')
     for name, value in (extra or {}).items():
-        lines.append(f"    {name}: {_yaml_value(value)}")
-    return "\n".join(lines) + "\n"
+        lines.append(f'    {name}: {_yaml_value(value)}')
+    return '\n'.join(lines) + '\n'
 
 
 def _yaml_value(value: Any) -> str:
     if isinstance(value, bool):
-        return "true" if value else "false"
+        return 'true' if value else 'false'
     if isinstance(value, tuple):
-        return "[" + ", ".join(_yaml_value(v) for v in value) + "]"
+        return '[' + ', '.join(_yaml_value(v) for v in value) + ']'
     if isinstance(value, float):
         return repr(value)
     if isinstance(value, str):
-        return value if value and value.strip() == value and not any(c in value for c in ":#[]{},'\"") else repr(value)
+        return (
+            value
+            if value and value.strip() == value and not any(c in value for c in ':#[]{},\'"')
+            else repr(value)
+        )
     return str(value)

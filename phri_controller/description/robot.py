@@ -46,21 +46,21 @@ from pathlib import Path
 import numpy as np
 
 JOINT_NAMES: tuple[str, ...] = (
-    "right_s0",
-    "right_s1",
-    "right_e0",
-    "right_e1",
-    "right_w0",
-    "right_w1",
-    "right_w2",
+    'right_s0',
+    'right_s1',
+    'right_e0',
+    'right_e1',
+    'right_w0',
+    'right_w1',
+    'right_w2',
 )
-BASE_FRAME = "base"
-HAND_LINK = "right_hand_link"
-SENSOR_FRAME = "ft_sensor"
-TOOL_FRAME = "tool"
+BASE_FRAME = 'base'
+HAND_LINK = 'right_hand_link'
+SENSOR_FRAME = 'ft_sensor'
+TOOL_FRAME = 'tool'
 
-_GRIPPER_ROOT = "right_gripper_base_link"
-_PACKAGE_PREFIX = "package://example-robot-data/robots/baxter_description/"
+_GRIPPER_ROOT = 'right_gripper_base_link'
+_PACKAGE_PREFIX = 'package://example-robot-data/robots/baxter_description/'
 
 
 @dataclass(frozen=True)
@@ -80,9 +80,11 @@ class ToolGeometry:
 
     def __post_init__(self) -> None:
         if not (self.r_off > 0.0 and self.r_R > self.r_off):
-            raise ValueError(f"tool geometry needs 0 < r_off < r_R, got r_off={self.r_off}, r_R={self.r_R}")
+            raise ValueError(
+                f'tool geometry needs 0 < r_off < r_R, got r_off={self.r_off}, r_R={self.r_R}'
+            )
         if not self.mass > 0.0:
-            raise ValueError(f"tool mass must be > 0, got {self.mass}")
+            raise ValueError(f'tool mass must be > 0, got {self.mass}')
 
     @property
     def tip_offset(self) -> float:
@@ -109,20 +111,24 @@ def misalignment_angle_deg(normal_tool: np.ndarray) -> np.ndarray:
 
 def baxter_description_dir() -> Path:
     """The ``baxter_description`` folder of example-robot-data (env ``PHRI_BAXTER_DESCRIPTION`` wins)."""
-    override = os.environ.get("PHRI_BAXTER_DESCRIPTION")
+    override = os.environ.get('PHRI_BAXTER_DESCRIPTION')
     if override:
         return Path(override)
-    dist = importlib.metadata.distribution("example-robot-data")
-    path = Path(str(dist.locate_file("cmeel.prefix/share/example-robot-data/robots/baxter_description")))
-    if not (path / "urdf" / "baxter.urdf").is_file():
-        raise FileNotFoundError(f"Baxter URDF not found under {path}; install example-robot-data")
+    dist = importlib.metadata.distribution('example-robot-data')
+    path = Path(
+        str(dist.locate_file('cmeel.prefix/share/example-robot-data/robots/baxter_description'))
+    )
+    if not (path / 'urdf' / 'baxter.urdf').is_file():
+        raise FileNotFoundError(f'Baxter URDF not found under {path}; install example-robot-data')
     return path
 
 
 def _descendants(root: ET.Element, link: str) -> set[str]:
     children: dict[str, list[str]] = {}
-    for joint in root.findall("joint"):
-        children.setdefault(joint.find("parent").get("link"), []).append(joint.find("child").get("link"))
+    for joint in root.findall('joint'):
+        children.setdefault(joint.find('parent').get('link'), []).append(
+            joint.find('child').get('link')
+        )
     out, todo = set(), [link]
     while todo:
         name = todo.pop()
@@ -131,42 +137,55 @@ def _descendants(root: ET.Element, link: str) -> set[str]:
     return out
 
 
-def _fixed_joint(name: str, parent: str, child: str, xyz: tuple[float, float, float]) -> ET.Element:
-    joint = ET.Element("joint", name=name, type="fixed")
-    ET.SubElement(joint, "origin", xyz=" ".join(f"{v:.9g}" for v in xyz), rpy="0 0 0")
-    ET.SubElement(joint, "parent", link=parent)
-    ET.SubElement(joint, "child", link=child)
+def _fixed_joint(
+    name: str, parent: str, child: str, xyz: tuple[float, float, float]
+) -> ET.Element:
+    joint = ET.Element('joint', name=name, type='fixed')
+    ET.SubElement(joint, 'origin', xyz=' '.join(f'{v:.9g}' for v in xyz), rpy='0 0 0')
+    ET.SubElement(joint, 'parent', link=parent)
+    ET.SubElement(joint, 'child', link=child)
     return joint
 
 
 def _frame_link(name: str) -> ET.Element:
     """A link that only names a frame. PyBullet gives a link without <inertial> 1 kg, so it
     gets a negligible explicit one (both simulators then agree on the arm's inertia)."""
-    link = ET.Element("link", name=name)
-    inertial = ET.SubElement(link, "inertial")
-    ET.SubElement(inertial, "origin", xyz="0 0 0", rpy="0 0 0")
-    ET.SubElement(inertial, "mass", value="1e-6")
-    ET.SubElement(inertial, "inertia", ixx="1e-12", iyy="1e-12", izz="1e-12", ixy="0", ixz="0", iyz="0")
+    link = ET.Element('link', name=name)
+    inertial = ET.SubElement(link, 'inertial')
+    ET.SubElement(inertial, 'origin', xyz='0 0 0', rpy='0 0 0')
+    ET.SubElement(inertial, 'mass', value='1e-6')
+    ET.SubElement(
+        inertial, 'inertia', ixx='1e-12', iyy='1e-12', izz='1e-12', ixy='0', ixz='0', iyz='0'
+    )
     return link
 
 
 def _tool_link(tool: ToolGeometry) -> ET.Element:
     """The tool body, with its origin at the sensor and its sphere centre at -r_off on z."""
-    link = ET.Element("link", name="phri_tool_body")
-    inertial = ET.SubElement(link, "inertial")
+    link = ET.Element('link', name='phri_tool_body')
+    inertial = ET.SubElement(link, 'inertial')
     # The mass is lumped at the tool's centroid, taken at the sphere centre (a solid ball).
-    ET.SubElement(inertial, "origin", xyz=f"0 0 {-tool.r_off:.9g}", rpy="0 0 0")
-    ET.SubElement(inertial, "mass", value=f"{tool.mass:.9g}")
+    ET.SubElement(inertial, 'origin', xyz=f'0 0 {-tool.r_off:.9g}', rpy='0 0 0')
+    ET.SubElement(inertial, 'mass', value=f'{tool.mass:.9g}')
     i = 0.4 * tool.mass * tool.r_R**2
-    ET.SubElement(inertial, "inertia", ixx=f"{i:.9g}", iyy=f"{i:.9g}", izz=f"{i:.9g}", ixy="0", ixz="0", iyz="0")
-    for tag in ("visual", "collision"):
+    ET.SubElement(
+        inertial,
+        'inertia',
+        ixx=f'{i:.9g}',
+        iyy=f'{i:.9g}',
+        izz=f'{i:.9g}',
+        ixy='0',
+        ixz='0',
+        iyz='0',
+    )
+    for tag in ('visual', 'collision'):
         shape = ET.SubElement(link, tag)
-        ET.SubElement(shape, "origin", xyz=f"0 0 {-tool.r_off:.9g}", rpy="0 0 0")
-        geometry = ET.SubElement(shape, "geometry")
-        ET.SubElement(geometry, "sphere", radius=f"{tool.r_R:.9g}")
-        if tag == "visual":
-            material = ET.SubElement(shape, "material", name="phri_tool_rubber")
-            ET.SubElement(material, "color", rgba="0.9 0.55 0.2 1")
+        ET.SubElement(shape, 'origin', xyz=f'0 0 {-tool.r_off:.9g}', rpy='0 0 0')
+        geometry = ET.SubElement(shape, 'geometry')
+        ET.SubElement(geometry, 'sphere', radius=f'{tool.r_R:.9g}')
+        if tag == 'visual':
+            material = ET.SubElement(shape, 'material', name='phri_tool_rubber')
+            ET.SubElement(material, 'color', rgba='0.9 0.55 0.2 1')
     return link
 
 
@@ -178,57 +197,63 @@ def build_urdf(tool: ToolGeometry = ToolGeometry(), *, arm_collisions: bool = Fa
     Mesh paths are made absolute so PyBullet finds them without a ROS package path.
     """
     desc = baxter_description_dir()
-    root = ET.fromstring((desc / "urdf" / "baxter.urdf").read_text())
+    root = ET.fromstring((desc / 'urdf' / 'baxter.urdf').read_text())
 
     gripper = _descendants(root, _GRIPPER_ROOT)
-    for link in list(root.findall("link")):
-        if link.get("name") in gripper:
+    for link in list(root.findall('link')):
+        if link.get('name') in gripper:
             root.remove(link)
     for element in list(root):
-        if element.tag == "joint" and element.find("child").get("link") in gripper:
+        if element.tag == 'joint' and element.find('child').get('link') in gripper:
             root.remove(element)
-        elif element.tag in ("gazebo", "transmission"):
+        elif element.tag in ('gazebo', 'transmission'):
             root.remove(element)
 
-    for joint in root.findall("joint"):
-        if joint.get("type") != "fixed" and joint.get("name") not in JOINT_NAMES:
-            joint.set("type", "fixed")
-            for tag in ("limit", "mimic", "dynamics", "axis", "safety_controller"):
+    for joint in root.findall('joint'):
+        if joint.get('type') != 'fixed' and joint.get('name') not in JOINT_NAMES:
+            joint.set('type', 'fixed')
+            for tag in ('limit', 'mimic', 'dynamics', 'axis', 'safety_controller'):
                 for child in joint.findall(tag):
                     joint.remove(child)
-        if joint.get("name") in JOINT_NAMES:
+        if joint.get('name') in JOINT_NAMES:
             # Friction is simulated explicitly (eq. 68); URDF damping/friction would be a
             # second, hidden friction model, so it is taken out.
-            for child in joint.findall("dynamics"):
+            for child in joint.findall('dynamics'):
                 joint.remove(child)
 
-    for link in root.findall("link"):
+    for link in root.findall('link'):
         if not arm_collisions:
-            for collision in link.findall("collision"):
+            for collision in link.findall('collision'):
                 link.remove(collision)
-        for mesh in link.iter("mesh"):
-            name = mesh.get("filename", "")
+        for mesh in link.iter('mesh'):
+            name = mesh.get('filename', '')
             if name.startswith(_PACKAGE_PREFIX):
-                mesh.set("filename", str(desc / name[len(_PACKAGE_PREFIX):]))
+                mesh.set('filename', str(desc / name.removeprefix(_PACKAGE_PREFIX)))
 
     root.append(_frame_link(SENSOR_FRAME))
-    root.append(_fixed_joint("ft_sensor_joint", HAND_LINK, SENSOR_FRAME, (0.0, 0.0, 0.0)))
+    root.append(_fixed_joint('ft_sensor_joint', HAND_LINK, SENSOR_FRAME, (0.0, 0.0, 0.0)))
     root.append(_tool_link(tool))
-    root.append(_fixed_joint("phri_tool_body_joint", SENSOR_FRAME, "phri_tool_body", (0.0, 0.0, 0.0)))
+    root.append(
+        _fixed_joint('phri_tool_body_joint', SENSOR_FRAME, 'phri_tool_body', (0.0, 0.0, 0.0))
+    )
     root.append(_frame_link(TOOL_FRAME))
-    root.append(_fixed_joint("tool_tip_joint", SENSOR_FRAME, TOOL_FRAME, (0.0, 0.0, tool.tip_offset)))
-    return ET.tostring(root, encoding="unicode")
+    root.append(
+        _fixed_joint('tool_tip_joint', SENSOR_FRAME, TOOL_FRAME, (0.0, 0.0, tool.tip_offset))
+    )
+    return ET.tostring(root, encoding='unicode')
 
 
 def write_urdf(tool: ToolGeometry = ToolGeometry(), *, arm_collisions: bool = False) -> Path:
     """Write :func:`build_urdf` to a cache file (named by content) and return its path."""
     text = build_urdf(tool, arm_collisions=arm_collisions)
     digest = hashlib.sha1(text.encode()).hexdigest()[:12]
-    folder = Path(os.environ.get("PHRI_CACHE_DIR", Path(tempfile.gettempdir()) / "phri_controller"))
+    folder = Path(
+        os.environ.get('PHRI_CACHE_DIR', Path(tempfile.gettempdir()) / 'phri_controller')
+    )
     folder.mkdir(parents=True, exist_ok=True)
-    path = folder / f"baxter_phri_{digest}.urdf"
+    path = folder / f'baxter_phri_{digest}.urdf'
     if not path.exists():
-        tmp = path.with_suffix(f".{os.getpid()}.tmp")
+        tmp = path.with_suffix(f'.{os.getpid()}.tmp')
         tmp.write_text(text)
         tmp.replace(path)
     return path

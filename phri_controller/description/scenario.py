@@ -29,46 +29,53 @@ import yaml
 
 from phri_controller.description.robot import ToolGeometry
 
-PACKAGE = "phri_controller"
-SECTIONS = ("name", "description", "tool", "sim_bridge", "phri_controller", "runner")
+PACKAGE = 'phri_controller'
+SECTIONS = ('name', 'description', 'tool', 'sim_bridge', 'phri_controller', 'runner')
 
 
 def config_dir() -> Path:
     """The package's ``config`` folder: the ament share dir when installed by colcon, else the
     source tree (``pip install -e .`` installs no data files, and a plain venv has no
     AMENT_PREFIX_PATH)."""
-    override = os.environ.get("PHRI_CONFIG_DIR")
+    override = os.environ.get('PHRI_CONFIG_DIR')
     if override:
         return Path(override)
     try:
         from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
 
         try:
-            share = Path(get_package_share_directory(PACKAGE)) / "config"
+            share = Path(get_package_share_directory(PACKAGE)) / 'config'
             if share.is_dir():
                 return share
-        except (PackageNotFoundError, ValueError, KeyError, OSError):  # OSError: AMENT_PREFIX_PATH unset
+        except (
+            PackageNotFoundError,
+            ValueError,
+            KeyError,
+            OSError,
+        ):  # OSError: AMENT_PREFIX_PATH unset
             pass
     except ImportError:
         pass
-    source = Path(__file__).resolve().parents[2] / "config"
+    source = Path(__file__).resolve().parents[2] / 'config'
     if source.is_dir():
         return source
-    raise FileNotFoundError("phri_controller config folder not found (set PHRI_CONFIG_DIR)")
+    raise FileNotFoundError('phri_controller config folder not found (set PHRI_CONFIG_DIR)')
 
 
 def scenario_names() -> list[str]:
-    return sorted(p.stem for p in (config_dir() / "scenarios").glob("*.yaml"))
+    return sorted(p.stem for p in (config_dir() / 'scenarios').glob('*.yaml'))
 
 
 def scenario_path(name_or_path: str) -> Path:
     """A scenario name (file in config/scenarios) or a path to a YAML file."""
     candidate = Path(name_or_path)
-    if candidate.suffix in (".yaml", ".yml") and candidate.is_file():
+    if candidate.suffix in ('.yaml', '.yml') and candidate.is_file():
         return candidate
-    path = config_dir() / "scenarios" / f"{name_or_path}.yaml"
+    path = config_dir() / 'scenarios' / f'{name_or_path}.yaml'
     if not path.is_file():
-        raise ValueError(f"unknown scenario {name_or_path!r}: not a file, and not one of {scenario_names()}")
+        raise ValueError(
+            f'unknown scenario {name_or_path!r}: not a file, and not one of {scenario_names()}'
+        )
     return path
 
 
@@ -77,21 +84,23 @@ def load_scenario(name_or_path: str) -> dict[str, Any]:
     path = scenario_path(name_or_path)
     data = yaml.safe_load(path.read_text()) or {}
     if not isinstance(data, dict):
-        raise ValueError(f"scenario {path}: top level must be a mapping")
+        raise ValueError(f'scenario {path}: top level must be a mapping')
     unknown = set(data) - set(SECTIONS)
     if unknown:
-        raise ValueError(f"scenario {path}: unknown section(s) {sorted(unknown)}; allowed: {list(SECTIONS)}")
-    data.setdefault("name", path.stem)
-    for section in ("tool", "sim_bridge", "phri_controller", "runner"):
+        raise ValueError(
+            f'scenario {path}: unknown section(s) {sorted(unknown)}; allowed: {list(SECTIONS)}'
+        )
+    data.setdefault('name', path.stem)
+    for section in ('tool', 'sim_bridge', 'phri_controller', 'runner'):
         data[section] = data.get(section) or {}
     return data
 
 
 def tool_geometry(scenario: dict[str, Any]) -> ToolGeometry:
     """The tool of a scenario (defaults of :class:`ToolGeometry` for missing keys)."""
-    section = scenario.get("tool") or {}
-    allowed = {"r_off", "r_R", "mass"}
+    section = scenario.get('tool') or {}
+    allowed = {'r_off', 'r_R', 'mass'}
     unknown = set(section) - allowed
     if unknown:
-        raise ValueError(f"tool: unknown key(s) {sorted(unknown)}; allowed: {sorted(allowed)}")
+        raise ValueError(f'tool: unknown key(s) {sorted(unknown)}; allowed: {sorted(allowed)}')
     return ToolGeometry(**{k: float(v) for k, v in section.items()})

@@ -52,43 +52,52 @@ class Timeline:
     segments: tuple[Segment, ...]
 
     @classmethod
-    def from_dict(cls, runner: Mapping[str, Any]) -> "Timeline":
-        allowed = {"duration", "engage_at", "zero_ft_at", "timeline"}
+    def from_dict(cls, runner: Mapping[str, Any]) -> 'Timeline':
+        allowed = {'duration', 'engage_at', 'zero_ft_at', 'timeline'}
         unknown = set(runner) - allowed
         if unknown:
-            raise ValueError(f"runner: unknown key(s) {sorted(unknown)}; allowed: {sorted(allowed)}")
-        duration = _finite("runner.duration", runner.get("duration", 10.0))
+            raise ValueError(
+                f'runner: unknown key(s) {sorted(unknown)}; allowed: {sorted(allowed)}'
+            )
+        duration = _finite('runner.duration', runner.get('duration', 10.0))
         if duration <= 0:
-            raise ValueError(f"runner.duration: must be > 0, got {duration}")
-        engage_at = _finite("runner.engage_at", runner.get("engage_at", 0.0))
-        zero_ft_at = runner.get("zero_ft_at")
+            raise ValueError(f'runner.duration: must be > 0, got {duration}')
+        engage_at = _finite('runner.engage_at', runner.get('engage_at', 0.0))
+        zero_ft_at = runner.get('zero_ft_at')
         if zero_ft_at is not None:
-            zero_ft_at = _finite("runner.zero_ft_at", zero_ft_at)
+            zero_ft_at = _finite('runner.zero_ft_at', zero_ft_at)
             if zero_ft_at >= engage_at:
-                raise ValueError("runner.zero_ft_at: must be before engage_at (zero the sensor out of contact)")
-        entries = runner.get("timeline") or [{"t": 0.0, "phase": "hold", "force": 0.0, "velocity": [0.0, 0.0]}]
+                raise ValueError(
+                    'runner.zero_ft_at: must be before engage_at (zero the sensor out of contact)'
+                )
+        entries = runner.get('timeline') or [
+            {'t': 0.0, 'phase': 'hold', 'force': 0.0, 'velocity': [0.0, 0.0]}
+        ]
         segments: list[Segment] = []
         force, velocity = 0.0, (0.0, 0.0)
         for i, entry in enumerate(entries):
-            where = f"runner.timeline[{i}]"
+            where = f'runner.timeline[{i}]'
             if not isinstance(entry, Mapping):
-                raise ValueError(f"{where}: expected a mapping")
-            extra = set(entry) - {"t", "phase", "force", "velocity"}
+                raise ValueError(f'{where}: expected a mapping')
+            extra = set(entry) - {'t', 'phase', 'force', 'velocity'}
             if extra:
-                raise ValueError(f"{where}: unknown key(s) {sorted(extra)}")
-            t = _finite(f"{where}.t", entry.get("t"))
+                raise ValueError(f'{where}: unknown key(s) {sorted(extra)}')
+            t = _finite(f'{where}.t', entry.get('t'))
             if segments and t <= segments[-1].t:
-                raise ValueError(f"{where}.t: times must increase, got {t} after {segments[-1].t}")
-            if "force" in entry:
-                force = _finite(f"{where}.force", entry["force"])
+                raise ValueError(f'{where}.t: times must increase, got {t} after {segments[-1].t}')
+            if 'force' in entry:
+                force = _finite(f'{where}.force', entry['force'])
                 if force < 0:
-                    raise ValueError(f"{where}.force: a pressing force is >= 0, got {force}")
-            if "velocity" in entry:
-                v = entry["velocity"]
+                    raise ValueError(f'{where}.force: a pressing force is >= 0, got {force}')
+            if 'velocity' in entry:
+                v = entry['velocity']
                 if not isinstance(v, (list, tuple)) or len(v) != 2:
-                    raise ValueError(f"{where}.velocity: expected [vx, vy] in m/s, got {v!r}")
-                velocity = (_finite(f"{where}.velocity[0]", v[0]), _finite(f"{where}.velocity[1]", v[1]))
-            segments.append(Segment(t, str(entry.get("phase", f"phase{i}")), force, velocity))
+                    raise ValueError(f'{where}.velocity: expected [vx, vy] in m/s, got {v!r}')
+                velocity = (
+                    _finite(f'{where}.velocity[0]', v[0]),
+                    _finite(f'{where}.velocity[1]', v[1]),
+                )
+            segments.append(Segment(t, str(entry.get('phase', f'phase{i}')), force, velocity))
         return cls(duration, engage_at, zero_ft_at, tuple(segments))
 
     def at(self, t: float) -> Segment:
@@ -107,13 +116,22 @@ class Timeline:
         return [(s.phase, s.t, end) for s, end in zip(self.segments, ends)]
 
     def to_json(self) -> str:
-        return json.dumps({
-            "duration": self.duration, "engage_at": self.engage_at, "zero_ft_at": self.zero_ft_at,
-            "timeline": [{"t": s.t, "phase": s.phase, "force": s.force, "velocity": list(s.velocity)} for s in self.segments],
-        })
+        return json.dumps(
+            {
+                'duration': self.duration,
+                'engage_at': self.engage_at,
+                'zero_ft_at': self.zero_ft_at,
+                'timeline': [
+                    {'t': s.t, 'phase': s.phase, 'force': s.force, 'velocity': list(s.velocity)}
+                    for s in self.segments
+                ],
+            }
+        )
 
 
-VELOCITY_REFRESH = 0.1  # s: the desired velocity is re-sent this often, as a user's 10 Hz publisher would
+VELOCITY_REFRESH = (
+    0.1  # s: the desired velocity is re-sent this often, as a user's 10 Hz publisher would
+)
 
 
 @dataclass(frozen=True)
@@ -148,19 +166,19 @@ class TimelinePlayer:
         commands: list[Command] = []
         if not self.zeroed and t >= timeline.zero_ft_at - 1e-9:  # type: ignore[operator]
             self.zeroed = True
-            commands.append(Command("zero_ft"))
+            commands.append(Command('zero_ft'))
         current = timeline.at(t)
         if current is not self.segment:
             self.segment = current
-            commands.append(Command("force", current.force))
-            commands.append(Command("velocity", current.velocity))
+            commands.append(Command('force', current.force))
+            commands.append(Command('velocity', current.velocity))
             self.last_velocity = t
         elif t - self.last_velocity >= self.refresh - 1e-9:
-            commands.append(Command("velocity", current.velocity))
+            commands.append(Command('velocity', current.velocity))
             self.last_velocity = t
         if not self.engaged and t >= timeline.engage_at - 1e-9:
             self.engaged = True
-            commands.append(Command("engage"))
+            commands.append(Command('engage'))
         return current, commands
 
     def skip(self, t: float) -> Segment:
@@ -169,32 +187,42 @@ class TimelinePlayer:
         return self.segment
 
 
-def run_announcement(scenario: str, timeline: Timeline, time_offset: float, *,
-                     force_ramp_rate: float | None = None, tool: ToolGeometry | None = None) -> str:
+def run_announcement(
+    scenario: str,
+    timeline: Timeline,
+    time_offset: float,
+    *,
+    force_ramp_rate: float | None = None,
+    tool: ToolGeometry | None = None,
+) -> str:
     """The JSON of ``/phri/run``: which scenario, its timeline, and the sim time of its t = 0;
     with what a report needs to judge the run from the user's side: the controller's
     ``force_ramp_rate`` (1/s, the paper's ramp on the commanded force) and the ``tool``
     geometry (recorded as ``{r_off, r_R, mass}``). Either is left out when None."""
-    run: dict[str, Any] = {"scenario": scenario, "time_offset": time_offset, "timeline": json.loads(timeline.to_json())}
+    run: dict[str, Any] = {
+        'scenario': scenario,
+        'time_offset': time_offset,
+        'timeline': json.loads(timeline.to_json()),
+    }
     if force_ramp_rate is not None:
-        run["force_ramp_rate"] = float(force_ramp_rate)
+        run['force_ramp_rate'] = float(force_ramp_rate)
     if tool is not None:
-        run["tool"] = tool_record(tool)
+        run['tool'] = tool_record(tool)
     return json.dumps(run)
 
 
 def tool_record(tool: ToolGeometry) -> dict[str, float]:
     """The tool as a run records it (``/phri/run``, a bag's ``phri_run`` record)."""
-    return {"r_off": float(tool.r_off), "r_R": float(tool.r_R), "mass": float(tool.mass)}
+    return {'r_off': float(tool.r_off), 'r_R': float(tool.r_R), 'mass': float(tool.mass)}
 
 
 def _finite(name: str, value: Any) -> float:
     if isinstance(value, bool) or value is None:
-        raise ValueError(f"{name}: expected a number, got {value!r}")
+        raise ValueError(f'{name}: expected a number, got {value!r}')
     try:
         out = float(value)
     except (TypeError, ValueError):
-        raise ValueError(f"{name}: expected a number, got {value!r}") from None
+        raise ValueError(f'{name}: expected a number, got {value!r}') from None
     if not math.isfinite(out):
-        raise ValueError(f"{name}: must be finite, got {value!r}")
+        raise ValueError(f'{name}: must be finite, got {value!r}')
     return out

@@ -17,34 +17,44 @@
 from __future__ import annotations
 
 # sim -> all
-JOINT_STATES = "/joint_states"  # sensor_msgs/JointState
-WRIST_FT = "/wrist_ft"  # geometry_msgs/WrenchStamped, frame ft_sensor, noisy
-CLOCK = "/clock"  # rosgraph_msgs/Clock
-SURFACE_NORMAL = "/sim/surface_normal"  # geometry_msgs/Vector3Stamped, frame tool (ground truth)
-CONTACT_WRENCH = "/sim/contact_wrench"  # geometry_msgs/WrenchStamped, frame ft_sensor (ground truth)
-SIM_RESET = "/sim/reset"  # std_srvs/Trigger
-DIAGNOSTICS = "/diagnostics"  # diagnostic_msgs/DiagnosticArray
+JOINT_STATES = '/joint_states'  # sensor_msgs/JointState
+WRIST_FT = '/wrist_ft'  # geometry_msgs/WrenchStamped, frame ft_sensor, noisy
+CLOCK = '/clock'  # rosgraph_msgs/Clock
+SURFACE_NORMAL = '/sim/surface_normal'  # geometry_msgs/Vector3Stamped, frame tool (ground truth)
+CONTACT_WRENCH = (
+    '/sim/contact_wrench'  # geometry_msgs/WrenchStamped, frame ft_sensor (ground truth)
+)
+SIM_RESET = '/sim/reset'  # std_srvs/Trigger
+DIAGNOSTICS = '/diagnostics'  # diagnostic_msgs/DiagnosticArray
 
 # controller -> sim
-EFFORT_COMMANDS = "/effort_commands"  # std_msgs/Float64MultiArray, order of the `joints` parameter
+EFFORT_COMMANDS = '/effort_commands'  # std_msgs/Float64MultiArray, order of the `joints` parameter
 
 # user -> controller (node name phri_controller, so ~/x is /phri_controller/x)
-CONTROLLER_NODE = "phri_controller"
-DESIRED_FORCE = "/phri_controller/desired_force"  # std_msgs/Float64, N, >= 0
-DESIRED_VELOCITY = "/phri_controller/desired_velocity"  # geometry_msgs/TwistStamped, tool frame
-ENGAGE = "/phri_controller/engage"  # std_srvs/SetBool
-ZERO_FT = "/phri_controller/zero_ft"  # std_srvs/Trigger
+CONTROLLER_NODE = 'phri_controller'
+DESIRED_FORCE = '/phri_controller/desired_force'  # std_msgs/Float64, N, >= 0
+DESIRED_VELOCITY = '/phri_controller/desired_velocity'  # geometry_msgs/TwistStamped, tool frame
+ENGAGE = '/phri_controller/engage'  # std_srvs/SetBool
+ZERO_FT = '/phri_controller/zero_ft'  # std_srvs/Trigger
 
 # the run itself: std_msgs/String (JSON {scenario, time_offset, timeline}), transient local;
 # published by `phri demo` when its timeline starts, so a bag says what was commanded when
-RUN = "/phri/run"
+RUN = '/phri/run'
 
 # controller telemetry (all stamped with sim time)
-WRENCH_FILTERED = "/phri_controller/wrench_filtered"  # WrenchStamped, ft_sensor, bias-free, averaged
-WRENCH_REFERENCE = "/phri_controller/wrench_reference"  # WrenchStamped, ft_sensor: force.z = -f_d(ramped), torque = tau_d
-TOOL_POSE = "/phri_controller/tool_pose"  # PoseStamped, base: the tool frame (tip)
-TOOL_TWIST = "/phri_controller/tool_twist"  # TwistStamped, ft_sensor: v_e, w_e (the sensor frame's twist, tool axes)
-TWIST_REFERENCE = "/phri_controller/twist_reference"  # TwistStamped, tool: v_d in use (after deadman)
-MISALIGNMENT = "/phri_controller/misalignment"  # QuaternionStamped, tool: q (eq. 27/28) or e (eq. 57)
-SLIDING_SURFACE = "/phri_controller/sliding_surface"  # JointState: velocity[i] = S_i (eq. 18), rad/s
-PASSIVITY = "/phri_controller/passivity"  # Vector3Stamped: x = W (Thm 5), y = W - int v_d^T B_e v_d (Thm 9), z = tank level
+WRENCH_FILTERED = (
+    '/phri_controller/wrench_filtered'  # WrenchStamped, ft_sensor, bias-free, averaged
+)
+WRENCH_REFERENCE = '/phri_controller/wrench_reference'  # WrenchStamped, ft_sensor: force.z = -f_d(ramped), torque = tau_d
+TOOL_POSE = '/phri_controller/tool_pose'  # PoseStamped, base: the tool frame (tip)
+TOOL_TWIST = '/phri_controller/tool_twist'  # TwistStamped, ft_sensor: v_e, w_e (the sensor frame's twist, tool axes)
+TWIST_REFERENCE = (
+    '/phri_controller/twist_reference'  # TwistStamped, tool: v_d in use (after deadman)
+)
+MISALIGNMENT = (
+    '/phri_controller/misalignment'  # QuaternionStamped, tool: q (eq. 27/28) or e (eq. 57)
+)
+SLIDING_SURFACE = (
+    '/phri_controller/sliding_surface'  # JointState: velocity[i] = S_i (eq. 18), rad/s
+)
+PASSIVITY = '/phri_controller/passivity'  # Vector3Stamped: x = W (Thm 5), y = W - int v_d^T B_e v_d (Thm 9), z = tank level

@@ -73,22 +73,37 @@ from phri_controller.recording.msgdefs import (
 )
 
 __all__ = [
-    "INFINITE_DURATION", "BagError", "BagWriter", "ChannelInfo", "McapContents", "QosProfileDescription",
-    "RawMessage", "bag_info", "check_writable", "mcap_file", "normalize_type", "read_mcap", "repair_bag",
-    "write_run_metadata",
+    'INFINITE_DURATION',
+    'BagError',
+    'BagWriter',
+    'ChannelInfo',
+    'McapContents',
+    'QosProfileDescription',
+    'RawMessage',
+    'bag_info',
+    'check_writable',
+    'mcap_file',
+    'normalize_type',
+    'read_mcap',
+    'repair_bag',
+    'write_run_metadata',
 ]
 
-PROFILE = "ros2"
-SCHEMA_ENCODING = "ros2msg"
-MESSAGE_ENCODING = "cdr"
+PROFILE = 'ros2'
+SCHEMA_ENCODING = 'ros2msg'
+MESSAGE_ENCODING = 'cdr'
 METADATA_VERSION = 9  # rosbag2 Jazzy
-STORAGE_IDENTIFIER = "mcap"
-RUN_METADATA_NAME = "phri_run"
+STORAGE_IDENTIFIER = 'mcap'
+RUN_METADATA_NAME = 'phri_run'
 DEFAULT_CHUNK_SIZE = 1024 * 1024
 DEFAULT_MAX_CHUNK_INTERVAL_S = 1.0
 DEFAULT_MIN_FREE_BYTES = 64 * 1024 * 1024
-COMPRESSIONS = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}
-LIBRARY = f"{LIBRARY_IDENTIFIER} phri_controller"  # the Header's library string
+COMPRESSIONS = {
+    'zstd': CompressionType.ZSTD,
+    'lz4': CompressionType.LZ4,
+    'none': CompressionType.NONE,
+}
+LIBRARY = f'{LIBRARY_IDENTIFIER} phri_controller'  # the Header's library string
 
 
 def _provisional_trailer() -> bytes:
@@ -108,13 +123,13 @@ _CHUNK_ERRORS = (McapError, ValueError, RuntimeError, zstandard.ZstdError)
 # ---------------------------------------------------------------------------------------------
 
 # rclpy's names of the float64/int64/uint64 sequences (which serialize_message pads wrongly when empty)
-_WIDE_SEQUENCE_TYPE = re.compile(r"sequence<(?:double|u?int64)(?:, ?\d+)?>")
-_NESTED_TYPE = re.compile(r"(?:sequence<)?([A-Za-z0-9_]+)/([A-Za-z0-9_]+)(?:, ?\d+>|>|\[\d+\])?")
+_WIDE_SEQUENCE_TYPE = re.compile(r'sequence<(?:double|u?int64)(?:, ?\d+)?>')
+_NESTED_TYPE = re.compile(r'(?:sequence<)?([A-Za-z0-9_]+)/([A-Za-z0-9_]+)(?:, ?\d+>|>|\[\d+\])?')
 
 # where empty float64/int64/uint64 sequences can be in a message class: (field, None) for such a
 # sequence, (field, plan of the nested message) for a nested message, (field + "[]", plan) for a
 # sequence or array of messages
-SequencePlan = list[tuple[str, "SequencePlan | None"]]
+SequencePlan = list[tuple[str, 'SequencePlan | None']]
 
 
 def wide_sequence_plan(cls: type) -> SequencePlan:
@@ -128,9 +143,9 @@ def wide_sequence_plan(cls: type) -> SequencePlan:
         nested = _NESTED_TYPE.fullmatch(kind)
         if nested is None:
             continue  # a primitive, string or primitive array
-        inner = wide_sequence_plan(getattr(importlib.import_module(f"{nested[1]}.msg"), nested[2]))
+        inner = wide_sequence_plan(getattr(importlib.import_module(f'{nested[1]}.msg'), nested[2]))
         if inner:
-            plan.append((name + ("" if kind == f"{nested[1]}/{nested[2]}" else "[]"), inner))
+            plan.append((name + ('' if kind == f'{nested[1]}/{nested[2]}' else '[]'), inner))
     return plan
 
 
@@ -141,15 +156,15 @@ def empty_wide_sequence(msg: Any, plan: SequencePlan) -> str | None:
         if inner is None:
             if len(getattr(msg, field)) == 0:
                 return field
-        elif field.endswith("[]"):
+        elif field.endswith('[]'):
             for i, item in enumerate(getattr(msg, field[:-2])):
                 found = empty_wide_sequence(item, inner)
                 if found is not None:
-                    return f"{field[:-2]}[{i}].{found}"
+                    return f'{field[:-2]}[{i}].{found}'
         else:
             found = empty_wide_sequence(getattr(msg, field), inner)
             if found is not None:
-                return f"{field}.{found}"
+                return f'{field}.{found}'
     return None
 
 
@@ -189,7 +204,7 @@ class _TrailerFile:
         self._finish = bytearray()
 
     def end_finish(self) -> None:
-        blob, self._finish = bytes(self._finish or b""), None
+        blob, self._finish = bytes(self._finish or b''), None
         self._pwrite(blob)
         self.tail += len(blob)
         os.ftruncate(self._fd, self.tail)
@@ -200,7 +215,9 @@ class _TrailerFile:
     def _pwrite(self, blob: bytes) -> None:
         written = os.pwrite(self._fd, blob, self.tail)
         if written != len(blob):
-            raise BagError(f"short write to {self.path}: {written} of {len(blob)} bytes (disk full?)")
+            raise BagError(
+                f'short write to {self.path}: {written} of {len(blob)} bytes (disk full?)'
+            )
         if self.fsync:
             os.fsync(self._fd)
 
@@ -219,7 +236,7 @@ class _Topic:
 
 
 def bag_file_name(name: str) -> str:
-    return f"{name}_0.mcap"
+    return f'{name}_0.mcap'
 
 
 def check_writable(directory: Path, min_free_bytes: int = DEFAULT_MIN_FREE_BYTES) -> None:
@@ -229,20 +246,22 @@ def check_writable(directory: Path, min_free_bytes: int = DEFAULT_MIN_FREE_BYTES
     directory = Path(directory)
     if directory.exists():
         if not directory.is_dir():
-            raise BagError(f"output {str(directory)!r} exists and is not a directory")
+            raise BagError(f'output {str(directory)!r} exists and is not a directory')
         if any(directory.iterdir()):
-            raise BagError(f"output {str(directory)!r} already exists and is not empty (choose a new name)")
+            raise BagError(
+                f'output {str(directory)!r} already exists and is not empty (choose a new name)'
+            )
     ancestor = directory
     while not ancestor.exists():
         ancestor = ancestor.parent
     if not ancestor.is_dir():
-        raise BagError(f"output {str(directory)!r}: {str(ancestor)!r} is not a directory")
+        raise BagError(f'output {str(directory)!r}: {str(ancestor)!r} is not a directory')
     if not os.access(ancestor, os.W_OK | os.X_OK):
-        raise BagError(f"output {str(directory)!r}: no write permission in {str(ancestor)!r}")
+        raise BagError(f'output {str(directory)!r}: no write permission in {str(ancestor)!r}')
     free = shutil.disk_usage(ancestor).free
     if free < min_free_bytes:
         raise BagError(
-            f"output {str(directory)!r}: only {free / 1e6:.1f} MB free on the disk, need at least {min_free_bytes / 1e6:.1f} MB"
+            f'output {str(directory)!r}: only {free / 1e6:.1f} MB free on the disk, need at least {min_free_bytes / 1e6:.1f} MB'
         )
 
 
@@ -259,20 +278,20 @@ class BagWriter:
         *,
         name: str | None = None,
         chunk_size: int = DEFAULT_CHUNK_SIZE,
-        compression: str = "zstd",
+        compression: str = 'zstd',
         max_chunk_interval_s: float = DEFAULT_MAX_CHUNK_INTERVAL_S,
         min_free_bytes: int = DEFAULT_MIN_FREE_BYTES,
         fsync: bool = True,
         custom_data: dict[str, str] | None = None,
     ) -> None:
         if compression not in COMPRESSIONS:
-            raise BagError(f"compression {compression!r} not one of {tuple(COMPRESSIONS)}")
+            raise BagError(f'compression {compression!r} not one of {tuple(COMPRESSIONS)}')
         if chunk_size <= 0:
-            raise BagError(f"chunk_size must be > 0, got {chunk_size}")
+            raise BagError(f'chunk_size must be > 0, got {chunk_size}')
         self.directory = Path(directory)
         self.name = name or self.directory.name
-        if not self.name or "/" in self.name:
-            raise BagError(f"bag name {self.name!r} is not a file name")
+        if not self.name or '/' in self.name:
+            raise BagError(f'bag name {self.name!r} is not a file name')
         check_writable(self.directory, min_free_bytes)
         self.directory.mkdir(parents=True, exist_ok=True)
         self.path = self.directory / bag_file_name(self.name)
@@ -287,7 +306,9 @@ class BagWriter:
         self._serialize: Callable[[Any], bytes] | None = None
         self._closed = False
         self._file = _TrailerFile(self.path, fsync)
-        self._mcap = Writer(self._file, chunk_size=int(chunk_size), compression=COMPRESSIONS[compression])
+        self._mcap = Writer(
+            self._file, chunk_size=int(chunk_size), compression=COMPRESSIONS[compression]
+        )
         self._mcap.start(profile=PROFILE, library=LIBRARY)
         self._write_metadata_yaml()
 
@@ -305,12 +326,14 @@ class BagWriter:
         publisher's offered profile(s); ``definition``/``type_hash`` default to the installed
         message package's texts."""
         self._check_open()
-        if not topic.startswith("/"):
+        if not topic.startswith('/'):
             raise BagError(f"topic {topic!r} must be absolute (start with '/')")
         full = normalize_type(msg_type)
         if topic in self._topics:
             if self._topics[topic].msg_type != full:
-                raise BagError(f"topic {topic!r} already added with type {self._topics[topic].msg_type}, not {full}")
+                raise BagError(
+                    f'topic {topic!r} already added with type {self._topics[topic].msg_type}, not {full}'
+                )
             return
         if qos is None:
             profiles = [QosProfileDescription()]
@@ -322,12 +345,21 @@ class BagWriter:
         digest = type_hash if type_hash is not None else type_description_hash(full)
         tail = self._file.tail
         if full not in self._schema_ids:
-            self._schema_ids[full] = self._mcap.register_schema(full, SCHEMA_ENCODING, text.encode())
+            self._schema_ids[full] = self._mcap.register_schema(
+                full, SCHEMA_ENCODING, text.encode()
+            )
         channel_id = self._mcap.register_channel(
-            topic, MESSAGE_ENCODING, self._schema_ids[full],
-            metadata={"offered_qos_profiles": offered_qos_yaml(profiles), "topic_type_hash": digest},
+            topic,
+            MESSAGE_ENCODING,
+            self._schema_ids[full],
+            metadata={
+                'offered_qos_profiles': offered_qos_yaml(profiles),
+                'topic_type_hash': digest,
+            },
         )
-        self._topics[topic] = _Topic(topic, full, channel_id, profiles, digest, definition_has_leading_header(text))
+        self._topics[topic] = _Topic(
+            topic, full, channel_id, profiles, digest, definition_has_leading_header(text)
+        )
         if self._file.tail != tail:  # the library wrote the full chunk
             self._chunk_written()
 
@@ -341,15 +373,17 @@ class BagWriter:
         return self._topics[topic].count
 
     # -- messages -------------------------------------------------------------------------------
-    def write(self, topic: str, data: bytes, log_time_ns: int, publish_time_ns: int | None = None) -> None:
+    def write(
+        self, topic: str, data: bytes, log_time_ns: int, publish_time_ns: int | None = None
+    ) -> None:
         """Append one CDR-serialized message. ``publish_time_ns`` defaults to the header stamp
         for types whose first field is a std_msgs/Header, else to ``log_time_ns``."""
         info = self._topics.get(topic)
         if info is None:
             self._check_open()
-            raise BagError(f"topic {topic!r} was not added (call add_topic first)")
+            raise BagError(f'topic {topic!r} was not added (call add_topic first)')
         if self._closed:
-            raise BagError(f"bag {self.path} is closed")
+            raise BagError(f'bag {self.path} is closed')
         if publish_time_ns is None:
             publish_time_ns = log_time_ns
             if info.has_header and len(data) >= 12:  # a garbage stamp must not stop a recording
@@ -357,11 +391,15 @@ class BagWriter:
                 if stamp_ns >= 0:
                     publish_time_ns = stamp_ns
         if log_time_ns < 0 or publish_time_ns < 0:
-            raise BagError(f"negative timestamp on {topic}: log {log_time_ns}, publish {publish_time_ns}")
+            raise BagError(
+                f'negative timestamp on {topic}: log {log_time_ns}, publish {publish_time_ns}'
+            )
         if not self._pending:
             self._chunk_opened = time.monotonic()
         tail = self._file.tail
-        self._mcap.add_message(info.channel_id, log_time_ns, data, publish_time_ns, sequence=info.count)
+        self._mcap.add_message(
+            info.channel_id, log_time_ns, data, publish_time_ns, sequence=info.count
+        )
         info.count += 1
         info.pending += 1
         self._pending += 1
@@ -374,7 +412,9 @@ class BagWriter:
         elif time.monotonic() - self._chunk_opened >= self.max_chunk_interval_s:
             self.flush()
 
-    def write_msg(self, topic: str, msg: Any, log_time_ns: int, publish_time_ns: int | None = None) -> None:
+    def write_msg(
+        self, topic: str, msg: Any, log_time_ns: int, publish_time_ns: int | None = None
+    ) -> None:
         """Serialize an rclpy message with ``rclpy.serialization.serialize_message`` and write it.
 
         Refuses (:class:`BagError`) a message with an empty float64/int64/uint64 sequence at any
@@ -383,16 +423,16 @@ class BagWriter:
         ("CDR message size mismatch"). Publish such messages and record them, or fill the list."""
         info = self._topics.get(topic)
         if info is None:
-            raise BagError(f"topic {topic!r} was not added (call add_topic first)")
+            raise BagError(f'topic {topic!r} was not added (call add_topic first)')
         if info.sequence_plan is None:
             info.sequence_plan = wide_sequence_plan(type(msg))
         if info.sequence_plan:
             field = empty_wide_sequence(msg, info.sequence_plan)
             if field is not None:
                 raise BagError(
-                    f"write_msg({topic!r}): field {field!r} of the {info.msg_type} is an empty float64/int64/uint64 "
+                    f'write_msg({topic!r}): field {field!r} of the {info.msg_type} is an empty float64/int64/uint64 '
                     "list, which rclpy's serialize_message encodes with trailing garbage bytes; fill it, or "
-                    "publish the message and record the wire bytes"
+                    'publish the message and record the wire bytes'
                 )
         if self._serialize is None:
             from rclpy.serialization import serialize_message
@@ -405,7 +445,7 @@ class BagWriter:
         self._check_open()
         bad = {k: v for k, v in data.items() if not isinstance(k, str) or not isinstance(v, str)}
         if bad:
-            raise BagError(f"metadata {name!r}: keys and values must be strings, not {bad!r}")
+            raise BagError(f'metadata {name!r}: keys and values must be strings, not {bad!r}')
         self._mcap.add_metadata(name, data)
 
     # -- durability -----------------------------------------------------------------------------
@@ -458,13 +498,16 @@ class BagWriter:
             file_name=self.path.name,
             starting_time_ns=self._start_time if written else 0,
             duration_ns=(self._end_time - self._start_time) if written else 0,
-            topics=[(t.name, t.msg_type, t.qos, t.type_hash, flushed[t.name]) for t in self._topics.values()],
+            topics=[
+                (t.name, t.msg_type, t.qos, t.type_hash, flushed[t.name])
+                for t in self._topics.values()
+            ],
             custom_data=self.custom_data,
         )
 
     def _check_open(self) -> None:
         if self._closed:
-            raise BagError(f"bag {self.path} is closed")
+            raise BagError(f'bag {self.path} is closed')
 
     def __enter__(self) -> BagWriter:
         return self
@@ -485,48 +528,54 @@ def write_metadata_yaml(
     """Write ``metadata.yaml`` (rosbag2 Jazzy, version 9) atomically (temp file + rename)."""
     total = sum(t[4] for t in topics)
     info = {
-        "version": METADATA_VERSION,
-        "storage_identifier": STORAGE_IDENTIFIER,
-        "duration": {"nanoseconds": int(duration_ns)},
-        "starting_time": {"nanoseconds_since_epoch": int(starting_time_ns)},
-        "message_count": total,
-        "topics_with_message_count": [
+        'version': METADATA_VERSION,
+        'storage_identifier': STORAGE_IDENTIFIER,
+        'duration': {'nanoseconds': int(duration_ns)},
+        'starting_time': {'nanoseconds_since_epoch': int(starting_time_ns)},
+        'message_count': total,
+        'topics_with_message_count': [
             {
-                "topic_metadata": {
-                    "name": name,
-                    "type": msg_type,
-                    "serialization_format": MESSAGE_ENCODING,
-                    "offered_qos_profiles": [p.to_dict() for p in qos],
-                    "type_description_hash": digest,
+                'topic_metadata': {
+                    'name': name,
+                    'type': msg_type,
+                    'serialization_format': MESSAGE_ENCODING,
+                    'offered_qos_profiles': [p.to_dict() for p in qos],
+                    'type_description_hash': digest,
                 },
-                "message_count": count,
+                'message_count': count,
             }
             for name, msg_type, qos, digest, count in topics
         ],
-        "compression_format": "",
-        "compression_mode": "",
-        "relative_file_paths": [file_name],
-        "files": [
+        'compression_format': '',
+        'compression_mode': '',
+        'relative_file_paths': [file_name],
+        'files': [
             {
-                "path": file_name,
-                "starting_time": {"nanoseconds_since_epoch": int(starting_time_ns)},
-                "duration": {"nanoseconds": int(duration_ns)},
-                "message_count": total,
+                'path': file_name,
+                'starting_time': {'nanoseconds_since_epoch': int(starting_time_ns)},
+                'duration': {'nanoseconds': int(duration_ns)},
+                'message_count': total,
             }
         ],
-        "custom_data": dict(custom_data) if custom_data else None,
-        "ros_distro": "jazzy",
+        'custom_data': dict(custom_data) if custom_data else None,
+        'ros_distro': 'jazzy',
     }
-    target = Path(directory) / "metadata.yaml"
-    tmp = target.with_name(".metadata.yaml.tmp")
-    tmp.write_text(yaml.safe_dump({"rosbag2_bagfile_information": info}, sort_keys=False, default_flow_style=False))
+    target = Path(directory) / 'metadata.yaml'
+    tmp = target.with_name('.metadata.yaml.tmp')
+    tmp.write_text(
+        yaml.safe_dump(
+            {'rosbag2_bagfile_information': info}, sort_keys=False, default_flow_style=False
+        )
+    )
     os.replace(tmp, target)
     return target
 
 
 def write_run_metadata(writer: BagWriter, scenario: str, timeline: Any, **extra: str) -> None:
     """Store the ``phri_run`` record (scenario name, JSON of the runner section)."""
-    writer.add_metadata(RUN_METADATA_NAME, {"scenario": scenario, "timeline": json.dumps(timeline), **extra})
+    writer.add_metadata(
+        RUN_METADATA_NAME, {'scenario': scenario, 'timeline': json.dumps(timeline), **extra}
+    )
 
 
 # ---------------------------------------------------------------------------------------------
@@ -540,19 +589,21 @@ class ChannelInfo:
     topic: str
     message_encoding: str
     metadata: dict[str, str]
-    schema: Schema | None  # mcap's record: name pkg/msg/Type, encoding ros2msg, data = definition text
+    schema: (
+        Schema | None
+    )  # mcap's record: name pkg/msg/Type, encoding ros2msg, data = definition text
 
     @property
     def msg_type(self) -> str:
-        return self.schema.name if self.schema is not None else ""
+        return self.schema.name if self.schema is not None else ''
 
     @property
     def schema_text(self) -> str:
-        return self.schema.data.decode() if self.schema is not None else ""
+        return self.schema.data.decode() if self.schema is not None else ''
 
     @property
     def qos(self) -> list[QosProfileDescription]:
-        return parse_offered_qos(self.metadata.get("offered_qos_profiles", ""))
+        return parse_offered_qos(self.metadata.get('offered_qos_profiles', ''))
 
 
 @dataclasses.dataclass(slots=True)
@@ -592,23 +643,27 @@ def mcap_file(bag: Path | str) -> Path:
     if bag.is_file():
         return bag
     if not bag.is_dir():
-        raise BagError(f"bag {str(bag)!r} does not exist")
-    meta = bag / "metadata.yaml"
+        raise BagError(f'bag {str(bag)!r} does not exist')
+    meta = bag / 'metadata.yaml'
     if meta.is_file():
         try:
-            info = yaml.safe_load(meta.read_text())["rosbag2_bagfile_information"]
-            for rel in info.get("relative_file_paths", []):
+            info = yaml.safe_load(meta.read_text())['rosbag2_bagfile_information']
+            for rel in info.get('relative_file_paths', []):
                 if (bag / Path(rel).name).is_file():
                     return bag / Path(rel).name
         except (yaml.YAMLError, KeyError, TypeError):
             pass
-    files = sorted(bag.glob("*.mcap"))
+    files = sorted(bag.glob('*.mcap'))
     if len(files) != 1:
-        raise BagError(f"bag {str(bag)!r}: expected one .mcap file, found {[f.name for f in files]}")
+        raise BagError(
+            f'bag {str(bag)!r}: expected one .mcap file, found {[f.name for f in files]}'
+        )
     return files[0]
 
 
-def read_mcap(bag: Path | str, topics: Iterable[str] | None = None, *, with_data: bool = True) -> McapContents:
+def read_mcap(
+    bag: Path | str, topics: Iterable[str] | None = None, *, with_data: bool = True
+) -> McapContents:
     """Every record of a bag's MCAP file (a bag directory or the file) in file order, through
     ``StreamReader``: tolerates a missing summary, skips a damaged chunk (CRC or decompression
     error) and stops at a truncated or damaged record, returning everything before it; what went
@@ -628,16 +683,29 @@ def read_mcap(bag: Path | str, topics: Iterable[str] | None = None, *, with_data
         if isinstance(record, Message):
             channel = channels.get(record.channel_id)
             if channel is None:
-                raise BagError(f"message on unknown channel {record.channel_id}")
+                raise BagError(f'message on unknown channel {record.channel_id}')
             if wanted is None or channel.topic in wanted:
-                messages.append(RawMessage(channel.topic, record.log_time, record.publish_time, record.sequence,
-                                           record.data if with_data else b"", channel))
+                messages.append(
+                    RawMessage(
+                        channel.topic,
+                        record.log_time,
+                        record.publish_time,
+                        record.sequence,
+                        record.data if with_data else b'',
+                        channel,
+                    )
+                )
         elif isinstance(record, Schema):
             schemas.setdefault(record.id, record)
         elif isinstance(record, Channel):
             if record.id not in channels:
-                channels[record.id] = ChannelInfo(record.id, record.topic, record.message_encoding,
-                                                  dict(record.metadata), schemas.get(record.schema_id))
+                channels[record.id] = ChannelInfo(
+                    record.id,
+                    record.topic,
+                    record.message_encoding,
+                    dict(record.metadata),
+                    schemas.get(record.schema_id),
+                )
 
     # in memory: a garbage length inside a damaged record cannot make a read allocate it. A record
     # cut by the end of the file raises (EndOfFile, struct.error) before StreamReader yields it.
@@ -652,7 +720,7 @@ def read_mcap(bag: Path | str, topics: Iterable[str] | None = None, *, with_data
                     inner = breakup_chunk(record, validate_crc=True)
                 except _CHUNK_ERRORS as exc:
                     complete = False
-                    problems.append(f"chunk at byte {start} is damaged ({exc}); skipped")
+                    problems.append(f'chunk at byte {start} is damaged ({exc}); skipped')
                     inner = []
                 for item in inner:
                     take(item)
@@ -665,16 +733,29 @@ def read_mcap(bag: Path | str, topics: Iterable[str] | None = None, *, with_data
             start = source.tell()
     except (McapError, BagError, ValueError, struct.error) as exc:
         if header is None:
-            raise BagError(f"{path} is not an MCAP file ({type(exc).__name__}: {exc})") from None
+            raise BagError(f'{path} is not an MCAP file ({type(exc).__name__}: {exc})') from None
         complete = False
-        what = "is cut by the end of the file" if source.tell() >= size else f"is damaged ({type(exc).__name__}: {exc})"
-        problems.append(f"the record at byte {start} {what}")
+        what = (
+            'is cut by the end of the file'
+            if source.tell() >= size
+            else f'is damaged ({type(exc).__name__}: {exc})'
+        )
+        problems.append(f'the record at byte {start} {what}')
     if header is None:
-        raise BagError(f"{path} is not an MCAP file")
+        raise BagError(f'{path} is not an MCAP file')
     if header.profile != PROFILE:
-        problems.append(f"profile is {header.profile!r}, not {PROFILE!r}")
-    return McapContents(path, header.profile, header.library, channels, metadata, messages, finalized, complete,
-                        problems)
+        problems.append(f'profile is {header.profile!r}, not {PROFILE!r}')
+    return McapContents(
+        path,
+        header.profile,
+        header.library,
+        channels,
+        metadata,
+        messages,
+        finalized,
+        complete,
+        problems,
+    )
 
 
 # ---------------------------------------------------------------------------------------------
@@ -691,29 +772,46 @@ class RepairResult:
     problems: list[str]
 
 
-def repair_bag(bag: Path | str, *, compression: str = "zstd") -> RepairResult:
+def repair_bag(bag: Path | str, *, compression: str = 'zstd') -> RepairResult:
     """Rewrite a bag's MCAP file with everything readable in it, a full summary and a correct
     metadata.yaml (the original file is replaced atomically)."""
     contents = read_mcap(bag)
     source = contents.path
     directory = source.parent
-    tmp_dir = directory / ".repair"
+    tmp_dir = directory / '.repair'
     if tmp_dir.exists():
         shutil.rmtree(tmp_dir)
-    name = source.name[: -len("_0.mcap")] if source.name.endswith("_0.mcap") else source.stem
+    name = source.name[: -len('_0.mcap')] if source.name.endswith('_0.mcap') else source.stem
     custom = {}
-    meta_path = directory / "metadata.yaml"
+    meta_path = directory / 'metadata.yaml'
     if meta_path.is_file():
         try:
-            custom = (yaml.safe_load(meta_path.read_text())["rosbag2_bagfile_information"].get("custom_data") or {})
+            custom = (
+                yaml.safe_load(meta_path.read_text())['rosbag2_bagfile_information'].get(
+                    'custom_data'
+                )
+                or {}
+            )
         except (yaml.YAMLError, KeyError, TypeError):
             custom = {}
-    writer = BagWriter(tmp_dir, name=name, compression=compression, min_free_bytes=0, fsync=True, custom_data=custom,
-                       max_chunk_interval_s=float("inf"))
+    writer = BagWriter(
+        tmp_dir,
+        name=name,
+        compression=compression,
+        min_free_bytes=0,
+        fsync=True,
+        custom_data=custom,
+        max_chunk_interval_s=float('inf'),
+    )
     try:
         for channel in sorted(contents.channels.values(), key=lambda c: c.channel_id):
-            writer.add_topic(channel.topic, channel.msg_type, channel.qos or None, definition=channel.schema_text,
-                             type_hash=channel.metadata.get("topic_type_hash", ""))
+            writer.add_topic(
+                channel.topic,
+                channel.msg_type,
+                channel.qos or None,
+                definition=channel.schema_text,
+                type_hash=channel.metadata.get('topic_type_hash', ''),
+            )
         for mname, data in contents.metadata:
             writer.add_metadata(mname, data)
         for msg in contents.messages:
@@ -724,9 +822,11 @@ def repair_bag(bag: Path | str, *, compression: str = "zstd") -> RepairResult:
     os.replace(writer.path, target)
     if source != target:
         source.unlink()
-    os.replace(tmp_dir / "metadata.yaml", directory / "metadata.yaml")
+    os.replace(tmp_dir / 'metadata.yaml', directory / 'metadata.yaml')
     shutil.rmtree(tmp_dir)
-    return RepairResult(target, len(contents.messages), contents.finalized, contents.complete, contents.problems)
+    return RepairResult(
+        target, len(contents.messages), contents.finalized, contents.complete, contents.problems
+    )
 
 
 def bag_info(bag: Path | str) -> str:
@@ -739,26 +839,28 @@ def bag_info(bag: Path | str) -> str:
     times = [m.log_time_ns for m in contents.messages]
     start, end = (min(times), max(times)) if times else (0, 0)
     lines = [
-        f"Files:             {path}",
-        f"Bag size:          {path.stat().st_size / 1e6:.2f} MB",
-        f"Storage id:        {STORAGE_IDENTIFIER}",
-        f"Written by:        {contents.library}",
-        f"State:             {'finalized' if contents.finalized else 'not finalized (run `phri bag repair`)'}"
-        + ("" if contents.complete else f"; damaged: {'; '.join(contents.problems)}"),
-        f"Duration:          {(end - start) / 1e9:.3f}s",
-        f"Start:             {start / 1e9:.9f}",
-        f"End:               {end / 1e9:.9f}",
-        f"Messages:          {len(contents.messages)}",
-        "Topic information:",
+        f'Files:             {path}',
+        f'Bag size:          {path.stat().st_size / 1e6:.2f} MB',
+        f'Storage id:        {STORAGE_IDENTIFIER}',
+        f'Written by:        {contents.library}',
+        f'State:             {"finalized" if contents.finalized else "not finalized (run `phri bag repair`)"}'
+        + ('' if contents.complete else f'; damaged: {"; ".join(contents.problems)}'),
+        f'Duration:          {(end - start) / 1e9:.3f}s',
+        f'Start:             {start / 1e9:.9f}',
+        f'End:               {end / 1e9:.9f}',
+        f'Messages:          {len(contents.messages)}',
+        'Topic information:',
     ]
     for ch in sorted(contents.channels.values(), key=lambda c: c.topic):
         qos = ch.qos
-        q = f"{qos[0].reliability}/{qos[0].durability}/depth {qos[0].depth}" if qos else "?"
-        lines.append(f"  Topic: {ch.topic} | Type: {ch.msg_type} | Count: {counts.get(ch.channel_id, 0)} | "
-                     f"Serialization Format: {ch.message_encoding} | QoS: {q}")
+        q = f'{qos[0].reliability}/{qos[0].durability}/depth {qos[0].depth}' if qos else '?'
+        lines.append(
+            f'  Topic: {ch.topic} | Type: {ch.msg_type} | Count: {counts.get(ch.channel_id, 0)} | '
+            f'Serialization Format: {ch.message_encoding} | QoS: {q}'
+        )
     for name, data in contents.metadata:
-        lines.append(f"Metadata {name}: {', '.join(sorted(data))}")
-    return "\n".join(lines)
+        lines.append(f'Metadata {name}: {", ".join(sorted(data))}')
+    return '\n'.join(lines)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -767,25 +869,30 @@ def bag_info(bag: Path | str) -> str:
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
-    parser = subparsers.add_parser("bag", help="inspect or repair a recorded bag")
-    sub = parser.add_subparsers(dest="bag_command", required=True)
-    info = sub.add_parser("info", help="print topics, counts, duration of a bag")
-    info.add_argument("bag", type=Path, help="bag directory or .mcap file")
-    repair = sub.add_parser("repair", help="rewrite a bag (e.g. after a crash) with a summary and metadata.yaml")
-    repair.add_argument("bag", type=Path, help="bag directory or .mcap file")
+    parser = subparsers.add_parser('bag', help='inspect or repair a recorded bag')
+    sub = parser.add_subparsers(dest='bag_command', required=True)
+    info = sub.add_parser('info', help='print topics, counts, duration of a bag')
+    info.add_argument('bag', type=Path, help='bag directory or .mcap file')
+    repair = sub.add_parser(
+        'repair', help='rewrite a bag (e.g. after a crash) with a summary and metadata.yaml'
+    )
+    repair.add_argument('bag', type=Path, help='bag directory or .mcap file')
     parser.set_defaults(_run=run)
 
 
 def run(args: argparse.Namespace) -> int:
     try:
-        if args.bag_command == "info":
+        if args.bag_command == 'info':
             print(bag_info(args.bag))
             return 0
         result = repair_bag(args.bag)
-        state = "was finalized" if result.was_finalized else "was not finalized"
-        print(f"repaired {result.path}: {result.messages} messages ({state}"
-              + ("" if result.was_complete else "; " + "; ".join(result.problems)) + ")")
+        state = 'was finalized' if result.was_finalized else 'was not finalized'
+        print(
+            f'repaired {result.path}: {result.messages} messages ({state}'
+            + ('' if result.was_complete else '; ' + '; '.join(result.problems))
+            + ')'
+        )
         return 0
     except (BagError, OSError) as exc:
-        print(f"phri bag {args.bag_command}: {exc}", file=sys.stderr)
+        print(f'phri bag {args.bag_command}: {exc}', file=sys.stderr)
         return 2

@@ -35,13 +35,13 @@ from typing import Any
 
 import yaml
 
-DELIMITER = "=" * 80 + "\n"
+DELIMITER = '=' * 80 + '\n'
 _PRIMITIVES = frozenset(
-    "bool byte char float32 float64 int8 uint8 int16 uint16 int32 uint32 int64 uint64 string wstring".split()
+    'bool byte char float32 float64 int8 uint8 int16 uint16 int32 uint32 int64 uint64 string wstring'.split()
 )
 # a field type at the start of a line (rosbag2's MSG_FIELD_TYPE_REGEX)
-_FIELD_TYPE = re.compile(r"(?:^|\n)\s*([a-zA-Z0-9_/]+)(?:\[[^\]]*\])?\s+")
-INFINITE_DURATION = {"sec": 9223372036, "nsec": 854775807}
+_FIELD_TYPE = re.compile(r'(?:^|\n)\s*([a-zA-Z0-9_/]+)(?:\[[^\]]*\])?\s+')
+INFINITE_DURATION = {'sec': 9223372036, 'nsec': 854775807}
 
 
 class BagError(Exception):
@@ -50,40 +50,42 @@ class BagError(Exception):
 
 def normalize_type(msg_type: str) -> str:
     """``pkg/Type`` or ``pkg/msg/Type`` -> ``pkg/msg/Type``."""
-    parts = msg_type.split("/")
+    parts = msg_type.split('/')
     if len(parts) == 2 and all(parts):
-        return f"{parts[0]}/msg/{parts[1]}"
+        return f'{parts[0]}/msg/{parts[1]}'
     if len(parts) == 3 and all(parts):
         return msg_type
-    raise BagError(f"message type {msg_type!r} is not of the form pkg/msg/Type")
+    raise BagError(f'message type {msg_type!r} is not of the form pkg/msg/Type')
 
 
 def _share_candidates(package: str) -> Iterator[Path]:
-    for prefix in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep):
+    for prefix in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep):
         if prefix:
-            yield Path(prefix) / "share" / package
-    yield Path(sys.prefix) / "share" / package
+            yield Path(prefix) / 'share' / package
+    yield Path(sys.prefix) / 'share' / package
     try:  # the message wheel's python package: <prefix>/lib/pythonX.Y/site-packages/<pkg>
         import importlib.util
 
         spec = importlib.util.find_spec(package)
         if spec is not None and spec.origin:
             for parent in Path(spec.origin).resolve().parents:
-                yield parent / "share" / package
+                yield parent / 'share' / package
     except (ImportError, ValueError):
         pass
-    for distro in sorted(Path("/opt/ros").glob("*")) if Path("/opt/ros").is_dir() else []:
-        yield distro / "share" / package
+    for distro in sorted(Path('/opt/ros').glob('*')) if Path('/opt/ros').is_dir() else []:
+        yield distro / 'share' / package
 
 
-def interface_file(msg_type: str, extension: str = ".msg") -> Path:
+def interface_file(msg_type: str, extension: str = '.msg') -> Path:
     """The ``.msg`` (or ``.json``) file of a message type, from the package's share directory."""
-    package, namespace, name = normalize_type(msg_type).split("/")
+    package, namespace, name = normalize_type(msg_type).split('/')
     for share in _share_candidates(package):
-        candidate = share / namespace / f"{name}{extension}"
+        candidate = share / namespace / f'{name}{extension}'
         if candidate.is_file():
             return candidate
-    raise BagError(f"no {extension} file for {msg_type!r}: package {package!r} has no share/{package}/{namespace}")
+    raise BagError(
+        f'no {extension} file for {msg_type!r}: package {package!r} has no share/{package}/{namespace}'
+    )
 
 
 def msg_dependencies(text: str, package: str) -> set[str]:
@@ -93,7 +95,7 @@ def msg_dependencies(text: str, package: str) -> set[str]:
         name = match.group(1)
         if name in _PRIMITIVES:
             continue
-        deps.add(name if "/" in name else f"{package}/{name}")
+        deps.add(name if '/' in name else f'{package}/{name}')
     return deps
 
 
@@ -107,13 +109,13 @@ def message_definition_text(msg_type: str) -> str:
 
     def append(type_name: str, depth: int) -> str:
         if depth <= 0:
-            raise BagError(f"message definition of {msg_type!r} nests too deeply")
+            raise BagError(f'message definition of {msg_type!r} nests too deeply')
         text = text_of(type_name)
         result = text
-        for dep in sorted(msg_dependencies(text, type_name.split("/")[0])):
+        for dep in sorted(msg_dependencies(text, type_name.split('/')[0])):
             if dep not in seen:
                 seen.add(dep)
-                result += "\n" + DELIMITER + f"MSG: {dep}\n" + append(dep, depth - 1)
+                result += '\n' + DELIMITER + f'MSG: {dep}\n' + append(dep, depth - 1)
         return result
 
     return append(normalize_type(msg_type), 50)
@@ -124,13 +126,13 @@ def type_description_hash(msg_type: str) -> str:
     or ``""`` when the package ships none."""
     full = normalize_type(msg_type)
     try:
-        data = json.loads(interface_file(full, ".json").read_text())
+        data = json.loads(interface_file(full, '.json').read_text())
     except BagError:
-        return ""
-    for entry in data.get("type_hashes", []):
-        if entry.get("type_name") == full:
-            return str(entry.get("hash_string", ""))
-    return ""
+        return ''
+    for entry in data.get('type_hashes', []):
+        if entry.get('type_name') == full:
+            return str(entry.get('hash_string', ''))
+    return ''
 
 
 def definition_has_leading_header(text: str) -> bool:
@@ -138,18 +140,22 @@ def definition_has_leading_header(text: str) -> bool:
     stamp is the publish time)."""
     root = text.split(DELIMITER, 1)[0]
     for line in root.splitlines():
-        parts = line.split("#", 1)[0].split()
+        parts = line.split('#', 1)[0].split()
         if parts:
-            return len(parts) >= 2 and parts[0] in ("std_msgs/Header", "Header") and "=" not in parts[1]
+            return (
+                len(parts) >= 2
+                and parts[0] in ('std_msgs/Header', 'Header')
+                and '=' not in parts[1]
+            )
     return False
 
 
 def header_stamp_ns(cdr: bytes | memoryview) -> int:
     """``header.stamp`` in ns of a CDR message whose first field is a std_msgs/Header."""
     if len(cdr) < 12:
-        raise BagError(f"CDR message of {len(cdr)} bytes is too short for a header stamp")
+        raise BagError(f'CDR message of {len(cdr)} bytes is too short for a header stamp')
     little = cdr[1] & 1
-    sec, nanosec = struct.unpack_from("<iI" if little else ">iI", cdr, 4)
+    sec, nanosec = struct.unpack_from('<iI' if little else '>iI', cdr, 4)
     return sec * 1_000_000_000 + nanosec
 
 
@@ -163,62 +169,86 @@ class QosProfileDescription:
     """An offered QoS profile as rosbag2 stores it (v9: policy names as lowercase strings,
     durations as ``{sec, nsec}``)."""
 
-    history: str = "keep_last"
+    history: str = 'keep_last'
     depth: int = 10
-    reliability: str = "reliable"
-    durability: str = "volatile"
-    deadline: tuple[int, int] = (INFINITE_DURATION["sec"], INFINITE_DURATION["nsec"])
-    lifespan: tuple[int, int] = (INFINITE_DURATION["sec"], INFINITE_DURATION["nsec"])
-    liveliness: str = "automatic"
-    liveliness_lease_duration: tuple[int, int] = (INFINITE_DURATION["sec"], INFINITE_DURATION["nsec"])
+    reliability: str = 'reliable'
+    durability: str = 'volatile'
+    deadline: tuple[int, int] = (INFINITE_DURATION['sec'], INFINITE_DURATION['nsec'])
+    lifespan: tuple[int, int] = (INFINITE_DURATION['sec'], INFINITE_DURATION['nsec'])
+    liveliness: str = 'automatic'
+    liveliness_lease_duration: tuple[int, int] = (
+        INFINITE_DURATION['sec'],
+        INFINITE_DURATION['nsec'],
+    )
     avoid_ros_namespace_conventions: bool = False
 
     def to_dict(self) -> dict[str, Any]:
         return {
-            "history": self.history,
-            "depth": int(self.depth),
-            "reliability": self.reliability,
-            "durability": self.durability,
-            "deadline": {"sec": int(self.deadline[0]), "nsec": int(self.deadline[1])},
-            "lifespan": {"sec": int(self.lifespan[0]), "nsec": int(self.lifespan[1])},
-            "liveliness": self.liveliness,
-            "liveliness_lease_duration": {
-                "sec": int(self.liveliness_lease_duration[0]),
-                "nsec": int(self.liveliness_lease_duration[1]),
+            'history': self.history,
+            'depth': int(self.depth),
+            'reliability': self.reliability,
+            'durability': self.durability,
+            'deadline': {'sec': int(self.deadline[0]), 'nsec': int(self.deadline[1])},
+            'lifespan': {'sec': int(self.lifespan[0]), 'nsec': int(self.lifespan[1])},
+            'liveliness': self.liveliness,
+            'liveliness_lease_duration': {
+                'sec': int(self.liveliness_lease_duration[0]),
+                'nsec': int(self.liveliness_lease_duration[1]),
             },
-            "avoid_ros_namespace_conventions": bool(self.avoid_ros_namespace_conventions),
+            'avoid_ros_namespace_conventions': bool(self.avoid_ros_namespace_conventions),
         }
 
     @staticmethod
     def from_dict(data: dict[str, Any]) -> QosProfileDescription:
         names = {
-            "history": ["system_default", "keep_last", "keep_all", "unknown"],
-            "reliability": ["system_default", "reliable", "best_effort", "unknown", "best_available"],
-            "durability": ["system_default", "transient_local", "volatile", "unknown", "best_available"],
-            "liveliness": ["system_default", "automatic", "", "manual_by_topic", "unknown", "best_available"],
+            'history': ['system_default', 'keep_last', 'keep_all', 'unknown'],
+            'reliability': [
+                'system_default',
+                'reliable',
+                'best_effort',
+                'unknown',
+                'best_available',
+            ],
+            'durability': [
+                'system_default',
+                'transient_local',
+                'volatile',
+                'unknown',
+                'best_available',
+            ],
+            'liveliness': [
+                'system_default',
+                'automatic',
+                '',
+                'manual_by_topic',
+                'unknown',
+                'best_available',
+            ],
         }
 
         def policy(key: str) -> str:
-            value = data.get(key, "unknown")
+            value = data.get(key, 'unknown')
             if isinstance(value, int):  # metadata version <= 8 stored the enum values
                 table = names[key]
-                return table[value] if 0 <= value < len(table) and table[value] else "unknown"
+                return table[value] if 0 <= value < len(table) and table[value] else 'unknown'
             return str(value).lower()
 
         def duration(key: str) -> tuple[int, int]:
             value = data.get(key) or INFINITE_DURATION
-            return int(value["sec"]), int(value["nsec"])
+            return int(value['sec']), int(value['nsec'])
 
         return QosProfileDescription(
-            history=policy("history"),
-            depth=int(data.get("depth", 0)),
-            reliability=policy("reliability"),
-            durability=policy("durability"),
-            deadline=duration("deadline"),
-            lifespan=duration("lifespan"),
-            liveliness=policy("liveliness"),
-            liveliness_lease_duration=duration("liveliness_lease_duration"),
-            avoid_ros_namespace_conventions=bool(data.get("avoid_ros_namespace_conventions", False)),
+            history=policy('history'),
+            depth=int(data.get('depth', 0)),
+            reliability=policy('reliability'),
+            durability=policy('durability'),
+            deadline=duration('deadline'),
+            lifespan=duration('lifespan'),
+            liveliness=policy('liveliness'),
+            liveliness_lease_duration=duration('liveliness_lease_duration'),
+            avoid_ros_namespace_conventions=bool(
+                data.get('avoid_ros_namespace_conventions', False)
+            ),
         )
 
 
@@ -226,8 +256,8 @@ def offered_qos_yaml(profiles: Iterable[QosProfileDescription]) -> str:
     """The ``offered_qos_profiles`` channel-metadata string (a YAML list, as rosbag2 dumps it)."""
     dicts = [p.to_dict() for p in profiles]
     if not dicts:
-        return ""
-    return yaml.safe_dump(dicts, sort_keys=False, default_flow_style=False).rstrip("\n")
+        return ''
+    return yaml.safe_dump(dicts, sort_keys=False, default_flow_style=False).rstrip('\n')
 
 
 def parse_offered_qos(text: str | list | None) -> list[QosProfileDescription]:
@@ -236,5 +266,5 @@ def parse_offered_qos(text: str | list | None) -> list[QosProfileDescription]:
         return []
     items = yaml.safe_load(text) if isinstance(text, str) else text
     if not isinstance(items, list):
-        raise BagError(f"offered_qos_profiles is not a list: {text!r}")
+        raise BagError(f'offered_qos_profiles is not a list: {text!r}')
     return [QosProfileDescription.from_dict(item) for item in items]

@@ -44,17 +44,23 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
-from phri_controller.recording.bag import BagError, BagWriter, QosProfileDescription, check_writable, normalize_type
+from phri_controller.recording.bag import (
+    BagError,
+    BagWriter,
+    QosProfileDescription,
+    check_writable,
+    normalize_type,
+)
 from phri_controller.description.parameters import Parameters, param
 from phri_controller.ros.parameters import ParameterError, declare
 from phri_controller.ros.process import StopSignals
 
-NODE_NAME = "recorder"
+NODE_NAME = 'recorder'
 EXIT_OK, EXIT_WRITE_ERROR, EXIT_BAD_CONFIG = 0, 1, 2
 
 
 def _check_topics(value: tuple[str, ...]) -> str | None:
-    bad = [t for t in value if not t.startswith("/")]
+    bad = [t for t in value if not t.startswith('/')]
     return f"names must be absolute (start with '/'): {bad}" if bad else None
 
 
@@ -62,19 +68,45 @@ def _check_topics(value: tuple[str, ...]) -> str | None:
 class RecorderParams(Parameters):
     """Every parameter of recorder_node (all fixed at start)."""
 
-    output: str = param("", "bag directory ('' = runs/rec_<YYYYmmdd_HHMMSS>); must not exist or be empty",
-                        read_only=True)
-    topics: tuple[str, ...] = param((), "topics to record ([] = every topic discovered, graph polled every "
-                                    "poll_period s)", read_only=True, check=_check_topics, kind="str[]")
-    compression: str = param("zstd", "chunk compression", choices=("zstd", "lz4", "none"), read_only=True)
-    chunk_size: int = param(1024 * 1024, "chunk size before compression, bytes", minimum=1, read_only=True)
-    max_chunk_interval: float = param(1.0, "a chunk is written at least this often: the most a crash can lose, s",
-                                      positive=True, read_only=True)
-    queue_depth: int = param(1000, "subscription queue depth per topic, messages", minimum=1, read_only=True)
-    poll_period: float = param(0.5, "period of the graph poll for new topics, s", positive=True, read_only=True)
-    min_free_mb: float = param(100.0, "free disk space needed to start, MB", nonnegative=True, read_only=True)
-    executor: str = param("events", "rclpy executor of the recording loop", choices=("events", "single"),
-                          read_only=True)
+    output: str = param(
+        '',
+        "bag directory ('' = runs/rec_<YYYYmmdd_HHMMSS>); must not exist or be empty",
+        read_only=True,
+    )
+    topics: tuple[str, ...] = param(
+        (),
+        'topics to record ([] = every topic discovered, graph polled every poll_period s)',
+        read_only=True,
+        check=_check_topics,
+        kind='str[]',
+    )
+    compression: str = param(
+        'zstd', 'chunk compression', choices=('zstd', 'lz4', 'none'), read_only=True
+    )
+    chunk_size: int = param(
+        1024 * 1024, 'chunk size before compression, bytes', minimum=1, read_only=True
+    )
+    max_chunk_interval: float = param(
+        1.0,
+        'a chunk is written at least this often: the most a crash can lose, s',
+        positive=True,
+        read_only=True,
+    )
+    queue_depth: int = param(
+        1000, 'subscription queue depth per topic, messages', minimum=1, read_only=True
+    )
+    poll_period: float = param(
+        0.5, 'period of the graph poll for new topics, s', positive=True, read_only=True
+    )
+    min_free_mb: float = param(
+        100.0, 'free disk space needed to start, MB', nonnegative=True, read_only=True
+    )
+    executor: str = param(
+        'events',
+        'rclpy executor of the recording loop',
+        choices=('events', 'single'),
+        read_only=True,
+    )
 
 
 PARAMS_FILE_HEADER = """Defaults of recorder_node (node name recorder):
@@ -84,8 +116,8 @@ Generated from the declarations (`phri params --write`); see docs/recording.md."
 
 def message_class(msg_type: str) -> Any:
     """The Python class of ``pkg/msg/Type`` (raises ImportError/AttributeError if not installed)."""
-    package, namespace, name = normalize_type(msg_type).split("/")
-    return getattr(importlib.import_module(f"{package}.{namespace}"), name)
+    package, namespace, name = normalize_type(msg_type).split('/')
+    return getattr(importlib.import_module(f'{package}.{namespace}'), name)
 
 
 def _duration_pair(duration: Any) -> tuple[int, int]:
@@ -112,7 +144,9 @@ def subscription_qos(offers: list[QoSProfile], depth: int) -> QoSProfile:
     """A request compatible with every offer: reliable only if all publishers are reliable,
     transient-local only if all are (rosbag2's adapt_request_to_offers)."""
     reliable = bool(offers) and all(o.reliability == ReliabilityPolicy.RELIABLE for o in offers)
-    latched = bool(offers) and all(o.durability == DurabilityPolicy.TRANSIENT_LOCAL for o in offers)
+    latched = bool(offers) and all(
+        o.durability == DurabilityPolicy.TRANSIENT_LOCAL for o in offers
+    )
     return QoSProfile(
         history=HistoryPolicy.KEEP_LAST,
         depth=depth,
@@ -122,7 +156,7 @@ def subscription_qos(offers: list[QoSProfile], depth: int) -> QoSProfile:
 
 
 def default_output() -> Path:
-    return Path("runs") / datetime.now().strftime("rec_%Y%m%d_%H%M%S")
+    return Path('runs') / datetime.now().strftime('rec_%Y%m%d_%H%M%S')
 
 
 class Recorder(Node):
@@ -148,7 +182,7 @@ class Recorder(Node):
             max_chunk_interval_s=interval,
             min_free_bytes=min_free,
         )
-        self.use_sim_time = bool(self.get_parameter("use_sim_time").value)
+        self.use_sim_time = bool(self.get_parameter('use_sim_time').value)
         self._last_log_time = 0
         self._recorded: dict[str, Any] = {}
         self._skipped: set[str] = set()
@@ -156,7 +190,7 @@ class Recorder(Node):
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._poll_timer = self.create_timer(poll, self.poll_graph, clock=steady)
         self.get_logger().info(
-            f"recording {'all topics' if not topics else sorted(topics)} to {self.output} ({compression})"
+            f'recording {"all topics" if not topics else sorted(topics)} to {self.output} ({compression})'
         )
         self.poll_graph()
 
@@ -186,7 +220,7 @@ class Recorder(Node):
 
     def _try_subscribe(self, topic: str, types: list[str]) -> None:
         if len(types) != 1:
-            self.get_logger().warn(f"not recording {topic}: several types {types}")
+            self.get_logger().warn(f'not recording {topic}: several types {types}')
             self._skipped.add(topic)
             return
         msg_type = types[0]
@@ -196,7 +230,9 @@ class Recorder(Node):
         try:
             cls = message_class(msg_type)
         except (ImportError, AttributeError, BagError):
-            self.get_logger().warn(f"not recording {topic}: message type {msg_type} is not installed")
+            self.get_logger().warn(
+                f'not recording {topic}: message type {msg_type} is not installed'
+            )
             self._skipped.add(topic)
             return
         offers = [info.qos_profile for info in infos]
@@ -214,12 +250,12 @@ class Recorder(Node):
         self._recorded[topic] = self.create_subscription(
             cls, topic, on_message, subscription_qos(offers, self.queue_depth), raw=True
         )
-        self.get_logger().info(f"recording {topic} [{msg_type}]")
+        self.get_logger().info(f'recording {topic} [{msg_type}]')
 
     def _fail(self, exc: Exception) -> None:
         if self.error is None:
             self.error = exc
-            self.get_logger().error(f"recording stopped: cannot write {self.output}: {exc}")
+            self.get_logger().error(f'recording stopped: cannot write {self.output}: {exc}')
 
     def finish(self) -> None:
         try:
@@ -227,7 +263,9 @@ class Recorder(Node):
         except (OSError, BagError) as exc:
             self._fail(exc)
         counts = {t: self.writer.message_count(t) for t in self.writer.topics}
-        self.get_logger().info(f"bag {self.output} closed: {sum(counts.values())} messages {counts}")
+        self.get_logger().info(
+            f'bag {self.output} closed: {sum(counts.values())} messages {counts}'
+        )
 
 
 def main(args: list[str] | None = None) -> int:
@@ -235,14 +273,19 @@ def main(args: list[str] | None = None) -> int:
     from rclpy.utilities import remove_ros_args
 
     plain = remove_ros_args(list(sys.argv if args is None else args))[1:]
-    if "-h" in plain or "--help" in plain:
+    if '-h' in plain or '--help' in plain:
         print(__doc__)
-        print("usage: recorder_node [--ros-args -p output:=DIR -p \"topics:=[/a,/b]\" -p compression:=zstd ...]")
-        print("parameters:")
+        print(
+            'usage: recorder_node [--ros-args -p output:=DIR -p "topics:=[/a,/b]" -p compression:=zstd ...]'
+        )
+        print('parameters:')
         print(RecorderParams.help_text())
         return EXIT_OK
     if plain:
-        print(f"recorder_node: unknown argument(s) {plain}; parameters go after --ros-args (see --help)", file=sys.stderr)
+        print(
+            f'recorder_node: unknown argument(s) {plain}; parameters go after --ros-args (see --help)',
+            file=sys.stderr,
+        )
         return EXIT_BAD_CONFIG
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     stop = StopSignals().install()
@@ -252,9 +295,9 @@ def main(args: list[str] | None = None) -> int:
         try:
             node = Recorder()
         except (BagError, OSError, ParameterError) as exc:
-            print(f"recorder: cannot record: {exc}", file=sys.stderr, flush=True)
+            print(f'recorder: cannot record: {exc}', file=sys.stderr, flush=True)
             return EXIT_BAD_CONFIG
-        if node.params.executor == "events":
+        if node.params.executor == 'events':
             from rclpy.experimental import EventsExecutor
 
             executor: Any = EventsExecutor()
@@ -282,28 +325,32 @@ def main(args: list[str] | None = None) -> int:
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
-    parser = subparsers.add_parser("record", help="record topics to a bag (runs the recorder node)")
-    parser.add_argument("-o", "--output", type=Path, default=None, help="bag directory (default runs/rec_<time>)")
-    parser.add_argument("--compression", choices=("zstd", "lz4", "none"), default="zstd")
-    parser.add_argument("--use-sim-time", action="store_true", help="log times from /clock")
-    parser.add_argument("topics", nargs="*", help="topics to record (default: all)")
+    parser = subparsers.add_parser(
+        'record', help='record topics to a bag (runs the recorder node)'
+    )
+    parser.add_argument(
+        '-o', '--output', type=Path, default=None, help='bag directory (default runs/rec_<time>)'
+    )
+    parser.add_argument('--compression', choices=('zstd', 'lz4', 'none'), default='zstd')
+    parser.add_argument('--use-sim-time', action='store_true', help='log times from /clock')
+    parser.add_argument('topics', nargs='*', help='topics to record (default: all)')
     parser.set_defaults(_run=run)
 
 
 def ros_arguments(args: argparse.Namespace) -> list[str]:
     """The recorder node's ROS arguments for a ``phri record`` command line."""
-    out = ["--ros-args", "-p", f"compression:={args.compression}"]
+    out = ['--ros-args', '-p', f'compression:={args.compression}']
     if args.output is not None:
-        out += ["-p", f"output:={args.output}"]
+        out += ['-p', f'output:={args.output}']
     if args.topics:
-        out += ["-p", "topics:=[" + ",".join(args.topics) + "]"]
+        out += ['-p', 'topics:=[' + ','.join(args.topics) + ']']
     if args.use_sim_time:
-        out += ["-p", "use_sim_time:=true"]
+        out += ['-p', 'use_sim_time:=true']
     return out
 
 
 def run(args: argparse.Namespace) -> int:
-    bad = [t for t in args.topics if not t.startswith("/")]
+    bad = [t for t in args.topics if not t.startswith('/')]
     if bad:
         print(f"phri record: topics must be absolute (start with '/'): {bad}", file=sys.stderr)
         return EXIT_BAD_CONFIG
@@ -311,10 +358,10 @@ def run(args: argparse.Namespace) -> int:
         try:
             check_writable(args.output)
         except BagError as exc:
-            print(f"phri record: cannot record: {exc}", file=sys.stderr)
+            print(f'phri record: cannot record: {exc}', file=sys.stderr)
             return EXIT_BAD_CONFIG
-    return main(["phri_record", *ros_arguments(args)])
+    return main(['phri_record', *ros_arguments(args)])
 
 
-if __name__ == "__main__":
+if __name__ == '__main__':
     sys.exit(main())

@@ -34,17 +34,31 @@ from typing import Any
 import rclpy
 from rclpy.duration import Duration
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import (
+    DurabilityPolicy,
+    HistoryPolicy,
+    LivelinessPolicy,
+    QoSProfile,
+    ReliabilityPolicy,
+)
 from rclpy.signals import SignalHandlerOptions
 
-from phri_controller.recording.bag import INFINITE_DURATION, BagError, QosProfileDescription, RawMessage, read_mcap
+from phri_controller.recording.bag import (
+    INFINITE_DURATION,
+    BagError,
+    QosProfileDescription,
+    RawMessage,
+    read_mcap,
+)
 from phri_controller.recording.recorder_node import message_class
 from phri_controller.ros.process import StopSignals
 
-NODE_NAME = "replay"
-CLOCK_TOPIC = "/clock"
-REPLAY_MIN_DEPTH = 1000  # publisher history: a replay at --rate > 1 must not overwrite unsent samples
-_INFINITE = (INFINITE_DURATION["sec"], INFINITE_DURATION["nsec"])
+NODE_NAME = 'replay'
+CLOCK_TOPIC = '/clock'
+REPLAY_MIN_DEPTH = (
+    1000  # publisher history: a replay at --rate > 1 must not overwrite unsent samples
+)
+_INFINITE = (INFINITE_DURATION['sec'], INFINITE_DURATION['nsec'])
 
 
 def qos_from_description(profiles: list[QosProfileDescription]) -> QoSProfile:
@@ -52,19 +66,24 @@ def qos_from_description(profiles: list[QosProfileDescription]) -> QoSProfile:
     agreed on reliability/durability (rosbag2's adapt_offer_to_recorded_offers), else the default
     (reliable, volatile); history keep_last with at least REPLAY_MIN_DEPTH."""
     if not profiles or any(
-        (p.reliability, p.durability) != (profiles[0].reliability, profiles[0].durability) for p in profiles
+        (p.reliability, p.durability) != (profiles[0].reliability, profiles[0].durability)
+        for p in profiles
     ):
         return QoSProfile(depth=REPLAY_MIN_DEPTH)
     p = profiles[0]
     qos = QoSProfile(  # the graph does not tell a publisher's history (recorded as unknown/0)
-        history=HistoryPolicy.KEEP_ALL if p.history == "keep_all" else HistoryPolicy.KEEP_LAST,
+        history=HistoryPolicy.KEEP_ALL if p.history == 'keep_all' else HistoryPolicy.KEEP_LAST,
         depth=max(int(p.depth), REPLAY_MIN_DEPTH),
-        reliability=ReliabilityPolicy.BEST_EFFORT if p.reliability == "best_effort" else ReliabilityPolicy.RELIABLE,
-        durability=DurabilityPolicy.TRANSIENT_LOCAL if p.durability == "transient_local" else DurabilityPolicy.VOLATILE,
+        reliability=ReliabilityPolicy.BEST_EFFORT
+        if p.reliability == 'best_effort'
+        else ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL
+        if p.durability == 'transient_local'
+        else DurabilityPolicy.VOLATILE,
     )
-    if p.liveliness == "manual_by_topic":
+    if p.liveliness == 'manual_by_topic':
         qos.liveliness = LivelinessPolicy.MANUAL_BY_TOPIC
-    for name in ("deadline", "lifespan", "liveliness_lease_duration"):
+    for name in ('deadline', 'lifespan', 'liveliness_lease_duration'):
         sec, nsec = getattr(p, name)
         if (sec, nsec) != _INFINITE and (sec, nsec) != (0, 0):
             setattr(qos, name, Duration(seconds=sec, nanoseconds=nsec))
@@ -94,7 +113,9 @@ def clock_message_bytes(stamp_ns: int) -> bytes:
     """CDR of a rosgraph_msgs/Clock (little endian): encapsulation header, int32 sec, uint32 nsec."""
     import struct
 
-    return b"\x00\x01\x00\x00" + struct.pack("<iI", stamp_ns // 1_000_000_000, stamp_ns % 1_000_000_000)
+    return b'\x00\x01\x00\x00' + struct.pack(
+        '<iI', stamp_ns // 1_000_000_000, stamp_ns % 1_000_000_000
+    )
 
 
 class Player(Node):
@@ -102,12 +123,12 @@ class Player(Node):
         super().__init__(NODE_NAME, **kwargs)
         contents = read_mcap(bag, topics)
         for problem in contents.problems:
-            self.get_logger().warn(f"{bag}: {problem} (replaying what is readable)")
+            self.get_logger().warn(f'{bag}: {problem} (replaying what is readable)')
         channels = {c.topic: c for c in contents.channels.values()}
         if topics:
             missing = sorted(set(topics) - set(channels))
             if missing:
-                raise BagError(f"--topics {missing} not in bag {bag} (it has {sorted(channels)})")
+                raise BagError(f'--topics {missing} not in bag {bag} (it has {sorted(channels)})')
             channels = {t: c for t, c in channels.items() if t in topics}
         self.messages = contents.messages
         self.generate_clock = CLOCK_TOPIC not in channels
@@ -117,10 +138,16 @@ class Player(Node):
                 cls = message_class(channel.msg_type)
             except (ImportError, AttributeError) as exc:
                 if topics:
-                    raise BagError(f"cannot replay {topic}: message type {channel.msg_type} is not installed") from exc
-                self.get_logger().warn(f"skipping {topic}: message type {channel.msg_type} is not installed")
+                    raise BagError(
+                        f'cannot replay {topic}: message type {channel.msg_type} is not installed'
+                    ) from exc
+                self.get_logger().warn(
+                    f'skipping {topic}: message type {channel.msg_type} is not installed'
+                )
                 continue
-            self.publishers_by_topic[topic] = self.create_publisher(cls, topic, qos_from_description(channel.qos))
+            self.publishers_by_topic[topic] = self.create_publisher(
+                cls, topic, qos_from_description(channel.qos)
+            )
         self.messages = [m for m in self.messages if m.topic in self.publishers_by_topic]
         if self.generate_clock:
             from rosgraph_msgs.msg import Clock
@@ -150,7 +177,9 @@ class Player(Node):
     def play(self, rate: float, clock_rate: float, stopped: Callable[[], bool]) -> int:
         """Publish the whole bag once at ``rate``; returns the number of messages published."""
         schedule = playback_schedule(
-            self.messages, generate_clock=self.generate_clock, clock_period_ns=int(1e9 / clock_rate)
+            self.messages,
+            generate_clock=self.generate_clock,
+            clock_period_ns=int(1e9 / clock_rate),
         )
         if not schedule:
             return 0
@@ -175,21 +204,35 @@ class Player(Node):
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
-    parser = subparsers.add_parser("replay", help="republish a bag (like ros2 bag play --clock)")
-    parser.add_argument("bag", type=Path, help="bag directory or .mcap file")
-    parser.add_argument("--rate", type=float, default=1.0, help="playback speed factor (default 1)")
-    parser.add_argument("--topics", nargs="+", default=None, help="only these topics")
-    parser.add_argument("--loop", action="store_true", help="play again and again until Ctrl-C")
-    parser.add_argument("--clock-rate", type=float, default=100.0,
-                        help="Hz of bag time for the generated /clock when the bag has none (default 100)")
-    parser.add_argument("--wait-subscribers", type=float, default=0.0, metavar="SECONDS",
-                        help="before playing, wait up to SECONDS for every topic to have a subscriber")
+    parser = subparsers.add_parser('replay', help='republish a bag (like ros2 bag play --clock)')
+    parser.add_argument('bag', type=Path, help='bag directory or .mcap file')
+    parser.add_argument(
+        '--rate', type=float, default=1.0, help='playback speed factor (default 1)'
+    )
+    parser.add_argument('--topics', nargs='+', default=None, help='only these topics')
+    parser.add_argument('--loop', action='store_true', help='play again and again until Ctrl-C')
+    parser.add_argument(
+        '--clock-rate',
+        type=float,
+        default=100.0,
+        help='Hz of bag time for the generated /clock when the bag has none (default 100)',
+    )
+    parser.add_argument(
+        '--wait-subscribers',
+        type=float,
+        default=0.0,
+        metavar='SECONDS',
+        help='before playing, wait up to SECONDS for every topic to have a subscriber',
+    )
     parser.set_defaults(_run=run)
 
 
 def run(args: argparse.Namespace) -> int:
     if not args.rate > 0 or not args.clock_rate > 0:
-        print(f"phri replay: --rate ({args.rate}) and --clock-rate ({args.clock_rate}) must be > 0", file=sys.stderr)
+        print(
+            f'phri replay: --rate ({args.rate}) and --clock-rate ({args.clock_rate}) must be > 0',
+            file=sys.stderr,
+        )
         return 2
     rclpy.init(args=None, signal_handler_options=SignalHandlerOptions.NO)
     stop = StopSignals().install()
@@ -198,18 +241,20 @@ def run(args: argparse.Namespace) -> int:
         try:
             player = Player(args.bag, args.topics)
         except (BagError, OSError, ImportError, AttributeError) as exc:
-            print(f"phri replay: {exc}", file=sys.stderr)
+            print(f'phri replay: {exc}', file=sys.stderr)
             return 2
         stopped = lambda: stop.stopped  # noqa: E731
-        if args.wait_subscribers > 0 and not player.wait_for_subscribers(args.wait_subscribers, stopped):
-            player.get_logger().warn("not every topic has a subscriber; playing anyway")
+        if args.wait_subscribers > 0 and not player.wait_for_subscribers(
+            args.wait_subscribers, stopped
+        ):
+            player.get_logger().warn('not every topic has a subscriber; playing anyway')
         total = 0
         while not stop.stopped:
             total += player.play(args.rate, args.clock_rate, stopped)
             if not args.loop:
                 break
         player.wait_until_delivered(timeout_s=5.0)
-        player.get_logger().info(f"replayed {total} messages from {args.bag}")
+        player.get_logger().info(f'replayed {total} messages from {args.bag}')
         return 0
     finally:
         if player is not None:
@@ -219,12 +264,12 @@ def run(args: argparse.Namespace) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="phri_replay")
-    sub = parser.add_subparsers(dest="command", required=True)
+    parser = argparse.ArgumentParser(prog='phri_replay')
+    sub = parser.add_subparsers(dest='command', required=True)
     add_parser(sub)
-    args = parser.parse_args(["replay", *(sys.argv[1:] if argv is None else argv)])
+    args = parser.parse_args(['replay', *(sys.argv[1:] if argv is None else argv)])
     return run(args)
 
 
-if __name__ == "__main__":
+if __name__ == '__main__':
     sys.exit(main())

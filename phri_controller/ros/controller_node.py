@@ -55,8 +55,14 @@ from phri_controller.control.supervisor import InputSupervisor
 from phri_controller.description import topics
 from phri_controller.description.parameters import Parameters, param
 from phri_controller.description.scenario import load_scenario, scenario_path, tool_geometry
-from phri_controller.ros.messages import (TELEMETRY_TYPES, TelemetryMessages, fill_float64_array, stamp_to_sec,
-                                          twist_to_array, wrench_to_array)
+from phri_controller.ros.messages import (
+    TELEMETRY_TYPES,
+    TelemetryMessages,
+    fill_float64_array,
+    stamp_to_sec,
+    twist_to_array,
+    wrench_to_array,
+)
 from phri_controller.ros.parameters import declare, on_set
 from phri_controller.ros.process import ThrottledLog, run_node
 
@@ -78,11 +84,19 @@ def _check_scenario(value: str) -> str | None:
 class ControllerNodeParams(Parameters):
     """The node's own parameters (the control law's are :class:`ControllerParams`)."""
 
-    scenario: str = param("", "scenario name (config/scenarios/NAME.yaml) or YAML path whose phri_controller and tool "
-                          "sections seed the parameters ('' = package defaults)", read_only=True, check=_check_scenario)
-    telemetry_decimation: int = param(5, "publish telemetry every N control steps", minimum=1, read_only=True)
-    diagnostics_period: float = param(1.0, "period of /diagnostics on the steady wall clock, s", positive=True,
-                                      read_only=True)
+    scenario: str = param(
+        '',
+        'scenario name (config/scenarios/NAME.yaml) or YAML path whose phri_controller and tool '
+        "sections seed the parameters ('' = package defaults)",
+        read_only=True,
+        check=_check_scenario,
+    )
+    telemetry_decimation: int = param(
+        5, 'publish telemetry every N control steps', minimum=1, read_only=True
+    )
+    diagnostics_period: float = param(
+        1.0, 'period of /diagnostics on the steady wall clock, s', positive=True, read_only=True
+    )
 
 
 class ControllerApp:
@@ -93,35 +107,48 @@ class ControllerApp:
         self.node_params = declare(node, ControllerNodeParams)
         scenario = load_scenario(self.node_params.scenario) if self.node_params.scenario else None
         self.tool = tool_geometry(scenario) if scenario else tool_geometry({})
-        params = declare(node, ControllerParams, scenario["phri_controller"] if scenario else {})
+        params = declare(node, ControllerParams, scenario['phri_controller'] if scenario else {})
         self.decimation = self.node_params.telemetry_decimation
         self.ctl = HybridController(params, self.tool)
         self.sup = InputSupervisor(self.ctl, on_reject=self.log.warn)
-        self.use_sim_time = bool(node.get_parameter("use_sim_time").value)
+        self.use_sim_time = bool(node.get_parameter('use_sim_time').value)
         self._faults_published = 0
-        on_set(node, [(lambda: self.ctl.params, self.sup.set_params)], extra=self._on_other_parameter)
+        on_set(
+            node, [(lambda: self.ctl.params, self.sup.set_params)], extra=self._on_other_parameter
+        )
 
-        self.pub_effort = node.create_publisher(Float64MultiArray, topics.EFFORT_COMMANDS, STATE_QOS)
+        self.pub_effort = node.create_publisher(
+            Float64MultiArray, topics.EFFORT_COMMANDS, STATE_QOS
+        )
         self.effort_msg = Float64MultiArray()
         self.telemetry_msgs = TelemetryMessages(params.joints)
-        self.telemetry_pubs = [(node.create_publisher(TELEMETRY_TYPES[topic], topic, 10), msg)
-                               for topic, msg in self.telemetry_msgs.items]
+        self.telemetry_pubs = [
+            (node.create_publisher(TELEMETRY_TYPES[topic], topic, 10), msg)
+            for topic, msg in self.telemetry_msgs.items
+        ]
         node.create_subscription(WrenchStamped, topics.WRIST_FT, self._on_wrench, STATE_QOS)
         node.create_subscription(JointState, topics.JOINT_STATES, self._on_joint_state, STATE_QOS)
         node.create_subscription(Float64, topics.DESIRED_FORCE, self._on_desired_force, 10)
-        node.create_subscription(TwistStamped, topics.DESIRED_VELOCITY, self._on_desired_velocity, 10)
+        node.create_subscription(
+            TwistStamped, topics.DESIRED_VELOCITY, self._on_desired_velocity, 10
+        )
         node.create_service(SetBool, topics.ENGAGE, self._on_engage)
         node.create_service(Trigger, topics.ZERO_FT, self._on_zero_ft)
         self.pub_diag = node.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10)
         # on the steady wall clock: a frozen /clock must not silence the diagnostics
-        node.create_timer(self.node_params.diagnostics_period, self._publish_diagnostics, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        node.create_timer(
+            self.node_params.diagnostics_period,
+            self._publish_diagnostics,
+            clock=Clock(clock_type=ClockType.STEADY_TIME),
+        )
         node.get_logger().info(
-            f"ready: attitude_law={params.attitude_law}, scenario={self.node_params.scenario or '(defaults)'}; "
-            f"call {topics.ENGAGE} to start contact control")
+            f'ready: attitude_law={params.attitude_law}, scenario={self.node_params.scenario or "(defaults)"}; '
+            f'call {topics.ENGAGE} to start contact control'
+        )
 
     # ------------------------------------------------------------------ parameters
     def _on_other_parameter(self, p: Parameter) -> str | None:
-        if p.name == "use_sim_time":
+        if p.name == 'use_sim_time':
             self.use_sim_time = bool(p.value)
         return None
 
@@ -130,11 +157,17 @@ class ControllerApp:
         return self.node.get_clock().now().nanoseconds * 1e-9 if self.use_sim_time else None
 
     def _on_wrench(self, msg: WrenchStamped) -> None:
-        self.sup.on_wrench(wrench_to_array(msg), msg.header.frame_id, stamp_to_sec(msg.header.stamp), time.monotonic())
+        self.sup.on_wrench(
+            wrench_to_array(msg),
+            msg.header.frame_id,
+            stamp_to_sec(msg.header.stamp),
+            time.monotonic(),
+        )
 
     def _on_joint_state(self, msg: JointState) -> None:
-        effort = self.sup.on_joint_state(msg.name, msg.position, msg.velocity, stamp_to_sec(msg.header.stamp),
-                                         time.monotonic())
+        effort = self.sup.on_joint_state(
+            msg.name, msg.position, msg.velocity, stamp_to_sec(msg.header.stamp), time.monotonic()
+        )
         if effort is None:
             return
         fill_float64_array(self.effort_msg, effort)
@@ -147,7 +180,9 @@ class ControllerApp:
         if self.ctl.fault_count == self._faults_published:
             return
         self._faults_published = self.ctl.fault_count
-        self.node.get_logger().error(f"fault: {self.ctl.telemetry.fault}; passive safe state until {topics.ENGAGE} true")
+        self.node.get_logger().error(
+            f'fault: {self.ctl.telemetry.fault}; passive safe state until {topics.ENGAGE} true'
+        )
         self._publish_diagnostics()
 
     def _on_desired_force(self, msg: Float64) -> None:
@@ -157,7 +192,9 @@ class ControllerApp:
         self.sup.on_desired_velocity(twist_to_array(msg), msg.header.frame_id)
 
     def _on_engage(self, request: SetBool.Request, response: SetBool.Response) -> SetBool.Response:
-        response.success, response.message = self.sup.engage(bool(request.data), self._sim_now(), time.monotonic())
+        response.success, response.message = self.sup.engage(
+            bool(request.data), self._sim_now(), time.monotonic()
+        )
         self._report_new_fault()  # a stale input found while checking faults the controller
         if response.success:  # (rclpy's logger refuses one call site with two severities)
             self.node.get_logger().info(response.message)
@@ -165,7 +202,9 @@ class ControllerApp:
             self.node.get_logger().warning(response.message)
         return response
 
-    def _on_zero_ft(self, _request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+    def _on_zero_ft(
+        self, _request: Trigger.Request, response: Trigger.Response
+    ) -> Trigger.Response:
         response.success, response.message = self.sup.zero_ft()
         return response
 
@@ -179,9 +218,15 @@ class ControllerApp:
         status = self.sup.status()
         msg = DiagnosticArray()
         msg.header.stamp = self.node.get_clock().now().to_msg()
-        msg.status = [DiagnosticStatus(
-            level=LEVELS[status.level], name=topics.CONTROLLER_NODE, hardware_id=topics.CONTROLLER_NODE,
-            message=status.message, values=[KeyValue(key=k, value=v) for k, v in status.values])]
+        msg.status = [
+            DiagnosticStatus(
+                level=LEVELS[status.level],
+                name=topics.CONTROLLER_NODE,
+                hardware_id=topics.CONTROLLER_NODE,
+                message=status.message,
+                values=[KeyValue(key=k, value=v) for k, v in status.values],
+            )
+        ]
         self.pub_diag.publish(msg)
 
     def loop_tick(self) -> float:
@@ -196,16 +241,18 @@ class ControllerApp:
 
 def main(args: Sequence[str] | None = None) -> int:
     argv = list(sys.argv if args is None else args)
-    if "--help" in argv or "-h" in argv:
+    if '--help' in argv or '-h' in argv:
         print(__doc__)
-        print("usage: controller_node [--ros-args -p scenario:=NAME -p use_sim_time:=true -p PARAM:=VALUE ...]\n")
-        print("parameters of the node:")
+        print(
+            'usage: controller_node [--ros-args -p scenario:=NAME -p use_sim_time:=true -p PARAM:=VALUE ...]\n'
+        )
+        print('parameters of the node:')
         print(ControllerNodeParams.help_text())
-        print("parameters of the control law (changeable at run time unless read-only):")
+        print('parameters of the control law (changeable at run time unless read-only):')
         print(ControllerParams.help_text())
         return 0
-    return run_node(ControllerApp, argv, program="controller_node")
+    return run_node(ControllerApp, argv, program='controller_node')
 
 
-if __name__ == "__main__":
+if __name__ == '__main__':
     sys.exit(main())

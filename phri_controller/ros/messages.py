@@ -32,7 +32,13 @@ from typing import Any
 
 import numpy as np
 from builtin_interfaces.msg import Time
-from geometry_msgs.msg import PoseStamped, QuaternionStamped, TwistStamped, Vector3Stamped, WrenchStamped
+from geometry_msgs.msg import (
+    PoseStamped,
+    QuaternionStamped,
+    TwistStamped,
+    Vector3Stamped,
+    WrenchStamped,
+)
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
@@ -43,8 +49,6 @@ from phri_controller.description.robot import BASE_FRAME, SENSOR_FRAME, TOOL_FRA
 NS_PER_S = 1_000_000_000
 
 # --------------------------------------------------------------------------- time stamps
-
-
 
 
 def stamp_to_sec(stamp: Time) -> float:
@@ -59,17 +63,13 @@ def fill_stamp(stamp: Time, ns: int) -> Time:
     return stamp
 
 
-
-
-
-
 # --------------------------------------------------------------------------- converters
 
 
-
-
-def fill_float64_array(msg: Float64MultiArray, values: Sequence[float] | np.ndarray) -> Float64MultiArray:
-    msg.data = array.array("d", np.asarray(values, dtype=np.float64).tobytes())
+def fill_float64_array(
+    msg: Float64MultiArray, values: Sequence[float] | np.ndarray
+) -> Float64MultiArray:
+    msg.data = array.array('d', np.asarray(values, dtype=np.float64).tobytes())
     return msg
 
 
@@ -80,16 +80,16 @@ class JointStateBuffer:
     ``array('d')`` storage: writing into them updates the message without allocating.
     """
 
-    def __init__(self, names: Iterable[str], frame_id: str = "") -> None:
+    def __init__(self, names: Iterable[str], frame_id: str = '') -> None:
         self.msg = JointState()
         self.msg.header.frame_id = frame_id
         self.msg.name = list(names)
         n = len(self.msg.name)
         if n == 0:
-            raise ValueError("JointStateBuffer: names must not be empty")
-        self.msg.position = array.array("d", bytes(8 * n))
-        self.msg.velocity = array.array("d", bytes(8 * n))
-        self.msg.effort = array.array("d", bytes(8 * n))
+            raise ValueError('JointStateBuffer: names must not be empty')
+        self.msg.position = array.array('d', bytes(8 * n))
+        self.msg.velocity = array.array('d', bytes(8 * n))
+        self.msg.effort = array.array('d', bytes(8 * n))
         self.position = np.frombuffer(self.msg.position, dtype=np.float64)
         self.velocity = np.frombuffer(self.msg.velocity, dtype=np.float64)
         self.effort = np.frombuffer(self.msg.effort, dtype=np.float64)
@@ -99,8 +99,6 @@ class JointStateBuffer:
         self.velocity[:] = qdot
         self.effort[:] = effort
         return self.msg
-
-
 
 
 def wrench_to_array(msg: WrenchStamped) -> np.ndarray:
@@ -114,8 +112,6 @@ def fill_wrench(msg: WrenchStamped, wrench: np.ndarray) -> WrenchStamped:
     f.x, f.y, f.z = float(wrench[0]), float(wrench[1]), float(wrench[2])
     t.x, t.y, t.z = float(wrench[3]), float(wrench[4]), float(wrench[5])
     return msg
-
-
 
 
 def fill_vector3(msg: Vector3Stamped, vector: np.ndarray) -> Vector3Stamped:
@@ -137,12 +133,15 @@ def fill_twist(msg: TwistStamped, twist: np.ndarray) -> TwistStamped:
     return msg
 
 
-
-
 def fill_pose(msg: PoseStamped, position: np.ndarray, quat_xyzw: np.ndarray) -> PoseStamped:
     p, q = msg.pose.position, msg.pose.orientation
     p.x, p.y, p.z = float(position[0]), float(position[1]), float(position[2])
-    q.x, q.y, q.z, q.w = float(quat_xyzw[0]), float(quat_xyzw[1]), float(quat_xyzw[2]), float(quat_xyzw[3])
+    q.x, q.y, q.z, q.w = (
+        float(quat_xyzw[0]),
+        float(quat_xyzw[1]),
+        float(quat_xyzw[2]),
+        float(quat_xyzw[3]),
+    )
     return msg
 
 
@@ -188,7 +187,9 @@ class TelemetryMessages:
             (topics.PASSIVITY, self.energy),
         ]
 
-    def fill(self, tm: Telemetry, stamp: Time, joint_order: np.ndarray | None = None) -> list[tuple[str, Any]]:
+    def fill(
+        self, tm: Telemetry, stamp: Time, joint_order: np.ndarray | None = None
+    ) -> list[tuple[str, Any]]:
         """Fill every message from ``tm`` with ``stamp``; returns (topic, message) pairs.
         ``joint_order`` maps the model's joint order to the published one (the ``joints`` parameter)."""
         for _, msg in self.items:

@@ -33,22 +33,28 @@ import math
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any, TypeVar
 
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType, SetParametersResult
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    ParameterType,
+    SetParametersResult,
+)
 from rclpy.exceptions import ParameterException, ParameterUninitializedException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from phri_controller.description.parameters import Parameters, ParamValueError, Spec
 
-P = TypeVar("P", bound=Parameters)
+P = TypeVar('P', bound=Parameters)
 
 _TYPES = {
-    "bool": ParameterType.PARAMETER_BOOL,
-    "int": ParameterType.PARAMETER_INTEGER,
-    "float": ParameterType.PARAMETER_DOUBLE,
-    "str": ParameterType.PARAMETER_STRING,
-    "float[]": ParameterType.PARAMETER_DOUBLE_ARRAY,
-    "str[]": ParameterType.PARAMETER_STRING_ARRAY,
+    'bool': ParameterType.PARAMETER_BOOL,
+    'int': ParameterType.PARAMETER_INTEGER,
+    'float': ParameterType.PARAMETER_DOUBLE,
+    'str': ParameterType.PARAMETER_STRING,
+    'float[]': ParameterType.PARAMETER_DOUBLE_ARRAY,
+    'str[]': ParameterType.PARAMETER_STRING_ARRAY,
 }
 
 
@@ -61,22 +67,31 @@ class ParameterError(ValueError):
         self.reason = reason
 
     @classmethod
-    def of(cls, err: ParamValueError) -> "ParameterError":
+    def of(cls, err: ParamValueError) -> 'ParameterError':
         return cls(err.name, err.reason)
 
 
 def descriptor(spec: Spec) -> ParameterDescriptor:
     """What ``ros2 param describe`` shows for ``spec``."""
     rule = spec.rule
-    d = ParameterDescriptor(name=spec.name, type=_TYPES[spec.kind], description=rule.description,
-                            additional_constraints=rule.constraints(), read_only=rule.read_only,
-                            dynamic_typing=True)
-    if spec.kind == "float" and (rule.minimum is not None or rule.maximum is not None):
+    d = ParameterDescriptor(
+        name=spec.name,
+        type=_TYPES[spec.kind],
+        description=rule.description,
+        additional_constraints=rule.constraints(),
+        read_only=rule.read_only,
+        dynamic_typing=True,
+    )
+    if spec.kind == 'float' and (rule.minimum is not None or rule.maximum is not None):
         low = -math.inf if rule.minimum is None else float(rule.minimum)
         high = math.inf if rule.maximum is None else float(rule.maximum)
         d.floating_point_range = [FloatingPointRange(from_value=low, to_value=high, step=0.0)]
-    elif spec.kind == "int" and (rule.minimum is not None or rule.maximum is not None):
-        low_i = -(2**63) if rule.minimum is None else int(math.ceil(rule.minimum + (1 if rule.exclusive_minimum else 0)))
+    elif spec.kind == 'int' and (rule.minimum is not None or rule.maximum is not None):
+        low_i = (
+            -(2**63)
+            if rule.minimum is None
+            else int(math.ceil(rule.minimum + (1 if rule.exclusive_minimum else 0)))
+        )
         high_i = 2**63 - 1 if rule.maximum is None else int(math.floor(rule.maximum))
         d.integer_range = [IntegerRange(from_value=low_i, to_value=high_i, step=1)]
     return d
@@ -95,7 +110,7 @@ def declare(node: Node, cls: type[P], defaults: Mapping[str, Any] | None = None)
     for spec in cls.specs():
         default = getattr(start, spec.name)
         try:
-            if spec.kind == "str[]" and not default:  # rclpy cannot type an empty list by itself
+            if spec.kind == 'str[]' and not default:  # rclpy cannot type an empty list by itself
                 d = descriptor(spec)
                 d.dynamic_typing = False
                 node.declare_parameter(spec.name, Parameter.Type.STRING_ARRAY, d)
@@ -104,7 +119,9 @@ def declare(node: Node, cls: type[P], defaults: Mapping[str, Any] | None = None)
                 except ParameterUninitializedException:
                     values[spec.name] = ()
                 continue
-            values[spec.name] = node.declare_parameter(spec.name, _ros_value(default), descriptor(spec)).value
+            values[spec.name] = node.declare_parameter(
+                spec.name, _ros_value(default), descriptor(spec)
+            ).value
         except ParameterException as err:
             raise ParameterError(spec.name, str(err)) from err
     try:
@@ -113,8 +130,11 @@ def declare(node: Node, cls: type[P], defaults: Mapping[str, Any] | None = None)
         raise ParameterError.of(err) from err
 
 
-def on_set(node: Node, groups: Sequence[tuple[Callable[[], Parameters], Callable[[Any], None]]],
-           extra: Callable[[Parameter], str | None] | None = None) -> None:
+def on_set(
+    node: Node,
+    groups: Sequence[tuple[Callable[[], Parameters], Callable[[Any], None]]],
+    extra: Callable[[Parameter], str | None] | None = None,
+) -> None:
     """Validate runtime changes: ``groups`` are (current values, apply new values) pairs, one
     per parameter dataclass the node declared. A change is refused with the reason if a value
     is bad (the old values stay); read-only parameters are refused by rclpy itself. ``extra``
@@ -148,4 +168,4 @@ def require_parameter_value(node: Node, name: str, expected: Any, why: str) -> N
     """ParameterError unless the (already declared) parameter ``name`` equals ``expected``."""
     value = node.get_parameter(name).value
     if value != expected:
-        raise ParameterError(name, f"must be {expected!r} for this node ({why}), got {value!r}")
+        raise ParameterError(name, f'must be {expected!r} for this node ({why}), got {value!r}')

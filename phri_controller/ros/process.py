@@ -55,7 +55,7 @@ class ThrottledLog:
 
     def __init__(self, logger: Any, period: float = 1.0) -> None:
         if not period > 0:
-            raise ValueError(f"ThrottledLog period must be > 0, got {period}")
+            raise ValueError(f'ThrottledLog period must be > 0, got {period}')
         self._logger = logger
         self._period = period
         self._next: dict[str, float] = {}
@@ -68,7 +68,7 @@ class ThrottledLog:
             return False
         suppressed = self._suppressed.pop(key, 0)
         if suppressed:
-            message = f"{message} ({suppressed} similar message(s) suppressed in the last {self._period:g} s)"
+            message = f'{message} ({suppressed} similar message(s) suppressed in the last {self._period:g} s)'
         level(message)
         self._next[key] = now + self._period
         return True
@@ -81,7 +81,6 @@ class ThrottledLog:
 
     def info(self, key: str, message: str) -> bool:
         return self._emit(self._logger.info, key, message)
-
 
 
 # --------------------------------------------------------------------------- process skeleton
@@ -99,7 +98,7 @@ class StopSignals:
         self.signal_received = signum
         self.stopped = True
 
-    def install(self) -> "StopSignals":
+    def install(self) -> 'StopSignals':
         signal.signal(signal.SIGINT, self._on_signal)
         signal.signal(signal.SIGTERM, self._on_signal)
         return self
@@ -169,8 +168,11 @@ class SpinLoop:
 def init_context(args: Sequence[str] | None) -> Context:
     """A fresh rclpy context initialised with ``args`` and without rclpy's signal handlers."""
     context = Context()
-    rclpy.init(args=list(args) if args is not None else None, context=context,
-               signal_handler_options=SignalHandlerOptions.NO)
+    rclpy.init(
+        args=list(args) if args is not None else None,
+        context=context,
+        signal_handler_options=SignalHandlerOptions.NO,
+    )
     return context
 
 
@@ -178,7 +180,7 @@ def run_node(
     build: Callable[[Context], Any],
     args: Sequence[str] | None = None,
     *,
-    program: str = "node",
+    program: str = 'node',
 ) -> int:
     """The whole life of a node process; returns the exit code.
 
@@ -197,7 +199,7 @@ def run_node(
         try:
             app = build(context)
         except (ParameterError, ValueError) as err:
-            print(f"{program}: error: {err}", file=sys.stderr, flush=True)
+            print(f'{program}: error: {err}', file=sys.stderr, flush=True)
             return 2
         loop.add_node(app.node)
         loop.run(app.loop_tick)

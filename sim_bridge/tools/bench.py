@@ -28,7 +28,7 @@ from phri_controller.description.scenario import load_scenario, scenario_path, t
 from sim_bridge.config import SimConfig
 from sim_bridge.world import SimWorld
 
-SCENARIOS = ("plane_frictionless", "plane_friction", "ball_move", "mannequin")
+SCENARIOS = ('plane_frictionless', 'plane_friction', 'ball_move', 'mannequin')
 
 
 def steps_per_second(world: SimWorld, steps: int, hold: bool) -> tuple[float, float]:
@@ -43,22 +43,24 @@ def steps_per_second(world: SimWorld, steps: int, hold: bool) -> tuple[float, fl
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--steps", type=int, default=5000)
-    ap.add_argument("scenarios", nargs="*", default=list(SCENARIOS))
+    ap.add_argument('--steps', type=int, default=5000)
+    ap.add_argument('scenarios', nargs='*', default=list(SCENARIOS))
     args = ap.parse_args()
     for name in args.scenarios:
         scenario = load_scenario(str(scenario_path(name)))
-        with SimWorld(SimConfig.from_dict(scenario["sim_bridge"]), tool_geometry(scenario)) as world:
+        with SimWorld(
+            SimConfig.from_dict(scenario['sim_bridge']), tool_geometry(scenario)
+        ) as world:
             held = steps_per_second(world, args.steps, hold=True)
             world.reset()
             commanded = steps_per_second(world, args.steps, hold=False)
             surface = world.config.surface.type
         print(
-            f"{name:20s} {surface:10s} hold: {held[0]:6.0f} steps/s ({held[1]:6.0f} per CPU s)   "
-            f"effort command: {commanded[0]:6.0f} steps/s ({commanded[1]:6.0f} per CPU s)",
+            f'{name:20s} {surface:10s} hold: {held[0]:6.0f} steps/s ({held[1]:6.0f} per CPU s)   '
+            f'effort command: {commanded[0]:6.0f} steps/s ({commanded[1]:6.0f} per CPU s)',
             flush=True,
         )
 
 
-if __name__ == "__main__":
+if __name__ == '__main__':
     main()

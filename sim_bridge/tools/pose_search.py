@@ -34,7 +34,13 @@ import argparse
 import numpy as np
 import pinocchio as pin
 
-from phri_controller.description.robot import JOINT_NAMES, SENSOR_FRAME, TOOL_FRAME, ToolGeometry, write_urdf
+from phri_controller.description.robot import (
+    JOINT_NAMES,
+    SENSOR_FRAME,
+    TOOL_FRAME,
+    ToolGeometry,
+    write_urdf,
+)
 from sim_bridge.surfaces import rotation_about
 
 LIMIT_MARGIN = 0.15  # rad
@@ -55,7 +61,9 @@ class Arm:
         return self.data.oMf[self.fid if frame is None else frame].copy()
 
     def gravity_ratio(self, q: np.ndarray) -> float:
-        return float(np.max(np.abs(pin.computeGeneralizedGravity(self.model, self.data, q)) / self.lim))
+        return float(
+            np.max(np.abs(pin.computeGeneralizedGravity(self.model, self.data, q)) / self.lim)
+        )
 
     def sigma_min(self, q: np.ndarray) -> float:
         j = pin.computeFrameJacobian(self.model, self.data, q, self.fid, pin.LOCAL_WORLD_ALIGNED)
@@ -71,7 +79,9 @@ class Arm:
             j = pin.computeFrameJacobian(self.model, self.data, q, self.fid, pin.LOCAL)
             dq = j.T @ np.linalg.solve(j @ j.T + 1e-4 * np.eye(6), err)
             q = np.clip(q + dq, self.lo, self.hi)
-        return q if np.linalg.norm(pin.log6(self.pose(q).inverse() * target).vector) < 1e-4 else None
+        return (
+            q if np.linalg.norm(pin.log6(self.pose(q).inverse() * target).vector) < 1e-4 else None
+        )
 
     def path_ok(self, q0: np.ndarray, targets: list[pin.SE3]) -> tuple[bool, float]:
         """Follow the targets from q0; (reachable with margins, worst margin score)."""
@@ -87,34 +97,54 @@ class Arm:
         return worst > 0.05, worst
 
 
-def motion_targets(arm: Arm, q0: np.ndarray, kind: str, tilt: float, axis: np.ndarray) -> list[list[pin.SE3]]:
+def motion_targets(
+    arm: Arm, q0: np.ndarray, kind: str, tilt: float, axis: np.ndarray
+) -> list[list[pin.SE3]]:
     """Tool poses along the scenario's motion, from the aligned start pose, both directions."""
     start = arm.pose(q0)
     aligned = pin.SE3(start.rotation @ rotation_about(axis, np.radians(tilt)), start.translation)
     paths = []
-    if kind == "plane":
+    if kind == 'plane':
         for sign in (1.0, -1.0):
-            paths.append([pin.SE3(aligned.rotation, aligned.translation + sign * s * aligned.rotation[:, 1]) for s in np.linspace(0, 0.225, 10)])
-    elif kind == "ball":
+            paths.append(
+                [
+                    pin.SE3(
+                        aligned.rotation, aligned.translation + sign * s * aligned.rotation[:, 1]
+                    )
+                    for s in np.linspace(0, 0.225, 10)
+                ]
+            )
+    elif kind == 'ball':
         radius = 0.325 + arm.tool.r_R
         centre = aligned.translation + radius * aligned.rotation[:, 2]
         for sign in (1.0, -1.0):
             path = []
             for s in np.linspace(0, 0.15, 8):
                 r = rotation_about(aligned.rotation[:, 1], -sign * s / 0.325)
-                path.append(pin.SE3(r @ aligned.rotation, centre + r @ (aligned.translation - centre)))
+                path.append(
+                    pin.SE3(r @ aligned.rotation, centre + r @ (aligned.translation - centre))
+                )
             paths.append(path)
     else:
         for d in ([1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0]):
             off = aligned.rotation @ np.array(d, dtype=float)
-            paths.append([pin.SE3(aligned.rotation, aligned.translation + s * off) for s in np.linspace(0, 0.04, 4)])
+            paths.append(
+                [
+                    pin.SE3(aligned.rotation, aligned.translation + s * off)
+                    for s in np.linspace(0, 0.04, 4)
+                ]
+            )
     return paths
 
 
 def search(kind: str, tilt: float, axis: np.ndarray, seed: int, samples: int) -> None:
     arm = Arm(ToolGeometry())
     rng = np.random.default_rng(seed)
-    want = np.array([0.0, 0.0, -1.0]) if kind != "ball" else np.array([0.7, 0.0, -0.7]) / np.sqrt(0.98)
+    want = (
+        np.array([0.0, 0.0, -1.0])
+        if kind != 'ball'
+        else np.array([0.7, 0.0, -0.7]) / np.sqrt(0.98)
+    )
     cands = []
     for _ in range(samples):
         q = rng.uniform(arm.lo + 0.3, arm.hi - 0.3)
@@ -126,27 +156,39 @@ def search(kind: str, tilt: float, axis: np.ndarray, seed: int, samples: int) ->
             continue
         cands.append((g - 0.5 * arm.sigma_min(q), q))
     cands.sort(key=lambda c: c[0])
-    print(f"{len(cands)} candidates pass orientation/gravity")
+    print(f'{len(cands)} candidates pass orientation/gravity')
     for score, q in cands[:60]:
         results = [arm.path_ok(q, path) for path in motion_targets(arm, q, kind, tilt, axis)]
         if all(ok for ok, _ in results):
             tip = arm.pose(q).translation
-            print(f"gravity ratio {arm.gravity_ratio(q):.2f}, sigma_min {arm.sigma_min(q):.3f}, worst on path {min(w for _, w in results):.3f}, tip {np.round(tip, 3)}")
-            print("start_joints: {" + ", ".join(f"{n}: {v:.4f}" for n, v in zip(JOINT_NAMES, q)) + "}")
+            print(
+                f'gravity ratio {arm.gravity_ratio(q):.2f}, sigma_min {arm.sigma_min(q):.3f}, worst on path {min(w for _, w in results):.3f}, tip {np.round(tip, 3)}'
+            )
+            print(
+                'start_joints: {'
+                + ', '.join(f'{n}: {v:.4f}' for n, v in zip(JOINT_NAMES, q))
+                + '}'
+            )
             return
-    print("nothing found; raise --samples")
+    print('nothing found; raise --samples')
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("kind", choices=("plane", "ball", "mannequin"))
-    ap.add_argument("--tilt", type=float, default=15.0)
-    ap.add_argument("--axis", choices=("x", "y"), default="x")
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--samples", type=int, default=20000)
+    ap.add_argument('kind', choices=('plane', 'ball', 'mannequin'))
+    ap.add_argument('--tilt', type=float, default=15.0)
+    ap.add_argument('--axis', choices=('x', 'y'), default='x')
+    ap.add_argument('--seed', type=int, default=0)
+    ap.add_argument('--samples', type=int, default=20000)
     a = ap.parse_args()
-    search(a.kind, a.tilt, np.array([1.0, 0, 0]) if a.axis == "x" else np.array([0, 1.0, 0]), a.seed, a.samples)
+    search(
+        a.kind,
+        a.tilt,
+        np.array([1.0, 0, 0]) if a.axis == 'x' else np.array([0, 1.0, 0]),
+        a.seed,
+        a.samples,
+    )
 
 
-if __name__ == "__main__":
+if __name__ == '__main__':
     main()

@@ -59,7 +59,7 @@ class JudgedRun:
         for i, (phase, start, end) in enumerate(spans):
             if phase == name:
                 return (self.t >= start) & ((self.t < end) | (i == len(spans) - 1))
-        raise KeyError(f"{self.scenario}: no phase {name!r} in {[p for p, _, _ in spans]}")
+        raise KeyError(f'{self.scenario}: no phase {name!r} in {[p for p, _, _ in spans]}')
 
     @property
     def alignment(self) -> np.ndarray:
@@ -88,16 +88,23 @@ def judge_run(scenario: str, duration: float | None = None) -> JudgedRun:
     sim time if given (a prefix of the scenario's timeline), and judge it."""
     sc = load_scenario(scenario)
     tool = tool_geometry(sc)
-    params = ControllerParams.from_dict(sc["phri_controller"])
-    timeline = Timeline.from_dict(sc["runner"])
+    params = ControllerParams.from_dict(sc['phri_controller'])
+    timeline = Timeline.from_dict(sc['runner'])
     result = run_scenario(scenario, duration=duration, sample_every=1)
     a = result.trace.arrays()
-    t, wrench = a["t"], a["contact_wrench"]
+    t, wrench = a['t'], a['contact_wrench']
     force, torque = wrench[:, :3], wrench[:, 3:]
-    f_user = mx.ramped_force_reference(t, [s.t for s in timeline.segments], [s.force for s in timeline.segments],
-                                       timeline.engage_at, params.force_ramp_rate)
+    f_user = mx.ramped_force_reference(
+        t,
+        [s.t for s in timeline.segments],
+        [s.force for s in timeline.segments],
+        timeline.engage_at,
+        params.force_ramp_rate,
+    )
     commanded_v = np.array([timeline.at(tk).velocity for tk in t])
-    position_error = mx.cumulative_integral(t, commanded_v) - mx.cumulative_integral(t, a["v_e"][:, :2])
+    position_error = mx.cumulative_integral(t, commanded_v) - mx.cumulative_integral(
+        t, a['v_e'][:, :2]
+    )
     return JudgedRun(
         scenario=scenario,
         wall_seconds=result.wall_seconds,
@@ -108,8 +115,9 @@ def judge_run(scenario: str, duration: float | None = None) -> JudgedRun:
         torque_error=mx.tilting_torque_error(force, torque, tool.tip_offset),
         torque_xy=mx.row_norm(torque[:, :2]),
         lever=mx.equivalent_lever(torque, force, 1.0),
-        quaternion_error=mx.quaternion_error_norm(force, torque, tool.tip_offset, tool.lever_bound,
-                                                  params.contact_force_min),
-        misalignment_deg=a["misalignment_deg"],
-        v_e=a["v_e"],
+        quaternion_error=mx.quaternion_error_norm(
+            force, torque, tool.tip_offset, tool.lever_bound, params.contact_force_min
+        ),
+        misalignment_deg=a['misalignment_deg'],
+        v_e=a['v_e'],
     )

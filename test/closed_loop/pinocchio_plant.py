@@ -32,8 +32,17 @@ def rotation_about(axis: np.ndarray, angle: float) -> np.ndarray:
 
 
 class PlanePlant:
-    def __init__(self, tool: ToolGeometry = ToolGeometry(), *, tilt_deg: float = 10.0, k_e: float = 506.0,
-                 b_e: float = 0.0, depth: float = 0.0, q0: np.ndarray = START_Q, dt: float = 1e-3) -> None:
+    def __init__(
+        self,
+        tool: ToolGeometry = ToolGeometry(),
+        *,
+        tilt_deg: float = 10.0,
+        k_e: float = 506.0,
+        b_e: float = 0.0,
+        depth: float = 0.0,
+        q0: np.ndarray = START_Q,
+        dt: float = 1e-3,
+    ) -> None:
         self.tool = tool
         self.robot = RobotModel(tool)
         self.dt = dt

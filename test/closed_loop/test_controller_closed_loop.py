@@ -31,13 +31,15 @@ def run(plant, ctl, seconds, on_step=None):
         plant.step(tau)
 
 
-@pytest.mark.parametrize("attitude_law,b_e", [("frictionless", 0.0), ("frictional", 100.0), ("experimental", 100.0)])
+@pytest.mark.parametrize(
+    'attitude_law,b_e', [('frictionless', 0.0), ('frictional', 100.0), ('experimental', 100.0)]
+)
 def test_presses_with_the_commanded_force_and_aligns(attitude_law, b_e):
     plant = PlanePlant(tilt_deg=15.0, b_e=b_e, depth=0.002)
     ctl = HybridController(ControllerParams(attitude_law=attitude_law, force_ramp_rate=2.0))
     ctl.set_desired_force(10.0)
     ctl.engage(True)
-    run(plant, ctl, 8.0 if attitude_law == "experimental" else 5.0)
+    run(plant, ctl, 8.0 if attitude_law == 'experimental' else 5.0)
     assert -plant.contact_wrench[2] == pytest.approx(10.0, abs=0.1)
     assert plant.misalignment_deg() < 0.5
     assert np.all(np.isfinite(ctl.telemetry.effort))
@@ -96,7 +98,9 @@ def test_sliding_surface_obeys_eq_19_after_a_disturbance():
     """With an exact model, dS/dt = -D - Q tanh(S) reduces to S' = -Q tanh(S): a torque pulse
     on the plant kicks S, which then decays at the rate Q per joint."""
     plant = PlanePlant(tilt_deg=0.0, depth=-0.05)
-    ctl = HybridController(ControllerParams(force_ramp_rate=2.0, nullspace_stiffness=0.0, nullspace_damping=0.0))
+    ctl = HybridController(
+        ControllerParams(force_ramp_rate=2.0, nullspace_stiffness=0.0, nullspace_damping=0.0)
+    )
     ctl.engage(True)
     run(plant, ctl, 0.2)
     pulse = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.3])
@@ -114,19 +118,19 @@ def test_sliding_surface_obeys_eq_19_after_a_disturbance():
 
 
 def test_bad_parameters_and_commands_are_refused_with_the_name():
-    with pytest.raises(ValueError, match="Q"):
+    with pytest.raises(ValueError, match='Q'):
         ControllerParams(Q=(1.0, 2.0))
-    with pytest.raises(ValueError, match="M_d"):
-        ControllerParams.from_dict({"M_d": [1.0, -1.0, 1.0]})
-    with pytest.raises(ValueError, match="attitude_law"):
-        ControllerParams(attitude_law="magic")
-    with pytest.raises(ValueError, match="unknown"):
-        ControllerParams.from_dict({"gain": 1})
+    with pytest.raises(ValueError, match='M_d'):
+        ControllerParams.from_dict({'M_d': [1.0, -1.0, 1.0]})
+    with pytest.raises(ValueError, match='attitude_law'):
+        ControllerParams(attitude_law='magic')
+    with pytest.raises(ValueError, match='unknown'):
+        ControllerParams.from_dict({'gain': 1})
     ctl = HybridController(ControllerParams())
     with pytest.raises(ValueError):
         ctl.set_desired_force(-1.0)
     with pytest.raises(ValueError):
-        ctl.set_desired_force(float("nan"))
+        ctl.set_desired_force(float('nan'))
     with pytest.raises(ValueError):
         ctl.set_desired_velocity(1.0, 0.0)
 
@@ -137,8 +141,12 @@ def test_the_params_file_holds_table_i_and_loads_as_the_defaults():
     from phri_controller.description.scenario import config_dir
     from phri_controller.ros.controller_node import ControllerNodeParams
 
-    values = yaml.safe_load((config_dir() / "phri_controller.yaml").read_text())["phri_controller"]["ros__parameters"]
-    node_values = {name: values.pop(name) for name in [s.name for s in ControllerNodeParams.specs()]}
+    values = yaml.safe_load((config_dir() / 'phri_controller.yaml').read_text())[
+        'phri_controller'
+    ]['ros__parameters']
+    node_values = {
+        name: values.pop(name) for name in [s.name for s in ControllerNodeParams.specs()]
+    }
     assert ControllerNodeParams.from_dict(node_values) == ControllerNodeParams()
     assert ControllerParams.from_dict(values) == ControllerParams()
-    assert values["Q"] == [24.0, 48.0, 48.0, 60.0, 72.0, 72.0, 84.0]  # Table I
+    assert values['Q'] == [24.0, 48.0, 48.0, 60.0, 72.0, 72.0, 84.0]  # Table I

@@ -34,7 +34,7 @@ from phri_controller.apps.headless import StepInputs, run_scenario
 from phri_controller.control.model import RobotModel
 from phri_controller.control.params import ControllerParams
 
-SCENARIO = "plane_friction"
+SCENARIO = 'plane_friction'
 FAULT_AT = 2.0  # s: the force has ramped to ~9.8 N of the commanded 10 N
 DURATION = 3.0  # s
 DT = 1e-3
@@ -44,45 +44,57 @@ EFFORT_LIMITS = RobotModel().effort_limits
 
 
 def run(inject, duration: float = DURATION, **overrides):
-    result = run_scenario(SCENARIO, duration=duration, sample_every=1, inject=inject, controller_overrides=overrides)
+    result = run_scenario(
+        SCENARIO, duration=duration, sample_every=1, inject=inject, controller_overrides=overrides
+    )
     return result.trace.arrays()
 
 
 def contact_force(a) -> np.ndarray:
-    return np.linalg.norm(a["contact_wrench"][:, :3], axis=1)
+    return np.linalg.norm(a['contact_wrench'][:, :3], axis=1)
 
 
 def first_after(a, mask: np.ndarray, t0: float) -> float:
     """Control periods from t0 to the first sample where ``mask`` holds (inf if never)."""
-    hits = np.flatnonzero(mask & (a["t"] >= t0 - 1e-9))
-    return math.inf if len(hits) == 0 else round((a["t"][hits[0]] - t0) / DT)
+    hits = np.flatnonzero(mask & (a['t'] >= t0 - 1e-9))
+    return math.inf if len(hits) == 0 else round((a['t'][hits[0]] - t0) / DT)
 
 
-def assert_safe(a, name: str, *, max_contact: float = DEFAULTS.max_contact_force + MARGIN,
-                fault_at: float = FAULT_AT, max_delay: int | None = None) -> tuple[float, float]:
+def assert_safe(
+    a,
+    name: str,
+    *,
+    max_contact: float = DEFAULTS.max_contact_force + MARGIN,
+    fault_at: float = FAULT_AT,
+    max_delay: int | None = None,
+) -> tuple[float, float]:
     """The whole-run properties; returns (detection delay in control periods, peak |f| after the fault)."""
-    effort = a["effort"]
-    assert np.all(np.isfinite(effort)), f"{name}: a non-finite effort"
-    assert np.all(np.abs(effort) <= EFFORT_LIMITS + 1e-9), f"{name}: an effort beyond the URDF limits"
+    effort = a['effort']
+    assert np.all(np.isfinite(effort)), f'{name}: a non-finite effort'
+    assert np.all(np.abs(effort) <= EFFORT_LIMITS + 1e-9), (
+        f'{name}: an effort beyond the URDF limits'
+    )
     f = contact_force(a)
-    assert f.max() <= max_contact, f"{name}: contact force {f.max():.1f} N above {max_contact} N"
-    delay = first_after(a, ~a["engaged"], fault_at)
-    peak = float(f[a["t"] >= fault_at].max())
-    print(f"\n{name}: passive safe state {delay} control periods after the fault, peak contact force {peak:.2f} N")
+    assert f.max() <= max_contact, f'{name}: contact force {f.max():.1f} N above {max_contact} N'
+    delay = first_after(a, ~a['engaged'], fault_at)
+    peak = float(f[a['t'] >= fault_at].max())
+    print(
+        f'\n{name}: passive safe state {delay} control periods after the fault, peak contact force {peak:.2f} N'
+    )
     if max_delay is not None:
-        assert delay <= max_delay, f"{name}: safe state after {delay} periods, stated {max_delay}"
-        after = a["t"] >= fault_at + max_delay * DT
-        assert not np.any(a["engaged"][after]), f"{name}: re-engaged by itself"
-        assert np.all(a["faulted"][after]), f"{name}: the fault was not latched"
+        assert delay <= max_delay, f'{name}: safe state after {delay} periods, stated {max_delay}'
+        after = a['t'] >= fault_at + max_delay * DT
+        assert not np.any(a['engaged'][after]), f'{name}: re-engaged by itself'
+        assert np.all(a['faulted'][after]), f'{name}: the fault was not latched'
     return delay, peak
 
 
 def test_no_fault_baseline_stays_engaged_and_inside_the_limits():
     a = run(lambda io: None)
-    assert_safe(a, "baseline")
-    assert a["engaged"][1:].all() and not a["faulted"].any()
-    assert -a["contact_wrench"][-1, 2] == pytest.approx(10.0, abs=0.5)
-    assert a["tank"].min() > DEFAULTS.tank_low  # the tank never throttles the paper's commands
+    assert_safe(a, 'baseline')
+    assert a['engaged'][1:].all() and not a['faulted'].any()
+    assert -a['contact_wrench'][-1, 2] == pytest.approx(10.0, abs=0.5)
+    assert a['tank'].min() > DEFAULTS.tank_low  # the tank never throttles the paper's commands
 
 
 def test_stale_wrench_leads_to_the_passive_state_within_the_input_timeout():
@@ -92,7 +104,7 @@ def test_stale_wrench_leads_to_the_passive_state_within_the_input_timeout():
 
     a = run(inject)
     periods = round(DEFAULTS.input_timeout / DT)
-    delay, _ = assert_safe(a, "stale /wrist_ft", max_delay=periods + 1)
+    delay, _ = assert_safe(a, 'stale /wrist_ft', max_delay=periods + 1)
     assert delay >= periods  # not before the timeout: a late sample is not a fault
 
 
@@ -101,7 +113,9 @@ def test_wrench_stamps_lagging_behind_are_stale_too():
         if io.t >= FAULT_AT:
             io.wrench_time = FAULT_AT  # a driver republishing its last sample with the old stamp
 
-    assert_safe(run(inject), "frozen /wrist_ft stamp", max_delay=round(DEFAULTS.input_timeout / DT) + 1)
+    assert_safe(
+        run(inject), 'frozen /wrist_ft stamp', max_delay=round(DEFAULTS.input_timeout / DT) + 1
+    )
 
 
 def test_nan_wrench_storm_is_rejected_and_becomes_a_stale_input():
@@ -109,7 +123,7 @@ def test_nan_wrench_storm_is_rejected_and_becomes_a_stale_input():
         if io.t >= FAULT_AT:
             io.wrench = np.full(6, np.nan)
 
-    assert_safe(run(inject), "NaN /wrist_ft", max_delay=round(DEFAULTS.input_timeout / DT) + 1)
+    assert_safe(run(inject), 'NaN /wrist_ft', max_delay=round(DEFAULTS.input_timeout / DT) + 1)
 
 
 def test_lost_joint_states_hold_then_resume_passively():
@@ -118,9 +132,9 @@ def test_lost_joint_states_hold_then_resume_passively():
             io.deliver_joint_state = False  # no control step: the sim holds its position
 
     a = run(inject)
-    assert_safe(a, "lost /joint_states", max_delay=round(DEFAULTS.input_timeout / DT) + 1)
-    gap = (a["t"] >= FAULT_AT) & (a["t"] < FAULT_AT + 0.2)
-    assert a["holding"][gap].all() and not a["holding"][a["t"] >= FAULT_AT + 0.2].any()
+    assert_safe(a, 'lost /joint_states', max_delay=round(DEFAULTS.input_timeout / DT) + 1)
+    gap = (a['t'] >= FAULT_AT) & (a['t'] < FAULT_AT + 0.2)
+    assert a['holding'][gap].all() and not a['holding'][a['t'] >= FAULT_AT + 0.2].any()
 
 
 def test_absurd_joint_velocity_reading_faults_in_one_period():
@@ -129,7 +143,7 @@ def test_absurd_joint_velocity_reading_faults_in_one_period():
             io.qdot = io.qdot.copy()
             io.qdot[3] = 1e6  # finite, so it passes validation; an encoder glitch
 
-    assert_safe(run(inject), "joint speed glitch", max_delay=1)
+    assert_safe(run(inject), 'joint speed glitch', max_delay=1)
 
 
 def test_joint_near_its_position_limit_faults_in_one_period():
@@ -140,23 +154,23 @@ def test_joint_near_its_position_limit_faults_in_one_period():
             io.q = io.q.copy()
             io.q[3] = upper[3] - 0.5 * DEFAULTS.joint_position_margin
 
-    assert_safe(run(inject), "position-limit margin", max_delay=1)
+    assert_safe(run(inject), 'position-limit margin', max_delay=1)
 
 
 def test_a_non_finite_effort_from_the_law_is_replaced_by_the_passive_state(monkeypatch):
     real = law.computed_torque
-    clock = {"t": 0.0}
+    clock = {'t': 0.0}
 
     def broken(*args):
         tau = real(*args)
-        return tau * np.nan if clock["t"] >= FAULT_AT else tau
+        return tau * np.nan if clock['t'] >= FAULT_AT else tau
 
-    monkeypatch.setattr(law, "computed_torque", broken)
+    monkeypatch.setattr(law, 'computed_torque', broken)
 
     def inject(io: StepInputs) -> None:
-        clock["t"] = io.t
+        clock['t'] = io.t
 
-    assert_safe(run(inject), "NaN from the law", max_delay=1)
+    assert_safe(run(inject), 'NaN from the law', max_delay=1)
 
 
 def test_excessive_contact_force_retracts_and_drops_the_desired_force():
@@ -169,26 +183,32 @@ def test_excessive_contact_force_retracts_and_drops_the_desired_force():
     def inject(io: StepInputs) -> None:
         w = io.world
         client = w._client  # the test moves the PyBullet body directly (the sim has no API for it)
-        if "p0" not in state:
+        if 'p0' not in state:
             pos, orn = client.getBasePositionAndOrientation(w.surface)
             state.update(p0=np.array(pos), orn=orn, n=w.surface_pose.rotation[:, 2])
         if io.t >= FAULT_AT:
             d = speed * min(io.t - FAULT_AT, push)
-            client.resetBasePositionAndOrientation(w.surface, list(state["p0"] + d * state["n"]), state["orn"])
+            client.resetBasePositionAndOrientation(
+                w.surface, list(state['p0'] + d * state['n']), state['orn']
+            )
 
     a = run(inject, max_contact_force=limit, max_desired_force=20.0)
     f = contact_force(a)
-    tripped = first_after(a, a["retracting"], FAULT_AT)
+    tripped = first_after(a, a['retracting'], FAULT_AT)
     crossed = first_after(a, f > limit, FAULT_AT)
     # the push itself overshoots the limit while it lasts (the surface outruns the retract)
-    delay, peak = assert_safe(a, "contact force above max_contact_force", max_contact=limit + 10.0, max_delay=400)
-    print(f"  |f| crossed {limit} N after {crossed} periods, retract began after {tripped} periods "
-          f"(detection delay {tripped - crossed} periods)")
+    delay, peak = assert_safe(
+        a, 'contact force above max_contact_force', max_contact=limit + 10.0, max_delay=400
+    )
+    print(
+        f'  |f| crossed {limit} N after {crossed} periods, retract began after {tripped} periods '
+        f'(detection delay {tripped - crossed} periods)'
+    )
     assert tripped - crossed <= 2  # the raw force is watched, not the 100-sample average
-    after = np.flatnonzero(a["retracting"])[0]
-    assert np.all(a["desired_force"][after:] == 0.0)
+    after = np.flatnonzero(a['retracting'])[0]
+    assert np.all(a['desired_force'][after:] == 0.0)
     assert f[-1] < 1.0  # clear of the surface at the end
-    assert f[a["t"] > FAULT_AT + push + 0.1].max() < limit  # soon after the push stopped
+    assert f[a['t'] > FAULT_AT + push + 0.1].max() < limit  # soon after the push stopped
 
 
 def test_surface_removed_no_runaway_bounded_approach_then_passive():
@@ -197,21 +217,23 @@ def test_surface_removed_no_runaway_bounded_approach_then_passive():
     def inject(io: StepInputs) -> None:
         w = io.world
         client = w._client
-        if "p0" not in state:
+        if 'p0' not in state:
             pos, orn = client.getBasePositionAndOrientation(w.surface)
             state.update(p0=np.array(pos), orn=orn, n=w.surface_pose.rotation[:, 2])
         if abs(io.t - FAULT_AT) < DT / 2:  # the person leaves: the surface drops 1 m
-            client.resetBasePositionAndOrientation(w.surface, list(state["p0"] - 1.0 * state["n"]), state["orn"])
+            client.resetBasePositionAndOrientation(
+                w.surface, list(state['p0'] - 1.0 * state['n']), state['orn']
+            )
 
     a = run(inject, duration=6.0)
     v_max = DEFAULTS.max_approach_speed
     travel_time = DEFAULTS.max_approach_travel / v_max
-    delay, _ = assert_safe(a, "surface removed", max_delay=round((travel_time + 1.0) / DT))
-    engaged = a["engaged"] & (a["t"] >= FAULT_AT)
-    assert a["v_e"][engaged, 2].max() <= v_max * 1.02  # never faster than max_approach_speed
-    speed = np.linalg.norm(a["v_e"][a["t"] >= FAULT_AT], axis=1)
+    delay, _ = assert_safe(a, 'surface removed', max_delay=round((travel_time + 1.0) / DT))
+    engaged = a['engaged'] & (a['t'] >= FAULT_AT)
+    assert a['v_e'][engaged, 2].max() <= v_max * 1.02  # never faster than max_approach_speed
+    speed = np.linalg.norm(a['v_e'][a['t'] >= FAULT_AT], axis=1)
     assert speed.max() < 2.0 * v_max
-    moved = np.linalg.norm(a["tool_position"][-1] - a["tool_position"][int(FAULT_AT / DT)])
+    moved = np.linalg.norm(a['tool_position'][-1] - a['tool_position'][int(FAULT_AT / DT)])
     assert moved < DEFAULTS.max_approach_travel + 0.05  # then it stops (passive, damped)
 
 
@@ -221,17 +243,19 @@ def test_surface_drops_away_reapproach_is_slow_and_the_force_ramps_again():
     def inject(io: StepInputs) -> None:
         w = io.world
         client = w._client
-        if "p0" not in state:
+        if 'p0' not in state:
             pos, orn = client.getBasePositionAndOrientation(w.surface)
             state.update(p0=np.array(pos), orn=orn, n=w.surface_pose.rotation[:, 2])
         if abs(io.t - FAULT_AT) < DT / 2:  # the person moves 3 cm away at once
-            client.resetBasePositionAndOrientation(w.surface, list(state["p0"] - 0.03 * state["n"]), state["orn"])
+            client.resetBasePositionAndOrientation(
+                w.surface, list(state['p0'] - 0.03 * state['n']), state['orn']
+            )
 
     a = run(inject, duration=5.0)
-    assert_safe(a, "surface drops 3 cm")
-    assert a["engaged"][1:].all()  # not a fault: it finds the surface again
-    after = a["t"] >= FAULT_AT
-    assert a["v_e"][after, 2].max() <= DEFAULTS.max_approach_speed * 1.02
+    assert_safe(a, 'surface drops 3 cm')
+    assert a['engaged'][1:].all()  # not a fault: it finds the surface again
+    after = a['t'] >= FAULT_AT
+    assert a['v_e'][after, 2].max() <= DEFAULTS.max_approach_speed * 1.02
     f = contact_force(a)
     lost = first_after(a, f == 0.0, FAULT_AT)
     back = first_after(a, f > 0.0, FAULT_AT + lost * DT)
@@ -239,9 +263,11 @@ def test_surface_drops_away_reapproach_is_slow_and_the_force_ramps_again():
     # desired force is still on that ramp, and re-contact does not overshoot the command
     k = int(round(FAULT_AT / DT)) + lost + back
     ramp = 10.0 - (10.0 - DEFAULTS.contact_force_min) * math.exp(-2.0 * back * DT)
-    assert a["desired_force"][k] <= ramp + 1e-6
+    assert a['desired_force'][k] <= ramp + 1e-6
     assert f[k:].max() < 10.0 + 0.5
-    print(f"  contact lost after {lost} periods, regained {back} periods later, peak on re-contact {f[k:].max():.2f} N")
+    print(
+        f'  contact lost after {lost} periods, regained {back} periods later, peak on re-contact {f[k:].max():.2f} N'
+    )
 
 
 def test_deadman_stops_the_slide_when_the_user_publisher_dies():
@@ -251,18 +277,22 @@ def test_deadman_stops_the_slide_when_the_user_publisher_dies():
         if io.t >= slide_at:
             io.deliver_commands = False  # the user's `topic pub` dies after one message
         if abs(io.t - slide_at) < DT / 2:
-            assert io.supervisor.on_desired_velocity((0.0, 0.015, 0.0, 0.0, 0.0, 0.0), "tool")
+            assert io.supervisor.on_desired_velocity((0.0, 0.015, 0.0, 0.0, 0.0, 0.0), 'tool')
 
     a = run(inject)
     timeout = DEFAULTS.velocity_timeout
-    stop = first_after(a, np.linalg.norm(a["v_d"], axis=1) == 0.0, slide_at + 0.01)
+    stop = first_after(a, np.linalg.norm(a['v_d'], axis=1) == 0.0, slide_at + 0.01)
     decel = 0.015 / DEFAULTS.max_tangential_accel
-    print(f"\ndeadman: v_d = 0 {stop} control periods after the last command (timeout {timeout} s + ramp {decel:.2f} s)")
-    assert a["v_d"][(a["t"] > slide_at) & (a["t"] < slide_at + 0.5), 1].max() > 0.01  # it did slide
+    print(
+        f'\ndeadman: v_d = 0 {stop} control periods after the last command (timeout {timeout} s + ramp {decel:.2f} s)'
+    )
+    assert (
+        a['v_d'][(a['t'] > slide_at) & (a['t'] < slide_at + 0.5), 1].max() > 0.01
+    )  # it did slide
     assert stop <= round((timeout + decel) / DT) + 2
-    assert abs(a["v_e"][-1, 1]) < 2e-3
-    assert a["engaged"][1:].all()  # the deadman stops the slide, contact control goes on
-    assert_safe(a, "deadman")
+    assert abs(a['v_e'][-1, 1]) < 2e-3
+    assert a['engaged'][1:].all()  # the deadman stops the slide, contact control goes on
+    assert_safe(a, 'deadman')
 
 
 def test_torque_rate_limit_bounds_every_step_including_the_switch_to_passive():
@@ -273,9 +303,11 @@ def test_torque_rate_limit_bounds_every_step_including_the_switch_to_passive():
             io.deliver_wrench = False
 
     a = run(inject, max_effort_rate=rate)
-    steps = np.abs(np.diff(a["effort"], axis=0))
+    steps = np.abs(np.diff(a['effort'], axis=0))
     assert steps.max() <= rate * DT + 1e-9
-    assert_safe(a, "torque-rate limit + stale wrench", max_delay=round(DEFAULTS.input_timeout / DT) + 1)
+    assert_safe(
+        a, 'torque-rate limit + stale wrench', max_delay=round(DEFAULTS.input_timeout / DT) + 1
+    )
 
 
 def test_energy_tank_bounds_the_excess_work_by_scaling_the_force():
@@ -283,14 +315,16 @@ def test_energy_tank_bounds_the_excess_work_by_scaling_the_force():
     stop short: W - int v_d^T B_e v_d never exceeds the configured bound."""
     bound = 0.05
     a = run(lambda io: None, tank_initial=bound, tank_max=bound, tank_low=0.02)
-    exc = a["excess_work"]
-    print(f"\nenergy tank {bound} J: max W - int v_d^T B_e v_d {exc.max():.4f} J, min tank {a['tank'].min():.4f} J, "
-          f"final force {-a['contact_wrench'][-1, 2]:.2f} N of 10")
+    exc = a['excess_work']
+    print(
+        f'\nenergy tank {bound} J: max W - int v_d^T B_e v_d {exc.max():.4f} J, min tank {a["tank"].min():.4f} J, '
+        f'final force {-a["contact_wrench"][-1, 2]:.2f} N of 10'
+    )
     assert exc.max() <= bound + 1e-3
-    assert a["tank"].min() >= -1e-3
-    assert np.all(a["tank"] <= bound + 1e-12)
-    assert -a["contact_wrench"][-1, 2] < 9.0  # it stopped short of the commanded force
-    assert_safe(a, "energy tank")
+    assert a['tank'].min() >= -1e-3
+    assert np.all(a['tank'] <= bound + 1e-12)
+    assert -a['contact_wrench'][-1, 2] < 9.0  # it stopped short of the commanded force
+    assert_safe(a, 'energy tank')
     # and with the default tank the same run is not throttled (test_no_fault_baseline)
 
 
@@ -299,10 +333,10 @@ def test_reengaging_after_a_fault_resumes_contact_control():
         if FAULT_AT <= io.t < FAULT_AT + 0.05:
             io.deliver_wrench = False
         if abs(io.t - (FAULT_AT + 0.5)) < DT / 2:
-            assert io.supervisor.engage(True, io.t) == (True, "contact control engaged")
+            assert io.supervisor.engage(True, io.t) == (True, 'contact control engaged')
 
     a = run(inject, duration=4.5)
-    assert a["faulted"][(a["t"] > FAULT_AT + 0.1) & (a["t"] < FAULT_AT + 0.5)].all()
-    late = a["t"] > FAULT_AT + 0.6
-    assert a["engaged"][late].all() and not a["faulted"][late].any()
-    assert -a["contact_wrench"][-1, 2] == pytest.approx(10.0, abs=1.0)
+    assert a['faulted'][(a['t'] > FAULT_AT + 0.1) & (a['t'] < FAULT_AT + 0.5)].all()
+    late = a['t'] > FAULT_AT + 0.6
+    assert a['engaged'][late].all() and not a['faulted'][late].any()
+    assert -a['contact_wrench'][-1, 2] == pytest.approx(10.0, abs=1.0)

@@ -29,13 +29,15 @@ from judged_run import judge_run
 
 @pytest.mark.slow
 def test_sec_iv_c_frictionless_plane_force_alignment_and_lever_converge():
-    run = judge_run("plane_frictionless")
+    run = judge_run('plane_frictionless')
     after, mis = run.after_alignment, run.misalignment_deg
     at_rest = run.last(1.0)  # the last second of the stop phase
-    print(f"\nplane_frictionless after 5 s: |force error| max {np.abs(run.force_error[after]).max():.2e} N "
-          f"(last 1 s: {np.abs(run.force_error[at_rest]).max():.2e} N), misalignment max {np.nanmax(mis[after]):.2e} deg, "
-          f"lever max {np.nanmax(run.lever[after]) * 1e3:.2e} mm, "
-          f"position error max {run.position_error[after].max() * 100:.4f} cm; wall {run.wall_seconds:.1f} s")
+    print(
+        f'\nplane_frictionless after 5 s: |force error| max {np.abs(run.force_error[after]).max():.2e} N '
+        f'(last 1 s: {np.abs(run.force_error[at_rest]).max():.2e} N), misalignment max {np.nanmax(mis[after]):.2e} deg, '
+        f'lever max {np.nanmax(run.lever[after]) * 1e3:.2e} mm, '
+        f'position error max {run.position_error[after].max() * 100:.4f} cm; wall {run.wall_seconds:.1f} s'
+    )
     assert mis[0] > 10.0  # it did start misaligned
     assert np.all(np.isfinite(mis[after]))  # contact held the whole time
     # converge towards zero after the alignment phase, and stay there while sliding
@@ -50,12 +52,14 @@ def test_sec_iv_c_frictionless_plane_force_alignment_and_lever_converge():
 
 @pytest.mark.slow
 def test_sec_v_c_frictional_plane_meets_the_papers_bounds():
-    run = judge_run("plane_friction")
+    run = judge_run('plane_friction')
     after, mis = run.after_alignment, run.misalignment_deg
-    print(f"\nplane_friction after 5 s: |force error| max {np.abs(run.force_error[after]).max():.4f} N, "
-          f"|e| max {run.quaternion_error[after].max():.4f} (ground truth), "
-          f"tangential position error max {run.position_error[after].max() * 100:.4f} cm, "
-          f"misalignment max {np.nanmax(mis[after]):.3f} deg; wall {run.wall_seconds:.1f} s")
+    print(
+        f'\nplane_friction after 5 s: |force error| max {np.abs(run.force_error[after]).max():.4f} N, '
+        f'|e| max {run.quaternion_error[after].max():.4f} (ground truth), '
+        f'tangential position error max {run.position_error[after].max() * 100:.4f} cm, '
+        f'misalignment max {np.nanmax(mis[after]):.3f} deg; wall {run.wall_seconds:.1f} s'
+    )
     assert mis[0] > 10.0
     assert np.abs(run.force_error[after]).max() < 0.5  # Fig. 10: within 0.5 N
     assert run.quaternion_error[after].max() < 0.01  # Fig. 11: quaternion error within 0.01

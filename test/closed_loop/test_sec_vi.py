@@ -38,14 +38,19 @@ def _max(x: np.ndarray) -> float:
 @pytest.mark.slow
 def test_ball_align_meets_the_papers_bounds():
     """Figs. 15, 16, 18, 19: align with the ball from 25 deg, then hold (the 'hold' phase)."""
-    run = judge_run("ball_align")
-    hold = run.phase("hold")
+    run = judge_run('ball_align')
+    hold = run.phase('hold')
     end = run.last(1.0)
     force, position = _max(run.force_error[hold]), _max(run.position_error[hold])
-    torque_end, lever_end = float(np.mean(run.torque_xy[end])), float(np.nanmedian(run.lever[hold]))
-    print(f"\nball_align, hold phase: |force error| max {force:.4f} N, position error max {position * 100:.4f} cm, "
-          f"tilting torque (last 1 s) {torque_end:.5f} N*m, lever median {lever_end * 1e3:.3f} mm; "
-          f"wall {run.wall_seconds:.1f} s")
+    torque_end, lever_end = (
+        float(np.mean(run.torque_xy[end])),
+        float(np.nanmedian(run.lever[hold])),
+    )
+    print(
+        f'\nball_align, hold phase: |force error| max {force:.4f} N, position error max {position * 100:.4f} cm, '
+        f'tilting torque (last 1 s) {torque_end:.5f} N*m, lever median {lever_end * 1e3:.3f} mm; '
+        f'wall {run.wall_seconds:.1f} s'
+    )
     assert run.misalignment_deg[0] > 20.0  # it did start misaligned
     assert np.all(np.isfinite(run.misalignment_deg[hold]))  # in contact all along
     assert np.nanmax(run.misalignment_deg[end]) < 1.0  # and ended aligned
@@ -58,16 +63,22 @@ def test_ball_align_meets_the_papers_bounds():
 @pytest.mark.slow
 def test_ball_move_tracks_force_and_position_but_not_the_papers_torque_error():
     """Figs. 21, 22, 24: align 10 s, then +1.5 cm/s along tool x for 10 s, -1.5 cm/s for 10 s, stop."""
-    run = judge_run("ball_move")
+    run = judge_run('ball_move')
     moving = run.moving
-    force, position, torque = _max(run.force_error[moving]), _max(run.position_error[moving]), _max(run.torque_error[moving])
+    force, position, torque = (
+        _max(run.force_error[moving]),
+        _max(run.position_error[moving]),
+        _max(run.torque_error[moving]),
+    )
     # between the velocity steps: the moving phases without the 2 s after each step
     steps = [s.t for s in run.timeline.segments if np.hypot(*s.velocity) > 0.0]
     settled = moving & ~np.any([(run.t >= step) & (run.t < step + 2.0) for step in steps], axis=0)
     torque_between = float(np.median(run.torque_error[settled]))
-    print(f"\nball_move while moving: |force error| max {force:.4f} N, position error max {position * 100:.4f} cm, "
-          f"tilting-torque error max {torque:.4f} N*m (median between the steps {torque_between:.4f}); "
-          f"wall {run.wall_seconds:.1f} s")
+    print(
+        f'\nball_move while moving: |force error| max {force:.4f} N, position error max {position * 100:.4f} cm, '
+        f'tilting-torque error max {torque:.4f} N*m (median between the steps {torque_between:.4f}); '
+        f'wall {run.wall_seconds:.1f} s'
+    )
     v = run.v_e[:, 0]  # the slide happened: the commanded speed out and back along tool x
     assert np.mean(v[(run.t > 12) & (run.t < 20)]) == pytest.approx(0.015, abs=5e-4)
     assert np.mean(v[(run.t > 22) & (run.t < 30)]) == pytest.approx(-0.015, abs=5e-4)
@@ -88,15 +99,20 @@ def test_mannequin_meets_the_papers_bounds_but_the_alignment_force_error_sits_at
     """Figs. 27, 28, 30, 31 over the first 40 s of the timeline: align 10 s, 0.15 cm/s along
     tool y (up a shoulder blade) for 20 s, 0.05 cm/s along x for 10 s. The alignment-phase
     force error sits at the paper's bound, not below it: pinned to a band."""
-    run = judge_run("mannequin", duration=MANNEQUIN_DURATION)
+    run = judge_run('mannequin', duration=MANNEQUIN_DURATION)
     align, after = run.alignment, run.after_alignment
     force_align, force_after = _max(run.force_error[align]), _max(run.force_error[after])
-    torque_max, torque_p95 = _max(run.torque_error[after]), float(np.percentile(run.torque_error[after], 95.0))
+    torque_max, torque_p95 = (
+        _max(run.torque_error[after]),
+        float(np.percentile(run.torque_error[after], 95.0)),
+    )
     position, lever = _max(run.position_error[after]), _max(run.lever[after])
-    print(f"\nmannequin, first {MANNEQUIN_DURATION:g} s: |force error| max {force_align:.4f} N aligning "
-          f"({run.force_error[0]:.4f} N at engage), "
-          f"{force_after:.4f} N after; tilting-torque error max {torque_max:.4f} / p95 {torque_p95:.4f} N*m; "
-          f"position error max {position * 100:.4f} cm; lever max {lever * 1e3:.3f} mm; wall {run.wall_seconds:.1f} s")
+    print(
+        f'\nmannequin, first {MANNEQUIN_DURATION:g} s: |force error| max {force_align:.4f} N aligning '
+        f'({run.force_error[0]:.4f} N at engage), '
+        f'{force_after:.4f} N after; tilting-torque error max {torque_max:.4f} / p95 {torque_p95:.4f} N*m; '
+        f'position error max {position * 100:.4f} cm; lever max {lever * 1e3:.3f} mm; wall {run.wall_seconds:.1f} s'
+    )
     assert run.t[-1] == pytest.approx(MANNEQUIN_DURATION)
     assert np.all(np.isfinite(run.misalignment_deg[after]))  # in contact all along
     assert np.nanmax(run.misalignment_deg[after]) > 1.0  # the path does cross the curved part
@@ -107,7 +123,9 @@ def test_mannequin_meets_the_papers_bounds_but_the_alignment_force_error_sits_at
     # the measured force, so the offset decays with the ramp).
     assert run.force_error[0] > 0.45
     assert 0.45 <= force_align <= 0.55
-    assert force_after < 2.0  # Fig. 27: below 2 N (4 N for < 0.2 s over sharp curvature): never above 2 N here
+    assert (
+        force_after < 2.0
+    )  # Fig. 27: below 2 N (4 N for < 0.2 s over sharp curvature): never above 2 N here
     assert torque_max <= 0.1  # Fig. 28: up to 0.1 N*m while reorienting
     assert torque_p95 <= 0.05  # Fig. 28: otherwise within 0.05 N*m
     assert position <= 0.006  # Fig. 30: up to 0.6 cm over sharp curvature

@@ -75,10 +75,12 @@ def header_problem(text: str) -> str | None:
         block.append(line[1:])
     if not block:
         return 'no comment block at the top of the file'
-    notice = next((i for i, line in enumerate(block) if COPYRIGHT.match(line.strip())), None)
-    if notice is None:
+    after_notice = next(
+        (i + 1 for i, line in enumerate(block) if COPYRIGHT.match(line.strip())), None
+    )
+    if after_notice is None:
         return 'no copyright notice (Copyright YEAR NAME) in the first comment block'
-    after = ' '.join(' '.join(block[notice + 1:]).split())
+    after = ' '.join(' '.join(block[after_notice:]).split())
     if ' '.join(APACHE_2_HEADER.split()) not in after:
         return 'no Apache-2.0 license header after the copyright notice'
     return None

@@ -26,28 +26,55 @@ REPO = Path(__file__).resolve().parents[2]
 
 # layer -> the package-internal layers it may import (besides itself)
 ALLOWED: dict[str, set[str]] = {
-    "phri_controller.description": set(),
-    "phri_controller.control": {"phri_controller.description"},
-    "phri_controller.ros": {"phri_controller.description", "phri_controller.control"},
-    "phri_controller.recording": {"phri_controller.description", "phri_controller.ros"},
-    "phri_controller.analysis": {"phri_controller.description", "phri_controller.control",
-                                 "phri_controller.recording", "sim_bridge"},
-    "phri_controller.apps": {"phri_controller.description", "phri_controller.control", "phri_controller.ros",
-                             "phri_controller.recording", "phri_controller.analysis", "sim_bridge"},
-    "sim_bridge": {"phri_controller.description", "phri_controller.ros"},
+    'phri_controller.description': set(),
+    'phri_controller.control': {'phri_controller.description'},
+    'phri_controller.ros': {'phri_controller.description', 'phri_controller.control'},
+    'phri_controller.recording': {'phri_controller.description', 'phri_controller.ros'},
+    'phri_controller.analysis': {
+        'phri_controller.description',
+        'phri_controller.control',
+        'phri_controller.recording',
+        'sim_bridge',
+    },
+    'phri_controller.apps': {
+        'phri_controller.description',
+        'phri_controller.control',
+        'phri_controller.ros',
+        'phri_controller.recording',
+        'phri_controller.analysis',
+        'sim_bridge',
+    },
+    'sim_bridge': {'phri_controller.description', 'phri_controller.ros'},
 }
 # modules that must not import ROS at all (math, physics, facts)
-NO_ROS = ("phri_controller.description", "phri_controller.control", "phri_controller.analysis",
-          "sim_bridge.world", "sim_bridge.models", "sim_bridge.surfaces", "sim_bridge.config", "sim_bridge.policy")
-ROS_MODULES = ("rclpy", "rcl_interfaces", "std_msgs", "sensor_msgs", "geometry_msgs", "rosgraph_msgs",
-               "diagnostic_msgs", "std_srvs", "builtin_interfaces")
+NO_ROS = (
+    'phri_controller.description',
+    'phri_controller.control',
+    'phri_controller.analysis',
+    'sim_bridge.world',
+    'sim_bridge.models',
+    'sim_bridge.surfaces',
+    'sim_bridge.config',
+    'sim_bridge.policy',
+)
+ROS_MODULES = (
+    'rclpy',
+    'rcl_interfaces',
+    'std_msgs',
+    'sensor_msgs',
+    'geometry_msgs',
+    'rosgraph_msgs',
+    'diagnostic_msgs',
+    'std_srvs',
+    'builtin_interfaces',
+)
 
 
 def modules() -> list[tuple[str, Path]]:
     out = []
-    for root in ("phri_controller", "sim_bridge"):
-        for path in sorted((REPO / root).rglob("*.py")):
-            name = ".".join(path.relative_to(REPO).with_suffix("").parts).removesuffix(".__init__")
+    for root in ('phri_controller', 'sim_bridge'):
+        for path in sorted((REPO / root).rglob('*.py')):
+            name = '.'.join(path.relative_to(REPO).with_suffix('').parts).removesuffix('.__init__')
             out.append((name, path))
     return out
 
@@ -59,18 +86,18 @@ def imported(path: Path) -> set[str]:
             names |= {a.name for a in node.names}
         elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
             names.add(node.module)
-            names |= {f"{node.module}.{a.name}" for a in node.names}
+            names |= {f'{node.module}.{a.name}' for a in node.names}
     return names
 
 
 def layer_of(module: str) -> str | None:
     for layer in sorted(ALLOWED, key=len, reverse=True):
-        if module == layer or module.startswith(layer + "."):
+        if module == layer or module.startswith(layer + '.'):
             return layer
     return None
 
 
-@pytest.mark.parametrize("module, path", modules(), ids=[m for m, _ in modules()])
+@pytest.mark.parametrize('module, path', modules(), ids=[m for m, _ in modules()])
 def test_imports_point_down_the_layers(module, path):
     own = layer_of(module)
     if own is None:  # the package roots themselves
@@ -78,7 +105,9 @@ def test_imports_point_down_the_layers(module, path):
     for name in imported(path):
         other = layer_of(name)
         if other is not None and other != own:
-            assert other in ALLOWED[own], f"{module} imports {name}: {own} may import only {sorted(ALLOWED[own])}"
+            assert other in ALLOWED[own], (
+                f'{module} imports {name}: {own} may import only {sorted(ALLOWED[own])}'
+            )
     if module.startswith(NO_ROS):
-        ros = sorted(n for n in imported(path) if n.split(".")[0] in ROS_MODULES)
-        assert not ros, f"{module} must not import ROS, imports {ros}"
+        ros = sorted(n for n in imported(path) if n.split('.')[0] in ROS_MODULES)
+        assert not ros, f'{module} must not import ROS, imports {ros}'

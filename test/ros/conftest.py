@@ -53,18 +53,18 @@ import pytest
 
 REPO = Path(__file__).resolve().parents[2]
 BIN = Path(sys.executable).parent
-SHM_DIR = Path("/dev/shm")
+SHM_DIR = Path('/dev/shm')
 SHM_MIN_AGE = 5.0  # s: never touch lock files this young (a process may be creating them)
 
 
 def domain_id_for(test_id: str, salt: int) -> int:
     """A ROS_DOMAIN_ID in 1..200, fixed for (test id, salt)."""
-    return random.Random(f"{test_id}#{salt}").randint(1, 200)
+    return random.Random(f'{test_id}#{salt}').randint(1, 200)
 
 
 def _lock_is_free(path: Path) -> bool:
     try:
-        with open(path, "ab") as fd:
+        with open(path, 'ab') as fd:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
             fcntl.flock(fd, fcntl.LOCK_UN)
         return True
@@ -80,11 +80,11 @@ def clean_dead_fastdds_shm(shm_dir: Path = SHM_DIR, min_age: float = SHM_MIN_AGE
     removed: list[Path] = []
     now = time.time()
     try:
-        names = [p for p in shm_dir.iterdir() if p.name.startswith(("fastrtps_", "fastdds_"))]
+        names = [p for p in shm_dir.iterdir() if p.name.startswith(('fastrtps_', 'fastdds_'))]
     except OSError:
         return removed
     for lock in names:
-        if not lock.name.endswith(("_el", "_sl")):
+        if not lock.name.endswith(('_el', '_sl')):
             continue
         try:
             if now - lock.stat().st_mtime < min_age or not _lock_is_free(lock):
@@ -92,7 +92,7 @@ def clean_dead_fastdds_shm(shm_dir: Path = SHM_DIR, min_age: float = SHM_MIN_AGE
         except OSError:
             continue
         base = lock.name[:-3]
-        for path in (shm_dir / base, lock, shm_dir / f"sem.{base}_mutex"):
+        for path in (shm_dir / base, lock, shm_dir / f'sem.{base}_mutex'):
             try:
                 path.unlink()
                 removed.append(path)
@@ -102,20 +102,22 @@ def clean_dead_fastdds_shm(shm_dir: Path = SHM_DIR, min_age: float = SHM_MIN_AGE
 
 
 @pytest.fixture
-def ros_env(request: pytest.FixtureRequest, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> dict[str, str]:
-    log_dir = tmp_path / "ros_log"
+def ros_env(
+    request: pytest.FixtureRequest, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> dict[str, str]:
+    log_dir = tmp_path / 'ros_log'
     log_dir.mkdir()
     settings = {
-        "ROS_DOMAIN_ID": str(domain_id_for(request.node.nodeid, os.getpid())),
-        "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
-        "ROS_LOG_DIR": str(log_dir),
-        "PHRI_CONFIG_DIR": str(REPO / "config"),
-        "PYTHONUNBUFFERED": "1",
-        "RCUTILS_COLORIZED_OUTPUT": "0",
+        'ROS_DOMAIN_ID': str(domain_id_for(request.node.nodeid, os.getpid())),
+        'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST',
+        'ROS_LOG_DIR': str(log_dir),
+        'PHRI_CONFIG_DIR': str(REPO / 'config'),
+        'PYTHONUNBUFFERED': '1',
+        'RCUTILS_COLORIZED_OUTPUT': '0',
     }
     for key, value in settings.items():
         monkeypatch.setenv(key, value)
-    monkeypatch.delenv("ROS_LOCALHOST_ONLY", raising=False)
+    monkeypatch.delenv('ROS_LOCALHOST_ONLY', raising=False)
     return dict(os.environ)
 
 
@@ -124,11 +126,17 @@ class RosProcess:
 
     def __init__(self, argv: list[str], env: dict[str, str], out_dir: Path, label: str) -> None:
         self.argv = argv
-        self.stdout_path = out_dir / f"{label}.stdout"
-        self.stderr_path = out_dir / f"{label}.stderr"
-        with open(self.stdout_path, "wb") as out, open(self.stderr_path, "wb") as err:
-            self.proc = subprocess.Popen(argv, env=env, stdout=out, stderr=err, stdin=subprocess.DEVNULL,
-                                         start_new_session=True)
+        self.stdout_path = out_dir / f'{label}.stdout'
+        self.stderr_path = out_dir / f'{label}.stderr'
+        with open(self.stdout_path, 'wb') as out, open(self.stderr_path, 'wb') as err:
+            self.proc = subprocess.Popen(
+                argv,
+                env=env,
+                stdout=out,
+                stderr=err,
+                stdin=subprocess.DEVNULL,
+                start_new_session=True,
+            )
         self.killed = False
 
     @property
@@ -139,19 +147,21 @@ class RosProcess:
         return self.proc.poll() is None
 
     def stdout(self) -> str:
-        return self.stdout_path.read_text(errors="replace")
+        return self.stdout_path.read_text(errors='replace')
 
     def stderr(self) -> str:
-        return self.stderr_path.read_text(errors="replace")
+        return self.stderr_path.read_text(errors='replace')
 
     def wait_exit(self, timeout: float) -> int:
         """The exit code; raises subprocess.TimeoutExpired if still running after ``timeout``."""
         return self.proc.wait(timeout=timeout)
 
     def failure_report(self) -> str:
-        state = "running" if self.alive() else f"exited with {self.proc.returncode}"
-        return (f"{' '.join(self.argv)} ({state})\n--- stdout ---\n{self.stdout()[-4000:]}"
-                f"\n--- stderr ---\n{self.stderr()[-4000:]}")
+        state = 'running' if self.alive() else f'exited with {self.proc.returncode}'
+        return (
+            f'{" ".join(self.argv)} ({state})\n--- stdout ---\n{self.stdout()[-4000:]}'
+            f'\n--- stderr ---\n{self.stderr()[-4000:]}'
+        )
 
     def stop(self, grace: float = 10.0) -> int:
         """SIGINT, then SIGKILL after ``grace`` s; returns the exit code."""
@@ -173,11 +183,11 @@ def ros_process(ros_env: dict[str, str], tmp_path: Path) -> Iterator[Callable[..
     def start(executable: str, *ros_args: str, args: Sequence[str] = ()) -> RosProcess:
         path = BIN / executable
         if not path.exists():
-            raise FileNotFoundError(f"{path} not found: is the package installed in {BIN.parent}?")
+            raise FileNotFoundError(f'{path} not found: is the package installed in {BIN.parent}?')
         argv = [str(path), *args]
         if ros_args:
-            argv += ["--ros-args", *ros_args]
-        proc = RosProcess(argv, ros_env, tmp_path, f"{executable}-{len(started)}")
+            argv += ['--ros-args', *ros_args]
+        proc = RosProcess(argv, ros_env, tmp_path, f'{executable}-{len(started)}')
         started.append(proc)
         return proc
 
@@ -206,7 +216,7 @@ def rclpy_context(ros_env: dict[str, str]) -> Iterator[Any]:
 class RosClient:
     """The test side of a ROS test: one node, one EventsExecutor, bounded waits."""
 
-    def __init__(self, context: Any, name: str = "test_client") -> None:
+    def __init__(self, context: Any, name: str = 'test_client') -> None:
         import rclpy
         from rclpy.experimental import EventsExecutor
 
@@ -226,9 +236,11 @@ class RosClient:
 
     def call(self, client: Any, request: Any, timeout: float = 10.0) -> Any:
         """Call a service once it is available; the response, or AssertionError on timeout."""
-        assert self.spin_until(client.service_is_ready, timeout), f"service {client.srv_name} not available"
+        assert self.spin_until(client.service_is_ready, timeout), (
+            f'service {client.srv_name} not available'
+        )
         future = client.call_async(request)
-        assert self.spin_until(future.done, timeout), f"service {client.srv_name} did not answer"
+        assert self.spin_until(future.done, timeout), f'service {client.srv_name} did not answer'
         return future.result()
 
     def close(self) -> None:

@@ -34,7 +34,9 @@ from phri_controller.description.robot import JOINT_NAMES
 
 pytestmark = pytest.mark.ros
 
-START_TIMEOUT = 90.0  # s of wall time: two PyBullet/Pinocchio starts and discovery on 2 loaded cores
+START_TIMEOUT = (
+    90.0  # s of wall time: two PyBullet/Pinocchio starts and discovery on 2 loaded cores
+)
 QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 
 
@@ -47,22 +49,50 @@ class Probe:
         self.twist = None
         self.qdot = None
         self.filtered = None
-        node.create_subscription(Clock, topics.CLOCK, lambda m: setattr(self, "t", m.clock.sec + m.clock.nanosec * 1e-9), QOS)
-        node.create_subscription(WrenchStamped, topics.CONTACT_WRENCH, lambda m: setattr(self, "contact", m.wrench.force.z), QOS)
-        node.create_subscription(WrenchStamped, topics.WRENCH_FILTERED, lambda m: setattr(self, "filtered", m.wrench.force.z), QOS)
-        node.create_subscription(TwistStamped, topics.TOOL_TWIST, lambda m: setattr(self, "twist", m.twist), QOS)
-        node.create_subscription(JointState, topics.JOINT_STATES, lambda m: setattr(self, "qdot", np.array(m.velocity)), QOS)
+        node.create_subscription(
+            Clock,
+            topics.CLOCK,
+            lambda m: setattr(self, 't', m.clock.sec + m.clock.nanosec * 1e-9),
+            QOS,
+        )
+        node.create_subscription(
+            WrenchStamped,
+            topics.CONTACT_WRENCH,
+            lambda m: setattr(self, 'contact', m.wrench.force.z),
+            QOS,
+        )
+        node.create_subscription(
+            WrenchStamped,
+            topics.WRENCH_FILTERED,
+            lambda m: setattr(self, 'filtered', m.wrench.force.z),
+            QOS,
+        )
+        node.create_subscription(
+            TwistStamped, topics.TOOL_TWIST, lambda m: setattr(self, 'twist', m.twist), QOS
+        )
+        node.create_subscription(
+            JointState,
+            topics.JOINT_STATES,
+            lambda m: setattr(self, 'qdot', np.array(m.velocity)),
+            QOS,
+        )
         self.force = node.create_publisher(Float64, topics.DESIRED_FORCE, 10)
         self.velocity = node.create_publisher(TwistStamped, topics.DESIRED_VELOCITY, 10)
         self.engage = node.create_client(SetBool, topics.ENGAGE)
         self.zero_ft = node.create_client(Trigger, topics.ZERO_FT)
 
-    def run_for(self, seconds: float, *, velocity: tuple[float, float] | None = None, timeout: float = 120.0) -> list:
+    def run_for(
+        self,
+        seconds: float,
+        *,
+        velocity: tuple[float, float] | None = None,
+        timeout: float = 120.0,
+    ) -> list:
         """Spin for `seconds` of sim time, re-sending `velocity` (10 Hz, like a user's publisher);
         returns the tool-frame y velocities seen in the last half second."""
         start, last_sent, tail = self.t, -1.0, []
         msg = TwistStamped()
-        msg.header.frame_id = "tool"
+        msg.header.frame_id = 'tool'
 
         def done() -> bool:
             nonlocal last_sent
@@ -74,21 +104,37 @@ class Probe:
                 tail.append(self.twist.linear.y)
             return self.t - start >= seconds
 
-        assert self.client.spin_until(done, timeout), f"sim time did not advance {seconds} s (at {self.t})"
+        assert self.client.spin_until(done, timeout), (
+            f'sim time did not advance {seconds} s (at {self.t})'
+        )
         return tail
 
 
-@pytest.mark.parametrize("joints", [JOINT_NAMES, tuple(reversed(JOINT_NAMES))], ids=["default_order", "reversed_order"])
+@pytest.mark.parametrize(
+    'joints', [JOINT_NAMES, tuple(reversed(JOINT_NAMES))], ids=['default_order', 'reversed_order']
+)
 def test_engage_press_slide_and_disengage_over_ros(ros_process, ros_client, joints):
     """Also with /effort_commands in another joint order, set alike on both sides (the
     JointGroupEffortController convention): a wrong mapping would throw the arm about."""
-    order = "joints:=[" + ",".join(joints) + "]"
-    sim = ros_process("sim_bridge_node", "-p", "scenario:=plane_friction", "-p", order)
-    ctl = ros_process("controller_node", "-p", "scenario:=plane_friction", "-p", "use_sim_time:=true", "-p", order)
+    order = 'joints:=[' + ','.join(joints) + ']'
+    sim = ros_process('sim_bridge_node', '-p', 'scenario:=plane_friction', '-p', order)
+    ctl = ros_process(
+        'controller_node',
+        '-p',
+        'scenario:=plane_friction',
+        '-p',
+        'use_sim_time:=true',
+        '-p',
+        order,
+    )
     probe = Probe(ros_client)
-    ready = ros_client.spin_until(lambda: probe.filtered is not None and probe.t is not None and probe.contact is not None,
-                                  START_TIMEOUT)
-    assert ready, f"no telemetry: sim alive {sim.alive()}, controller alive {ctl.alive()}\n{ctl.failure_report()}"
+    ready = ros_client.spin_until(
+        lambda: probe.filtered is not None and probe.t is not None and probe.contact is not None,
+        START_TIMEOUT,
+    )
+    assert ready, (
+        f'no telemetry: sim alive {sim.alive()}, controller alive {ctl.alive()}\n{ctl.failure_report()}'
+    )
 
     probe.force.publish(Float64(data=10.0))
     response = ros_client.call(probe.engage, SetBool.Request(data=True))
@@ -101,7 +147,9 @@ def test_engage_press_slide_and_disengage_over_ros(ros_process, ros_client, join
     assert -probe.contact == pytest.approx(10.0, abs=0.5)
 
     refused = ros_client.call(probe.zero_ft, Trigger.Request())
-    assert not refused.success and "contact" in refused.message  # never zero the sensor while pressing
+    assert (
+        not refused.success and 'contact' in refused.message
+    )  # never zero the sensor while pressing
 
     response = ros_client.call(probe.engage, SetBool.Request(data=False))
     assert response.success
@@ -116,36 +164,68 @@ def test_params_file_loads_and_runtime_changes_are_validated(ros_process, ros_cl
     from rcl_interfaces.msg import Parameter as ParameterMsg, ParameterType, ParameterValue
     from rcl_interfaces.srv import DescribeParameters, GetParameters, SetParameters
 
-    config = Path(__file__).resolve().parents[2] / "config" / "phri_controller.yaml"
-    ctl = ros_process("controller_node", "--params-file", str(config), "-p", "B_dw:=[0.5, 0.5, 0.5]")
+    config = Path(__file__).resolve().parents[2] / 'config' / 'phri_controller.yaml'
+    ctl = ros_process(
+        'controller_node', '--params-file', str(config), '-p', 'B_dw:=[0.5, 0.5, 0.5]'
+    )
     # ready = spinning: its first /diagnostics. (Its services are discoverable as soon as the node
     # exists, while it is still loading its model; a request sent then was seen to go unanswered.)
     diagnostics = []
-    ros_client.node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, diagnostics.append, 10)
+    ros_client.node.create_subscription(
+        DiagnosticArray, topics.DIAGNOSTICS, diagnostics.append, 10
+    )
     assert ros_client.spin_until(lambda: diagnostics, START_TIMEOUT), ctl.failure_report()
-    get = ros_client.node.create_client(GetParameters, "/phri_controller/get_parameters")
-    answer = ros_client.call(get, GetParameters.Request(names=["Q", "B_dw", "attitude_law"]), timeout=START_TIMEOUT)
-    assert list(answer.values[0].double_array_value) == [24.0, 48.0, 48.0, 60.0, 72.0, 72.0, 84.0]  # Table I
+    get = ros_client.node.create_client(GetParameters, '/phri_controller/get_parameters')
+    answer = ros_client.call(
+        get, GetParameters.Request(names=['Q', 'B_dw', 'attitude_law']), timeout=START_TIMEOUT
+    )
+    assert list(answer.values[0].double_array_value) == [
+        24.0,
+        48.0,
+        48.0,
+        60.0,
+        72.0,
+        72.0,
+        84.0,
+    ]  # Table I
     assert list(answer.values[1].double_array_value) == [0.5, 0.5, 0.5]  # -p wins over the file
-    assert answer.values[2].string_value == "frictional"
-    set_ = ros_client.node.create_client(SetParameters, "/phri_controller/set_parameters")
-    bad = ParameterMsg(name="M_d", value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE_ARRAY,
-                                                         double_array_value=[1.0, -1.0, 10.0]))
+    assert answer.values[2].string_value == 'frictional'
+    set_ = ros_client.node.create_client(SetParameters, '/phri_controller/set_parameters')
+    bad = ParameterMsg(
+        name='M_d',
+        value=ParameterValue(
+            type=ParameterType.PARAMETER_DOUBLE_ARRAY, double_array_value=[1.0, -1.0, 10.0]
+        ),
+    )
     result = ros_client.call(set_, SetParameters.Request(parameters=[bad])).results[0]
-    assert not result.successful and "M_d" in result.reason
-    good = ParameterMsg(name="M_d", value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE_ARRAY,
-                                                          double_array_value=[2.0, 2.0, 10.0]))
+    assert not result.successful and 'M_d' in result.reason
+    good = ParameterMsg(
+        name='M_d',
+        value=ParameterValue(
+            type=ParameterType.PARAMETER_DOUBLE_ARRAY, double_array_value=[2.0, 2.0, 10.0]
+        ),
+    )
     assert ros_client.call(set_, SetParameters.Request(parameters=[good])).results[0].successful
-    answer = ros_client.call(get, GetParameters.Request(names=["M_d"]))
+    answer = ros_client.call(get, GetParameters.Request(names=['M_d']))
     assert list(answer.values[0].double_array_value) == [2.0, 2.0, 10.0]
     # `ros2 param describe` shows the rules the code enforces
-    describe = ros_client.node.create_client(DescribeParameters, "/phri_controller/describe_parameters")
-    timeout, joints = ros_client.call(describe, DescribeParameters.Request(names=["input_timeout", "joints"])).descriptors
-    assert timeout.type == ParameterType.PARAMETER_DOUBLE and timeout.additional_constraints == "> 0"
-    assert timeout.floating_point_range[0].from_value == 0.0 and "s" in timeout.description
+    describe = ros_client.node.create_client(
+        DescribeParameters, '/phri_controller/describe_parameters'
+    )
+    timeout, joints = ros_client.call(
+        describe, DescribeParameters.Request(names=['input_timeout', 'joints'])
+    ).descriptors
+    assert (
+        timeout.type == ParameterType.PARAMETER_DOUBLE and timeout.additional_constraints == '> 0'
+    )
+    assert timeout.floating_point_range[0].from_value == 0.0 and 's' in timeout.description
     assert joints.read_only
-    order = ParameterMsg(name="joints", value=ParameterValue(type=ParameterType.PARAMETER_STRING_ARRAY,
-                                                             string_array_value=["right_s1", "right_s0"]))
+    order = ParameterMsg(
+        name='joints',
+        value=ParameterValue(
+            type=ParameterType.PARAMETER_STRING_ARRAY, string_array_value=['right_s1', 'right_s0']
+        ),
+    )
     result = ros_client.call(set_, SetParameters.Request(parameters=[order])).results[0]
-    assert not result.successful and "read-only" in result.reason
+    assert not result.successful and 'read-only' in result.reason
     assert ctl.alive()

@@ -29,11 +29,15 @@ from rosbags.rosbag2 import Reader
 from phri_controller.apps.demo import RECORDED_TOPICS
 
 pytestmark = pytest.mark.ros
-PHRI = Path(sys.executable).parent / "phri"
+PHRI = Path(sys.executable).parent / 'phri'
 
 
-def _demo(args: list[str], env: dict[str, str], timeout: float = 400.0) -> subprocess.CompletedProcess:
-    return subprocess.run([str(PHRI), "demo", *args], env=env, capture_output=True, text=True, timeout=timeout)
+def _demo(
+    args: list[str], env: dict[str, str], timeout: float = 400.0
+) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [str(PHRI), 'demo', *args], env=env, capture_output=True, text=True, timeout=timeout
+    )
 
 
 def _stamps(bag: Path, topic: str) -> np.ndarray:
@@ -42,8 +46,14 @@ def _stamps(bag: Path, topic: str) -> np.ndarray:
     store = get_typestore(Stores.ROS2_JAZZY)
     with Reader(bag) as reader:
         conns = [c for c in reader.connections if c.topic == topic]
-        return np.array([(lambda m: m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec)(store.deserialize_cdr(raw, c.msgtype))
-                         for c, _, raw in reader.messages(connections=conns)])
+        return np.array(
+            [
+                (lambda m: m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec)(
+                    store.deserialize_cdr(raw, c.msgtype)
+                )
+                for c, _, raw in reader.messages(connections=conns)
+            ]
+        )
 
 
 def _check_bag_reads_back(bag: Path) -> None:
@@ -55,7 +65,7 @@ def _check_bag_reads_back(bag: Path) -> None:
 
     with Reader(bag) as reader:
         expected = {c.topic: c.msgcount for c in reader.connections}
-    mcap_file = next(bag.glob("*.mcap"))
+    mcap_file = next(bag.glob('*.mcap'))
     with AnyReader([mcap_file]) as reader:
         seen: dict[str, int] = {}
         last: dict[str, int] = {}
@@ -65,8 +75,13 @@ def _check_bag_reads_back(bag: Path) -> None:
             assert log_time >= last.get(conn.topic, 0), conn.topic
             last[conn.topic] = log_time
     assert seen == expected
-    with open(mcap_file, "rb") as stream:
-        decoded = sum(1 for _ in make_reader(stream, decoder_factories=[DecoderFactory()]).iter_decoded_messages())
+    with open(mcap_file, 'rb') as stream:
+        decoded = sum(
+            1
+            for _ in make_reader(
+                stream, decoder_factories=[DecoderFactory()]
+            ).iter_decoded_messages()
+        )
     assert decoded == sum(expected.values())
 
 
@@ -76,44 +91,49 @@ def _bag_topics(bag: Path) -> dict[str, int]:
 
 
 def test_phri_demo_records_the_run_and_writes_its_report(ros_env, tmp_path):
-    out = tmp_path / "runs" / "demo"
-    done = _demo(["--scenario", "plane_friction", "--duration", "3", "--out", str(out)], ros_env)
+    out = tmp_path / 'runs' / 'demo'
+    done = _demo(['--scenario', 'plane_friction', '--duration', '3', '--out', str(out)], ros_env)
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
-    assert "bag written" in done.stdout and str(out) in done.stdout
-    assert "report:" in done.stdout
+    assert 'bag written' in done.stdout and str(out) in done.stdout
+    assert 'report:' in done.stdout
     _check_bag_reads_back(out)
     counts = _bag_topics(out)
     # every node's topics made it into the bag, the sim's at 1 kHz for at least the 3 s
     for topic in RECORDED_TOPICS:
-        if topic not in ("/phri_controller/desired_force",):
+        if topic not in ('/phri_controller/desired_force',):
             assert counts.get(topic, 0) > 0, (topic, counts)
-    assert counts["/phri/run"] == 1
+    assert counts['/phri/run'] == 1
     # nothing lost while the timeline ran: one /joint_states per 1 ms step from t0 to t0 + 3 s
-    t0 = json.loads((out / "report" / "metrics.json").read_text())["t0_sim_s"]
-    stamps = _stamps(out, "/joint_states")
+    t0 = json.loads((out / 'report' / 'metrics.json').read_text())['t0_sim_s']
+    stamps = _stamps(out, '/joint_states')
     during = stamps[(stamps >= t0) & (stamps <= t0 + 3.0)]
     assert during[0] - t0 < 0.002 and t0 + 3.0 - during[-1] < 0.002
-    assert np.all(np.round(np.diff(during) * 1e3) == 1), "a state is missing from the bag"
-    metrics = json.loads((out / "report" / "metrics.json").read_text())
-    assert metrics["scenario"] == "plane_friction" and metrics["phases_source"] == "metadata"
-    assert [p["name"] for p in metrics["phases"]][0] == "align"
-    assert metrics["events"]["peak_contact_force_N"] < 20.0
+    assert np.all(np.round(np.diff(during) * 1e3) == 1), 'a state is missing from the bag'
+    metrics = json.loads((out / 'report' / 'metrics.json').read_text())
+    assert metrics['scenario'] == 'plane_friction' and metrics['phases_source'] == 'metadata'
+    assert [p['name'] for p in metrics['phases']][0] == 'align'
+    assert metrics['events']['peak_contact_force_N'] < 20.0
     # the run announced what the report judges with: no fallback to the installed scenario file
-    assert not [n for n in metrics["notes"] if "lacks" in n or "assumed" in n], metrics["notes"]
-    report = (out / "report" / "report.md").read_text()
-    assert "## The scene" in report and (out / "report" / "scene_0.png").stat().st_size > 10_000
+    assert not [n for n in metrics['notes'] if 'lacks' in n or 'assumed' in n], metrics['notes']
+    report = (out / 'report' / 'report.md').read_text()
+    assert '## The scene' in report and (out / 'report' / 'scene_0.png').stat().st_size > 10_000
 
 
 def test_headless_demo_writes_the_same_topics(ros_env, tmp_path):
-    out = tmp_path / "runs" / "headless"
-    done = _demo(["--headless", "--scenario", "plane_friction", "--duration", "1", "--out", str(out)], ros_env)
+    out = tmp_path / 'runs' / 'headless'
+    done = _demo(
+        ['--headless', '--scenario', 'plane_friction', '--duration', '1', '--out', str(out)],
+        ros_env,
+    )
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
     _check_bag_reads_back(out)
     counts = _bag_topics(out)
-    ros_only = {"/diagnostics"}  # no nodes, so no node diagnostics
+    ros_only = {'/diagnostics'}  # no nodes, so no node diagnostics
     assert set(RECORDED_TOPICS) - ros_only <= set(counts), set(RECORDED_TOPICS) - set(counts)
-    assert counts["/phri/run"] == 1 and counts["/phri_controller/desired_force"] == 1
-    assert counts["/phri_controller/desired_velocity"] == 11  # t = 0 and every 0.1 s, like the ROS runner
-    metrics = json.loads((out / "report" / "metrics.json").read_text())
-    assert not [n for n in metrics["notes"] if "lacks" in n or "assumed" in n], metrics["notes"]
-    assert counts["/joint_states"] == 1001  # t = 0 ... 1 s at 1 kHz, deterministic
+    assert counts['/phri/run'] == 1 and counts['/phri_controller/desired_force'] == 1
+    assert (
+        counts['/phri_controller/desired_velocity'] == 11
+    )  # t = 0 and every 0.1 s, like the ROS runner
+    metrics = json.loads((out / 'report' / 'metrics.json').read_text())
+    assert not [n for n in metrics['notes'] if 'lacks' in n or 'assumed' in n], metrics['notes']
+    assert counts['/joint_states'] == 1001  # t = 0 ... 1 s at 1 kHz, deterministic

@@ -50,7 +50,9 @@ from phri_controller.description.robot import JOINT_NAMES
 
 pytestmark = pytest.mark.ros
 
-START_TIMEOUT = 90.0  # s of wall time: process start (Pinocchio, PyBullet) and discovery on 2 loaded cores
+START_TIMEOUT = (
+    90.0  # s of wall time: process start (Pinocchio, PyBullet) and discovery on 2 loaded cores
+)
 QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 Q0 = np.array([-0.679, -0.9705, 2.043, 2.0352, -0.7084, 1.4468, 0.022])  # plane_friction's start
 QDOT0 = np.full(7, 0.01)  # a small constant speed makes the passive effort G - D qdot recognisable
@@ -72,30 +74,38 @@ class Controller:
         self.efforts: list[np.ndarray] = []
         self.diagnostics: list[DiagnosticStatus] = []
         self.arrived: list[float] = []  # wall time each status arrived (for the printed delays)
-        node.create_subscription(Float64MultiArray, topics.EFFORT_COMMANDS,
-                                 lambda m: self.efforts.append(np.array(m.data)), QOS)
+        node.create_subscription(
+            Float64MultiArray,
+            topics.EFFORT_COMMANDS,
+            lambda m: self.efforts.append(np.array(m.data)),
+            QOS,
+        )
         node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self._on_diag, 100)
         self.engage_client = node.create_client(SetBool, topics.ENGAGE)
 
     def _on_diag(self, msg: DiagnosticArray) -> None:
-        mine = [s for s in msg.status if s.name == "phri_controller"]
+        mine = [s for s in msg.status if s.name == 'phri_controller']
         self.diagnostics += mine
         self.arrived += [time.monotonic()] * len(mine)
 
     def engage(self, on: bool = True):
         return self.client.call(self.engage_client, SetBool.Request(data=on), timeout=30.0)
 
-    def wait_diagnostic(self, predicate, since: int = 0, timeout: float = 30.0) -> DiagnosticStatus:
+    def wait_diagnostic(
+        self, predicate, since: int = 0, timeout: float = 30.0
+    ) -> DiagnosticStatus:
         """The first status from index ``since`` on that satisfies ``predicate`` (bounded wait)."""
+
         def found() -> DiagnosticStatus | None:
             return next((s for s in self.diagnostics[since:] if predicate(s)), None)
 
-        assert self.client.spin_until(lambda: found() is not None, timeout), \
-            f"no such /diagnostics; last: {self.last_diagnostic()}"
+        assert self.client.spin_until(lambda: found() is not None, timeout), (
+            f'no such /diagnostics; last: {self.last_diagnostic()}'
+        )
         return found()
 
     def last_diagnostic(self) -> str:
-        return self.diagnostics[-1].message if self.diagnostics else "(none)"
+        return self.diagnostics[-1].message if self.diagnostics else '(none)'
 
 
 class FakeSim:
@@ -111,7 +121,7 @@ class FakeSim:
         self.js_pub = node.create_publisher(JointState, topics.JOINT_STATES, QOS)
         self.k = 0
         self.clock, self.ft, self.js = Clock(), WrenchStamped(), JointState()
-        self.ft.header.frame_id = "ft_sensor"
+        self.ft.header.frame_id = 'ft_sensor'
         self.js.name = list(JOINT_NAMES)
         self.js.position, self.js.velocity, self.js.effort = Q0.tolist(), QDOT0.tolist(), [0.0] * 7
         self.wrench_steps: list[int] = []
@@ -129,43 +139,70 @@ class FakeSim:
         self.k += 1
 
     def connected(self, subscribers: int = 1) -> bool:
-        return all(p.get_subscription_count() >= subscribers for p in (self.clock_pub, self.ft_pub, self.js_pub))
+        return all(
+            p.get_subscription_count() >= subscribers
+            for p in (self.clock_pub, self.ft_pub, self.js_pub)
+        )
 
     def run(self, steps: int, *, wrench: bool = True, timeout: float = 60.0) -> None:
         target = len(self.ctl.efforts) + steps
-        sent = {"n": 0}
+        sent = {'n': 0}
 
         def done() -> bool:
             answered = len(self.ctl.efforts)
-            if sent["n"] < steps and answered >= target - steps + sent["n"]:
+            if sent['n'] < steps and answered >= target - steps + sent['n']:
                 self.publish(wrench=wrench)
-                sent["n"] += 1
+                sent['n'] += 1
             return answered >= target
 
-        assert self.client.spin_until(done, timeout), f"controller answered {len(self.ctl.efforts)} of {target} states"
+        assert self.client.spin_until(done, timeout), (
+            f'controller answered {len(self.ctl.efforts)} of {target} states'
+        )
 
 
 def start_recorder(ros_process, output: Path):
-    recorded = [topics.CLOCK, topics.JOINT_STATES, topics.WRIST_FT, topics.EFFORT_COMMANDS, topics.DIAGNOSTICS,
-                topics.DESIRED_FORCE, topics.DESIRED_VELOCITY, topics.PASSIVITY]
-    return ros_process("recorder_node", "-p", f"output:={output}", "-p", "topics:=[" + ",".join(recorded) + "]",
-                       "-p", "max_chunk_interval:=0.2", "-p", "min_free_mb:=1")
+    recorded = [
+        topics.CLOCK,
+        topics.JOINT_STATES,
+        topics.WRIST_FT,
+        topics.EFFORT_COMMANDS,
+        topics.DIAGNOSTICS,
+        topics.DESIRED_FORCE,
+        topics.DESIRED_VELOCITY,
+        topics.PASSIVITY,
+    ]
+    return ros_process(
+        'recorder_node',
+        '-p',
+        f'output:={output}',
+        '-p',
+        'topics:=[' + ','.join(recorded) + ']',
+        '-p',
+        'max_chunk_interval:=0.2',
+        '-p',
+        'min_free_mb:=1',
+    )
 
 
 def recorded_count(output: Path, topic: str) -> int:
     """Messages of ``topic`` in the bag's finalized chunks so far (metadata.yaml is rewritten per chunk)."""
-    path = output / "metadata.yaml"
+    path = output / 'metadata.yaml'
     if not path.exists():
         return 0
-    info = yaml.safe_load(path.read_text())["rosbag2_bagfile_information"]
-    return sum(t["message_count"] for t in info["topics_with_message_count"] if t["topic_metadata"]["name"] == topic)
+    info = yaml.safe_load(path.read_text())['rosbag2_bagfile_information']
+    return sum(
+        t['message_count']
+        for t in info['topics_with_message_count']
+        if t['topic_metadata']['name'] == topic
+    )
 
 
-def wait_recording(client, sim: "FakeSim", output: Path) -> int:
+def wait_recording(client, sim: 'FakeSim', output: Path) -> int:
     """Step the fake sim until the recorder has an effort on disk; returns the efforts seen so far
     (every later one must be in the bag)."""
-    assert client.spin_until(lambda: sim.run(5) is None and recorded_count(output, topics.EFFORT_COMMANDS) > 0, 60.0), \
-        "the recorder records no /effort_commands"
+    assert client.spin_until(
+        lambda: sim.run(5) is None and recorded_count(output, topics.EFFORT_COMMANDS) > 0, 60.0
+    ), 'the recorder records no /effort_commands'
     return len(sim.ctl.efforts)
 
 
@@ -179,7 +216,9 @@ def assert_bag_intact(recorder, output: Path, min_efforts: int) -> np.ndarray:
     assert contents.finalized and contents.complete, contents.problems
     with Reader(output) as reader:  # opens as ROS tooling would
         assert reader.message_count > 0
-    efforts = np.array([deserialize_message(m.data, Float64MultiArray).data for m in contents.messages])
+    efforts = np.array(
+        [deserialize_message(m.data, Float64MultiArray).data for m in contents.messages]
+    )
     assert len(efforts) >= min_efforts and efforts.shape[1] == 7
     assert np.all(np.isfinite(efforts)) and np.all(np.abs(efforts) <= LIMITS + 1e-9)
     return efforts
@@ -190,17 +229,22 @@ def passive_effort() -> np.ndarray:
     return kin.G - np.array(DEFAULTS.joint_damping) * QDOT0
 
 
-def test_stale_wrench_and_stopped_sim_give_the_passive_state_and_an_error(ros_process, ros_client, tmp_path):
-    recorder = start_recorder(ros_process, tmp_path / "stale_bag")
-    proc = ros_process("controller_node", "-p", "use_sim_time:=true", "-p", "diagnostics_period:=0.2")
+def test_stale_wrench_and_stopped_sim_give_the_passive_state_and_an_error(
+    ros_process, ros_client, tmp_path
+):
+    recorder = start_recorder(ros_process, tmp_path / 'stale_bag')
+    proc = ros_process(
+        'controller_node', '-p', 'use_sim_time:=true', '-p', 'diagnostics_period:=0.2'
+    )
     ctl = Controller(ros_client)
     sim = FakeSim(ros_client, ctl)
-    assert ros_client.spin_until(lambda: sim.connected(2) and ctl.engage_client.service_is_ready(), START_TIMEOUT), \
-        proc.failure_report() + recorder.failure_report()
+    assert ros_client.spin_until(
+        lambda: sim.connected(2) and ctl.engage_client.service_is_ready(), START_TIMEOUT
+    ), proc.failure_report() + recorder.failure_report()
     passive = passive_effort()
     is_passive = lambda e: np.allclose(e, passive, atol=1e-9)  # noqa: E731
 
-    before_recording = wait_recording(ros_client, sim, tmp_path / "stale_bag")
+    before_recording = wait_recording(ros_client, sim, tmp_path / 'stale_bag')
     sim.run(50)
     assert is_passive(ctl.efforts[-1])  # disengaged: the passive hold
     response = ctl.engage(True)
@@ -213,11 +257,15 @@ def test_stale_wrench_and_stopped_sim_give_the_passive_state_and_an_error(ros_pr
     first = len(ctl.efforts)
     sim.run(40, wrench=False)
     delay = next(i for i, e in enumerate(ctl.efforts[first:]) if is_passive(e))
-    print(f"\nROS stale /wrist_ft: passive safe state {delay} control periods after the last wrench")
+    print(
+        f'\nROS stale /wrist_ft: passive safe state {delay} control periods after the last wrench'
+    )
     assert delay <= round(DEFAULTS.input_timeout / 1e-3) + 1
-    assert all(is_passive(e) for e in ctl.efforts[first + delay:])
-    status = ctl.wait_diagnostic(lambda s: s.level == DiagnosticStatus.ERROR and "/wrist_ft stale" in s.message, mark)
-    assert "FAULT" in status.message
+    assert all(is_passive(e) for e in ctl.efforts[first:][delay:])
+    status = ctl.wait_diagnostic(
+        lambda s: s.level == DiagnosticStatus.ERROR and '/wrist_ft stale' in s.message, mark
+    )
+    assert 'FAULT' in status.message
 
     sim.run(20)  # the wrench is back, but the fault is latched until engaged again
     assert is_passive(ctl.efforts[-1])
@@ -227,114 +275,179 @@ def test_stale_wrench_and_stopped_sim_give_the_passive_state_and_an_error(ros_pr
 
     # 2) the sim stops: no /clock, no /joint_states, no /wrist_ft (only the wall clock sees it)
     mark, stopped = len(ctl.diagnostics), time.monotonic()
-    status = ctl.wait_diagnostic(lambda s: s.level == DiagnosticStatus.ERROR and "/joint_states stale" in s.message, mark)
-    assert "wall time" in status.message
-    print(f"ROS stopped sim: ERROR on /diagnostics {ctl.arrived[ctl.diagnostics.index(status)] - stopped:.3f} s "
-          f"(wall) after the last message (input_wall_timeout {DEFAULTS.input_wall_timeout} s)")
+    status = ctl.wait_diagnostic(
+        lambda s: s.level == DiagnosticStatus.ERROR and '/joint_states stale' in s.message, mark
+    )
+    assert 'wall time' in status.message
+    print(
+        f'ROS stopped sim: ERROR on /diagnostics {ctl.arrived[ctl.diagnostics.index(status)] - stopped:.3f} s '
+        f'(wall) after the last message (input_wall_timeout {DEFAULTS.input_wall_timeout} s)'
+    )
     refused = ctl.engage(True)
-    assert not refused.success and "stale" in refused.message  # no engaging on stale inputs
+    assert not refused.success and 'stale' in refused.message  # no engaging on stale inputs
     sim.run(20)  # the sim is back: the controller answers, passively
     assert all(is_passive(e) for e in ctl.efforts[-20:])
     assert all(np.all(np.isfinite(e)) for e in ctl.efforts)
     assert proc.alive()
-    assert_bag_intact(recorder, tmp_path / "stale_bag", min_efforts=len(ctl.efforts) - before_recording)
+    assert_bag_intact(
+        recorder, tmp_path / 'stale_bag', min_efforts=len(ctl.efforts) - before_recording
+    )
 
 
 def garbage_float(rng: np.random.Generator) -> float:
     choice = rng.integers(8)
-    return [math.nan, math.inf, -math.inf, 1e308, -1e308, 0.0, float(rng.normal(0, 1e3)), float(rng.normal())][choice]
+    return [
+        math.nan,
+        math.inf,
+        -math.inf,
+        1e308,
+        -1e308,
+        0.0,
+        float(rng.normal(0, 1e3)),
+        float(rng.normal()),
+    ][choice]
 
 
 def test_flood_of_random_and_malformed_inputs(ros_process, ros_client, tmp_path):
-    recorder = start_recorder(ros_process, tmp_path / "flood_bag")
-    proc = ros_process("controller_node", "-p", "use_sim_time:=true", "-p", "diagnostics_period:=0.2")
+    recorder = start_recorder(ros_process, tmp_path / 'flood_bag')
+    proc = ros_process(
+        'controller_node', '-p', 'use_sim_time:=true', '-p', 'diagnostics_period:=0.2'
+    )
     ctl = Controller(ros_client)
     sim = FakeSim(ros_client, ctl)
     node = ros_client.node
     force_pub = node.create_publisher(Float64, topics.DESIRED_FORCE, 10)
     vel_pub = node.create_publisher(TwistStamped, topics.DESIRED_VELOCITY, 10)
-    assert ros_client.spin_until(lambda: sim.connected(2) and force_pub.get_subscription_count() > 1
-                                 and vel_pub.get_subscription_count() > 1 and ctl.engage_client.service_is_ready(),
-                                 START_TIMEOUT), proc.failure_report() + recorder.failure_report()
-    wait_recording(ros_client, sim, tmp_path / "flood_bag")
+    assert ros_client.spin_until(
+        lambda: (
+            sim.connected(2)
+            and force_pub.get_subscription_count() > 1
+            and vel_pub.get_subscription_count() > 1
+            and ctl.engage_client.service_is_ready()
+        ),
+        START_TIMEOUT,
+    ), proc.failure_report() + recorder.failure_report()
+    wait_recording(ros_client, sim, tmp_path / 'flood_bag')
     rng = np.random.default_rng(12345)
-    names = list(JOINT_NAMES) + ["left_s0", "head_pan", ""]
+    names = list(JOINT_NAMES) + ['left_s0', 'head_pan', '']
     engage_futures = []
     sent = 0
     for i in range(1200):
         js = JointState()
         n = int(rng.integers(0, 10))
-        js.name = [names[j] for j in rng.integers(0, len(names), n)] if rng.random() < 0.5 else list(JOINT_NAMES)
-        js.position = [garbage_float(rng) if rng.random() < 0.3 else float(rng.uniform(-3, 3))
-                       for _ in range(int(rng.integers(1, 10)) if rng.random() < 0.5 else 7)]
-        js.velocity = [garbage_float(rng) if rng.random() < 0.3 else float(rng.normal(0, 2))
-                       for _ in range(int(rng.integers(1, 10)) if rng.random() < 0.5 else 7)]
+        js.name = (
+            [names[j] for j in rng.integers(0, len(names), n)]
+            if rng.random() < 0.5
+            else list(JOINT_NAMES)
+        )
+        js.position = [
+            garbage_float(rng) if rng.random() < 0.3 else float(rng.uniform(-3, 3))
+            for _ in range(int(rng.integers(1, 10)) if rng.random() < 0.5 else 7)
+        ]
+        js.velocity = [
+            garbage_float(rng) if rng.random() < 0.3 else float(rng.normal(0, 2))
+            for _ in range(int(rng.integers(1, 10)) if rng.random() < 0.5 else 7)
+        ]
         js.effort = [0.0] * len(js.name)
-        js.header.stamp.sec, js.header.stamp.nanosec = int(rng.integers(0, 2**31 - 1)), int(rng.integers(0, 10**9))
+        js.header.stamp.sec, js.header.stamp.nanosec = (
+            int(rng.integers(0, 2**31 - 1)),
+            int(rng.integers(0, 10**9)),
+        )
         sim.js_pub.publish(js)
         ft = WrenchStamped()
-        ft.header.frame_id = ["ft_sensor", "", "tool", "x" * 300][int(rng.integers(4))]
+        ft.header.frame_id = ['ft_sensor', '', 'tool', 'x' * 300][int(rng.integers(4))]
         ft.header.stamp = js.header.stamp
         for vec in (ft.wrench.force, ft.wrench.torque):
             vec.x, vec.y, vec.z = garbage_float(rng), garbage_float(rng), garbage_float(rng)
         sim.ft_pub.publish(ft)
-        force_pub.publish(Float64(data=garbage_float(rng) if rng.random() < 0.7 else float(rng.uniform(0, 40))))
+        force_pub.publish(
+            Float64(data=garbage_float(rng) if rng.random() < 0.7 else float(rng.uniform(0, 40)))
+        )
         tw = TwistStamped()
-        tw.header.frame_id = ["tool", "", "base", "ft_sensor"][int(rng.integers(4))]
+        tw.header.frame_id = ['tool', '', 'base', 'ft_sensor'][int(rng.integers(4))]
         lin, ang = tw.twist.linear, tw.twist.angular
         lin.x, lin.y = garbage_float(rng) * 1e-3, garbage_float(rng) * 1e-3
         if rng.random() < 0.3:
             lin.z, ang.x, ang.y, ang.z = (garbage_float(rng) for _ in range(4))
         vel_pub.publish(tw)
         clock = Clock()
-        clock.clock.sec, clock.clock.nanosec = int(rng.integers(0, 2**31 - 1)), int(rng.integers(0, 10**9))
+        clock.clock.sec, clock.clock.nanosec = (
+            int(rng.integers(0, 2**31 - 1)),
+            int(rng.integers(0, 10**9)),
+        )
         sim.clock_pub.publish(clock)
         sent += 5
         if i % 3 == 0:
             sim.publish()  # a valid step in between, so the controller keeps computing
         if i % 200 == 0:
-            engage_futures.append(ctl.engage_client.call_async(SetBool.Request(data=bool(rng.random() < 0.8))))
+            engage_futures.append(
+                ctl.engage_client.call_async(SetBool.Request(data=bool(rng.random() < 0.8)))
+            )
         ros_client.executor.spin_once(timeout_sec=0.0)
-    print(f"\nflood: {sent} random/malformed messages and {sim.k} valid steps sent")
+    print(f'\nflood: {sent} random/malformed messages and {sim.k} valid steps sent')
     # the node survives and still answers valid states
     sim.run(20, timeout=120.0)
     assert ros_client.spin_until(lambda: all(f.done() for f in engage_futures), 60.0)
     assert proc.alive(), proc.failure_report()
     efforts = np.array(ctl.efforts)
-    assert efforts.shape[1] == 7 and len(efforts) > 100  # keep-last queues drop some under the flood
-    assert np.all(np.isfinite(efforts)), "a non-finite effort was published"
+    assert (
+        efforts.shape[1] == 7 and len(efforts) > 100
+    )  # keep-last queues drop some under the flood
+    assert np.all(np.isfinite(efforts)), 'a non-finite effort was published'
     assert np.all(np.abs(efforts) <= LIMITS + 1e-9)
-    status = ctl.wait_diagnostic(lambda s: "rejected inputs" in s.message, len(ctl.diagnostics))
-    counts = {kv.key: int(kv.value) for kv in status.values if kv.key.startswith("rejected_")}
-    print(f"  rejected counts: {counts}")
-    for key in ("rejected_joint_state", "rejected_wrench_nonfinite", "rejected_wrench_frame",
-                "rejected_desired_force", "rejected_desired_velocity_frame"):
+    status = ctl.wait_diagnostic(lambda s: 'rejected inputs' in s.message, len(ctl.diagnostics))
+    counts = {kv.key: int(kv.value) for kv in status.values if kv.key.startswith('rejected_')}
+    print(f'  rejected counts: {counts}')
+    for key in (
+        'rejected_joint_state',
+        'rejected_wrench_nonfinite',
+        'rejected_wrench_frame',
+        'rejected_desired_force',
+        'rejected_desired_velocity_frame',
+    ):
         assert counts.get(key, 0) > 0, (key, counts)
-    assert_bag_intact(recorder, tmp_path / "flood_bag", min_efforts=100)  # under the flood some may be dropped
+    assert_bag_intact(
+        recorder, tmp_path / 'flood_bag', min_efforts=100
+    )  # under the flood some may be dropped
 
 
 def test_restart_the_controller_mid_contact_and_reengage(ros_process, ros_client, tmp_path):
-    output = tmp_path / "restart_bag"
+    output = tmp_path / 'restart_bag'
     recorder = start_recorder(ros_process, output)
-    sim = ros_process("sim_bridge_node", "-p", "scenario:=plane_friction")
-    ctl_args = ("-p", "scenario:=plane_friction", "-p", "use_sim_time:=true", "-p", "diagnostics_period:=0.2")
-    first = ros_process("controller_node", *ctl_args)
+    sim = ros_process('sim_bridge_node', '-p', 'scenario:=plane_friction')
+    ctl_args = (
+        '-p',
+        'scenario:=plane_friction',
+        '-p',
+        'use_sim_time:=true',
+        '-p',
+        'diagnostics_period:=0.2',
+    )
+    first = ros_process('controller_node', *ctl_args)
     node = ros_client.node
-    state = {"t": None, "contact": None, "holding": None, "max_contact": 0.0, "ctl_diag": 0}
-    node.create_subscription(Clock, topics.CLOCK,
-                             lambda m: state.__setitem__("t", m.clock.sec + m.clock.nanosec * 1e-9), QOS)
+    state = {'t': None, 'contact': None, 'holding': None, 'max_contact': 0.0, 'ctl_diag': 0}
+    node.create_subscription(
+        Clock,
+        topics.CLOCK,
+        lambda m: state.__setitem__('t', m.clock.sec + m.clock.nanosec * 1e-9),
+        QOS,
+    )
 
     def on_contact(m: WrenchStamped) -> None:
         f = m.wrench.force
-        state["contact"] = -f.z
-        state["max_contact"] = max(state["max_contact"], math.sqrt(f.x * f.x + f.y * f.y + f.z * f.z))
+        state['contact'] = -f.z
+        state['max_contact'] = max(
+            state['max_contact'], math.sqrt(f.x * f.x + f.y * f.y + f.z * f.z)
+        )
 
     def on_diag(m: DiagnosticArray) -> None:
         for s in m.status:
-            if s.name == "sim_bridge: effort commands":
-                state["holding"] = any(kv.key == "holding" and kv.value == "true" for kv in s.values)
-            if s.name == "phri_controller":
-                state["ctl_diag"] += 1
+            if s.name == 'sim_bridge: effort commands':
+                state['holding'] = any(
+                    kv.key == 'holding' and kv.value == 'true' for kv in s.values
+                )
+            if s.name == 'phri_controller':
+                state['ctl_diag'] += 1
 
     node.create_subscription(WrenchStamped, topics.CONTACT_WRENCH, on_contact, QOS)
     node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, on_diag, 100)
@@ -343,53 +456,62 @@ def test_restart_the_controller_mid_contact_and_reengage(ros_process, ros_client
 
     def run_for(seconds: float, timeout: float = 120.0) -> None:
         """Spin for ``seconds`` of sim time, re-sending the desired force at 10 Hz like a user's script."""
-        start, sent = state["t"], {"t": -1.0}
+        start, sent = state['t'], {'t': -1.0}
 
         def done() -> bool:
-            if state["t"] - sent["t"] >= 0.1:
+            if state['t'] - sent['t'] >= 0.1:
                 force.publish(Float64(data=10.0))
-                sent["t"] = state["t"]
-            return state["t"] - start >= seconds
+                sent['t'] = state['t']
+            return state['t'] - start >= seconds
 
-        assert ros_client.spin_until(done, timeout), f"sim time stuck at {state['t']}"
+        assert ros_client.spin_until(done, timeout), f'sim time stuck at {state["t"]}'
 
     def engage_when_ready() -> None:
         def ready() -> bool:  # the sim left its hold: a controller answers every state
-            return state["holding"] is False and state["ctl_diag"] > 0 and force.get_subscription_count() > 0
+            return (
+                state['holding'] is False
+                and state['ctl_diag'] > 0
+                and force.get_subscription_count() > 0
+            )
 
-        assert ros_client.spin_until(ready, START_TIMEOUT), "controller not up"
+        assert ros_client.spin_until(ready, START_TIMEOUT), 'controller not up'
         run_for(0.3)  # the desired force arrives before engaging
         for _ in range(20):  # the first states after a (re)start may still be settling: retry
             response = ros_client.call(engage, SetBool.Request(data=True), timeout=30.0)
             if response.success:
                 return
             run_for(0.1)
-        raise AssertionError(f"engage refused: {response.message}")
+        raise AssertionError(f'engage refused: {response.message}')
 
-    assert ros_client.spin_until(lambda: state["t"] is not None and state["contact"] is not None, START_TIMEOUT), \
-        sim.failure_report()
+    assert ros_client.spin_until(
+        lambda: state['t'] is not None and state['contact'] is not None, START_TIMEOUT
+    ), sim.failure_report()
     engage_when_ready()
     run_for(3.0)
-    assert state["contact"] == pytest.approx(10.0, abs=1.0)
+    assert state['contact'] == pytest.approx(10.0, abs=1.0)
 
     first.proc.send_signal(signal.SIGKILL)  # mid-contact
     first.proc.wait(10)
     first.killed = True
-    assert ros_client.spin_until(lambda: state["holding"] is True, 30.0), "the sim did not hold"
-    hold_start_max = state["max_contact"]
+    assert ros_client.spin_until(lambda: state['holding'] is True, 30.0), 'the sim did not hold'
+    hold_start_max = state['max_contact']
     run_for(1.0)  # the position hold keeps pressing about as it was: no drop, no surge
-    assert 5.0 < state["contact"] < DEFAULTS.max_contact_force
-    print(f"\nrestart: sim holding; contact {state['contact']:.2f} N during the hold "
-          f"(peak so far {max(hold_start_max, state['max_contact']):.2f} N)")
+    assert 5.0 < state['contact'] < DEFAULTS.max_contact_force
+    print(
+        f'\nrestart: sim holding; contact {state["contact"]:.2f} N during the hold '
+        f'(peak so far {max(hold_start_max, state["max_contact"]):.2f} N)'
+    )
 
-    state["ctl_diag"] = 0
-    second = ros_process("controller_node", *ctl_args)
+    state['ctl_diag'] = 0
+    second = ros_process('controller_node', *ctl_args)
     engage_when_ready()
     run_for(3.0)
-    assert state["contact"] == pytest.approx(10.0, abs=1.0)
-    assert state["max_contact"] < DEFAULTS.max_contact_force
+    assert state['contact'] == pytest.approx(10.0, abs=1.0)
+    assert state['max_contact'] < DEFAULTS.max_contact_force
     assert second.alive() and sim.alive()
-    print(f"restart: re-engaged, {state['contact']:.2f} N; peak contact force over the run {state['max_contact']:.2f} N")
+    print(
+        f'restart: re-engaged, {state["contact"]:.2f} N; peak contact force over the run {state["max_contact"]:.2f} N'
+    )
 
     sim.stop()
     second.stop()

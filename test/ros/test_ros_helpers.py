@@ -34,8 +34,6 @@ from phri_controller.ros import parameters as rp
 from phri_controller.ros import process as rpr
 
 
-
-
 @pytest.fixture
 def context(rclpy_context):
     """An rclpy context in this test's own ROS domain (conftest.py)."""
@@ -46,25 +44,28 @@ def context(rclpy_context):
 class Demo(Parameters):
     """A node's parameters as the package declares them."""
 
-    rate: float = param(10.0, "a rate, Hz", positive=True)
-    mode: str = param("a", "a mode", choices=("a", "b"), read_only=True)
-    flag: bool = param(True, "a switch")
-    count: int = param(3, "how many", minimum=1, maximum=5)
-    gains: tuple[float, ...] = param((1.0, 2.0), "two gains, 1/s", length=2, nonnegative=True)
-    names: tuple[str, ...] = param((), "names", kind="str[]", read_only=True)
+    rate: float = param(10.0, 'a rate, Hz', positive=True)
+    mode: str = param('a', 'a mode', choices=('a', 'b'), read_only=True)
+    flag: bool = param(True, 'a switch')
+    count: int = param(3, 'how many', minimum=1, maximum=5)
+    gains: tuple[float, ...] = param((1.0, 2.0), 'two gains, 1/s', length=2, nonnegative=True)
+    names: tuple[str, ...] = param((), 'names', kind='str[]', read_only=True)
 
 
 def make_node(context, **overrides):
     import rclpy
 
-    return rclpy.create_node("param_test", context=context,
-                             parameter_overrides=[Parameter(k, value=v) for k, v in overrides.items()])
+    return rclpy.create_node(
+        'param_test',
+        context=context,
+        parameter_overrides=[Parameter(k, value=v) for k, v in overrides.items()],
+    )
 
 
 def test_declare_returns_the_validated_values_and_an_int_is_a_double(context):
-    node = make_node(context, rate=20, names=["x", "y"])
-    values = rp.declare(node, Demo, {"count": 4})
-    assert values == Demo(rate=20.0, count=4, names=("x", "y"))  # -p wins over the given defaults
+    node = make_node(context, rate=20, names=['x', 'y'])
+    values = rp.declare(node, Demo, {'count': 4})
+    assert values == Demo(rate=20.0, count=4, names=('x', 'y'))  # -p wins over the given defaults
     assert isinstance(values.rate, float)
     assert rp.declare(make_node(context), Demo).names == ()  # an empty string array when not given
     node.destroy_node()
@@ -73,25 +74,33 @@ def test_declare_returns_the_validated_values_and_an_int_is_a_double(context):
 def test_descriptors_carry_type_range_rules_and_read_only(context):
     node = make_node(context)
     rp.declare(node, Demo)
-    rate, mode, count, gains = node.describe_parameters(["rate", "mode", "count", "gains"])
-    assert rate.type == ParameterType.PARAMETER_DOUBLE and rate.description == "a rate, Hz"
-    assert rate.floating_point_range[0].from_value == 0.0 and math.isinf(rate.floating_point_range[0].to_value)
-    assert rate.additional_constraints == "> 0" and not rate.read_only
-    assert mode.read_only and "one of a, b" in mode.additional_constraints
+    rate, mode, count, gains = node.describe_parameters(['rate', 'mode', 'count', 'gains'])
+    assert rate.type == ParameterType.PARAMETER_DOUBLE and rate.description == 'a rate, Hz'
+    assert rate.floating_point_range[0].from_value == 0.0 and math.isinf(
+        rate.floating_point_range[0].to_value
+    )
+    assert rate.additional_constraints == '> 0' and not rate.read_only
+    assert mode.read_only and 'one of a, b' in mode.additional_constraints
     assert (count.integer_range[0].from_value, count.integer_range[0].to_value) == (1, 5)
-    assert gains.type == ParameterType.PARAMETER_DOUBLE_ARRAY and gains.additional_constraints == "2 values; each >= 0"
+    assert (
+        gains.type == ParameterType.PARAMETER_DOUBLE_ARRAY
+        and gains.additional_constraints == '2 values; each >= 0'
+    )
     node.destroy_node()
 
 
-@pytest.mark.parametrize("overrides, name, text", [
-    ({"rate": 0.0}, "rate", "must be > 0"),
-    ({"rate": "fast"}, "rate", "expected a double, got string 'fast'"),
-    ({"mode": "c"}, "mode", "must be one of ['a', 'b']"),
-    ({"flag": 1}, "flag", "expected a bool, got integer 1"),
-    ({"count": 9}, "count", "out of range"),  # rclpy's own IntegerRange check at declare
-    ({"rate": math.inf}, "rate", "must be finite"),
-    ({"gains": [1.0]}, "gains", "expected 2 values, got 1"),
-])
+@pytest.mark.parametrize(
+    'overrides, name, text',
+    [
+        ({'rate': 0.0}, 'rate', 'must be > 0'),
+        ({'rate': 'fast'}, 'rate', "expected a double, got string 'fast'"),
+        ({'mode': 'c'}, 'mode', "must be one of ['a', 'b']"),
+        ({'flag': 1}, 'flag', 'expected a bool, got integer 1'),
+        ({'count': 9}, 'count', 'out of range'),  # rclpy's own IntegerRange check at declare
+        ({'rate': math.inf}, 'rate', 'must be finite'),
+        ({'gains': [1.0]}, 'gains', 'expected 2 values, got 1'),
+    ],
+)
 def test_bad_parameter_error_names_parameter(context, overrides, name, text):
     node = make_node(context, **overrides)
     with pytest.raises(rp.ParameterError) as err:
@@ -106,13 +115,13 @@ def test_runtime_changes_validated_and_read_only_parameters_refused(context):
     node = make_node(context)
     current = [rp.declare(node, Demo)]
     rp.on_set(node, [(lambda: current[0], lambda new: current.__setitem__(0, new))])
-    result = node.set_parameters([Parameter("rate", value=-1.0)])[0]
-    assert not result.successful and "rate" in result.reason and current[0].rate == 10.0
-    result = node.set_parameters([Parameter("gains", value=[1.0, -2.0])])[0]
+    result = node.set_parameters([Parameter('rate', value=-1.0)])[0]
+    assert not result.successful and 'rate' in result.reason and current[0].rate == 10.0
+    result = node.set_parameters([Parameter('gains', value=[1.0, -2.0])])[0]
     assert not result.successful and "parameter 'gains': each value must be >= 0" in result.reason
-    result = node.set_parameters([Parameter("mode", value="b")])[0]
-    assert not result.successful and "read-only" in result.reason and current[0].mode == "a"
-    result = node.set_parameters([Parameter("rate", value=50)])[0]
+    result = node.set_parameters([Parameter('mode', value='b')])[0]
+    assert not result.successful and 'read-only' in result.reason and current[0].mode == 'a'
+    result = node.set_parameters([Parameter('rate', value=50)])[0]
     assert result.successful
     assert current[0].rate == 50.0 and isinstance(current[0].rate, float)
     node.destroy_node()
@@ -130,17 +139,21 @@ class FakeLogger:
 
 def test_throttled_log_once_per_period_per_key(monkeypatch):
     now = [100.0]
-    monkeypatch.setattr(rpr.time, "monotonic", lambda: now[0])
+    monkeypatch.setattr(rpr.time, 'monotonic', lambda: now[0])
     logger = FakeLogger()
     log = rpr.ThrottledLog(logger, period=1.0)
-    assert log.warn("a", "first a")
-    assert not log.warn("a", "again a")
-    assert log.warn("b", "first b")  # another key is not silenced
+    assert log.warn('a', 'first a')
+    assert not log.warn('a', 'again a')
+    assert log.warn('b', 'first b')  # another key is not silenced
     now[0] += 0.5
-    assert not log.warn("a", "again a")
+    assert not log.warn('a', 'again a')
     now[0] += 0.6
-    assert log.warn("a", "later a")
-    assert logger.lines == ["first a", "first b", "later a (2 similar message(s) suppressed in the last 1 s)"]
+    assert log.warn('a', 'later a')
+    assert logger.lines == [
+        'first a',
+        'first b',
+        'later a (2 similar message(s) suppressed in the last 1 s)',
+    ]
 
 
 def test_stamp_conversions():
@@ -151,15 +164,15 @@ def test_stamp_conversions():
 
 
 def test_joint_state_buffer_writes_in_place():
-    names = ["a", "b", "c"]
+    names = ['a', 'b', 'c']
     buf = rm.JointStateBuffer(names)
     msg = buf.fill(np.array([1.0, 2.0, 3.0]), np.array([4.0, 5.0, 6.0]), np.array([7.0, 8.0, 9.0]))
     assert list(msg.name) == names
     assert list(msg.position) == [1.0, 2.0, 3.0] and list(msg.effort) == [7.0, 8.0, 9.0]
     storage = msg.position
     buf.fill(np.zeros(3), np.zeros(3), np.zeros(3))
-    assert msg.position is storage, "the buffer must write in place, not allocate"
-    with pytest.raises(ValueError, match="must not be empty"):
+    assert msg.position is storage, 'the buffer must write in place, not allocate'
+    with pytest.raises(ValueError, match='must not be empty'):
         rm.JointStateBuffer([])
 
 
@@ -169,8 +182,14 @@ def test_message_converters_round_trip():
     np.testing.assert_array_equal(rm.twist_to_array(rm.fill_twist(TwistStamped(), w)), w)
     v = rm.fill_vector3(Vector3Stamped(), np.array([0.5, -0.25, 1.0])).vector
     assert (v.x, v.y, v.z) == (0.5, -0.25, 1.0)
-    pose = rm.fill_pose(PoseStamped(), np.array([0.1, 0.2, 0.3]), np.array([0.0, 0.0, math.sqrt(0.5), math.sqrt(0.5)])).pose
+    pose = rm.fill_pose(
+        PoseStamped(),
+        np.array([0.1, 0.2, 0.3]),
+        np.array([0.0, 0.0, math.sqrt(0.5), math.sqrt(0.5)]),
+    ).pose
     assert (pose.position.x, pose.position.y, pose.position.z) == (0.1, 0.2, 0.3)
     assert (pose.orientation.z, pose.orientation.w) == (math.sqrt(0.5), math.sqrt(0.5))
     data = np.arange(7, dtype=float)
-    np.testing.assert_array_equal(np.array(rm.fill_float64_array(Float64MultiArray(), data).data), data)
+    np.testing.assert_array_equal(
+        np.array(rm.fill_float64_array(Float64MultiArray(), data).data), data
+    )

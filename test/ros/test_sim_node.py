@@ -42,7 +42,7 @@ from phri_controller.description import topics
 from phri_controller.description.robot import JOINT_NAMES, SENSOR_FRAME, TOOL_FRAME
 from phri_controller.description.scenario import load_scenario
 
-CONFIG = Path(__file__).resolve().parents[2] / "config"
+CONFIG = Path(__file__).resolve().parents[2] / 'config'
 
 pytestmark = pytest.mark.ros
 
@@ -87,24 +87,29 @@ class SimProbe:
         self.pub = node.create_publisher(Float64MultiArray, topics.EFFORT_COMMANDS, QOS)
         self.reset_client = node.create_client(Trigger, topics.SIM_RESET)
 
-    def spin_until(self, predicate, timeout: float = WAIT, what: str = "condition") -> None:
+    def spin_until(self, predicate, timeout: float = WAIT, what: str = 'condition') -> None:
         ok = self.client.spin_until(lambda: predicate() or not self.sim.alive(), timeout)
-        assert self.sim.alive(), f"sim died while waiting for {what}\n{self.sim.failure_report()}"
-        assert ok, f"timed out waiting for {what}\n{self.sim.failure_report()}"
+        assert self.sim.alive(), f'sim died while waiting for {what}\n{self.sim.failure_report()}'
+        assert ok, f'timed out waiting for {what}\n{self.sim.failure_report()}'
 
     def connected(self) -> None:
         """Both directions discovered: the sim's publishers and its /effort_commands subscription."""
         node = self.client.node
-        self.spin_until(lambda: self.pub.get_subscription_count() > 0
-                        and node.count_publishers(topics.JOINT_STATES) > 0
-                        and node.count_publishers(topics.CLOCK) > 0
-                        and node.count_publishers(topics.DIAGNOSTICS) > 0
-                        and bool(self.seen.diagnostics),
-                        START_TIMEOUT, "the sim to come up")
+        self.spin_until(
+            lambda: (
+                self.pub.get_subscription_count() > 0
+                and node.count_publishers(topics.JOINT_STATES) > 0
+                and node.count_publishers(topics.CLOCK) > 0
+                and node.count_publishers(topics.DIAGNOSTICS) > 0
+                and bool(self.seen.diagnostics)
+            ),
+            START_TIMEOUT,
+            'the sim to come up',
+        )
 
     def send(self, values) -> None:
         msg = Float64MultiArray()
-        msg.data = array.array("d", [float(v) for v in values])
+        msg.data = array.array('d', [float(v) for v in values])
         self.pub.publish(msg)
 
     def state_with_effort(self, effort: np.ndarray, after: int = -1) -> JointState:
@@ -120,7 +125,7 @@ class SimProbe:
                     return True
             return False
 
-        self.spin_until(check, what=f"a state with effort {effort} after {after} ns")
+        self.spin_until(check, what=f'a state with effort {effort} after {after} ns')
         return found[0]
 
     def lockstep(self, efforts: list[np.ndarray]) -> list[JointState]:
@@ -137,14 +142,18 @@ class SimProbe:
     def diagnostics_count(self) -> int:
         return len(self.seen.diagnostics)
 
-    def status(self, index: int = -1, name: str = "sim_bridge: effort commands") -> DiagnosticStatus:
+    def status(
+        self, index: int = -1, name: str = 'sim_bridge: effort commands'
+    ) -> DiagnosticStatus:
         for status in self.seen.diagnostics[index].status:
             if status.name == name:
                 return status
-        raise AssertionError(f"no status {name!r} in {self.seen.diagnostics[index]}")
+        raise AssertionError(f'no status {name!r} in {self.seen.diagnostics[index]}')
 
     def wait_status(self, predicate, what: str) -> DiagnosticStatus:
-        self.spin_until(lambda: bool(self.seen.diagnostics) and predicate(self.status()), what=what)
+        self.spin_until(
+            lambda: bool(self.seen.diagnostics) and predicate(self.status()), what=what
+        )
         return self.status()
 
     def reset(self) -> Trigger.Response:
@@ -163,15 +172,15 @@ def stamps_after_start(messages) -> list[int]:
 
 def sim_args(**params) -> list[str]:
     out = []
-    for key, value in {"scenario": "plane_friction", **params}.items():
+    for key, value in {'scenario': 'plane_friction', **params}.items():
         if isinstance(value, bool):
             value = str(value).lower()
-        out += ["-p", f"{key}:={value}"]
+        out += ['-p', f'{key}:={value}']
     return out
 
 
 def start(ros_process, ros_client, **params) -> SimProbe:
-    sim = ros_process("sim_bridge_node", *sim_args(**params))
+    sim = ros_process('sim_bridge_node', *sim_args(**params))
     probe = SimProbe(ros_client, sim)
     probe.connected()
     return probe
@@ -191,8 +200,15 @@ def test_lockstep_one_command_one_step_and_no_advance_without_commands(ros_proce
     efforts = small_efforts(n)
     states = probe.lockstep(efforts)
     expected = [k * MS for k in range(1, n + 1)]
-    probe.spin_until(lambda: len(probe.seen.clock) >= n and len(probe.seen.wrist_ft) >= n
-                     and len(probe.seen.contact) >= n and len(probe.seen.normal) >= n, what="all topics")
+    probe.spin_until(
+        lambda: (
+            len(probe.seen.clock) >= n
+            and len(probe.seen.wrist_ft) >= n
+            and len(probe.seen.contact) >= n
+            and len(probe.seen.normal) >= n
+        ),
+        what='all topics',
+    )
     seen = probe.seen
     assert [ns(s.header.stamp) for s in states] == expected
     assert stamps_after_start(seen.joint_states) == expected
@@ -210,16 +226,18 @@ def test_lockstep_one_command_one_step_and_no_advance_without_commands(ros_proce
 
     # no command: two more diagnostics periods pass, sim time stays at n ms, nothing is published
     count = probe.diagnostics_count()
-    probe.spin_until(lambda: probe.diagnostics_count() >= count + 2, what="two diagnostics periods")
+    probe.spin_until(
+        lambda: probe.diagnostics_count() >= count + 2, what='two diagnostics periods'
+    )
     assert stamps_after_start(seen.joint_states) == expected
     assert max(seen.clock) == n * MS
     status = probe.status()
     assert status.level == DiagnosticStatus.OK, status
-    assert "waiting for the effort command" in status.message
-    sim_values = values(probe.status(name="sim_bridge: simulation"))
-    assert float(sim_values["sim_time"]) == pytest.approx(n * 1e-3)
-    assert sim_values["mode"] == "lockstep"
-    assert values(status)["commands_received"] == str(n)
+    assert 'waiting for the effort command' in status.message
+    sim_values = values(probe.status(name='sim_bridge: simulation'))
+    assert float(sim_values['sim_time']) == pytest.approx(n * 1e-3)
+    assert sim_values['mode'] == 'lockstep'
+    assert values(status)['commands_received'] == str(n)
 
 
 def test_lockstep_below_the_physics_rate_applies_each_command_for_a_block(ros_process, ros_client):
@@ -229,7 +247,9 @@ def test_lockstep_below_the_physics_rate_applies_each_command_for_a_block(ros_pr
     n = 10
     states = probe.lockstep(small_efforts(n))
     assert [ns(m.header.stamp) for m in states] == [4 * k * MS for k in range(1, n + 1)]
-    probe.spin_until(lambda: probe.seen.clock and probe.seen.clock[-1] == 4 * n * MS, what="the last /clock")
+    probe.spin_until(
+        lambda: probe.seen.clock and probe.seen.clock[-1] == 4 * n * MS, what='the last /clock'
+    )
     assert [t for t in probe.seen.clock if t > 0] == [k * MS for k in range(1, 4 * n + 1)]
 
 
@@ -239,11 +259,13 @@ def test_effort_moves_arm_and_timeout_holds_position(ros_process, ros_client):
     the arm comes to rest near where it was. (command_timeout 1 s rather than the default 0.2 s, so
     that a test process stalled by a loaded machine does not look like a stopped controller.)"""
     probe = start(ros_process, ros_client, command_timeout=1.0)
-    status = probe.wait_status(lambda s: s.level == DiagnosticStatus.WARN, "the hold warning")
-    assert re.fullmatch(r"no effort command for \d+\.\d\d s: holding position", status.message), status.message
-    assert values(status)["holding"] == "true"
+    status = probe.wait_status(lambda s: s.level == DiagnosticStatus.WARN, 'the hold warning')
+    assert re.fullmatch(r'no effort command for \d+\.\d\d s: holding position', status.message), (
+        status.message
+    )
+    assert values(status)['holding'] == 'true'
     # time moves while holding, and the hold keeps the arm still
-    probe.spin_until(lambda: len(probe.seen.joint_states) >= 50, what="hold states")
+    probe.spin_until(lambda: len(probe.seen.joint_states) >= 50, what='hold states')
     hold = probe.seen.joint_states[-1]
     assert np.max(np.abs(hold.velocity)) < REST_SPEED
 
@@ -256,15 +278,17 @@ def test_effort_moves_arm_and_timeout_holds_position(ros_process, ros_client):
     assert v1[0] - v0[0] > 0.02, (v0, v1)
     assert v1[6] - v0[6] < -0.02, (v0, v1)
     assert ns(states[-1].header.stamp) - ns(states[0].header.stamp) == 99 * MS
-    status = probe.wait_status(lambda s: s.level == DiagnosticStatus.OK, "lockstep after the hold")
+    status = probe.wait_status(lambda s: s.level == DiagnosticStatus.OK, 'lockstep after the hold')
 
     # commands stop: hold again, the arm comes to rest where the hold latched it
     latched = np.asarray(states[-1].position)
     last = ns(states[-1].header.stamp)
-    probe.wait_status(lambda s: s.level == DiagnosticStatus.WARN, "the second hold warning")
+    probe.wait_status(lambda s: s.level == DiagnosticStatus.WARN, 'the second hold warning')
 
-    probe.spin_until(lambda: ns(probe.seen.joint_states[-1].header.stamp) > last + 1000 * MS,
-                     what="1 s of sim time in hold")
+    probe.spin_until(
+        lambda: ns(probe.seen.joint_states[-1].header.stamp) > last + 1000 * MS,
+        what='1 s of sim time in hold',
+    )
     rest = probe.seen.joint_states[-1]
     assert np.max(np.abs(rest.velocity)) < REST_SPEED, rest.velocity
     np.testing.assert_allclose(np.asarray(rest.position), latched, atol=5e-3)
@@ -275,7 +299,14 @@ def test_bad_efforts_rejected_throttled_and_node_keeps_answering(ros_process, ro
     at most once per second per reason); a good command afterwards is applied."""
     probe = start(ros_process, ros_client, command_timeout=60.0)
     t_first = time.monotonic()
-    bad = [[0.0] * 6, [0.0] * 8, [], [math.nan] + [0.0] * 6, [0.0] * 6 + [math.inf], [-math.inf] * 7]
+    bad = [
+        [0.0] * 6,
+        [0.0] * 8,
+        [],
+        [math.nan] + [0.0] * 6,
+        [0.0] * 6 + [math.inf],
+        [-math.inf] * 7,
+    ]
     for effort in bad:
         probe.send(effort)
     for _ in range(30):
@@ -283,38 +314,49 @@ def test_bad_efforts_rejected_throttled_and_node_keeps_answering(ros_process, ro
     good = small_efforts(1)[0]
     probe.send(good)
     state = probe.state_with_effort(good)
-    assert ns(state.header.stamp) == 1 * MS, "a rejected command made the sim step"
+    assert ns(state.header.stamp) == 1 * MS, 'a rejected command made the sim step'
     assert stamps_after_start(probe.seen.joint_states) == [1 * MS]
-    status = probe.wait_status(lambda s: values(s)["commands_rejected"] == "36", "36 rejections counted")
+    status = probe.wait_status(
+        lambda s: values(s)['commands_rejected'] == '36', '36 rejections counted'
+    )
     t_last = time.monotonic()
     v = values(status)
-    assert v["rejected_wrong_length"] == "33" and v["rejected_non_finite"] == "3"
-    assert v["commands_received"] == "1"
+    assert v['rejected_wrong_length'] == '33' and v['rejected_non_finite'] == '3'
+    assert v['commands_received'] == '1'
     assert all(np.all(np.isfinite(m.effort)) for m in probe.seen.joint_states)
     # still answering good commands
     probe.lockstep(small_efforts(3)[1:])
     assert probe.sim.alive()
     log = probe.sim.stderr()
-    length_lines = [line for line in log.splitlines() if re.search(r"rejected effort command with \d+ values", line)]
-    nonfinite_lines = [line for line in log.splitlines() if "rejected effort command with NaN/inf" in line]
+    length_lines = [
+        line
+        for line in log.splitlines()
+        if re.search(r'rejected effort command with \d+ values', line)
+    ]
+    nonfinite_lines = [
+        line for line in log.splitlines() if 'rejected effort command with NaN/inf' in line
+    ]
     allowed = 1 + math.ceil(t_last - t_first)  # one log per second per reason
     assert 1 <= len(length_lines) <= allowed, log
     assert 1 <= len(nonfinite_lines) <= allowed, log
-    assert "expected 7" in length_lines[0] and "right_s0" in length_lines[0]
-    assert "right_s0" in nonfinite_lines[0]
+    assert 'expected 7' in length_lines[0] and 'right_s0' in length_lines[0]
+    assert 'right_s0' in nonfinite_lines[0]
 
 
-@pytest.mark.parametrize("param, name", [
-    ("command_timeout:=-1.0", "command_timeout"),
-    ("command_timeout:=fast", "command_timeout"),
-    ("lockstep:=maybe", "lockstep"),
-    ("scenario:=no_such_scenario", "scenario"),
-    ("realtime_factor:=0.0", "realtime_factor"),
-    ("use_sim_time:=true", "use_sim_time"),
-    ("publish_rate:=300.0", "publish_rate"),
-])
+@pytest.mark.parametrize(
+    'param, name',
+    [
+        ('command_timeout:=-1.0', 'command_timeout'),
+        ('command_timeout:=fast', 'command_timeout'),
+        ('lockstep:=maybe', 'lockstep'),
+        ('scenario:=no_such_scenario', 'scenario'),
+        ('realtime_factor:=0.0', 'realtime_factor'),
+        ('use_sim_time:=true', 'use_sim_time'),
+        ('publish_rate:=300.0', 'publish_rate'),
+    ],
+)
 def test_bad_parameter_exits_nonzero_naming_it(ros_process, param, name):
-    sim = ros_process("sim_bridge_node", "-p", param)
+    sim = ros_process('sim_bridge_node', '-p', param)
     code = sim.wait_exit(START_TIMEOUT)
     assert code != 0, sim.failure_report()
     assert f"parameter '{name}'" in sim.stderr(), sim.failure_report()
@@ -326,16 +368,23 @@ def test_reset_returns_clock_to_zero_and_arm_to_start(ros_process, ros_client):
     n_clock = len(probe.seen.clock)
     response = probe.reset()
     assert response.success, response.message
-    probe.spin_until(lambda: 0 in probe.seen.clock[n_clock:], what="/clock back at 0")
-    probe.spin_until(lambda: ns(probe.seen.joint_states[-1].header.stamp) == 0, what="state 0 after reset")
-    start_joints = load_scenario("plane_friction")["sim_bridge"]["start_joints"]
-    np.testing.assert_allclose(np.asarray(probe.seen.joint_states[-1].position),
-                               [start_joints[j] for j in JOINT_NAMES], atol=1e-9)
+    probe.spin_until(lambda: 0 in probe.seen.clock[n_clock:], what='/clock back at 0')
+    probe.spin_until(
+        lambda: ns(probe.seen.joint_states[-1].header.stamp) == 0, what='state 0 after reset'
+    )
+    start_joints = load_scenario('plane_friction')['sim_bridge']['start_joints']
+    np.testing.assert_allclose(
+        np.asarray(probe.seen.joint_states[-1].position),
+        [start_joints[j] for j in JOINT_NAMES],
+        atol=1e-9,
+    )
     np.testing.assert_allclose(np.asarray(probe.seen.joint_states[-1].velocity), 0.0, atol=1e-12)
     state = probe.lockstep(small_efforts(1))[0]
     assert ns(state.header.stamp) == 1 * MS
-    probe.spin_until(lambda: probe.seen.clock[-1] == 1 * MS, what="/clock at 1 ms after the reset")
-    clock = probe.seen.clock[1:] if probe.seen.clock[0] == 0 else probe.seen.clock  # start's 0, if seen
+    probe.spin_until(lambda: probe.seen.clock[-1] == 1 * MS, what='/clock at 1 ms after the reset')
+    clock = (
+        probe.seen.clock[1:] if probe.seen.clock[0] == 0 else probe.seen.clock
+    )  # start's 0, if seen
     assert clock == [k * MS for k in range(1, 6)] + [0, 1 * MS]
 
 
@@ -343,7 +392,7 @@ def test_resync_after_hold_applies_only_the_newest_command(ros_process, ros_clie
     """Commands that queued up while the sim was holding (answers to older states) are dropped:
     lockstep resumes with the newest one, applied once."""
     probe = start(ros_process, ros_client, command_timeout=1.5, resync_window=0.3)
-    probe.wait_status(lambda s: s.level == DiagnosticStatus.WARN, "the hold warning")
+    probe.wait_status(lambda s: s.level == DiagnosticStatus.WARN, 'the hold warning')
     efforts = small_efforts(5)
     for effort in efforts:
         probe.send(effort)
@@ -352,10 +401,12 @@ def test_resync_after_hold_applies_only_the_newest_command(ros_process, ros_clie
     nxt = small_efforts(6)[-1]
     probe.send(nxt)
     second = probe.state_with_effort(nxt, after)
-    assert ns(second.header.stamp) == after + MS, "lockstep did not resume one command -> one step"
+    assert ns(second.header.stamp) == after + MS, 'lockstep did not resume one command -> one step'
     applied = [np.asarray(m.effort) for m in probe.seen.joint_states]
     for effort in efforts[:-1]:
-        assert not any(np.array_equal(a, effort) for a in applied), f"stale command {effort} was applied"
+        assert not any(np.array_equal(a, effort) for a in applied), (
+            f'stale command {effort} was applied'
+        )
     assert sum(np.array_equal(a, efforts[-1]) for a in applied) == 1
 
 
@@ -363,49 +414,77 @@ def test_realtime_mode_rates_and_sim_time_command_timeout(ros_process, ros_clien
     """lockstep:=false, publish_rate:=500: /clock every 1 ms and states every 2 ms of sim time;
     a single command is applied for exactly command_timeout (0.2 s) of sim time, then the arm
     holds again and /diagnostics says so."""
-    probe = start(ros_process, ros_client, lockstep=False, publish_rate=500.0, publish_ground_truth=False)
+    probe = start(
+        ros_process, ros_client, lockstep=False, publish_rate=500.0, publish_ground_truth=False
+    )
     seen = probe.seen
-    probe.spin_until(lambda: len(seen.joint_states) >= 150, what="real-time states")
+    probe.spin_until(lambda: len(seen.joint_states) >= 150, what='real-time states')
     stamps = np.array([ns(m.header.stamp) for m in seen.joint_states])
-    assert np.all(np.diff(stamps) == 2 * MS), "states not every 2 ms of sim time"
-    assert np.count_nonzero((stamps >= stamps[0]) & (stamps < stamps[0] + 200 * MS)) == 100  # 500 per sim s
+    assert np.all(np.diff(stamps) == 2 * MS), 'states not every 2 ms of sim time'
+    assert (
+        np.count_nonzero((stamps >= stamps[0]) & (stamps < stamps[0] + 200 * MS)) == 100
+    )  # 500 per sim s
     clock = np.array(seen.clock)
-    assert np.all(np.diff(clock) == MS), "clock not every 1 ms of sim time"
-    assert probe.wait_status(lambda s: True, "a status").level == DiagnosticStatus.WARN  # nothing sent yet
+    assert np.all(np.diff(clock) == MS), 'clock not every 1 ms of sim time'
+    assert (
+        probe.wait_status(lambda s: True, 'a status').level == DiagnosticStatus.WARN
+    )  # nothing sent yet
 
     command = small_efforts(1)[0]
     probe.send(command)
     first = probe.state_with_effort(command)
     t0 = ns(first.header.stamp)
-    probe.spin_until(lambda: ns(seen.joint_states[-1].header.stamp) > t0 + 300 * MS, what="0.3 s of sim time")
-    with_command = [ns(m.header.stamp) for m in seen.joint_states if np.array_equal(np.asarray(m.effort), command)]
-    assert len(with_command) == 100, "a command should last command_timeout = 200 steps = 100 states"
+    probe.spin_until(
+        lambda: ns(seen.joint_states[-1].header.stamp) > t0 + 300 * MS, what='0.3 s of sim time'
+    )
+    with_command = [
+        ns(m.header.stamp)
+        for m in seen.joint_states
+        if np.array_equal(np.asarray(m.effort), command)
+    ]
+    assert len(with_command) == 100, (
+        'a command should last command_timeout = 200 steps = 100 states'
+    )
     assert with_command == list(range(t0, t0 + 200 * MS, 2 * MS))
-    status = probe.wait_status(lambda s: s.level == DiagnosticStatus.WARN, "the hold warning")
-    assert "holding position" in status.message
-    sim_values = values(probe.status(name="sim_bridge: simulation"))
-    assert sim_values["mode"] == "realtime"
-    assert float(sim_values["real_time_factor"]) > 0.0
+    status = probe.wait_status(lambda s: s.level == DiagnosticStatus.WARN, 'the hold warning')
+    assert 'holding position' in status.message
+    sim_values = values(probe.status(name='sim_bridge: simulation'))
+    assert sim_values['mode'] == 'realtime'
+    assert float(sim_values['real_time_factor']) > 0.0
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("scenario, sig", [
-    ("plane_frictionless", signal.SIGTERM),
-    ("plane_friction", signal.SIGINT),
-    ("ball_align", signal.SIGTERM),
-    ("ball_move", signal.SIGINT),
-    ("mannequin", signal.SIGTERM),
-])
-def test_each_scenario_runs_from_the_params_file_and_stops_cleanly(ros_process, ros_client, scenario, sig):
+@pytest.mark.parametrize(
+    'scenario, sig',
+    [
+        ('plane_frictionless', signal.SIGTERM),
+        ('plane_friction', signal.SIGINT),
+        ('ball_align', signal.SIGTERM),
+        ('ball_move', signal.SIGINT),
+        ('mannequin', signal.SIGTERM),
+    ],
+)
+def test_each_scenario_runs_from_the_params_file_and_stops_cleanly(
+    ros_process, ros_client, scenario, sig
+):
     """--params-file config/sim_bridge.yaml + -p scenario:=NAME: the sim comes up, holds and
     publishes states and a finite wrench; SIGINT/SIGTERM end it with exit code 0."""
-    sim = ros_process("sim_bridge_node", "--params-file", str(CONFIG / "sim_bridge.yaml"), "-p", f"scenario:={scenario}")
+    sim = ros_process(
+        'sim_bridge_node',
+        '--params-file',
+        str(CONFIG / 'sim_bridge.yaml'),
+        '-p',
+        f'scenario:={scenario}',
+    )
     probe = SimProbe(ros_client, sim)
     probe.connected()
-    probe.spin_until(lambda: len(probe.seen.joint_states) >= 10 and len(probe.seen.wrist_ft) >= 10, what="hold states")
+    probe.spin_until(
+        lambda: len(probe.seen.joint_states) >= 10 and len(probe.seen.wrist_ft) >= 10,
+        what='hold states',
+    )
     wrench = probe.seen.wrist_ft[-1].wrench
     assert all(math.isfinite(x) for x in (wrench.force.x, wrench.force.y, wrench.force.z))
-    assert values(probe.status(name="sim_bridge: simulation"))["scenario"] == scenario
+    assert values(probe.status(name='sim_bridge: simulation'))['scenario'] == scenario
     sim.proc.send_signal(sig)
     assert sim.wait_exit(WAIT) == 0, sim.failure_report()
-    assert "Traceback" not in sim.stderr(), sim.failure_report()
+    assert 'Traceback' not in sim.stderr(), sim.failure_report()

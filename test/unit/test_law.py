@@ -42,7 +42,7 @@ def _frictionless_wrench(axis, angle, magnitude, tool=TOOL):
     return f, np.cross(contact, f)
 
 
-@pytest.mark.parametrize("seed", range(5))
+@pytest.mark.parametrize('seed', range(5))
 def test_frictionless_quaternion_recovers_the_built_misalignment(seed):
     rng = np.random.default_rng(seed)
     axis = _random_unit(rng)
@@ -75,30 +75,54 @@ def test_frictional_quaternion_angle_follows_eq_69():
     tau = np.cross(r_e, f)
     q0, q = law.misalignment_quaternion(f, tau, TOOL.lever_bound, 0.5)
     theta_c = np.arcsin(np.linalg.norm(tau) / (np.linalg.norm(f) * np.linalg.norm(r_e)))
-    expected = np.arcsin(np.sin(theta_c) * np.linalg.norm(r_e) / TOOL.lever_bound)  # k1 sin(theta_c)
+    expected = np.arcsin(
+        np.sin(theta_c) * np.linalg.norm(r_e) / TOOL.lever_bound
+    )  # k1 sin(theta_c)
     assert 2 * np.arccos(q0) == pytest.approx(expected, rel=1e-9)
-    np.testing.assert_allclose(q / np.linalg.norm(q), -tau / np.linalg.norm(tau))  # eq. (27)'s sign
+    np.testing.assert_allclose(
+        q / np.linalg.norm(q), -tau / np.linalg.norm(tau)
+    )  # eq. (27)'s sign
 
 
 def test_no_contact_and_out_of_range_give_defined_values():
-    assert law.misalignment_quaternion(np.zeros(3), np.zeros(3), 0.03, 0.5) == (1.0, pytest.approx(np.zeros(3)))
-    q0, q = law.misalignment_quaternion(np.array([0, 0, -1.0]), np.array([5.0, 0, 0]), 0.03, 0.5)  # arcsin arg >> 1
+    assert law.misalignment_quaternion(np.zeros(3), np.zeros(3), 0.03, 0.5) == (
+        1.0,
+        pytest.approx(np.zeros(3)),
+    )
+    q0, q = law.misalignment_quaternion(
+        np.array([0, 0, -1.0]), np.array([5.0, 0, 0]), 0.03, 0.5
+    )  # arcsin arg >> 1
     assert np.isfinite(q0) and np.all(np.isfinite(q))
     assert q0 == pytest.approx(np.cos(np.pi / 4))
     assert law.equivalent_lever(np.zeros(6), 0.5) == 0.0
 
 
-@pytest.mark.parametrize("m,b,k", [(1.0, 10.0, 30.0), (1.0, 2.0, 30.0), (10.0, 70.0, 0.0)])
+@pytest.mark.parametrize('m,b,k', [(1.0, 10.0, 30.0), (1.0, 2.0, 30.0), (10.0, 70.0, 0.0)])
 def test_translational_target_dynamics_have_the_eigenvalues_of_eq_41(m, b, k):
     # linearise the implemented law numerically: state (e_v, int e_v) -> (e_v', e_v)
     def deriv(x):
-        a = law.translational_acceleration(np.array([x[0], 0, 0]), np.array([x[1], 0, 0]), np.zeros(3),
-                                           np.array([m, 1, 1]), np.array([b, 1, 1]), np.array([k, 0, 0]))
+        a = law.translational_acceleration(
+            np.array([x[0], 0, 0]),
+            np.array([x[1], 0, 0]),
+            np.zeros(3),
+            np.array([m, 1, 1]),
+            np.array([b, 1, 1]),
+            np.array([k, 0, 0]),
+        )
         return np.array([a[0], x[0]])
+
     A = np.column_stack([deriv(np.eye(2)[i]) for i in range(2)])
-    expected = np.array([(-b + s * np.sqrt(complex(b * b - 4 * k * m))) / (2 * m) for s in (1, -1)])
-    np.testing.assert_allclose(np.sort_complex(np.linalg.eigvals(A).astype(complex)), np.sort_complex(expected), atol=1e-9)
-    np.testing.assert_allclose(np.sort_complex(law.translational_eigenvalues(m, b, k).astype(complex)), np.sort_complex(expected), atol=1e-9)
+    expected = np.array(
+        [(-b + s * np.sqrt(complex(b * b - 4 * k * m))) / (2 * m) for s in (1, -1)]
+    )
+    np.testing.assert_allclose(
+        np.sort_complex(np.linalg.eigvals(A).astype(complex)), np.sort_complex(expected), atol=1e-9
+    )
+    np.testing.assert_allclose(
+        np.sort_complex(law.translational_eigenvalues(m, b, k).astype(complex)),
+        np.sort_complex(expected),
+        atol=1e-9,
+    )
     assert np.all(np.real(expected) <= 0)
 
 
@@ -124,7 +148,9 @@ def test_one_dimensional_force_loop_settles_at_the_commanded_pressing_force():
         f_z = -k_e * max(0.0, z)  # environment pushes back on the tool (negative z)
         e_v = np.array([0.0, 0.0, v])
         integral += e_v * dt
-        a = law.translational_acceleration(e_v, integral, law.force_error(f_z, f_d), M_d, B_d, K_d)[2]
+        a = law.translational_acceleration(
+            e_v, integral, law.force_error(f_z, f_d), M_d, B_d, K_d
+        )[2]
         v += a * dt
         z += v * dt
     assert -k_e * z == pytest.approx(-f_d, abs=1e-3)
@@ -133,8 +159,14 @@ def test_one_dimensional_force_loop_settles_at_the_commanded_pressing_force():
 
 def test_rotational_target_dynamics_rotate_towards_alignment():
     # q > 0 about x: the commanded angular acceleration is about -x (reduces the misalignment)
-    a = law.rotational_acceleration(np.cos(0.1), np.array([np.sin(0.1), 0, 0]), np.zeros(3),
-                                    np.full(3, 0.3), np.full(3, 10.0), np.full(3, 4.0))
+    a = law.rotational_acceleration(
+        np.cos(0.1),
+        np.array([np.sin(0.1), 0, 0]),
+        np.zeros(3),
+        np.full(3, 0.3),
+        np.full(3, 10.0),
+        np.full(3, 4.0),
+    )
     assert a[0] < 0 and abs(a[1]) < 1e-12 and abs(a[2]) < 1e-12
 
 

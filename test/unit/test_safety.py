@@ -30,49 +30,72 @@ from phri_controller.control.params import ControllerParams
 from phri_controller.description.robot import JOINT_NAMES, SENSOR_FRAME, TOOL_FRAME
 from phri_controller.control.tank import EnergyTank, injection_scale, tank_step
 
-PROPERTY = settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow], derandomize=True)
+PROPERTY = settings(
+    max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow], derandomize=True
+)
 anything = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.floats(-1e3, 1e3))
-names = st.sampled_from(list(JOINT_NAMES) + ["left_s0", "head_pan", "", "right_s0 "])
+names = st.sampled_from(list(JOINT_NAMES) + ['left_s0', 'head_pan', '', 'right_s0 '])
 
 
 # --------------------------------------------------------------------------- validation properties
 
 
 @PROPERTY
-@given(values=st.lists(anything, min_size=6, max_size=6), frame=st.sampled_from([SENSOR_FRAME, "tool", "", "base"]))
+@given(
+    values=st.lists(anything, min_size=6, max_size=6),
+    frame=st.sampled_from([SENSOR_FRAME, 'tool', '', 'base']),
+)
 def test_a_wrench_is_accepted_exactly_when_finite_and_in_the_sensor_frame(values, frame):
     problem = safety.wrench_rejection(values, frame, SENSOR_FRAME)
     ok = all(math.isfinite(v) for v in values) and frame == SENSOR_FRAME
     assert (problem is None) == ok
     if problem is not None:
         key, reason = problem
-        assert key.startswith("wrench_") and reason
+        assert key.startswith('wrench_') and reason
         if not all(math.isfinite(v) for v in values):
-            assert "non-finite" in reason and ("force" in reason or "torque" in reason)
+            assert 'non-finite' in reason and ('force' in reason or 'torque' in reason)
 
 
 @PROPERTY
-@given(value=st.one_of(anything, st.integers(-100, 100), st.booleans(), st.none(), st.text(max_size=3)),
-       max_force=st.floats(1.0, 100.0))
+@given(
+    value=st.one_of(
+        anything, st.integers(-100, 100), st.booleans(), st.none(), st.text(max_size=3)
+    ),
+    max_force=st.floats(1.0, 100.0),
+)
 def test_a_desired_force_is_accepted_exactly_when_a_number_in_range(value, max_force):
     reason = safety.desired_force_rejection(value, max_force)
-    ok = (isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
-          and 0.0 <= value <= max_force)
+    ok = (
+        isinstance(value, (int, float))
+        and not isinstance(value, bool)
+        and math.isfinite(value)
+        and 0.0 <= value <= max_force
+    )
     assert (reason is None) == ok
     if reason is not None:
-        assert "desired force" in reason
+        assert 'desired force' in reason
 
 
 @PROPERTY
-@given(twist=st.lists(anything, min_size=6, max_size=6), zero_rest=st.booleans(),
-       frame=st.sampled_from([TOOL_FRAME, "", "base", "ft_sensor"]), max_speed=st.floats(0.001, 1.0))
-def test_a_desired_velocity_is_accepted_exactly_when_tangential_finite_and_slow(twist, zero_rest, frame, max_speed):
+@given(
+    twist=st.lists(anything, min_size=6, max_size=6),
+    zero_rest=st.booleans(),
+    frame=st.sampled_from([TOOL_FRAME, '', 'base', 'ft_sensor']),
+    max_speed=st.floats(0.001, 1.0),
+)
+def test_a_desired_velocity_is_accepted_exactly_when_tangential_finite_and_slow(
+    twist, zero_rest, frame, max_speed
+):
     if zero_rest:
         twist = twist[:2] + [0.0] * 4
-    problem = safety.desired_velocity_rejection(twist, frame, (TOOL_FRAME, ""), max_speed)
+    problem = safety.desired_velocity_rejection(twist, frame, (TOOL_FRAME, ''), max_speed)
     finite = all(math.isfinite(v) for v in twist)
-    ok = (frame in (TOOL_FRAME, "") and finite and all(v == 0.0 for v in twist[2:])
-          and math.hypot(twist[0], twist[1]) <= max_speed)
+    ok = (
+        frame in (TOOL_FRAME, '')
+        and finite
+        and all(v == 0.0 for v in twist[2:])
+        and math.hypot(twist[0], twist[1]) <= max_speed
+    )
     assert (problem is None) == ok
     if problem is None:  # what is accepted is safe to hand to the core
         ctl_speed = math.hypot(twist[0], twist[1])
@@ -80,24 +103,32 @@ def test_a_desired_velocity_is_accepted_exactly_when_tangential_finite_and_slow(
 
 
 @PROPERTY
-@given(msg_names=st.lists(names, min_size=0, max_size=10),
-       position=st.lists(anything, min_size=0, max_size=10),
-       velocity=st.lists(anything, min_size=0, max_size=10),
-       shuffle=st.randoms(use_true_random=False))
-def test_a_joint_state_is_read_by_name_or_refused_naming_the_field(msg_names, position, velocity, shuffle):
+@given(
+    msg_names=st.lists(names, min_size=0, max_size=10),
+    position=st.lists(anything, min_size=0, max_size=10),
+    velocity=st.lists(anything, min_size=0, max_size=10),
+    shuffle=st.randoms(use_true_random=False),
+)
+def test_a_joint_state_is_read_by_name_or_refused_naming_the_field(
+    msg_names, position, velocity, shuffle
+):
     if shuffle.random() < 0.5:  # half of the cases: a well-formed message in some joint order
         msg_names = list(JOINT_NAMES)
         shuffle.shuffle(msg_names)
         position = position[:7] + [0.1] * (7 - len(position[:7]))
         velocity = [] if shuffle.random() < 0.2 else velocity[:7] + [0.0] * (7 - len(velocity[:7]))
     reader = safety.JointStateValidator(JOINT_NAMES)
-    well_formed = (sorted(msg_names) == sorted(JOINT_NAMES) and len(position) == 7 and len(velocity) in (0, 7)
-                   and all(math.isfinite(v) for v in position + velocity))
+    well_formed = (
+        sorted(msg_names) == sorted(JOINT_NAMES)
+        and len(position) == 7
+        and len(velocity) in (0, 7)
+        and all(math.isfinite(v) for v in position + velocity)
+    )
     try:
         q, qdot = reader.read(msg_names, position, velocity)
     except ValueError as err:
         assert not well_formed
-        assert str(err).split(":")[0] in ("name", "position", "velocity")
+        assert str(err).split(':')[0] in ('name', 'position', 'velocity')
         return
     assert well_formed
     assert np.all(np.isfinite(q)) and np.all(np.isfinite(qdot))
@@ -110,15 +141,15 @@ def test_a_joint_state_is_read_by_name_or_refused_naming_the_field(msg_names, po
 def test_joint_state_reader_refuses_duplicates_unknown_and_missing_by_name():
     reader = safety.JointStateValidator(JOINT_NAMES)
     good = list(JOINT_NAMES)
-    with pytest.raises(ValueError, match="duplicate.*right_s0"):
-        reader.read(good[:6] + ["right_s0"], [0.0] * 7, [0.0] * 7)
-    with pytest.raises(ValueError, match="unknown.*left_s0"):
-        reader.read(good + ["left_s0"], [0.0] * 8, [0.0] * 8)
-    with pytest.raises(ValueError, match="missing.*right_w2"):
+    with pytest.raises(ValueError, match='duplicate.*right_s0'):
+        reader.read(good[:6] + ['right_s0'], [0.0] * 7, [0.0] * 7)
+    with pytest.raises(ValueError, match='unknown.*left_s0'):
+        reader.read(good + ['left_s0'], [0.0] * 8, [0.0] * 8)
+    with pytest.raises(ValueError, match='missing.*right_w2'):
         reader.read(good[:6], [0.0] * 6, [0.0] * 6)
-    with pytest.raises(ValueError, match="velocity: 3 values"):
+    with pytest.raises(ValueError, match='velocity: 3 values'):
         reader.read(good, [0.0] * 7, [0.0] * 3)
-    with pytest.raises(ValueError, match="position: non-finite.*right_e1"):
+    with pytest.raises(ValueError, match='position: non-finite.*right_e1'):
         reader.read(good, [0.0, 0.0, 0.0, math.inf, 0.0, 0.0, 0.0], [])
 
 
@@ -128,15 +159,17 @@ def test_joint_state_reader_refuses_duplicates_unknown_and_missing_by_name():
 def test_watchdog_on_sim_time_and_wall_clock():
     w = safety.InputWatchdog(timeout=0.01, wall_timeout=0.25)
     assert w.joint_state_stale(5.0, 100.0) is None  # nothing received yet: nothing stale
-    assert "no wrench" in w.wrench_stale(1.0, 100.0)
+    assert 'no wrench' in w.wrench_stale(1.0, 100.0)
     w.note_wrench(1.000, 100.0)
     w.note_joint_state(1.000, 100.0)
     assert w.wrench_stale(1.010, 100.001) is None  # exactly the timeout: still fresh
-    assert "sim time" in w.wrench_stale(1.011, 100.001)
-    assert "wall time" in w.wrench_stale(1.001, 100.3)  # the stamps look fine, the stream stalled
+    assert 'sim time' in w.wrench_stale(1.011, 100.001)
+    assert 'wall time' in w.wrench_stale(1.001, 100.3)  # the stamps look fine, the stream stalled
     assert w.joint_state_stale(1.005, 100.1) is None
-    assert "behind /clock" in w.joint_state_stale(1.02, 100.1)
-    assert "frozen /clock" in w.joint_state_stale(1.0, 100.26)  # /clock frozen too: only the wall sees it
+    assert 'behind /clock' in w.joint_state_stale(1.02, 100.1)
+    assert 'frozen /clock' in w.joint_state_stale(
+        1.0, 100.26
+    )  # /clock frozen too: only the wall sees it
     assert w.joint_state_stale(None, None) is None
     w.note_joint_state(0.0, 100.3)  # the sim was reset: time restarts at 0
     assert w.joint_state_stale(0.0, 100.3) is None
@@ -164,14 +197,16 @@ def test_rate_limited_effort_moves_at_most_rate_dt():
 
 def test_joint_limit_watch_names_the_joint():
     lo, hi, vl = -np.ones(7), np.ones(7), np.full(7, 2.0)
-    watch = safety.JointLimitWatch(JOINT_NAMES, lo, hi, vl, position_margin=0.1, velocity_fraction=0.5)
+    watch = safety.JointLimitWatch(
+        JOINT_NAMES, lo, hi, vl, position_margin=0.1, velocity_fraction=0.5
+    )
     assert watch.check(np.zeros(7), np.zeros(7)) is None
     q = np.zeros(7)
     q[2] = 0.95
-    assert "right_e0" in watch.check(q, np.zeros(7)) and "upper" in watch.check(q, np.zeros(7))
+    assert 'right_e0' in watch.check(q, np.zeros(7)) and 'upper' in watch.check(q, np.zeros(7))
     qdot = np.zeros(7)
     qdot[6] = -1.01
-    assert "right_w2" in watch.check(np.zeros(7), qdot)
+    assert 'right_w2' in watch.check(np.zeros(7), qdot)
 
 
 @given(a=st.floats(-100, 100), v=st.floats(-1, 1))
@@ -179,14 +214,18 @@ def test_approach_cap_only_removes_acceleration_towards_the_surface(a, v):
     capped = safety.approach_limited_acceleration(a, v, 0.05, 70.0, 10.0)
     assert capped <= a
     if v <= 0.05:
-        assert capped == a or capped >= 0.0  # below the bound it never brakes beyond stopping the excess
+        assert (
+            capped == a or capped >= 0.0
+        )  # below the bound it never brakes beyond stopping the excess
     if v > 0.05:
         assert capped < 0.0  # above the bound it always slows the approach
 
 
 def test_approach_cap_settles_at_the_bound():
     v = 0.0
-    for _ in range(20000):  # the target dynamics with a large constant force error (the surface is gone)
+    for _ in range(
+        20000
+    ):  # the target dynamics with a large constant force error (the surface is gone)
         a = (-70.0 * v + 10.0) / 10.0
         v += 1e-3 * safety.approach_limited_acceleration(a, v, 0.05, 70.0, 10.0)
     assert v == pytest.approx(0.05, abs=1e-6)
@@ -208,7 +247,11 @@ def test_tank_drains_with_excess_power_fills_with_absorbed_power_and_is_capped()
     tank.reset()
     assert tank.level == 1.0
     assert tank_step(0.5, 2.0, 0.1, 1.0) == pytest.approx(0.3)
-    assert injection_scale(-0.1, 0.2) == 0.0 and injection_scale(0.3, 0.2) == 1.0 and injection_scale(0.0, 0.0) == 1.0
+    assert (
+        injection_scale(-0.1, 0.2) == 0.0
+        and injection_scale(0.3, 0.2) == 1.0
+        and injection_scale(0.0, 0.0) == 1.0
+    )
 
 
 @given(powers=st.lists(st.floats(-50, 50), min_size=1, max_size=200))
@@ -224,18 +267,20 @@ def test_tank_level_bounds_the_excess_work(powers):
 
 
 def test_tank_and_safety_parameters_are_validated_by_name():
-    with pytest.raises(ValueError, match="tank_initial"):
+    with pytest.raises(ValueError, match='tank_initial'):
         ControllerParams(tank_initial=2.0, tank_max=1.0)
-    with pytest.raises(ValueError, match="tank_low"):
+    with pytest.raises(ValueError, match='tank_low'):
         ControllerParams(tank_low=2.0, tank_max=1.0)
-    with pytest.raises(ValueError, match="max_contact_force"):
+    with pytest.raises(ValueError, match='max_contact_force'):
         ControllerParams(max_contact_force=30.0)  # not above max_desired_force 40
-    with pytest.raises(ValueError, match="joint_velocity_fraction"):
+    with pytest.raises(ValueError, match='joint_velocity_fraction'):
         ControllerParams(joint_velocity_fraction=1.5)
-    with pytest.raises(ValueError, match="input_timeout"):
+    with pytest.raises(ValueError, match='input_timeout'):
         ControllerParams(input_timeout=0.0)
     p = ControllerParams()
-    assert p.max_contact_force < safety.ISO_TS_15066_QUASI_STATIC_FORCE["face"]  # face-safe default
+    assert (
+        p.max_contact_force < safety.ISO_TS_15066_QUASI_STATIC_FORCE['face']
+    )  # face-safe default
 
 
 def test_core_latches_a_fault_until_engaged_again_and_never_returns_non_finite():
@@ -244,16 +289,21 @@ def test_core_latches_a_fault_until_engaged_again_and_never_returns_non_finite()
     ctl.engage(True)
     ctl.update(0.0, q, np.zeros(7), np.zeros(6))
     assert ctl.engaged
-    ctl.fault("test")
+    ctl.fault('test')
     tau = ctl.update(0.001, q, np.zeros(7), np.zeros(6))
-    assert not ctl.engaged and ctl.telemetry.fault == "test"
-    np.testing.assert_allclose(tau[np.argsort(ctl.command_order)], ctl.model.evaluate(q, np.zeros(7)).G)
-    ctl.fault("second")
-    assert ctl.telemetry.fault == "test" and ctl.fault_count == 1  # the first reason is kept
-    for bad in (np.full(7, np.nan), np.full(7, np.inf)):  # the node never passes these; the core copes anyway
+    assert not ctl.engaged and ctl.telemetry.fault == 'test'
+    np.testing.assert_allclose(
+        tau[np.argsort(ctl.command_order)], ctl.model.evaluate(q, np.zeros(7)).G
+    )
+    ctl.fault('second')
+    assert ctl.telemetry.fault == 'test' and ctl.fault_count == 1  # the first reason is kept
+    for bad in (
+        np.full(7, np.nan),
+        np.full(7, np.inf),
+    ):  # the node never passes these; the core copes anyway
         out = ctl.update(0.002, bad, np.zeros(7), np.full(6, np.nan))
         assert np.all(np.isfinite(out))
     ctl.engage(True)
-    assert ctl.telemetry.fault == ""
+    assert ctl.telemetry.fault == ''
     ctl.update(0.003, q, np.zeros(7), np.zeros(6))
     assert ctl.engaged

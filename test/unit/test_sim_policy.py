@@ -29,7 +29,11 @@ DT = 0.001
 
 
 def policy(**kw) -> LockstepPolicy:
-    p = LockstepPolicy(command_timeout=kw.get("timeout", 0.2), resync_window=kw.get("resync", 0.02), hold_period=DT)
+    p = LockstepPolicy(
+        command_timeout=kw.get('timeout', 0.2),
+        resync_window=kw.get('resync', 0.02),
+        hold_period=DT,
+    )
     p.start(0.0)
     return p
 
@@ -103,14 +107,17 @@ def test_realtime_policy_steps_every_period():
 # --------------------------------------------------------------------------- command and parameter rules
 
 
-@pytest.mark.parametrize("values, reason", [
-    (np.zeros(7), None),
-    (np.zeros(6), "length"),
-    (np.zeros(8), "length"),
-    (np.zeros(0), "length"),
-    (np.array([0, 0, math.nan, 0, 0, 0, 0.0]), "nonfinite"),
-    (np.array([0, 0, 0, 0, 0, 0, -math.inf]), "nonfinite"),
-])
+@pytest.mark.parametrize(
+    'values, reason',
+    [
+        (np.zeros(7), None),
+        (np.zeros(6), 'length'),
+        (np.zeros(8), 'length'),
+        (np.zeros(0), 'length'),
+        (np.array([0, 0, math.nan, 0, 0, 0, 0.0]), 'nonfinite'),
+        (np.array([0, 0, 0, 0, 0, 0, -math.inf]), 'nonfinite'),
+    ],
+)
 def test_reject_reason(values, reason):
     assert reject_reason(values, 7) == reason
 
@@ -120,5 +127,5 @@ def test_publish_decimation_divides_the_physics_rate():
     assert publish_decimation(500.0, DT) == 2
     assert publish_decimation(100.0, DT) == 10
     for bad in (300.0, 2000.0, 0.3):
-        with pytest.raises(ParameterError, match="publish_rate"):
+        with pytest.raises(ParameterError, match='publish_rate'):
             publish_decimation(bad, DT)

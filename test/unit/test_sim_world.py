@@ -31,18 +31,18 @@ from sim_bridge.config import SimConfig
 from sim_bridge.surfaces import mannequin_height, mannequin_normal
 from sim_bridge.world import SimWorld
 
-SCENARIOS = Path(__file__).resolve().parents[2] / "config" / "scenarios"
+SCENARIOS = Path(__file__).resolve().parents[2] / 'config' / 'scenarios'
 TOOL = ToolGeometry()
 
 
 def sim_section(name: str, **changes: dict) -> dict:
     """A scenario's sim_bridge section with some sub-sections updated."""
-    section = copy.deepcopy(yaml.safe_load((SCENARIOS / f"{name}.yaml").read_text())["sim_bridge"])
+    section = copy.deepcopy(yaml.safe_load((SCENARIOS / f'{name}.yaml').read_text())['sim_bridge'])
     for key, value in changes.items():
-        if key == "placement":
-            section["surface"]["placement"].update(value)
-        elif key == "contact":
-            section["surface"]["contact"].update(value)
+        if key == 'placement':
+            section['surface']['placement'].update(value)
+        elif key == 'contact':
+            section['surface']['contact'].update(value)
         else:
             section[key] = value
     return section
@@ -60,7 +60,9 @@ class Pin:
         self.data = self.model.createData()
         self.sensor = self.model.getFrameId(SENSOR_FRAME)
 
-    def sensor_pose_and_twist(self, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    def sensor_pose_and_twist(
+        self, q: np.ndarray, qd: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         pin.forwardKinematics(self.model, self.data, q, qd)
         pin.updateFramePlacements(self.model, self.data)
         m = self.data.oMf[self.sensor]
@@ -68,26 +70,30 @@ class Pin:
         return m.translation.copy(), m.rotation.copy(), v.linear.copy(), v.angular.copy()
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope='module')
 def ref() -> Pin:
     return Pin()
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope='module')
 def free_world():
     """No joint friction, surface 4 cm away from the start pose: a free arm."""
-    with make_world("plane_frictionless", placement={"depth": -0.04}) as w:
+    with make_world('plane_frictionless', placement={'depth': -0.04}) as w:
         yield w
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope='module')
 def friction_plane():
     """Frictional plane, noise off, a known bias on the sensor."""
-    with make_world("plane_friction", sensor={"noise": False, "bias": [0.1, -0.2, 0.3, -0.01, 0.02, -0.03]}) as w:
+    with make_world(
+        'plane_friction', sensor={'noise': False, 'bias': [0.1, -0.2, 0.3, -0.01, 0.02, -0.03]}
+    ) as w:
         yield w
 
 
-def random_free_state(w: SimWorld, ref: Pin, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+def random_free_state(
+    w: SimWorld, ref: Pin, rng: np.random.Generator
+) -> tuple[np.ndarray, np.ndarray]:
     lo, hi = ref.model.lowerPositionLimit + 0.2, ref.model.upperPositionLimit - 0.2
     while True:
         q, qd = rng.uniform(lo, hi), rng.uniform(-1.0, 1.0, 7)
@@ -118,26 +124,42 @@ def test_gravity_torques_match_pinocchio(free_world: SimWorld, ref: Pin) -> None
     rng = np.random.default_rng(2)
     for _ in range(20):
         q = rng.uniform(ref.model.lowerPositionLimit, ref.model.upperPositionLimit)
-        np.testing.assert_allclose(free_world.gravity_torque(q), pin.computeGeneralizedGravity(ref.model, ref.data, q), atol=1e-9)
+        np.testing.assert_allclose(
+            free_world.gravity_torque(q),
+            pin.computeGeneralizedGravity(ref.model, ref.data, q),
+            atol=1e-9,
+        )
 
 
 def test_effort_limits_come_from_the_urdf_and_saturate(free_world: SimWorld, ref: Pin) -> None:
     np.testing.assert_array_equal(free_world.effort_limits, ref.model.effortLimit)
     free_world.reset()
     free_world.step(np.array([1e3, -1e3, 1e3, -1e3, 1e3, -1e3, 1e3]))
-    np.testing.assert_array_equal(free_world.joint_state()[2], free_world.effort_limits * np.array([1, -1, 1, -1, 1, -1, 1]))
+    np.testing.assert_array_equal(
+        free_world.joint_state()[2], free_world.effort_limits * np.array([1, -1, 1, -1, 1, -1, 1])
+    )
 
 
 @pytest.mark.parametrize(
-    "bad",
-    [np.zeros(6), np.zeros(8), [0.0] * 6 + [np.nan], [np.inf] + [0.0] * 6, [-np.inf] + [0.0] * 6, "seven", [[0.0] * 7]],
-    ids=["short", "long", "nan", "inf", "-inf", "text", "2d"],
+    'bad',
+    [
+        np.zeros(6),
+        np.zeros(8),
+        [0.0] * 6 + [np.nan],
+        [np.inf] + [0.0] * 6,
+        [-np.inf] + [0.0] * 6,
+        'seven',
+        [[0.0] * 7],
+    ],
+    ids=['short', 'long', 'nan', 'inf', '-inf', 'text', '2d'],
 )
-def test_bad_effort_is_rejected_and_leaves_the_state_unchanged(free_world: SimWorld, bad: object) -> None:
+def test_bad_effort_is_rejected_and_leaves_the_state_unchanged(
+    free_world: SimWorld, bad: object
+) -> None:
     free_world.reset()
     free_world.step(np.full(7, 0.5))
     before = free_world.joint_state(), free_world.time, free_world.measured_wrench()
-    with pytest.raises(ValueError, match="effort"):
+    with pytest.raises(ValueError, match='effort'):
         free_world.step(bad)  # type: ignore[arg-type]
     after = free_world.joint_state(), free_world.time, free_world.measured_wrench()
     for a, b in zip(before[0], after[0]):
@@ -170,7 +192,7 @@ def test_joint_friction_follows_eq_68_on_spun_up_joints(ref: Pin) -> None:
     fs = np.array([0.14, 0.14, 0.14, 0.14, 0.028, 0.028, 0.007])
     fv = np.array([0.13, 0.13, 0.13, 0.13, 0.026, 0.026, 0.013])
     vs = np.array([0.01, 0.01, 0.01, 0.01, 0.01, 0.005, 0.005])
-    with make_world("plane_friction", placement={"depth": -0.04}) as w:
+    with make_world('plane_friction', placement={'depth': -0.04}) as w:
         q = np.array(w.config.start_joints)
         for speed in (2.0, 0.5, 0.1, 0.05, -0.08, -1.0):
             qd = np.full(7, speed)
@@ -182,7 +204,9 @@ def test_joint_friction_follows_eq_68_on_spun_up_joints(ref: Pin) -> None:
             np.testing.assert_allclose(w.friction_torque(), tau_f, rtol=1e-12)
             qdd_sim = (w.joint_state()[1] - qd) / w.dt
             qdd_pin = pin.aba(ref.model, ref.data, q, qd, g - tau_f)
-            np.testing.assert_allclose(qdd_sim, qdd_pin, atol=1e-6 * max(1.0, np.max(np.abs(qdd_pin))))
+            np.testing.assert_allclose(
+                qdd_sim, qdd_pin, atol=1e-6 * max(1.0, np.max(np.abs(qdd_pin)))
+            )
             # and it dissipates: the power qd^T M (qdd_without - qdd_with) it takes out is > 0
             qdd_free = pin.aba(ref.model, ref.data, q, qd, g)
             mass = pin.crba(ref.model, ref.data, q)
@@ -203,15 +227,23 @@ def pressed_states(w: SimWorld, rng: np.random.Generator, n: int) -> list[np.nda
     return out
 
 
-def expected_wrench(f_world: np.ndarray, point: np.ndarray, sensor_pos: np.ndarray, sensor_rot: np.ndarray) -> np.ndarray:
+def expected_wrench(
+    f_world: np.ndarray, point: np.ndarray, sensor_pos: np.ndarray, sensor_rot: np.ndarray
+) -> np.ndarray:
     """Hand computation: force and torque r x f about the sensor origin, in sensor axes."""
     r = point - sensor_pos
-    tau = np.array([r[1] * f_world[2] - r[2] * f_world[1], r[2] * f_world[0] - r[0] * f_world[2], r[0] * f_world[1] - r[1] * f_world[0]])
+    tau = np.array(
+        [
+            r[1] * f_world[2] - r[2] * f_world[1],
+            r[2] * f_world[0] - r[0] * f_world[2],
+            r[0] * f_world[1] - r[1] * f_world[0],
+        ]
+    )
     return np.concatenate([sensor_rot.T @ f_world, sensor_rot.T @ tau])
 
 
 def test_static_press_on_the_plane_gives_k_e_delta(ref: Pin) -> None:
-    with make_world("plane_frictionless") as w:
+    with make_world('plane_frictionless') as w:
         k_e = w.config.surface.contact.k_e
         n = w.surface_pose.rotation[:, 2]  # plane normal (outward = local +z)
         p0 = w.surface_pose.position
@@ -223,12 +255,14 @@ def test_static_press_on_the_plane_gives_k_e_delta(ref: Pin) -> None:
             assert delta > 0.001
             cw = w.contact_wrench()
             np.testing.assert_allclose(np.linalg.norm(cw[:3]), k_e * delta, rtol=1e-6)
-            np.testing.assert_allclose(cw, expected_wrench(k_e * delta * n, centre - TOOL.r_R * n, pos, rot), atol=1e-7)
+            np.testing.assert_allclose(
+                cw, expected_wrench(k_e * delta * n, centre - TOOL.r_R * n, pos, rot), atol=1e-7
+            )
             np.testing.assert_allclose(w.surface_normal(), rot.T @ n, atol=1e-7)
 
 
 def test_static_press_on_the_ball_gives_k_e_delta(ref: Pin) -> None:
-    with make_world("ball_align", sensor={"noise": False}) as w:
+    with make_world('ball_align', sensor={'noise': False}) as w:
         k_e, radius = w.config.surface.contact.k_e, w.config.surface.size.radius
         ball_centre = w.surface_pose.position
         for q in pressed_states(w, np.random.default_rng(4), 6):
@@ -238,21 +272,28 @@ def test_static_press_on_the_ball_gives_k_e_delta(ref: Pin) -> None:
             gap = centre - ball_centre
             delta = radius + TOOL.r_R - np.linalg.norm(gap)
             n = gap / np.linalg.norm(gap)
-            np.testing.assert_allclose(w.contact_wrench(), expected_wrench(k_e * delta * n, centre - TOOL.r_R * n, pos, rot), atol=1e-6)
+            np.testing.assert_allclose(
+                w.contact_wrench(),
+                expected_wrench(k_e * delta * n, centre - TOOL.r_R * n, pos, rot),
+                atol=1e-6,
+            )
             np.testing.assert_allclose(w.measured_wrench(), w.contact_wrench())
 
 
 def test_static_press_on_the_mannequin_gives_k_e_delta(ref: Pin) -> None:
     """Against the analytic back: closest point by brute-force search on a fine grid. The mesh
     (2.5 mm) differs from the analytic surface by < 0.1 mm, its normals by < 1 deg."""
-    with make_world("mannequin", sensor={"noise": False}) as w:
+    with make_world('mannequin', sensor={'noise': False}) as w:
         size, k_e = w.config.surface.size, w.config.surface.contact.k_e
         rot_s, pos_s = w.surface_pose.rotation, w.surface_pose.position
         for q in pressed_states(w, np.random.default_rng(5), 4):
             w.set_joint_state(q)
             pos, rot, _, _ = ref.sensor_pose_and_twist(q, np.zeros(7))
             c_l = rot_s.T @ (pos - TOOL.r_off * rot[:, 2] - pos_s)
-            xs, ys = np.meshgrid(np.linspace(c_l[0] - 0.05, c_l[0] + 0.05, 401), np.linspace(c_l[1] - 0.05, c_l[1] + 0.05, 401))
+            xs, ys = np.meshgrid(
+                np.linspace(c_l[0] - 0.05, c_l[0] + 0.05, 401),
+                np.linspace(c_l[1] - 0.05, c_l[1] + 0.05, 401),
+            )
             pts = np.stack([xs, ys, mannequin_height(xs, ys, size)], -1).reshape(-1, 3)
             dist = np.linalg.norm(pts - c_l, axis=1)
             i = int(np.argmin(dist))
@@ -260,10 +301,15 @@ def test_static_press_on_the_mannequin_gives_k_e_delta(ref: Pin) -> None:
             n_world = rot_s @ ((c_l - pts[i]) / dist[i])
             f = w.contact_wrench()[:3]
             assert abs(np.linalg.norm(f) - k_e * delta) < k_e * 1e-4
-            assert np.degrees(np.arccos(np.clip((rot @ f) @ n_world / np.linalg.norm(f), -1, 1))) < 1.0
+            assert (
+                np.degrees(np.arccos(np.clip((rot @ f) @ n_world / np.linalg.norm(f), -1, 1)))
+                < 1.0
+            )
 
 
-def test_tangential_slide_on_the_frictional_plane_gives_b_e_v(friction_plane: SimWorld, ref: Pin) -> None:
+def test_tangential_slide_on_the_frictional_plane_gives_b_e_v(
+    friction_plane: SimWorld, ref: Pin
+) -> None:
     w = friction_plane
     k_e, b_e = w.config.surface.contact.k_e, w.config.surface.contact.b_e
     n, p0 = w.surface_pose.rotation[:, 2], w.surface_pose.position
@@ -285,13 +331,15 @@ def test_tangential_slide_on_the_frictional_plane_gives_b_e_v(friction_plane: Si
         f_world = rot @ w.contact_wrench()[:3]
         np.testing.assert_allclose(f_world - (f_world @ n) * n, -b_e * v_t, atol=1e-6)
         # the sensor: the same wrench plus the configured bias (noise off here)
-        np.testing.assert_allclose(w.measured_wrench(), expected + np.array(w.config.sensor.bias), atol=1e-6)
+        np.testing.assert_allclose(
+            w.measured_wrench(), expected + np.array(w.config.sensor.bias), atol=1e-6
+        )
 
 
 def test_contact_force_pushes_the_tool_out_of_the_surface(ref: Pin) -> None:
     """With the arm free (gravity compensated only) in a 2 cm press, the spring pushes the tool
     out: the penetration falls (the force is really applied to the tool link)."""
-    with make_world("plane_frictionless", placement={"depth": 0.02}) as w:
+    with make_world('plane_frictionless', placement={'depth': 0.02}) as w:
         pen0 = w.contact().penetration
         for _ in range(200):
             w.step(w.gravity_torque())
@@ -300,7 +348,7 @@ def test_contact_force_pushes_the_tool_out_of_the_surface(ref: Pin) -> None:
 
 def test_noise_statistics_bias_and_seeded_repeatability() -> None:
     bias = np.array([0.5, -0.25, 1.0, 0.01, -0.02, 0.03])
-    with make_world("plane_friction", seed=7, sensor={"noise": True, "bias": bias.tolist()}) as w:
+    with make_world('plane_friction', seed=7, sensor={'noise': True, 'bias': bias.tolist()}) as w:
         n = 20000
         samples = np.empty((n, 6))
         for k in range(n):
@@ -322,7 +370,7 @@ def test_noise_statistics_bias_and_seeded_repeatability() -> None:
 
 
 def test_two_worlds_in_one_process_are_independent_and_deterministic() -> None:
-    with make_world("ball_move", seed=3) as a, make_world("ball_move", seed=3) as b:
+    with make_world('ball_move', seed=3) as a, make_world('ball_move', seed=3) as b:
         rng = np.random.default_rng(8)
         for _ in range(50):
             tau = a.gravity_torque() + rng.normal(0.0, 0.5, 7)
@@ -335,18 +383,20 @@ def test_two_worlds_in_one_process_are_independent_and_deterministic() -> None:
         np.testing.assert_allclose(a.joint_state()[0], a.config.start_joints)
 
 
-def test_frame_poses_match_pinocchio_and_render_shows_a_scene(free_world: SimWorld, ref: Pin) -> None:
+def test_frame_poses_match_pinocchio_and_render_shows_a_scene(
+    free_world: SimWorld, ref: Pin
+) -> None:
     free_world.reset()
     q = np.array(free_world.config.start_joints)
     pin.framesForwardKinematics(ref.model, ref.data, q)
-    for frame in ("ft_sensor", "tool"):
+    for frame in ('ft_sensor', 'tool'):
         pos, quat = free_world.frame_pose(frame)
         m = ref.data.oMf[ref.model.getFrameId(frame)]
         np.testing.assert_allclose(pos, m.translation, atol=1e-6)
         expected = pin.Quaternion(m.rotation).coeffs()  # x y z w
         assert abs(abs(quat @ expected) - 1.0) < 1e-7
-    with pytest.raises(ValueError, match="frame"):
-        free_world.frame_pose("nonexistent")
+    with pytest.raises(ValueError, match='frame'):
+        free_world.frame_pose('nonexistent')
     image = free_world.render(96, 72)
     assert image.shape == (72, 96, 3) and image.dtype == np.uint8
     assert image.reshape(-1, 3).std(axis=0).max() > 5.0
@@ -356,7 +406,7 @@ def test_mannequin_contact_is_continuous_across_spine_and_shoulder_blade_rims() 
     """Sweep a tool sphere 2 mm deep across the back (groove, both blades' rims): the
     penetration matches the analytic back and the contact normal never jumps (< 1.5 deg per
     0.2 mm of travel, also on the sharp rims)."""
-    with make_world("mannequin", sensor={"noise": False}) as w:
+    with make_world('mannequin', sensor={'noise': False}) as w:
         size, r_R = w.config.surface.size, w.tool.r_R
         rot, pos = w.surface_pose.rotation, w.surface_pose.position
         previous, worst_jump, worst_pen = None, 0.0, 0.0
@@ -368,7 +418,9 @@ def test_mannequin_contact_is_continuous_across_spine_and_shoulder_blade_rims() 
             penetration, _, normal = found
             worst_pen = max(worst_pen, abs(penetration - 0.002))
             if previous is not None:
-                worst_jump = max(worst_jump, float(np.degrees(np.arccos(min(1.0, normal @ previous)))))
+                worst_jump = max(
+                    worst_jump, float(np.degrees(np.arccos(min(1.0, normal @ previous))))
+                )
             previous = normal
         assert worst_pen < 1e-4
         assert worst_jump < 1.5

@@ -20,7 +20,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from phri_controller.control.controller import ENGAGED_MODES, TRANSITIONS, Event, HybridController, Mode, next_mode
+from phri_controller.control.controller import (
+    ENGAGED_MODES,
+    TRANSITIONS,
+    Event,
+    HybridController,
+    Mode,
+    next_mode,
+)
 from phri_controller.control.params import ControllerParams
 from phri_controller.control.supervisor import InputSupervisor, Level
 from phri_controller.description.robot import JOINT_NAMES, SENSOR_FRAME
@@ -31,7 +38,9 @@ ZERO7 = np.zeros(7)
 
 def supervisor(**params) -> tuple[InputSupervisor, list[tuple[str, str]]]:
     heard: list[tuple[str, str]] = []
-    sup = InputSupervisor(HybridController(ControllerParams(**params)), on_reject=lambda k, m: heard.append((k, m)))
+    sup = InputSupervisor(
+        HybridController(ControllerParams(**params)), on_reject=lambda k, m: heard.append((k, m))
+    )
     return sup, heard
 
 
@@ -42,15 +51,15 @@ def step(sup: InputSupervisor, t: float, wrench=np.zeros(6), q=Q0) -> np.ndarray
 
 def test_engage_is_refused_until_both_inputs_arrived_and_while_they_are_stale():
     sup, _ = supervisor()
-    assert sup.engage(True) == (False, "no /wrist_ft received yet: cannot engage contact control")
+    assert sup.engage(True) == (False, 'no /wrist_ft received yet: cannot engage contact control')
     sup.on_wrench(np.zeros(6), SENSOR_FRAME, 0.0)
     ok, message = sup.engage(True, 0.0)
-    assert not ok and "no /joint_states received yet" in message
+    assert not ok and 'no /joint_states received yet' in message
     assert step(sup, 0.001) is not None
     assert sup.status().level is Level.OK
     ok, message = sup.engage(True, sim_now=0.5)  # /clock has run on, the joint state is 0.5 s old
-    assert not ok and "/joint_states stale" in message
-    assert sup.engage(True, sim_now=0.001) == (True, "contact control engaged")
+    assert not ok and '/joint_states stale' in message
+    assert sup.engage(True, sim_now=0.001) == (True, 'contact control engaged')
     assert sup.ctl.mode is Mode.ENGAGING
     step(sup, 0.002)
     assert sup.ctl.engaged
@@ -64,27 +73,36 @@ def test_a_stale_wrench_faults_the_engaged_controller_and_the_status_says_why():
     assert sup.ctl.engaged
     effort = sup.on_joint_state(JOINT_NAMES, Q0, ZERO7, 0.05)  # no wrench since t = 0.001
     assert effort is not None and not sup.ctl.engaged
-    assert sup.ctl.mode is Mode.FAULTED and "/wrist_ft stale" in sup.ctl.telemetry.fault
+    assert sup.ctl.mode is Mode.FAULTED and '/wrist_ft stale' in sup.ctl.telemetry.fault
     status = sup.status()
-    assert status.level is Level.ERROR and status.message.startswith("FAULT: /wrist_ft stale")
-    assert dict(status.values)["mode"] == "faulted"
+    assert status.level is Level.ERROR and status.message.startswith('FAULT: /wrist_ft stale')
+    assert dict(status.values)['mode'] == 'faulted'
 
 
 def test_bad_inputs_are_rejected_counted_and_reported_and_the_last_good_one_kept():
     sup, heard = supervisor()
     assert step(sup, 0.0, wrench=np.array([0.0, 0.0, -1.0, 0.0, 0.0, 0.0])) is not None
-    assert not sup.on_wrench([0.0, 0.0, float("nan"), 0.0, 0.0, 0.0], SENSOR_FRAME, 0.001)
-    assert not sup.on_wrench(np.zeros(6), "base", 0.001)
+    assert not sup.on_wrench([0.0, 0.0, float('nan'), 0.0, 0.0, 0.0], SENSOR_FRAME, 0.001)
+    assert not sup.on_wrench(np.zeros(6), 'base', 0.001)
     assert sup.wrench[2] == -1.0
-    assert sup.on_joint_state(JOINT_NAMES[:6], Q0[:6], ZERO7[:6], 0.001) is None  # a joint missing: no step
+    assert (
+        sup.on_joint_state(JOINT_NAMES[:6], Q0[:6], ZERO7[:6], 0.001) is None
+    )  # a joint missing: no step
     assert not sup.on_desired_force(-3.0)
-    assert not sup.on_desired_velocity((0.0, 0.01, 0.0, 0.0, 0.0, 0.1), "tool")  # angular must be 0
-    assert sup.on_desired_velocity((0.0, 0.01, 0.0, 0.0, 0.0, 0.0), "")
-    assert sup.rejected == {"wrench_nonfinite": 1, "wrench_frame": 1, "joint_state": 1, "desired_force": 1,
-                            "desired_velocity_axes": 1}
+    assert not sup.on_desired_velocity(
+        (0.0, 0.01, 0.0, 0.0, 0.0, 0.1), 'tool'
+    )  # angular must be 0
+    assert sup.on_desired_velocity((0.0, 0.01, 0.0, 0.0, 0.0, 0.0), '')
+    assert sup.rejected == {
+        'wrench_nonfinite': 1,
+        'wrench_frame': 1,
+        'joint_state': 1,
+        'desired_force': 1,
+        'desired_velocity_axes': 1,
+    }
     assert [k for k, _ in heard] == list(sup.rejected)
     assert "missing joint(s) ['right_w2']" in heard[2][1]
-    assert sup.status().level is Level.WARN and "rejected inputs" in sup.status().message
+    assert sup.status().level is Level.WARN and 'rejected inputs' in sup.status().message
 
 
 def test_zero_ft_is_refused_while_pressing():
@@ -93,18 +111,23 @@ def test_zero_ft_is_refused_while_pressing():
     step(sup, 0.0, press)
     assert sup.engage(True, 0.0)[0]
     step(sup, 0.001, press)
-    assert sup.zero_ft() == (False, "refused: zero the F/T sensor out of contact (it would cancel the contact force)")
+    assert sup.zero_ft() == (
+        False,
+        'refused: zero the F/T sensor out of contact (it would cancel the contact force)',
+    )
     sup.engage(False)
-    assert sup.zero_ft() == (True, "F/T bias taken")
+    assert sup.zero_ft() == (True, 'F/T bias taken')
 
 
-@pytest.mark.parametrize("mode", list(Mode))
+@pytest.mark.parametrize('mode', list(Mode))
 def test_every_fault_ends_passive_and_only_engage_leaves_faulted(mode):
     assert next_mode(mode, Event.FAULT) is Mode.FAULTED or mode is Mode.FAULTED
     assert next_mode(mode, Event.DISENGAGE) not in ENGAGED_MODES | {Mode.ENGAGING}
     leaving_faulted = {e for e in Event if next_mode(Mode.FAULTED, e) is not Mode.FAULTED}
     assert leaving_faulted == {Event.ENGAGE}
-    assert next_mode(Mode.RETRACTING, Event.ENGAGE) is Mode.RETRACTING  # no engage while backing off
+    assert (
+        next_mode(Mode.RETRACTING, Event.ENGAGE) is Mode.RETRACTING
+    )  # no engage while backing off
     assert set(TRANSITIONS) == set(Mode)
 
 
@@ -125,9 +148,15 @@ def test_the_controller_follows_the_table_through_a_press_an_over_force_and_a_re
     for fz in [0.0] * 3 + [-5.0] * 60 + [0.0] * 60 + [-50.0] * 3:
         t += 0.001
         update(t, fz)
-    assert seen == [Mode.PASSIVE, Mode.ENGAGING, Mode.APPROACHING, Mode.IN_CONTACT, Mode.APPROACHING,
-                    Mode.RETRACTING]
-    assert "above max_contact_force" in ctl.telemetry.fault
+    assert seen == [
+        Mode.PASSIVE,
+        Mode.ENGAGING,
+        Mode.APPROACHING,
+        Mode.IN_CONTACT,
+        Mode.APPROACHING,
+        Mode.RETRACTING,
+    ]
+    assert 'above max_contact_force' in ctl.telemetry.fault
     ctl.engage(True)
     assert ctl.mode is Mode.RETRACTING  # refused
     ctl.engage(False)
