@@ -56,13 +56,12 @@ Schema (defaults in brackets)::
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+import math
 from typing import Any
 
 import numpy as np
-
 from phri_controller.description.robot import JOINT_NAMES
 
 ROOT = 'sim_bridge'

@@ -39,33 +39,32 @@ Bad commands (wrong length, NaN, inf) are rejected with a throttled log, counted
 from __future__ import annotations
 
 import argparse
+from collections.abc import Sequence
+from dataclasses import dataclass
 import math
 import sys
 import time
-from collections.abc import Sequence
-from dataclasses import dataclass
 from typing import Any
 
-import numpy as np
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Vector3Stamped, WrenchStamped
+import numpy as np
+from phri_controller.description import topics
+from phri_controller.description.parameters import param, Parameters
+from phri_controller.description.robot import JOINT_NAMES, SENSOR_FRAME, TOOL_FRAME
+from phri_controller.description.scenario import load_scenario, scenario_path, tool_geometry
+from phri_controller.ros.messages import fill_stamp, fill_vector3, fill_wrench, JointStateBuffer
+from phri_controller.ros.parameters import declare, on_set, ParameterError, require_parameter_value
+from phri_controller.ros.process import run_node, ThrottledLog
 from rclpy.context import Context
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.utilities import remove_ros_args
 from rosgraph_msgs.msg import Clock
+from sim_bridge.policy import Action, LockstepPolicy, RealtimePolicy, reject_reason
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
-
-from phri_controller.description import topics
-from phri_controller.description.robot import JOINT_NAMES, SENSOR_FRAME, TOOL_FRAME
-from phri_controller.ros.messages import JointStateBuffer, fill_stamp, fill_vector3, fill_wrench
-from phri_controller.description.parameters import Parameters, param
-from phri_controller.ros.parameters import ParameterError, declare, on_set, require_parameter_value
-from phri_controller.ros.process import ThrottledLog, run_node
-from phri_controller.description.scenario import load_scenario, scenario_path, tool_geometry
-from sim_bridge.policy import Action, LockstepPolicy, RealtimePolicy, reject_reason
 
 NODE_NAME = 'sim_bridge'
 STATE_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)

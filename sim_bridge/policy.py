@@ -22,9 +22,9 @@ effort command must not reach the physics.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from enum import Enum
+import math
 
 import numpy as np
 

@@ -29,14 +29,13 @@ queries in :mod:`sim_bridge.world`. No ROS.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 import hashlib
 import os
-import tempfile
-from dataclasses import dataclass
 from pathlib import Path
+import tempfile
 
 import numpy as np
-
 from sim_bridge.config import BallSize, MannequinSize, Placement, PlaneSize, SurfaceConfig
 
 

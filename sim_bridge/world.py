@@ -38,20 +38,19 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import pybullet as p
-from pybullet_utils.bullet_client import BulletClient
-
 from phri_controller.description.robot import (
     JOINT_NAMES,
+    misalignment_angle_deg,
     SENSOR_FRAME,
     TOOL_FRAME,
     ToolGeometry,
-    misalignment_angle_deg,
     write_urdf,
 )
+import pybullet as p
+from pybullet_utils.bullet_client import BulletClient
 from sim_bridge.config import BallSize, MannequinSize, PlaneSize, SimConfig
 from sim_bridge.models import contact_force, joint_friction_torque, wrench_in_frame
-from sim_bridge.surfaces import MannequinNormals, SurfacePose, place_surface, write_mannequin_obj
+from sim_bridge.surfaces import MannequinNormals, place_surface, SurfacePose, write_mannequin_obj
 
 DT = 1e-3
 GRAVITY = (0.0, 0.0, -9.81)

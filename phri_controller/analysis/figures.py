@@ -20,10 +20,9 @@ from pathlib import Path
 from typing import Any, Callable
 
 import numpy as np
-
 from phri_controller.analysis import metrics as mx
+from phri_controller.analysis.signals import effort_limits, Signals, Thresholds
 from phri_controller.description.robot import JOINT_NAMES
-from phri_controller.analysis.signals import Signals, Thresholds, effort_limits
 
 
 def _figure(nrows: int, title: str, height: float = 2.3) -> tuple[Any, list[Any]]:

@@ -30,22 +30,21 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-
 from phri_controller.analysis import claims
 from phri_controller.analysis import metrics as mx
-from phri_controller.description import topics
 from phri_controller.analysis.figures import FIGURES, make_figures
 from phri_controller.analysis.signals import (
-    USED_TOPICS,
     Bag,
-    Signals,
-    Thresholds,
     derive_signals,
     read_bag,
     run_description,
-    times_since,
+    Signals,
+    Thresholds,
     timeline_origin,
+    times_since,
+    USED_TOPICS,
 )
+from phri_controller.description import topics
 
 DESCRIPTION = (
     "From a recorded run (bag) alone: metrics.json, PNG figures like the paper's and "

@@ -23,12 +23,11 @@ from __future__ import annotations
 
 import contextlib
 import os
-import sys
 from pathlib import Path
+import sys
 from typing import Iterator
 
 import numpy as np
-
 from phri_controller.description.scenario import load_scenario, tool_geometry
 
 
@@ -54,7 +53,6 @@ def render_frames(
 ) -> list[tuple[str, float, Path]]:
     """Render the joint positions recorded nearest each moment (sim time) to PNG files."""
     import matplotlib.image as mpimg
-
     from sim_bridge.config import SimConfig
     from sim_bridge.world import SimWorld
 

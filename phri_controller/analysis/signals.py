@@ -25,21 +25,20 @@ received before it (log time), i.e. the state the command answers.
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
 import json
 import math
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable
 
-import numpy as np
 from mcap_ros2.decoder import DecoderFactory
-
+import numpy as np
 from phri_controller.analysis import metrics as mx
 from phri_controller.control.model import RobotModel
 from phri_controller.description import topics
-from phri_controller.description.robot import JOINT_NAMES, ToolGeometry, misalignment_angle_deg
-from phri_controller.recording.bag import RUN_METADATA_NAME as RUN_METADATA
+from phri_controller.description.robot import JOINT_NAMES, misalignment_angle_deg, ToolGeometry
 from phri_controller.recording.bag import BagError, ChannelInfo, RawMessage, read_mcap
+from phri_controller.recording.bag import RUN_METADATA_NAME as RUN_METADATA
 
 # topics the report uses, and what is lost without each
 USED_TOPICS: dict[str, str] = {

@@ -26,7 +26,6 @@ import sys
 import time
 
 import numpy as np
-
 from phri_controller.control.controller import HybridController
 from phri_controller.control.params import ControllerParams
 from phri_controller.description.scenario import load_scenario, tool_geometry

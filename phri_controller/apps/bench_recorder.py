@@ -26,26 +26,25 @@ from __future__ import annotations
 
 import argparse
 import os
+from pathlib import Path
 import random
 import signal
 import subprocess
 import sys
 import tempfile
 import time
-from pathlib import Path
 
-import rclpy
 from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped
+from phri_controller.description import topics
+from phri_controller.description.robot import JOINT_NAMES
+from phri_controller.recording.bag import read_mcap
+import rclpy
 from rclpy.context import Context
 from rclpy.qos import QoSProfile
 from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
-
-from phri_controller.description import topics
-from phri_controller.recording.bag import read_mcap
-from phri_controller.description.robot import JOINT_NAMES
 
 
 def cpu_seconds(pid: int) -> float:

@@ -30,23 +30,23 @@ and thus recorded in the bag, where the report reads it.
 from __future__ import annotations
 
 import argparse
+from datetime import datetime
 import json
 import math
 import os
+from pathlib import Path
 import random
 import signal
 import subprocess
 import sys
 import time
-from datetime import datetime
-from pathlib import Path
 from typing import Any, Sequence
 
 from phri_controller.control.params import ControllerParams
 from phri_controller.description import topics
 from phri_controller.description.robot import TOOL_FRAME, ToolGeometry
 from phri_controller.description.scenario import load_scenario, scenario_names, tool_geometry
-from phri_controller.description.timeline import Timeline, TimelinePlayer, run_announcement
+from phri_controller.description.timeline import run_announcement, Timeline, TimelinePlayer
 
 STARTUP_TIMEOUT = 60.0  # s of wall time for the graph to come up
 STOP_TIMEOUT = 20.0  # s of wall time for a node to finish after SIGINT
@@ -177,16 +177,15 @@ class Runner:
         os.environ['ROS_DOMAIN_ID'] = env['ROS_DOMAIN_ID']
         os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = env['ROS_AUTOMATIC_DISCOVERY_RANGE']
         os.environ.setdefault('ROS_LOG_DIR', env['ROS_LOG_DIR'])
-        import rclpy
         from geometry_msgs.msg import TwistStamped, WrenchStamped
+        from phri_controller.ros.messages import stamp_to_sec
+        from phri_controller.ros.process import init_context, SpinLoop
+        import rclpy
         from rclpy.parameter import Parameter
         from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
         from rosgraph_msgs.msg import Clock
         from std_msgs.msg import Float64, String
         from std_srvs.srv import SetBool, Trigger
-
-        from phri_controller.ros.messages import stamp_to_sec
-        from phri_controller.ros.process import SpinLoop, init_context
 
         self._rclpy = rclpy
         self._stamp_to_sec = stamp_to_sec

@@ -30,17 +30,14 @@ wrench, their stamps, drop either message or the user's commands, or reach into 
 
 from __future__ import annotations
 
-import json
-import time
 from dataclasses import dataclass, field
+import json
 from pathlib import Path
+import time
 from typing import Callable
 
-import numpy as np
 from geometry_msgs.msg import TwistStamped, Vector3Stamped, WrenchStamped
-from rosgraph_msgs.msg import Clock
-from std_msgs.msg import Float64, Float64MultiArray, String
-
+import numpy as np
 from phri_controller.control.controller import HybridController
 from phri_controller.control.params import ControllerParams
 from phri_controller.control.supervisor import InputSupervisor
@@ -48,24 +45,26 @@ from phri_controller.description import topics
 from phri_controller.description.robot import JOINT_NAMES, SENSOR_FRAME, TOOL_FRAME, ToolGeometry
 from phri_controller.description.scenario import load_scenario, tool_geometry
 from phri_controller.description.timeline import (
+    run_announcement,
     Segment,
     Timeline,
     TimelinePlayer,
-    run_announcement,
     tool_record,
 )
 from phri_controller.recording.bag import BagWriter, QosProfileDescription, write_run_metadata
 from phri_controller.ros.messages import (
-    TELEMETRY_TYPES,
-    JointStateBuffer,
-    TelemetryMessages,
     fill_float64_array,
     fill_stamp,
     fill_vector3,
     fill_wrench,
+    JointStateBuffer,
+    TELEMETRY_TYPES,
+    TelemetryMessages,
 )
+from rosgraph_msgs.msg import Clock
 from sim_bridge.config import SimConfig
 from sim_bridge.world import SimWorld
+from std_msgs.msg import Float64, Float64MultiArray, String
 
 
 @dataclass

@@ -23,13 +23,13 @@ files that come from the declarations: ``config/phri_controller.yaml``,
 from __future__ import annotations
 
 import argparse
-import sys
 from dataclasses import dataclass
 from pathlib import Path
+import sys
 from typing import Any
 
-from phri_controller.control.params import PARAMS_FILE_HEADER as CONTROLLER_HEADER
 from phri_controller.control.params import ControllerParams
+from phri_controller.control.params import PARAMS_FILE_HEADER as CONTROLLER_HEADER
 from phri_controller.description.parameters import Parameters, params_file
 from phri_controller.recording.recorder_node import PARAMS_FILE_HEADER as RECORDER_HEADER
 from phri_controller.recording.recorder_node import RecorderParams

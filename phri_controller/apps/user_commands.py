@@ -37,10 +37,10 @@ phri_controller.apps.user_commands ...`` works on its own too.
 from __future__ import annotations
 
 import argparse
+from collections.abc import Callable
 import math
 import os
 import sys
-from collections.abc import Callable
 from typing import Any
 
 from phri_controller.description import topics
@@ -158,10 +158,9 @@ class _Client:
     """One short-lived node on its own context; sim time from /clock for the stamps."""
 
     def __init__(self) -> None:
+        from phri_controller.ros.process import init_context, SpinLoop
         import rclpy
         from rclpy.parameter import Parameter
-
-        from phri_controller.ros.process import SpinLoop, init_context
 
         self.rclpy = rclpy
         self.context = init_context([])

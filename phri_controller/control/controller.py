@@ -42,19 +42,18 @@ W - int v_d^T B_e v_d stays below ``tank_initial`` (Theorem 9, :mod:`.tank`).
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from enum import Enum
+import math
 
 import numpy as np
-import pinocchio as pin
-
 from phri_controller.control import law, safety
-from phri_controller.control.filters import MovingAverage, first_order_step, rate_limited_step
+from phri_controller.control.filters import first_order_step, MovingAverage, rate_limited_step
 from phri_controller.control.model import Kinematics, ModelErrors, RobotModel
 from phri_controller.control.params import ControllerParams
 from phri_controller.control.tank import EnergyTank
 from phri_controller.description.robot import JOINT_NAMES, ToolGeometry
+import pinocchio as pin
 
 NOMINAL_DT = 1e-3  # the sim's and Baxter's 1 kHz
 MAX_DT = 0.02  # a longer gap between samples is not integrated over (stale input is a fault)

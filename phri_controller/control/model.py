@@ -31,8 +31,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-import pinocchio as pin
-
 from phri_controller.description.robot import (
     JOINT_NAMES,
     SENSOR_FRAME,
@@ -40,6 +38,7 @@ from phri_controller.description.robot import (
     ToolGeometry,
     write_urdf,
 )
+import pinocchio as pin
 
 
 @dataclass(frozen=True)

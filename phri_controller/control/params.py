@@ -27,8 +27,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-
-from phri_controller.description.parameters import ParamValueError, Parameters, param
+from phri_controller.description.parameters import param, Parameters, ParamValueError
 from phri_controller.description.robot import JOINT_NAMES
 
 ATTITUDE_LAWS = ('frictionless', 'frictional', 'experimental')

@@ -36,8 +36,8 @@ region used to choose ``max_contact_force``.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+import math
 from typing import Sequence
 
 import numpy as np

@@ -31,7 +31,6 @@ from dataclasses import dataclass
 from enum import IntEnum
 
 import numpy as np
-
 from phri_controller.control import safety
 from phri_controller.control.controller import HybridController
 from phri_controller.control.params import ControllerParams

@@ -33,10 +33,10 @@ A dataclass's ``__post_init__`` may add rules between parameters (raise ParamVal
 
 from __future__ import annotations
 
-import dataclasses
-import math
 from collections.abc import Callable, Mapping, Sequence
+import dataclasses
 from dataclasses import dataclass
+import math
 from typing import Any, Self, TypeVar
 
 P = TypeVar('P', bound='Parameters')

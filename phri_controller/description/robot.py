@@ -35,13 +35,13 @@ This module does no ROS and no physics; it only states facts and writes XML.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 import hashlib
 import importlib.metadata
 import os
+from pathlib import Path
 import tempfile
 import xml.etree.ElementTree as ET
-from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 

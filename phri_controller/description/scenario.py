@@ -25,9 +25,8 @@ import os
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from phri_controller.description.robot import ToolGeometry
+import yaml
 
 PACKAGE = 'phri_controller'
 SECTIONS = ('name', 'description', 'tool', 'sim_bridge', 'phri_controller', 'runner')
@@ -41,7 +40,7 @@ def config_dir() -> Path:
     if override:
         return Path(override)
     try:
-        from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
+        from ament_index_python.packages import get_package_share_directory, PackageNotFoundError
 
         try:
             share = Path(get_package_share_directory(PACKAGE)) / 'config'

@@ -28,9 +28,9 @@ An entry that omits ``force`` or ``velocity`` keeps the previous value. Pure Pyt
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 import json
 import math
-from dataclasses import dataclass
 from typing import Any, Mapping
 
 from phri_controller.description.robot import ToolGeometry

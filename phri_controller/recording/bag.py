@@ -37,40 +37,39 @@ info``, replay and the report; it reads finalized, unfinalized and truncated or 
 from __future__ import annotations
 
 import argparse
+from collections.abc import Callable, Iterable
 import dataclasses
 import importlib
 import io
 import json
 import os
+from pathlib import Path
 import re
 import shutil
 import struct
 import sys
 import time
-from collections.abc import Callable, Iterable
-from pathlib import Path
 from typing import Any
 
-import yaml
-import zstandard
 from mcap.data_stream import RecordBuilder
 from mcap.exceptions import McapError
 from mcap.records import Channel, Chunk, DataEnd, Footer, Header, Message, Metadata, Schema
-from mcap.stream_reader import StreamReader, breakup_chunk
-from mcap.writer import LIBRARY_IDENTIFIER, MCAP0_MAGIC, CompressionType, Writer
-
+from mcap.stream_reader import breakup_chunk, StreamReader
+from mcap.writer import CompressionType, LIBRARY_IDENTIFIER, MCAP0_MAGIC, Writer
 from phri_controller.recording.msgdefs import (
-    INFINITE_DURATION,
     BagError,
-    QosProfileDescription,
     definition_has_leading_header,
     header_stamp_ns,
+    INFINITE_DURATION,
     message_definition_text,
     normalize_type,
     offered_qos_yaml,
     parse_offered_qos,
+    QosProfileDescription,
     type_description_hash,
 )
+import yaml
+import zstandard
 
 __all__ = [
     'INFINITE_DURATION',

@@ -23,14 +23,14 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Iterator
 import dataclasses
 import json
 import os
+from pathlib import Path
 import re
 import struct
 import sys
-from collections.abc import Iterable, Iterator
-from pathlib import Path
 from typing import Any
 
 import yaml

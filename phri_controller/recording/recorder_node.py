@@ -30,30 +30,29 @@ stored in the channel metadata / metadata.yaml. SIGINT/SIGTERM finalize the bag;
 from __future__ import annotations
 
 import argparse
-import importlib
-import sys
-import time
 from dataclasses import dataclass
 from datetime import datetime
+import importlib
 from pathlib import Path
+import sys
+import time
 from typing import Any
 
+from phri_controller.description.parameters import param, Parameters
+from phri_controller.recording.bag import (
+    BagError,
+    BagWriter,
+    check_writable,
+    normalize_type,
+    QosProfileDescription,
+)
+from phri_controller.ros.parameters import declare, ParameterError
+from phri_controller.ros.process import StopSignals
 import rclpy
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
-
-from phri_controller.recording.bag import (
-    BagError,
-    BagWriter,
-    QosProfileDescription,
-    check_writable,
-    normalize_type,
-)
-from phri_controller.description.parameters import Parameters, param
-from phri_controller.ros.parameters import ParameterError, declare
-from phri_controller.ros.process import StopSignals
 
 NODE_NAME = 'recorder'
 EXIT_OK, EXIT_WRITE_ERROR, EXIT_BAD_CONFIG = 0, 1, 2

@@ -25,12 +25,21 @@ bag time, always before the messages it precedes. Node name ``replay``.
 from __future__ import annotations
 
 import argparse
-import sys
-import time
 from collections.abc import Callable
 from pathlib import Path
+import sys
+import time
 from typing import Any
 
+from phri_controller.recording.bag import (
+    BagError,
+    INFINITE_DURATION,
+    QosProfileDescription,
+    RawMessage,
+    read_mcap,
+)
+from phri_controller.recording.recorder_node import message_class
+from phri_controller.ros.process import StopSignals
 import rclpy
 from rclpy.duration import Duration
 from rclpy.node import Node
@@ -42,16 +51,6 @@ from rclpy.qos import (
     ReliabilityPolicy,
 )
 from rclpy.signals import SignalHandlerOptions
-
-from phri_controller.recording.bag import (
-    INFINITE_DURATION,
-    BagError,
-    QosProfileDescription,
-    RawMessage,
-    read_mcap,
-)
-from phri_controller.recording.recorder_node import message_class
-from phri_controller.ros.process import StopSignals
 
 NODE_NAME = 'replay'
 CLOCK_TOPIC = '/clock'

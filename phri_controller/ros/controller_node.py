@@ -32,14 +32,30 @@ steady wall clock and is also published at once when a fault is latched (docs/sa
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 import sys
 import time
-from dataclasses import dataclass
 from typing import Sequence
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import TwistStamped, WrenchStamped
+from phri_controller.control.controller import HybridController
+from phri_controller.control.params import ControllerParams
+from phri_controller.control.supervisor import InputSupervisor
+from phri_controller.description import topics
+from phri_controller.description.parameters import param, Parameters
+from phri_controller.description.scenario import load_scenario, scenario_path, tool_geometry
+from phri_controller.ros.messages import (
+    fill_float64_array,
+    stamp_to_sec,
+    TELEMETRY_TYPES,
+    TelemetryMessages,
+    twist_to_array,
+    wrench_to_array,
+)
+from phri_controller.ros.parameters import declare, on_set
+from phri_controller.ros.process import run_node, ThrottledLog
 from rclpy.clock import Clock, ClockType
 from rclpy.context import Context
 from rclpy.node import Node
@@ -48,23 +64,6 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray
 from std_srvs.srv import SetBool, Trigger
-
-from phri_controller.control.controller import HybridController
-from phri_controller.control.params import ControllerParams
-from phri_controller.control.supervisor import InputSupervisor
-from phri_controller.description import topics
-from phri_controller.description.parameters import Parameters, param
-from phri_controller.description.scenario import load_scenario, scenario_path, tool_geometry
-from phri_controller.ros.messages import (
-    TELEMETRY_TYPES,
-    TelemetryMessages,
-    fill_float64_array,
-    stamp_to_sec,
-    twist_to_array,
-    wrench_to_array,
-)
-from phri_controller.ros.parameters import declare, on_set
-from phri_controller.ros.process import ThrottledLog, run_node
 
 STATE_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 LEVELS = (DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR)

@@ -30,7 +30,6 @@ import array
 from collections.abc import Iterable, Sequence
 from typing import Any
 
-import numpy as np
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import (
     PoseStamped,
@@ -39,12 +38,12 @@ from geometry_msgs.msg import (
     Vector3Stamped,
     WrenchStamped,
 )
-from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
-
+import numpy as np
 from phri_controller.control.controller import Telemetry
 from phri_controller.description import topics
 from phri_controller.description.robot import BASE_FRAME, SENSOR_FRAME, TOOL_FRAME
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
 
 NS_PER_S = 1_000_000_000
 

@@ -29,10 +29,11 @@ expected type; the descriptor's ``type`` is the declared one.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable, Mapping, Sequence
+import math
 from typing import Any, TypeVar
 
+from phri_controller.description.parameters import Parameters, ParamValueError, Spec
 from rcl_interfaces.msg import (
     FloatingPointRange,
     IntegerRange,
@@ -43,8 +44,6 @@ from rcl_interfaces.msg import (
 from rclpy.exceptions import ParameterException, ParameterUninitializedException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-
-from phri_controller.description.parameters import Parameters, ParamValueError, Spec
 
 P = TypeVar('P', bound=Parameters)
 

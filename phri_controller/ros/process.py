@@ -25,21 +25,20 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 import math
 import signal
 import sys
 import time
-from collections.abc import Callable, Sequence
 from types import FrameType
 from typing import Any
 
+from phri_controller.ros.parameters import ParameterError
 import rclpy
 from rclpy.context import Context
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
-
-from phri_controller.ros.parameters import ParameterError
 
 # --------------------------------------------------------------------------- logging
 

@@ -27,12 +27,12 @@ from __future__ import annotations
 import argparse
 import array
 import os
+from pathlib import Path
 import signal
 import subprocess
 import sys
 import tempfile
 import time
-from pathlib import Path
 
 
 def main() -> int:
@@ -50,8 +50,8 @@ def main() -> int:
         ROS_LOG_DIR=log_dir,
     )
 
-    import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
+    import rclpy
     from rclpy.context import Context
     from rclpy.experimental import EventsExecutor
     from rclpy.qos import QoSProfile

@@ -32,8 +32,6 @@ from __future__ import annotations
 import argparse
 
 import numpy as np
-import pinocchio as pin
-
 from phri_controller.description.robot import (
     JOINT_NAMES,
     SENSOR_FRAME,
@@ -41,6 +39,7 @@ from phri_controller.description.robot import (
     ToolGeometry,
     write_urdf,
 )
+import pinocchio as pin
 from sim_bridge.surfaces import rotation_about
 
 LIMIT_MARGIN = 0.15  # rad

@@ -28,7 +28,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-
 from phri_controller.analysis import metrics as mx
 from phri_controller.apps.headless import run_scenario
 from phri_controller.control.params import ControllerParams

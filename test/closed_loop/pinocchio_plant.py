@@ -19,10 +19,9 @@ spring-damper plane (eq. 12). Used where a test needs a closed loop in milliseco
 from __future__ import annotations
 
 import numpy as np
-import pinocchio as pin
-
 from phri_controller.control.model import RobotModel
 from phri_controller.description.robot import ToolGeometry
+import pinocchio as pin
 
 START_Q = np.array([-0.155, 0.318, 0.466, 1.907, 0.638, -0.799, 1.567])  # tool z pointing down
 

@@ -15,11 +15,10 @@
 """The controller core in closed loop with a Pinocchio truth plant (fast, no PyBullet, no ROS)."""
 
 import numpy as np
-import pytest
-
 from phri_controller.control.controller import HybridController
 from phri_controller.control.params import ControllerParams
 from pinocchio_plant import PlanePlant
+import pytest
 
 
 def run(plant, ctl, seconds, on_step=None):
@@ -136,10 +135,9 @@ def test_bad_parameters_and_commands_are_refused_with_the_name():
 
 
 def test_the_params_file_holds_table_i_and_loads_as_the_defaults():
-    import yaml
-
     from phri_controller.description.scenario import config_dir
     from phri_controller.ros.controller_node import ControllerNodeParams
+    import yaml
 
     values = yaml.safe_load((config_dir() / 'phri_controller.yaml').read_text())[
         'phri_controller'

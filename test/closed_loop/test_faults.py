@@ -27,12 +27,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import pytest
-
+from phri_controller.apps.headless import run_scenario, StepInputs
 from phri_controller.control import law
-from phri_controller.apps.headless import StepInputs, run_scenario
 from phri_controller.control.model import RobotModel
 from phri_controller.control.params import ControllerParams
+import pytest
 
 SCENARIO = 'plane_friction'
 FAULT_AT = 2.0  # s: the force has ramped to ~9.8 N of the commanded 10 N

@@ -21,10 +21,9 @@ user's command (judged_run.py); bounds are the paper's claims; the numbers we re
 printed (pytest -s) and tabulated in the README.
 """
 
+from judged_run import judge_run
 import numpy as np
 import pytest
-
-from judged_run import judge_run
 
 
 @pytest.mark.slow

@@ -20,10 +20,9 @@ claims, as the README's "Results beside the paper" table lists them; the one cla
 meet (Fig. 22) is pinned to the band our run measures instead. Numbers: pytest -s.
 """
 
+from judged_run import judge_run
 import numpy as np
 import pytest
-
-from judged_run import judge_run
 
 # s of the 100 s timeline: align, y+ (up a shoulder blade) and 10 s of x+. The rest retraces the
 # path; its return over the blade (y-, t = 57 s) is where the full run peaks: torque error 0.026

@@ -19,12 +19,12 @@ installed share folder (config, scenarios, launch file) is what the code finds."
 from __future__ import annotations
 
 import os
+from pathlib import Path
 import re
 import shutil
 import subprocess
 import sys
 import xml.etree.ElementTree as ET
-from pathlib import Path
 
 import pytest
 import yaml

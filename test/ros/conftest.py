@@ -38,15 +38,15 @@ Use them like this::
 
 from __future__ import annotations
 
+from collections.abc import Callable, Iterator, Sequence
 import fcntl
 import os
+from pathlib import Path
 import random
 import signal
 import subprocess
 import sys
 import time
-from collections.abc import Callable, Iterator, Sequence
-from pathlib import Path
 from typing import Any
 
 import pytest

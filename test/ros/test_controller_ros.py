@@ -20,17 +20,16 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
-import pytest
 from geometry_msgs.msg import TwistStamped, WrenchStamped
+import numpy as np
+from phri_controller.description import topics
+from phri_controller.description.robot import JOINT_NAMES
+import pytest
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 from std_srvs.srv import SetBool, Trigger
-
-from phri_controller.description import topics
-from phri_controller.description.robot import JOINT_NAMES
 
 pytestmark = pytest.mark.ros
 
@@ -161,7 +160,8 @@ def test_engage_press_slide_and_disengage_over_ros(ros_process, ros_client, join
 
 def test_params_file_loads_and_runtime_changes_are_validated(ros_process, ros_client):
     from diagnostic_msgs.msg import DiagnosticArray
-    from rcl_interfaces.msg import Parameter as ParameterMsg, ParameterType, ParameterValue
+    from rcl_interfaces.msg import Parameter as ParameterMsg
+    from rcl_interfaces.msg import ParameterType, ParameterValue
     from rcl_interfaces.srv import DescribeParameters, GetParameters, SetParameters
 
     config = Path(__file__).resolve().parents[2] / 'config' / 'phri_controller.yaml'

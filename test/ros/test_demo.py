@@ -18,15 +18,14 @@ runner, the bag recorded, the report written; and the headless variant with the 
 from __future__ import annotations
 
 import json
+from pathlib import Path
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
+from phri_controller.apps.demo import RECORDED_TOPICS
 import pytest
 from rosbags.rosbag2 import Reader
-
-from phri_controller.apps.demo import RECORDED_TOPICS
 
 pytestmark = pytest.mark.ros
 PHRI = Path(sys.executable).parent / 'phri'
@@ -41,7 +40,7 @@ def _demo(
 
 
 def _stamps(bag: Path, topic: str) -> np.ndarray:
-    from rosbags.typesys import Stores, get_typestore
+    from rosbags.typesys import get_typestore, Stores
 
     store = get_typestore(Stores.ROS2_JAZZY)
     with Reader(bag) as reader:

@@ -25,28 +25,26 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 import signal
 import time
-from pathlib import Path
 
-import numpy as np
-import pytest
-import yaml
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import TwistStamped, WrenchStamped
+import numpy as np
+from phri_controller.control.model import RobotModel
+from phri_controller.control.params import ControllerParams
+from phri_controller.description import topics
+from phri_controller.description.robot import JOINT_NAMES
+from phri_controller.recording import bag
+import pytest
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray
 from std_srvs.srv import SetBool
-
-from phri_controller.recording import bag
-
-from phri_controller.description import topics
-from phri_controller.control.model import RobotModel
-from phri_controller.control.params import ControllerParams
-from phri_controller.description.robot import JOINT_NAMES
+import yaml
 
 pytestmark = pytest.mark.ros
 

@@ -16,19 +16,18 @@
 
 from __future__ import annotations
 
+from pathlib import Path
 import signal
 import subprocess
-from pathlib import Path
 
-import pytest
-import yaml
 from geometry_msgs.msg import WrenchStamped
+from phri_controller.recording import bag, msgdefs
+import pytest
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
-
-from phri_controller.recording import bag, msgdefs
+import yaml
 
 pytestmark = pytest.mark.ros
 
@@ -214,7 +213,7 @@ def test_recorded_bytes_equal_published(ros_process, ros_client, tmp_path):
 def chunk_log_times(path: Path) -> list[list[int]]:
     """The log times of each chunk's messages, read with mcap's StreamReader (the file as it is)."""
     from mcap.records import Chunk, Message
-    from mcap.stream_reader import StreamReader, breakup_chunk
+    from mcap.stream_reader import breakup_chunk, StreamReader
 
     with open(path, 'rb') as stream:
         return [

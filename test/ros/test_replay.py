@@ -16,18 +16,17 @@
 
 from __future__ import annotations
 
-import random
 from pathlib import Path
+import random
 
-import pytest
 from geometry_msgs.msg import WrenchStamped
-from rclpy.qos import QoSProfile, ReliabilityPolicy
-from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import JointState
-
 from phri_controller.recording import bag, msgdefs
 from phri_controller.recording.bag import BagWriter, QosProfileDescription
 from phri_controller.recording.replay import clock_message_bytes, playback_schedule
+import pytest
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
 
 N = 200
 T0 = 1_700_000_000 * 10**9

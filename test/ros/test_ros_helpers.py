@@ -17,21 +17,20 @@ log, message conversion."""
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+import math
 
-import numpy as np
-import pytest
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PoseStamped, TwistStamped, Vector3Stamped, WrenchStamped
-from rcl_interfaces.msg import ParameterType
-from rclpy.parameter import Parameter
-from std_msgs.msg import Float64MultiArray
-
-from phri_controller.description.parameters import Parameters, param
+import numpy as np
+from phri_controller.description.parameters import param, Parameters
 from phri_controller.ros import messages as rm
 from phri_controller.ros import parameters as rp
 from phri_controller.ros import process as rpr
+import pytest
+from rcl_interfaces.msg import ParameterType
+from rclpy.parameter import Parameter
+from std_msgs.msg import Float64MultiArray
 
 
 @pytest.fixture

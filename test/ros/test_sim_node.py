@@ -21,26 +21,25 @@ second (stamps), never by wall timing. Semantics under test are those of docs/si
 from __future__ import annotations
 
 import array
+from dataclasses import dataclass, field
 import math
+from pathlib import Path
 import re
 import signal
 import time
-from dataclasses import dataclass, field
-from pathlib import Path
 
-import numpy as np
-import pytest
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import Vector3Stamped, WrenchStamped
+import numpy as np
+from phri_controller.description import topics
+from phri_controller.description.robot import JOINT_NAMES, SENSOR_FRAME, TOOL_FRAME
+from phri_controller.description.scenario import load_scenario
+import pytest
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
-
-from phri_controller.description import topics
-from phri_controller.description.robot import JOINT_NAMES, SENSOR_FRAME, TOOL_FRAME
-from phri_controller.description.scenario import load_scenario
 
 CONFIG = Path(__file__).resolve().parents[2] / 'config'
 

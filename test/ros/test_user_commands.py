@@ -22,14 +22,13 @@ import signal
 import subprocess
 import sys
 
-import pytest
 from geometry_msgs.msg import TwistStamped
+from phri_controller.description import topics
+from phri_controller.description.robot import TOOL_FRAME
+import pytest
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64
 from std_srvs.srv import SetBool, Trigger
-
-from phri_controller.description import topics
-from phri_controller.description.robot import TOOL_FRAME
 
 pytestmark = pytest.mark.ros
 

@@ -17,22 +17,21 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 import random
 import shutil
-from pathlib import Path
 
-import pytest
-import yaml
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import TwistStamped, WrenchStamped
+from phri_controller.recording import bag, msgdefs
+from phri_controller.recording.bag import BagError, BagWriter, QosProfileDescription
+import pytest
 from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
-
-from phri_controller.recording import bag, msgdefs
-from phri_controller.recording.bag import BagError, BagWriter, QosProfileDescription
+import yaml
 
 JOINTS = ['right_s0', 'right_s1', 'right_e0', 'right_e1', 'right_w0', 'right_w1', 'right_w2']
 N = 400  # messages per topic: several chunks with the small chunk size below
@@ -295,7 +294,7 @@ def test_write_msg_refuses_what_serialize_message_gets_wrong(tmp_path):
     from rcl_interfaces.msg import Parameter, ParameterEvent, ParameterValue
     from rclpy.serialization import serialize_message
     from rosbags.rosbag2 import Reader
-    from rosbags.typesys import Stores, get_typestore
+    from rosbags.typesys import get_typestore, Stores
 
     store = get_typestore(Stores.ROS2_JAZZY)
     no_effort = JointState(name=list(JOINTS), position=[0.1] * 7, velocity=[0.0] * 7, effort=[])

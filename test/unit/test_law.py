@@ -15,12 +15,11 @@
 """Unit tests of the control law's pure functions against independent computations."""
 
 import numpy as np
-import pinocchio as pin
-import pytest
-
 from phri_controller.control import law
 from phri_controller.control.model import RobotModel
 from phri_controller.description.robot import ToolGeometry
+import pinocchio as pin
+import pytest
 
 TOOL = ToolGeometry()
 RNG = np.random.default_rng(7)

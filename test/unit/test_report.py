@@ -23,18 +23,16 @@ from __future__ import annotations
 
 import json
 import math
-import struct
 from pathlib import Path
+import struct
 
-import numpy as np
-import pytest
 from mcap_ros2.writer import Writer
-from rosbags.typesys import Stores, get_typestore
-
+import numpy as np
 from phri_controller.analysis import claims, figures, report, signals
-
 from phri_controller.description import topics
 from phri_controller.description.robot import JOINT_NAMES
+import pytest
+from rosbags.typesys import get_typestore, Stores
 
 STORE = get_typestore(Stores.ROS2_JAZZY)
 RATE = 200.0  # Hz (the real runs are 1 kHz; the report does not care)

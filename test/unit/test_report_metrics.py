@@ -17,11 +17,10 @@
 from __future__ import annotations
 
 import numpy as np
-import pytest
-
-from phri_controller.description.robot import misalignment_angle_deg
-from phri_controller.analysis import metrics as mx
 from phri_controller.analysis import claims, signals
+from phri_controller.analysis import metrics as mx
+from phri_controller.description.robot import misalignment_angle_deg
+import pytest
 
 
 def test_time_to_settle_needs_the_rest_of_the_window_below() -> None:
@@ -245,7 +244,7 @@ def test_report_judges_the_force_against_the_users_command_not_the_controllers_t
 
     from phri_controller.description import topics
     from phri_controller.description.robot import ToolGeometry
-    from phri_controller.description.timeline import Timeline, run_announcement
+    from phri_controller.description.timeline import run_announcement, Timeline
 
     runner = {
         'duration': 6.0,

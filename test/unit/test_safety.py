@@ -19,16 +19,15 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import given, HealthCheck, settings
 from hypothesis import strategies as st
-
+import numpy as np
 from phri_controller.control import safety
 from phri_controller.control.controller import HybridController
 from phri_controller.control.params import ControllerParams
-from phri_controller.description.robot import JOINT_NAMES, SENSOR_FRAME, TOOL_FRAME
 from phri_controller.control.tank import EnergyTank, injection_scale, tank_step
+from phri_controller.description.robot import JOINT_NAMES, SENSOR_FRAME, TOOL_FRAME
+import pytest
 
 PROPERTY = settings(
     max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow], derandomize=True

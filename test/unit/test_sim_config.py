@@ -20,14 +20,13 @@ import copy
 from pathlib import Path
 
 import numpy as np
-import pinocchio as pin
-import pytest
-import yaml
-
 from phri_controller.description.robot import JOINT_NAMES, write_urdf
 from phri_controller.description.scenario import load_scenario, tool_geometry
-from sim_bridge.config import TABLE_I_F_C, TABLE_I_F_S, TABLE_I_F_V, TABLE_I_V_S, SimConfig
+import pinocchio as pin
+import pytest
+from sim_bridge.config import SimConfig, TABLE_I_F_C, TABLE_I_F_S, TABLE_I_F_V, TABLE_I_V_S
 from sim_bridge.world import SimWorld
+import yaml
 
 SCENARIOS = Path(__file__).resolve().parents[2] / 'config' / 'scenarios'
 NAMES = ('plane_frictionless', 'plane_friction', 'ball_align', 'ball_move', 'mannequin')

@@ -19,11 +19,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import pytest
-
 from phri_controller.ros.parameters import ParameterError
+import pytest
 from sim_bridge.node import publish_decimation
-from sim_bridge.policy import MAX_LAG, Action, LockstepPolicy, Phase, RealtimePolicy, reject_reason
+from sim_bridge.policy import Action, LockstepPolicy, MAX_LAG, Phase, RealtimePolicy, reject_reason
 
 DT = 0.001
 

@@ -22,14 +22,13 @@ import copy
 from pathlib import Path
 
 import numpy as np
+from phri_controller.description.robot import JOINT_NAMES, SENSOR_FRAME, ToolGeometry, write_urdf
 import pinocchio as pin
 import pytest
-import yaml
-
-from phri_controller.description.robot import JOINT_NAMES, SENSOR_FRAME, ToolGeometry, write_urdf
 from sim_bridge.config import SimConfig
 from sim_bridge.surfaces import mannequin_height, mannequin_normal
 from sim_bridge.world import SimWorld
+import yaml
 
 SCENARIOS = Path(__file__).resolve().parents[2] / 'config' / 'scenarios'
 TOOL = ToolGeometry()

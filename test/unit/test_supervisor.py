@@ -18,19 +18,18 @@ when inputs are missing, stale or bad, and that every mode change follows the on
 from __future__ import annotations
 
 import numpy as np
-import pytest
-
 from phri_controller.control.controller import (
     ENGAGED_MODES,
-    TRANSITIONS,
     Event,
     HybridController,
     Mode,
     next_mode,
+    TRANSITIONS,
 )
 from phri_controller.control.params import ControllerParams
 from phri_controller.control.supervisor import InputSupervisor, Level
 from phri_controller.description.robot import JOINT_NAMES, SENSOR_FRAME
+import pytest
 
 Q0 = np.array([-0.679, -0.9705, 2.043, 2.0352, -0.7084, 1.4468, 0.022])  # plane_friction's start
 ZERO7 = np.zeros(7)
