@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The graph `phri demo` starts, for a real ROS 2 Jazzy install:
+"""
+The graph `phri demo` starts, for a real ROS 2 Jazzy install.
 
     ros2 launch phri_controller phri.launch.py scenario:=plane_friction record:=true
 

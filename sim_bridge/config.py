@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The simulated world's configuration: the ``sim_bridge`` section of a scenario file, validated.
+"""
+The simulated world's configuration: the ``sim_bridge`` section of a scenario file, validated.
 
 Every value is checked once, here, and a bad or unknown key raises :class:`ValueError` naming its
 full dotted path (``sim_bridge.surface.contact.k_e``), so the rest of the simulator can trust its
@@ -147,7 +148,11 @@ def _get(d: Mapping[str, Any], key: str, default: Any) -> Any:
 
 @dataclass(frozen=True)
 class PlaneSize:
-    """A flat rectangular slab; its top face is the surface. m."""
+    """
+    A flat rectangular slab; its top face is the surface.
+
+    m.
+    """
 
     length: float = 1.0  # along the plane's local x
     width: float = 1.0  # along the plane's local y
@@ -161,7 +166,11 @@ class PlaneSize:
 
 @dataclass(frozen=True)
 class BallSize:
-    """A yoga ball (rigid sphere + the contact spring of eq. 12). m."""
+    """
+    A yoga ball (rigid sphere + the contact spring of eq. 12).
+
+    m.
+    """
 
     radius: float = 0.325
 
@@ -173,7 +182,10 @@ class BallSize:
 
 @dataclass(frozen=True)
 class MannequinSize:
-    """An analytic human back (see :mod:`sim_bridge.surfaces`), meshed at ``resolution``. m.
+    """
+    An analytic human back (see :mod:`sim_bridge.surfaces`), meshed at ``resolution``.
+
+    m.
 
     Local frame: x along the spine (towards the head), y across, z out of the back.
     """
@@ -211,7 +223,8 @@ class MannequinSize:
         out = cls(**values)
         if out.resolution > min(out.length, out.width) / 8:
             raise ValueError(
-                f'{path}.resolution: {out.resolution} m is too coarse for a {out.length} x {out.width} m back'
+                f'{path}.resolution: {out.resolution} m is too coarse for a {out.length} x '
+                f'{out.width} m back'
             )
         return out
 

@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The simulator's force models as small pure functions (numpy only, no PyBullet, no ROS).
+"""
+The simulator's force models as small pure functions (numpy only, no PyBullet, no ROS).
 
 * :func:`joint_friction_torque`: eq. (68), the joint friction of Sec. V-C.
 * :func:`contact_force`: eq. (12), the environment's spring-damper, plus optional normal damping
@@ -33,7 +34,8 @@ def joint_friction_torque(
     v_s: np.ndarray,
     sign_eps: float = 0.0,
 ) -> np.ndarray:
-    """Eq. (68): tau_f = F_c sgn(qd) (1 - exp(-qd^2/v_s)) + F_s sgn(qd) exp(-qd^2/v_s) + F_v qd.
+    """
+    Eq. (68): tau_f = F_c sgn(qd) (1 - exp(-qd^2/v_s)) + F_s sgn(qd) exp(-qd^2/v_s) + F_v qd.
 
     The paper prints ``sng(q_i)`` in the Coulomb term; that is a typo for sgn(qd_i) (friction
     depends on the direction of motion, not on the position). ``sign_eps > 0`` replaces sgn by
@@ -59,7 +61,8 @@ def contact_force(
     mu: float = 0.0,
     mu_v_eps: float = 1e-3,
 ) -> np.ndarray:
-    """Force of the environment on the tool, eq. (12), in the frame of ``normal``/``velocity``.
+    """
+    Force of the environment on the tool, eq. (12), in the frame of ``normal``/``velocity``.
 
     ``penetration`` > 0 m inside the surface, ``normal`` the unit outward surface normal,
     ``velocity`` the tool's contact-point velocity relative to the surface. The normal part is
@@ -85,9 +88,9 @@ def contact_force(
 def wrench_in_frame(
     force: np.ndarray, point: np.ndarray, origin: np.ndarray, rotation: np.ndarray
 ) -> np.ndarray:
-    """[f; tau] of a force acting at ``point`` (all in the world), expressed in a frame with
-    ``origin`` and ``rotation`` (world_R_frame), torque about the frame origin: tau = r x f with
-    r from the origin to the point (eq. 13)."""
+    """
+    [f; tau] of a force acting at ``point`` (all in the world), expressed in a frame with ``origin`` and ``rotation`` (world_R_frame), torque about the frame origin: tau = r x f with r from the origin to the point (eq. 13).
+    """
     f_w = np.asarray(force, dtype=float)
     tau_w = np.cross(np.asarray(point, dtype=float) - np.asarray(origin, dtype=float), f_w)
     rt = np.asarray(rotation, dtype=float).T

@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""``sim_bridge_node``: the ROS face of the simulated Baxter (node name ``sim_bridge``).
+"""
+``sim_bridge_node``: the ROS face of the simulated Baxter (node name ``sim_bridge``).
 
 A thin adapter around :class:`sim_bridge.world.SimWorld`: it steps the world at 1 kHz, publishes
 ``/clock``, ``/wrist_ft`` (+ the ground truth ``/sim/contact_wrench``, ``/sim/surface_normal``)
@@ -147,10 +148,13 @@ class SimNodeParams(Parameters):
     )
 
 
-PARAMS_FILE_HEADER = """Defaults of sim_bridge_node (node name sim_bridge), in ros__parameters form:
-  sim_bridge_node --ros-args --params-file config/sim_bridge.yaml -p scenario:=ball_align
-Generated from the declarations (`phri params --write`); see docs/sim_node.md for the semantics.
-use_sim_time must stay false: this node publishes /clock."""
+PARAMS_FILE_HEADER = (
+    'Defaults of sim_bridge_node (node name sim_bridge), in ros__parameters form:\n'
+    '  sim_bridge_node --ros-args --params-file config/sim_bridge.yaml -p scenario:=ball_align\n'
+    'Generated from the declarations (`phri params --write`); see docs/sim_node.md for the '
+    'semantics.\n'
+    'use_sim_time must stay false: this node publishes /clock.'
+)
 
 
 def publish_decimation(publish_rate: float, dt: float) -> int:
@@ -285,7 +289,8 @@ class SimBridge:
         self.last_status: tuple[int, str] | None = None
 
         self.log.info(
-            f'scenario {self.scenario_name!r}, {"lockstep" if self.lockstep else "real-time"} mode, '
+            f'scenario {self.scenario_name!r}, {"lockstep" if self.lockstep else "real-time"} '
+            'mode, '
             f'dt {self.dt * 1e3:g} ms, states every {self.decimation} step(s), command_timeout '
             f'{self.command_timeout:g} s'
         )
@@ -488,7 +493,8 @@ class SimBridge:
             level=DiagnosticStatus.OK,
             name=f'{NODE_NAME}: simulation',
             hardware_id='pybullet',
-            message=f'{"lockstep" if self.lockstep else "real-time"}, t = {self.steps * self.dt:.3f} s',
+            message=f'{"lockstep" if self.lockstep else "real-time"}, '
+            f't = {self.steps * self.dt:.3f} s',
             values=[
                 KeyValue(key='mode', value='lockstep' if self.lockstep else 'realtime'),
                 KeyValue(key='scenario', value=self.scenario_name),
@@ -549,7 +555,8 @@ def _help_text() -> str:
 def parse_args(argv: Sequence[str]) -> argparse.Namespace:
     parser = argparse.ArgumentParser(
         prog='sim_bridge_node',
-        description="Simulated Baxter right arm with wrist F/T sensor (PyBullet), node 'sim_bridge'. "
+        description='Simulated Baxter right arm with wrist F/T sensor (PyBullet), '
+        "node 'sim_bridge'. "
         'Publishes /clock, /wrist_ft, /sim/contact_wrench, /sim/surface_normal, '
         '/joint_states and /diagnostics; subscribes /effort_commands; serves /sim/reset.',
         epilog=_help_text()

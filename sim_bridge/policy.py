@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""When the simulated robot steps, and with what: the sim node's stepping policies.
+"""
+When the simulated robot steps, and with what: the sim node's stepping policies.
 
 Pure logic (no ROS, no physics); times are wall seconds. :class:`LockstepPolicy` is the
 lockstep mode with its position-hold fallback and resync, :class:`RealtimePolicy` the
@@ -64,7 +65,7 @@ class LockstepPolicy:
         self.wait_since = now
 
     def on_command(self, now: float) -> Action:
-        """A valid command arrived: STEP_COMMAND to step with it now, else NONE."""
+        """Return a valid command arrived: STEP_COMMAND to step with it now, else NONE."""
         self.last_command = now
         if self.phase is Phase.WAIT and not self.sync_needed:
             self.wait_since = now

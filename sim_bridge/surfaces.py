@@ -12,8 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The surfaces the tool touches: their shape in a local frame, their PyBullet body, and where
-they are put relative to the tool at the scenario start (the ``placement`` of a scenario).
+"""
+The surfaces the tool touches: their shape in a local frame, their PyBullet body, and where they are put relative to the tool at the scenario start (the ``placement`` of a scenario).
 
 Local frames: every surface has its outward side towards local +z at its anchor point.
 
@@ -40,13 +40,15 @@ from sim_bridge.config import BallSize, MannequinSize, Placement, PlaneSize, Sur
 
 
 def rim_profile(t: np.ndarray, height: float, rim_radius: float, foot_radius: float) -> np.ndarray:
-    """Height of a plateau edge at distance ``t`` outside its rim (t <= 0: on the plateau).
+    """
+    Height of a plateau edge at distance ``t`` outside its rim (t <= 0: on the plateau).
 
     C1 and piecewise quadratic: a convex rounding of curvature 1/rim_radius, then a concave
     foot of curvature 1/foot_radius that meets the ground with zero slope. The convex part is
     short and sharp, the concave part long and gentle, so a sphere larger than the rim radius
     rolls over the rim with one contact point (a concave part sharper than the sphere would
-    let it touch two places at once)."""
+    let it touch two places at once).
+    """
     k1, k2 = 1.0 / rim_radius, 1.0 / foot_radius
     t1 = np.sqrt(2.0 * height / (k1 * (1.0 + k1 / k2)))
     t2 = k1 * t1 / k2
@@ -60,7 +62,8 @@ def rim_profile(t: np.ndarray, height: float, rim_radius: float, foot_radius: fl
 
 
 def mannequin_height(x: np.ndarray, y: np.ndarray, s: MannequinSize) -> np.ndarray:
-    """Height of the mannequin's back over its local (x, y), m.
+    """
+    Height of the mannequin's back over its local (x, y), m.
 
     A torso cross-section (parabolic, falling towards the flanks, slightly curved along the
     spine), minus a Gaussian spine groove (``spine_depth``, sigma ``spine_width``, fading
@@ -98,8 +101,9 @@ def mannequin_normal(x: float, y: float, s: MannequinSize, h: float = 1e-6) -> n
 
 
 def mannequin_mesh(s: MannequinSize) -> tuple[np.ndarray, np.ndarray]:
-    """Vertices (N, 3) and triangles (M, 3) of the back on a grid of spacing ``resolution``,
-    wound counter-clockwise seen from +z (outward normals up)."""
+    """
+    Vertices (N, 3) and triangles (M, 3) of the back on a grid of spacing ``resolution``, wound counter-clockwise seen from +z (outward normals up).
+    """
     nx = int(np.ceil(s.length / s.resolution)) + 1
     ny = int(np.ceil(s.width / s.resolution)) + 1
     xs = np.linspace(-0.5 * s.length, 0.5 * s.length, nx)
@@ -115,7 +119,7 @@ def mannequin_mesh(s: MannequinSize) -> tuple[np.ndarray, np.ndarray]:
 
 
 def write_mannequin_obj(s: MannequinSize) -> Path:
-    """The mannequin mesh as an OBJ file in the cache folder (named by its parameters)."""
+    """Return the mannequin mesh as an OBJ file in the cache folder (named by its parameters)."""
     verts, tris = mannequin_mesh(s)
     key = hashlib.sha1(repr(s).encode()).hexdigest()[:12]
     folder = Path(
@@ -133,7 +137,9 @@ def write_mannequin_obj(s: MannequinSize) -> Path:
 
 
 def local_anchor(surface: SurfaceConfig) -> tuple[np.ndarray, np.ndarray]:
-    """The surface point touched at the start and its outward normal, in the surface frame."""
+    """
+    Return the surface point touched at the start and its outward normal, in the surface frame.
+    """
     size, (ax, ay) = surface.size, surface.placement.anchor
     if isinstance(size, PlaneSize):
         return np.array([ax, ay, 0.0]), np.array([0.0, 0.0, 1.0])
@@ -142,7 +148,8 @@ def local_anchor(surface: SurfaceConfig) -> tuple[np.ndarray, np.ndarray]:
     if isinstance(size, MannequinSize):
         if abs(ax) > 0.5 * size.length or abs(ay) > 0.5 * size.width:
             raise ValueError(
-                f'sim_bridge.surface.placement.anchor: {(ax, ay)} lies outside the {size.length} x {size.width} m back'
+                f'sim_bridge.surface.placement.anchor: {(ax, ay)} lies outside the {size.length} '
+                f'x {size.width} m back'
             )
         return np.array([ax, ay, float(mannequin_height(ax, ay, size))]), mannequin_normal(
             ax, ay, size
@@ -168,7 +175,9 @@ def _tangent_frame(normal: np.ndarray, hint: np.ndarray) -> np.ndarray:
 
 
 def inward_normal_in_tool(placement: Placement) -> np.ndarray:
-    """The start inward surface normal in the tool frame: +z_tool turned by tilt about tilt_axis."""
+    """
+    Return the start inward surface normal in the tool frame: +z_tool turned by tilt about tilt_axis.
+    """
     return rotation_about(
         np.array(placement.tilt_axis), np.radians(placement.tilt_deg)
     ) @ np.array([0.0, 0.0, 1.0])
@@ -183,9 +192,9 @@ class SurfacePose:
 def place_surface(
     surface: SurfaceConfig, sphere_centre: np.ndarray, tool_rotation: np.ndarray, r_R: float
 ) -> SurfacePose:
-    """Where the surface goes so that, at the start pose, the tool sphere (``sphere_centre``,
-    radius ``r_R``, tool axes ``tool_rotation`` = world_R_tool) touches its anchor with
-    penetration ``depth`` and the angle between z_tool and the inward normal is ``tilt_deg``."""
+    """
+    Where the surface goes so that, at the start pose, the tool sphere (``sphere_centre``, radius ``r_R``, tool axes ``tool_rotation`` = world_R_tool) touches its anchor with penetration ``depth`` and the angle between z_tool and the inward normal is ``tilt_deg``.
+    """
     pl = surface.placement
     n_in = tool_rotation @ inward_normal_in_tool(pl)
     n_out = -n_in
@@ -199,10 +208,12 @@ def place_surface(
 
 
 class MannequinNormals:
-    """Smooth normals of the mannequin mesh: per-vertex normals of the height grid (central
-    differences of the vertex heights), interpolated bilinearly inside each grid cell. Facet
-    normals of a fine mesh still jump by (spacing / curvature radius) at every edge (~12 deg on
-    the shoulder-blade rims at 2.5 mm); interpolated vertex normals are continuous."""
+    """
+    Smooth normals of the mannequin mesh: per-vertex normals of the height grid (central differences of the vertex heights), interpolated bilinearly inside each grid cell.
+
+    Facet normals of a fine mesh still jump by (spacing / curvature radius) at every edge (~12 deg
+    on the shoulder-blade rims at 2.5 mm); interpolated vertex normals are continuous.
+    """
 
     def __init__(self, s: MannequinSize):
         verts, _ = mannequin_mesh(s)

@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The simulated Baxter, its wrist F/T sensor and a human-like surface: a pure PyBullet world.
+"""
+The simulated Baxter, its wrist F/T sensor and a human-like surface: a pure PyBullet world.
 
 No ROS here: :class:`SimWorld` is stepped by the ROS node (``sim_bridge.node``), by headless
 loops, benchmarks and tests alike. One world owns one PyBullet client (``BulletClient``), so
@@ -235,8 +236,9 @@ class SimWorld:
         return pos - self.tool.r_off * rot[:, 2], rot
 
     def _mesh_height(self, x: float, y: float) -> np.ndarray | None:
-        """The mannequin's surface point over its local (x, y), from a PyBullet ray cast down
-        through the mesh (local frame), or None off the mesh."""
+        """
+        Return the mannequin's surface point over its local (x, y), from a PyBullet ray cast down through the mesh (local frame), or None off the mesh.
+        """
         lo, hi = self._mesh_normals.z_range
         pos, rot = self.surface_pose.position, self.surface_pose.rotation
         start = pos + rot @ np.array([x, y, hi + 0.01])
@@ -249,14 +251,15 @@ class SimWorld:
     def _mesh_project(
         self, c_l: np.ndarray, x: float, y: float
     ) -> tuple[np.ndarray, np.ndarray] | None:
-        """Foot point of the local point ``c_l`` on the mannequin mesh, searched from (x, y):
-        the (x, y) where c_l - S(x, y) is along the interpolated normal N(x, y), i.e. the
-        tangents T(x, y) satisfy T (c_l - S) = 0; heights S by PyBullet ray casts. Gauss-Newton
-        steps with step halving on |T (c_l - S)|: plain GN oscillates where the sphere centre
-        is farther from the surface than the convex curvature radius, and minimising the raw
-        distance to the faceted mesh would stick the point on the facet creases of concave
-        regions (a normal that jumps by spacing x curvature every cell); the condition on the
-        continuous normal field moves the point smoothly. Returns (S, N) or None off the mesh."""
+        """
+        Foot point of the local point ``c_l`` on the mannequin mesh, searched from (x, y): the (x, y) where c_l - S(x, y) is along the interpolated normal N(x, y), i.e. the tangents T(x, y) satisfy T (c_l - S) = 0; heights S by PyBullet ray casts.
+
+        Gauss-Newton steps with step halving on |T (c_l - S)|: plain GN oscillates where the sphere
+        centre is farther from the surface than the convex curvature radius, and minimising the raw
+        distance to the faceted mesh would stick the point on the facet creases of concave regions
+        (a normal that jumps by spacing x curvature every cell); the condition on the continuous
+        normal field moves the point smoothly. Returns (S, N) or None off the mesh.
+        """
         normals = self._mesh_normals
 
         def residual(u: float, v: float) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
@@ -286,11 +289,13 @@ class SimWorld:
         return state[0], normals.normal_at(x, y)
 
     def _mesh_closest_point(self, centre: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
-        """Closest point of the mannequin mesh to the tool sphere's centre and the smooth
-        outward normal there (surface frame). A search warm-started from the last step's point
-        and, every MESH_RESEED_STEPS steps (and whenever there is no last point), one from the
-        point right below the centre; the closer wins (so a bump that comes closer than the
-        tracked point is not missed)."""
+        """
+        Closest point of the mannequin mesh to the tool sphere's centre and the smooth outward normal there (surface frame).
+
+        A search warm-started from the last step's point and, every MESH_RESEED_STEPS steps (and
+        whenever there is no last point), one from the point right below the centre; the closer
+        wins (so a bump that comes closer than the tracked point is not missed).
+        """
         c_l = self.surface_pose.rotation.T @ (centre - self.surface_pose.position)
         seeds = [] if self._mesh_guess is None else [self._mesh_guess]
         if self._mesh_guess is None or self._steps % MESH_RESEED_STEPS == 0:
@@ -308,10 +313,12 @@ class SimWorld:
         return best
 
     def query_surface(self, centre: np.ndarray) -> tuple[float, np.ndarray, np.ndarray] | None:
-        """Contact geometry of a tool sphere centred at ``centre`` (world): (penetration m,
-        deepest tool point, unit outward normal), or None when farther than QUERY_MARGIN or off
-        the surface. Plane and ball: PyBullet's getClosestPoints on the tool link (the sphere
-        must be the tool's, at its current pose); mannequin: ray-cast projection on the mesh."""
+        """
+        Contact geometry of a tool sphere centred at ``centre`` (world): (penetration m, deepest tool point, unit outward normal), or None when farther than QUERY_MARGIN or off the surface.
+
+        Plane and ball: PyBullet's getClosestPoints on the tool link (the sphere must be the
+        tool's, at its current pose); mannequin: ray-cast projection on the mesh.
+        """
         if self._geometry is not None:
             found = self._mesh_closest_point(centre)
             if found is None:
@@ -367,7 +374,9 @@ class SimWorld:
         )
 
     def reset(self) -> None:
-        """Back to the scenario start: start joints at rest, time 0, no hold, noise stream restarted."""
+        """
+        Back to the scenario start: start joints at rest, time 0, no hold, noise stream restarted.
+        """
         self._rng = np.random.default_rng(self.seed)
         self._mesh_guess: tuple[float, float] | None = None
         self._steps = 0
@@ -379,8 +388,11 @@ class SimWorld:
         self._refresh()
 
     def set_joint_state(self, q: np.ndarray, qdot: np.ndarray | None = None) -> None:
-        """Teleport the arm (tests, tools): joint positions/velocities in JOINT_NAMES order.
-        Time is unchanged; a running position hold re-latches at the next ``step(None)``."""
+        """
+        Teleport the arm (tests, tools): joint positions/velocities in JOINT_NAMES order.
+
+        Time is unchanged; a running position hold re-latches at the next ``step(None)``.
+        """
         q = self._validated(q, 'q')
         qd = np.zeros(7) if qdot is None else self._validated(qdot, 'qdot')
         self._set_joints(q, qd)
@@ -396,7 +408,8 @@ class SimWorld:
             raise ValueError(f'{name}: not numeric ({exc})') from None
         if arr.shape != (len(JOINT_NAMES),):
             raise ValueError(
-                f'{name}: expected {len(JOINT_NAMES)} values in order {list(JOINT_NAMES)}, got shape {arr.shape}'
+                f'{name}: expected {len(JOINT_NAMES)} values in order {list(JOINT_NAMES)}, got '
+                f'shape {arr.shape}'
             )
         if not np.all(np.isfinite(arr)):
             bad = [JOINT_NAMES[i] for i in np.flatnonzero(~np.isfinite(arr))]
@@ -419,9 +432,11 @@ class SimWorld:
         return self.gravity_torque() + self._kp * (self._hold_q - self._q) - self._kd * self._qd
 
     def step(self, effort: np.ndarray | None) -> None:
-        """One 1 ms physics step with joint torques ``effort`` (JOINT_NAMES order, N*m, saturated
-        to the URDF limits) or, for ``None``, the position hold. Bad input raises ValueError
-        and leaves the state untouched."""
+        """
+        One 1 ms physics step with joint torques ``effort`` (JOINT_NAMES order, N*m, saturated to the URDF limits) or, for ``None``, the position hold.
+
+        Bad input raises ValueError and leaves the state untouched.
+        """
         if effort is None:
             if not self._holding:
                 self._hold_q = self._q.copy()
@@ -471,12 +486,15 @@ class SimWorld:
         return self._holding
 
     def joint_state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """q (rad), qdot (rad/s), applied motor effort (N*m, after saturation, incl. the hold
-        torque; joint friction is not part of it)."""
+        """
+        q (rad), qdot (rad/s), applied motor effort (N*m, after saturation, incl.
+
+        the hold torque; joint friction is not part of it).
+        """
         return self._q.copy(), self._qd.copy(), self._effort.copy()
 
     def friction_torque(self) -> np.ndarray:
-        """The eq. (68) torque that opposed motion in the last step, N*m."""
+        """Return the eq. (68) torque that opposed motion in the last step, N*m."""
         return self._friction_torque.copy()
 
     def contact(self) -> ContactState:
@@ -502,8 +520,9 @@ class SimWorld:
         return None if n is None else float(misalignment_angle_deg(n))
 
     def frame_pose(self, frame: str) -> tuple[np.ndarray, np.ndarray]:
-        """Position (3,) and quaternion xyzw (4,) of a robot frame ("ft_sensor", "tool", any
-        URDF link) in the base frame."""
+        """
+        Position (3,) and quaternion xyzw (4,) of a robot frame ("ft_sensor", "tool", any URDF link) in the base frame.
+        """
         if frame not in self._links:
             raise ValueError(
                 f'frame_pose: unknown frame {frame!r}; try {SENSOR_FRAME!r} or {TOOL_FRAME!r}'
@@ -513,7 +532,9 @@ class SimWorld:
         return np.array(ls[4]), (q if q[3] >= 0.0 else -q)
 
     def render(self, width: int = 640, height: int = 480) -> np.ndarray:
-        """An RGB image (height, width, 3) uint8 of the scene, looking at the tool (headless)."""
+        """
+        Return an RGB image (height, width, 3) uint8 of the scene, looking at the tool (headless).
+        """
         c = self._client
         target, _ = self.frame_pose(TOOL_FRAME)
         # from the front right, a little above the tool: the tool on the surface in the middle

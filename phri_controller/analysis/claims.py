@@ -12,7 +12,10 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The paper's numbers, in one place (Ding, Baghbahari & Behal, Secs. IV-C, V-C and VI).
+"""
+The paper's numbers, in one place (Ding, Baghbahari & Behal, Secs.
+
+IV-C, V-C and VI).
 
 Each :class:`Claim` names the figure and section it comes from, paraphrases the text, gives the
 paper's value and unit, and says which entry of a report's ``metrics.json`` measures the same
@@ -51,7 +54,7 @@ class Claim:
     scale: float = 1.0  # metrics.json value * scale = value in ``unit`` (metrics are SI)
 
     def paper_text(self) -> str:
-        """The paper's side of the table, e.g. '<= 0.5 N' or '-> 0'."""
+        """Return the paper's side of the table, e.g. '<= 0.5 N' or '-> 0'."""
         if self.relation == '<=':
             return f'<= {self.paper_value:g} {self.unit}'.strip()
         if self.relation == '->0':
@@ -70,7 +73,8 @@ CLAIMS: tuple[Claim, ...] = (
         'Fig. 4',
         'Sec. IV-C',
         'force error, last phase (mean abs. over last 1 s)',
-        'the force error along the end-effector z axis is regulated to zero after the initial alignment',
+        'the force error along the end-effector z axis is regulated to zero after the initial '
+        'alignment',
         '->0',
         None,
         'N',
@@ -192,7 +196,8 @@ CLAIMS: tuple[Claim, ...] = (
         'Fig. 14',
         'Sec. V-C',
         'max abs. S_i over the last 1 s',
-        'the sliding-mode signal compensates the disturbances; the dynamics converge to the desired ones',
+        'the sliding-mode signal compensates the disturbances; the dynamics converge to the '
+        'desired ones',
         'info',
         None,
         'rad/s',
@@ -300,7 +305,8 @@ CLAIMS: tuple[Claim, ...] = (
         '<=',
         0.2,
         's',
-        'after_alignment.force_error_truth.longest_above_s|after_alignment.force_error_filtered.longest_above_s',
+        'after_alignment.force_error_truth.longest_above_s'
+        '|after_alignment.force_error_filtered.longest_above_s',
     ),
     Claim(
         'mannequin',
@@ -360,7 +366,9 @@ SCENARIOS: tuple[str, ...] = (
 
 
 def paper_scenario(name: str | None) -> str | None:
-    """The paper scenario whose claims apply to a scenario name (exact, or ``<paper>_<suffix>``)."""
+    """
+    Return the paper scenario whose claims apply to a scenario name (exact, or ``<paper>_<suffix>``).
+    """
     if not name:
         return None
     for paper in sorted(SCENARIOS, key=len, reverse=True):
@@ -370,14 +378,15 @@ def paper_scenario(name: str | None) -> str | None:
 
 
 def claims_for(name: str | None) -> list[Claim]:
-    """The claims that apply to a run of scenario ``name`` (empty for other scenarios)."""
+    """Return the claims that apply to a run of scenario ``name`` (empty for other scenarios)."""
     paper = paper_scenario(name)
     return [c for c in CLAIMS if c.scenario == paper]
 
 
 def lookup(metrics: dict[str, Any], path: str) -> Any:
-    """The value at a dotted path like ``phases[-1].misalignment_deg.steady`` (None if absent);
-    ``a|b`` is the value at ``a`` if present, else at ``b``."""
+    """
+    Return the value at a dotted path like ``phases[-1].misalignment_deg.steady`` (None if absent); ``a|b`` is the value at ``a`` if present, else at ``b``.
+    """
     if '|' in path:
         for alternative in path.split('|'):
             value = lookup(metrics, alternative)
@@ -401,8 +410,9 @@ def lookup(metrics: dict[str, Any], path: str) -> Any:
 
 
 def evaluate(claim: Claim, metrics: dict[str, Any]) -> tuple[float | None, bool | None]:
-    """Our value of the claim's quantity (in the claim's unit) and whether it passes
-    (None: no value measured, or a qualitative claim)."""
+    """
+    Our value of the claim's quantity (in the claim's unit) and whether it passes (None: no value measured, or a qualitative claim).
+    """
     raw = lookup(metrics, claim.metric)
     if not isinstance(raw, (int, float)) or isinstance(raw, bool):
         return None, None

@@ -297,7 +297,11 @@ def figure_sliding_surface(s: Signals, phases: list[mx.Phase], path: Path) -> Pa
 
 
 def figure_passivity(s: Signals, phases: list[mx.Phase], path: Path) -> Path | None:
-    """Thms. 5 and 9: W(t), W(t) - int v_d^T B_e v_d and the energy-tank level."""
+    """
+    Thms.
+
+    5 and 9: W(t), W(t) - int v_d^T B_e v_d and the energy-tank level.
+    """
     sig = s.get('passivity')
     if sig is None:
         return None

@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Metrics of a recorded run, as small pure functions on numpy arrays (no ROS, no I/O).
+"""
+Metrics of a recorded run, as small pure functions on numpy arrays (no ROS, no I/O).
 
 Conventions (see docs/report.md):
 
@@ -69,7 +70,7 @@ def median(x: np.ndarray) -> float | None:
 
 
 def percentile(x: np.ndarray, q: float) -> float | None:
-    """The ``q``-th percentile (0..100, linear interpolation) of the finite samples."""
+    """Return the ``q``-th percentile (0..100, linear interpolation) of the finite samples."""
     x = _finite(x)
     return float(np.percentile(x, q)) if x.size else None
 
@@ -84,9 +85,11 @@ def row_norm(v: np.ndarray) -> np.ndarray:
 
 
 def hold_at(t_ref: np.ndarray, v_ref: np.ndarray, t: np.ndarray) -> np.ndarray:
-    """Zero-order hold: the last ``v_ref`` sample stamped at or before each time in ``t``.
+    """
+    Zero-order hold: the last ``v_ref`` sample stamped at or before each time in ``t``.
 
-    Times before the first reference sample get NaN (no reference existed yet)."""
+    Times before the first reference sample get NaN (no reference existed yet).
+    """
     t_ref = np.asarray(t_ref, dtype=float)
     v_ref = np.asarray(v_ref, dtype=float)
     t = np.asarray(t, dtype=float)
@@ -102,9 +105,11 @@ def hold_at(t_ref: np.ndarray, v_ref: np.ndarray, t: np.ndarray) -> np.ndarray:
 def log_to_sim_time(
     log_ns: np.ndarray, ref_log_ns: np.ndarray, ref_sim_s: np.ndarray
 ) -> np.ndarray:
-    """Sim time of messages without a header (``/effort_commands``): the sim time of the
-    nearest preceding reference message (``/clock`` or ``/joint_states``) by receive (log)
-    time. A command logged before any reference gets NaN."""
+    """
+    Sim time of messages without a header (``/effort_commands``): the sim time of the nearest preceding reference message (``/clock`` or ``/joint_states``) by receive (log) time.
+
+    A command logged before any reference gets NaN.
+    """
     order = np.argsort(ref_log_ns, kind='stable')
     return hold_at(
         np.asarray(ref_log_ns, dtype=float)[order],
@@ -133,8 +138,9 @@ def force_error(f_press: np.ndarray, f_desired: np.ndarray) -> np.ndarray:
 
 
 def equivalent_lever(torque: np.ndarray, force: np.ndarray, min_force: float) -> np.ndarray:
-    """Equivalent lever r_tan = sqrt(tau_x^2 + tau_y^2) / |F_z| in metres (Sec. IV-C, in the
-    dimensionally right form of DESIGN.md), NaN where |F_z| < ``min_force`` (no contact)."""
+    """
+    Equivalent lever r_tan = sqrt(tau_x^2 + tau_y^2) / |F_z| in metres (Sec. IV-C, in the dimensionally right form of DESIGN.md), NaN where |F_z| < ``min_force`` (no contact).
+    """
     tau = np.asarray(torque, dtype=float)
     fz = np.abs(np.asarray(force, dtype=float)[:, 2])
     lever = np.full(fz.shape, np.nan)
@@ -150,9 +156,11 @@ def quaternion_vector_norm(q_xyzw: np.ndarray) -> np.ndarray:
 
 
 def cumulative_integral(t: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Trapezoidal running integral of ``v`` over ``t``, starting at 0 (same shape as v).
+    """
+    Trapezoidal running integral of ``v`` over ``t``, starting at 0 (same shape as v).
 
-    NaN samples count as zero (a reference that did not exist yet moves nothing)."""
+    NaN samples count as zero (a reference that did not exist yet moves nothing).
+    """
     t = np.asarray(t, dtype=float)
     v = np.nan_to_num(np.asarray(v, dtype=float), nan=0.0)
     out = np.zeros_like(v)
@@ -163,9 +171,9 @@ def cumulative_integral(t: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 
 def path_displacement_in_tool_frame(position: np.ndarray, q_xyzw: np.ndarray) -> np.ndarray:
-    """Distance travelled along the path, in the tool frame of each step: the sum over steps of
-    R_k^T (p_{k+1} - p_k), with R_k the tool orientation (base frame) at step k. This is
-    the pose-based counterpart of integrating the tool-frame velocity v_e."""
+    """
+    Distance travelled along the path, in the tool frame of each step: the sum over steps of R_k^T (p_{k+1} - p_k), with R_k the tool orientation (base frame) at step k. This is the pose-based counterpart of integrating the tool-frame velocity v_e.
+    """
     p = np.asarray(position, dtype=float)
     out = np.zeros_like(p)
     if p.shape[0] < 2:
@@ -196,19 +204,20 @@ def effort_ratio(effort: np.ndarray, limits: np.ndarray) -> np.ndarray:
     return np.abs(np.asarray(effort, dtype=float)) / np.asarray(limits, dtype=float)
 
 
-# ----------------------------------------------------------------------------- the judge: the user's command, ground truth
+# ------------------------------------------------ the judge: the user's command, ground truth
 
 
 def ramped_force_reference(
     t: np.ndarray, command_t: np.ndarray, command_force: np.ndarray, engage_at: float, rate: float
 ) -> np.ndarray:
-    """The pressing force the user asked for, shaped by the paper's first-order ramp (Sec. VI:
-    a 10 N command becomes 10 (1 - e^{-0.2 t}) N), at the times ``t``.
+    """
+    Return the pressing force the user asked for, shaped by the paper's first-order ramp (Sec. VI: a 10 N command becomes 10 (1 - e^{-0.2 t}) N), at the times ``t``.
 
     ``command_force[i]`` is commanded from ``command_t[i]`` on (held; 0 before the first one).
     The reference is 0 before ``engage_at`` and starts from 0 there; between the command
     changes t_k after it, f_ref(t) = f_cmd + (f_ref(t_k) - f_cmd) exp(-rate (t - t_k)).
-    Computed from the commands alone, whatever the controller did with them."""
+    Computed from the commands alone, whatever the controller did with them.
+    """
     t = np.asarray(t, dtype=float)
     command_t = np.asarray(command_t, dtype=float)
     command_force = np.asarray(command_force, dtype=float)
@@ -230,11 +239,12 @@ def ramped_force_reference(
 def quaternion_error_norm(
     force: np.ndarray, torque: np.ndarray, tip_offset: float, lever_bound: float, f_min: float
 ) -> np.ndarray:
-    """||e|| of eq. (57) that each wrench (N, 3) + (N, 3) implies, with the frictional law's own
-    functions: e = q_d^-1 o q', q' of eq. (69) (the rotation between r_e and f, lever bound
-    r_m), q_d of eq. (70) (between r_d = tip_offset z and f). Fed the noise-free ground-truth
-    contact wrench, this is the true attitude error, free of the controller's filter and noise;
-    0 where |f| < ``f_min`` (no contact: the law's identity)."""
+    """
+    ||e|| of eq. (57) that each wrench (N, 3) + (N, 3) implies, with the frictional law's own functions: e = q_d^-1 o q', q' of eq. (69) (the rotation between r_e and f, lever bound r_m), q_d of eq. (70) (between r_d = tip_offset z and f).
+
+    Fed the noise-free ground-truth contact wrench, this is the true attitude error, free of the
+    controller's filter and noise; 0 where |f| < ``f_min`` (no contact: the law's identity).
+    """
     from phri_controller.control import law
 
     out = np.empty(len(force))
@@ -248,8 +258,9 @@ def quaternion_error_norm(
 
 
 def tilting_torque_error(force: np.ndarray, torque: np.ndarray, tip_offset: float) -> np.ndarray:
-    """norm over x, y of tau - tau_d per wrench row, tau_d = r_d x f (Sec. V-A, the torque of an
-    aligned tool pressing through its tip): the tilting-torque error of Figs. 22 and 28."""
+    """
+    norm over x, y of tau - tau_d per wrench row, tau_d = r_d x f (Sec. V-A, the torque of an aligned tool pressing through its tip): the tilting-torque error of Figs. 22 and 28.
+    """
     from phri_controller.control import law
 
     force = np.asarray(force, dtype=float)
@@ -257,14 +268,16 @@ def tilting_torque_error(force: np.ndarray, torque: np.ndarray, tip_offset: floa
     return row_norm((np.asarray(torque, dtype=float) - tau_d)[:, :2])
 
 
-# ----------------------------------------------------------------------------- time-domain statistics
+# ------------------------------------------------------------------------- time-domain statistics
 
 
 def time_to_settle(t: np.ndarray, x: np.ndarray, threshold: float) -> float | None:
-    """First sample time after which every remaining sample of ``x`` is below ``threshold``.
+    """
+    First sample time after which every remaining sample of ``x`` is below ``threshold``.
 
     ``None`` if the last sample is not below it (never settled) or there are no samples.
-    NaN samples (no measurement) count as not settled."""
+    NaN samples (no measurement) count as not settled.
+    """
     t = np.asarray(t, dtype=float)
     below = np.asarray(x, dtype=float) < threshold
     if below.size == 0 or not below[-1]:
@@ -275,8 +288,9 @@ def time_to_settle(t: np.ndarray, x: np.ndarray, threshold: float) -> float | No
 
 
 def steady_window_mask(t: np.ndarray, end: float, window: float) -> np.ndarray:
-    """Samples of the last ``window`` seconds before ``end``: ``end - window <= t <= end``
-    (with 1 ns slack, since stamps are whole nanoseconds)."""
+    """
+    Samples of the last ``window`` seconds before ``end``: ``end - window <= t <= end`` (with 1 ns slack, since stamps are whole nanoseconds).
+    """
     t = np.asarray(t, dtype=float)
     return (t >= end - window - 1e-9) & (t <= end)
 
@@ -287,8 +301,9 @@ def steady_state_mean(t: np.ndarray, x: np.ndarray, end: float, window: float) -
 
 
 def longest_excursion(t: np.ndarray, x: np.ndarray, threshold: float) -> float:
-    """Longest run of consecutive samples with ``x > threshold``, in seconds: the run's sample
-    count times the median sample period (0.0 if ``x`` never exceeds the threshold)."""
+    """
+    Longest run of consecutive samples with ``x > threshold``, in seconds: the run's sample count times the median sample period (0.0 if ``x`` never exceeds the threshold).
+    """
     t = np.asarray(t, dtype=float)
     above = np.asarray(x, dtype=float) > threshold
     if t.size < 2 or not above.any():
@@ -312,8 +327,9 @@ def error_stats(e: np.ndarray) -> dict[str, float | int | None]:
 
 @dataclass(frozen=True)
 class Phase:
-    """One segment of the command timeline: ``start <= t < end`` (seconds since the timeline's
-    t = 0), with the commanded tangential velocity (tool x, y; m/s) and force (N, if known)."""
+    """
+    One segment of the command timeline: ``start <= t < end`` (seconds since the timeline's t = 0), with the commanded tangential velocity (tool x, y; m/s) and force (N, if known).
+    """
 
     name: str
     start: float
@@ -336,10 +352,13 @@ class Phase:
 
 
 def phases_from_timeline(runner: dict[str, Any], data_end: float) -> list[Phase]:
-    """Phases of a scenario's ``runner`` section: ``{"duration": D, "timeline": [{"t": .., "force":
-    .., "velocity": [vx, vy], "phase": name}, ...]}``. Each entry starts a phase that lasts
-    until the next one; the last until ``duration`` (else ``data_end``). ``force`` and
-    ``velocity`` carry over from the previous entry when an entry omits them."""
+    """
+    Phases of a scenario's ``runner`` section: ``{"duration": D, "timeline": [{"t": .., "force": .., "velocity": [vx, vy], "phase": name}, ...]}``.
+
+    Each entry starts a phase that lasts until the next one; the last until ``duration`` (else
+    ``data_end``). ``force`` and ``velocity`` carry over from the previous entry when an entry
+    omits them.
+    """
     timeline = runner.get('timeline')
     if not isinstance(timeline, list) or not timeline:
         raise ValueError(
@@ -375,9 +394,9 @@ def phases_from_timeline(runner: dict[str, Any], data_end: float) -> list[Phase]
 def phases_from_velocity(
     t: np.ndarray, v_xy: np.ndarray, tolerance: float = 1e-6, min_duration: float = 0.1
 ) -> list[Phase]:
-    """Phases inferred from a piecewise constant desired velocity (used when the bag carries no
-    timeline): a new phase starts where the velocity differs from the current phase's by more
-    than ``tolerance``; segments shorter than ``min_duration`` merge into the one before."""
+    """
+    Phases inferred from a piecewise constant desired velocity (used when the bag carries no timeline): a new phase starts where the velocity differs from the current phase's by more than ``tolerance``; segments shorter than ``min_duration`` merge into the one before.
+    """
     t = np.asarray(t, dtype=float)
     v = np.asarray(v_xy, dtype=float)
     if t.size == 0:

@@ -12,8 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""``phri report BAG``: a recorded run -> ``metrics.json``, PNG figures like the paper's and
-``report.md`` with the paper's numbers beside this run's.
+"""
+``phri report BAG``: a recorded run -> ``metrics.json``, PNG figures like the paper's and ``report.md`` with the paper's numbers beside this run's.
 
 Pure Python (no rclpy), so it works on any machine with the bag alone. The bag becomes signals in
 :mod:`phri_controller.analysis.signals`, figures in :mod:`phri_controller.analysis.figures`; The metric definitions live in
@@ -75,9 +75,12 @@ def _steady(t: np.ndarray, x: np.ndarray, th: Thresholds) -> float | None:
 
 
 def window_metrics(s: Signals, intervals: Intervals, th: Thresholds) -> dict[str, Any]:
-    """All statistics over a window, the union of ``intervals`` ``[start, end)`` (a phase, the
-    whole run, after alignment, while moving). A statistic whose signal is missing is ``None``;
-    "steady" values are means over the window's last ``steady_window`` seconds of data."""
+    """
+    All statistics over a window, the union of ``intervals`` ``[start, end)`` (a phase, the whole run, after alignment, while moving).
+
+    A statistic whose signal is missing is ``None``; "steady" values are means over the window's
+    last ``steady_window`` seconds of data.
+    """
     out: dict[str, Any] = {}
     for name in (
         'force_error_filtered',
@@ -278,7 +281,8 @@ def claims_table(metrics: dict[str, Any]) -> list[str]:
     applicable = claims.claims_for(metrics.get('scenario'))
     if not applicable:
         return [
-            f"No paper claims apply to scenario `{metrics.get('scenario')}` (the paper's scenarios: "
+            f"No paper claims apply to scenario `{metrics.get('scenario')}` (the paper's "
+            'scenarios: '
             f'{", ".join(claims.SCENARIOS)}).'
         ]
     lines = ['| claim | figure | paper | this run | pass? |', '|---|---|---|---|---|']
@@ -305,10 +309,13 @@ def _window_rows(name: str, m: dict[str, Any] | None) -> str:
         return None if entry is None else entry.get(sub)
 
     return (
-        f'| {name} | {_fmt(get("force_error_filtered", "rms"))} | {_fmt(get("force_error_filtered", "max_abs"))}'
+        f'| {name} | {_fmt(get("force_error_filtered", "rms"))} | '
+        f'{_fmt(get("force_error_filtered", "max_abs"))}'
         f' | {_fmt(get("force_error_truth", "rms"))} | {_fmt(get("velocity_error", "rms"), 100)}'
-        f' | {_fmt(get("position_error", "max_abs"), 100)} | {_fmt(get("misalignment_deg", "steady"))}'
-        f' | {_fmt(get("quaternion_norm", "max"))} | {_fmt(get("lever_filtered_m", "median"), 1000)} |'
+        f' | {_fmt(get("position_error", "max_abs"), 100)} | '
+        f'{_fmt(get("misalignment_deg", "steady"))}'
+        f' | {_fmt(get("quaternion_norm", "max"))} | '
+        f'{_fmt(get("lever_filtered_m", "median"), 1000)} |'
     )
 
 
@@ -338,11 +345,13 @@ def render_report(metrics: dict[str, Any], figures: dict[str, Path], out_dir: Pa
         '',
         '| | value |',
         '|---|---|',
-        f'| time to align (< {metrics["thresholds"]["align_deg"]:g} deg for the rest of the alignment phase) '
+        f'| time to align (< {metrics["thresholds"]["align_deg"]:g} deg for the rest of the '
+        'alignment phase) '
         f'| {_fmt(ev["time_to_align_s"])} s |',
         f'| time to align (... for the rest of the run) | {_fmt(ev["time_to_align_run_s"])} s |',
         f'| peak contact force | {_fmt(ev["peak_contact_force_N"])} N |',
-        f'| final W / W - int v_d^T B_e v_d / tank | {_fmt(ev["final_W"])} / {_fmt(ev["final_W_excess"])} / '
+        f'| final W / W - int v_d^T B_e v_d / tank | {_fmt(ev["final_W"])} / '
+        f'{_fmt(ev["final_W_excess"])} / '
         f'{_fmt(ev["final_tank"])} J |',
         f'| max joint effort / limit | {_fmt(ev["effort_ratio_max"], 100)} % |',
         '',
@@ -351,10 +360,12 @@ def render_report(metrics: dict[str, Any], figures: dict[str, Path], out_dir: Pa
         '## Per phase',
         '',
         'Force error = f_press - f_d (N); velocity error RMS (cm/s); position error max (cm); '
-        "misalignment = mean over the last second (deg); norm(q) = max of the quaternion's vector-part "
+        "misalignment = mean over the last second (deg); norm(q) = max of the quaternion's "
+        'vector-part '
         'norm; lever median (mm).',
         '',
-        '| window | f err RMS (filt.) | f err max (filt.) | f err RMS (truth) | v err RMS | p err max '
+        '| window | f err RMS (filt.) | f err max (filt.) | f err RMS (truth) | v err RMS | p err '
+        'max '
         '| misalign. steady | norm(q) max | lever median |',
         '|---|---|---|---|---|---|---|---|---|',
     ]
@@ -397,8 +408,9 @@ def render_report(metrics: dict[str, Any], figures: dict[str, Path], out_dir: Pa
 
 
 def default_out_dir(bag_path: Path) -> Path:
-    """Where the report goes by default: ``<bag dir>/report`` for a rosbag2 directory,
-    ``<stem>_report`` beside a lone ``.mcap`` file."""
+    """
+    Where the report goes by default: ``<bag dir>/report`` for a rosbag2 directory, ``<stem>_report`` beside a lone ``.mcap`` file.
+    """
     bag_path = Path(bag_path)
     return (
         bag_path / 'report' if bag_path.is_dir() else bag_path.with_name(bag_path.stem + '_report')
@@ -408,8 +420,9 @@ def default_out_dir(bag_path: Path) -> Path:
 def make_report(
     bag_path: Path | str, out_dir: Path | str | None = None, thresholds: Thresholds = Thresholds()
 ) -> Path:
-    """Read the bag, write ``metrics.json``, the PNG figures and ``report.md`` into ``out_dir``
-    (default :func:`default_out_dir`); returns the path of ``report.md``."""
+    """
+    Read the bag, write ``metrics.json``, the PNG figures and ``report.md`` into ``out_dir`` (default :func:`default_out_dir`); returns the path of ``report.md``.
+    """
     bag = read_bag(bag_path)
     out = Path(out_dir) if out_dir is not None else default_out_dir(Path(bag_path))
     out.mkdir(parents=True, exist_ok=True)
@@ -507,7 +520,8 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
         '--steady-window',
         type=float,
         default=d.steady_window,
-        help=f'steady state = mean over this last part of a phase, s (default {d.steady_window:g})',
+        help='steady state = mean over this last part of a phase, s '
+        f'(default {d.steady_window:g})',
     )
 
 
@@ -534,12 +548,13 @@ def run(args: argparse.Namespace) -> int:
 
 
 def summary_lines(metrics: dict[str, Any]) -> list[str]:
-    """The headline numbers and the paper's claims, for a terminal."""
+    """Return the headline numbers and the paper's claims, for a terminal."""
     after = metrics.get('after_alignment') or metrics['overall']
     fe = after.get('force_error_truth') or after.get('force_error_filtered') or {}
     pe = after.get('position_error_commanded') or after.get('position_error') or {}
     lines = [
-        f'after alignment: force error RMS {_fmt(fe.get("rms"))} N, max {_fmt(fe.get("max_abs"))} N; '
+        f'after alignment: force error RMS {_fmt(fe.get("rms"))} N, max {_fmt(fe.get("max_abs"))} '
+        'N; '
         f'position error max {_fmt(pe.get("max_abs"), 100)} cm; time to align '
         f'{_fmt(metrics["events"]["time_to_align_s"])} s; peak contact force '
         f'{_fmt(metrics["events"]["peak_contact_force_N"])} N'

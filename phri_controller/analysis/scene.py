@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Pictures of a run: the arm on the surface at key moments, rendered from a bag.
+"""
+Pictures of a run: the arm on the surface at key moments, rendered from a bag.
 
 The recorded ``/joint_states`` are put back into a :class:`sim_bridge.world.SimWorld` built
 from the run's scenario, and PyBullet's software renderer (headless) draws the scene. Pure

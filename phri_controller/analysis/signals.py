@@ -12,10 +12,11 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""A recorded run as time-aligned signals: the bag read and decoded, the run's description
-(scenario, timeline, its sim-time origin, what to judge with) and the derived signals that the
-metrics and figures use. Pure Python (mcap, mcap_ros2's public CDR decoder with a vectorised path
-for fixed-layout stamped types, numpy); no rclpy, so it works on any machine with the bag alone.
+"""
+A recorded run as time-aligned signals: the bag read and decoded, the run's description (scenario, timeline, its sim-time origin, what to judge with) and the derived signals that the metrics and figures use.
+
+Pure Python (mcap, mcap_ros2's public CDR decoder with a vectorised path for fixed-layout stamped
+types, numpy); no rclpy, so it works on any machine with the bag alone.
 
 Time axis: every stamped topic is placed by its ``header.stamp`` (sim time), shifted so that
 t = 0 is the timeline's t = 0 (see :func:`timeline_origin`). ``/effort_commands`` has no
@@ -84,8 +85,9 @@ class Thresholds:
 
 @dataclass
 class Bag:
-    """The decoded bag: per topic a dict of numpy arrays (``stamp`` = header stamp in sim
-    seconds, or ``log_ns`` for header-less messages), MCAP metadata records, and notes."""
+    """
+    The decoded bag: per topic a dict of numpy arrays (``stamp`` = header stamp in sim seconds, or ``log_ns`` for header-less messages), MCAP metadata records, and notes.
+    """
 
     path: Path
     files: list[Path]
@@ -97,8 +99,9 @@ class Bag:
 
 
 def mcap_files(path: Path) -> list[Path]:
-    """The ``.mcap`` files of a bag: the file itself, or every ``*.mcap`` in a rosbag2 directory
-    (split bags in name order)."""
+    """
+    Return the ``.mcap`` files of a bag: the file itself, or every ``*.mcap`` in a rosbag2 directory (split bags in name order).
+    """
     path = Path(path)
     if path.is_file():
         if path.suffix != '.mcap':
@@ -115,10 +118,9 @@ def mcap_files(path: Path) -> list[Path]:
 def read_messages(
     files: list[Path],
 ) -> tuple[dict[str, list[RawMessage]], dict[str, dict[str, str]], list[str]]:
-    """The messages per topic (file order), the metadata records and the problems of the files,
-    through the recorder's tolerant reader (:func:`phri_controller.recording.bag.read_mcap`:
-    files without a summary, e.g. after the recorder was killed, and cut or damaged files up to
-    the damage)."""
+    """
+    Return the messages per topic (file order), the metadata records and the problems of the files, through the recorder's tolerant reader (:func:`phri_controller.recording.bag.read_mcap`: files without a summary, e.g. after the recorder was killed, and cut or damaged files up to the damage).
+    """
     by_topic: dict[str, list[RawMessage]] = {}
     metadata: dict[str, dict[str, str]] = {}
     problems: list[str] = []
@@ -139,12 +141,14 @@ def read_messages(
 
 
 def cdr_decoder(channel: ChannelInfo) -> Callable[[bytes], Any]:
-    """mcap_ros2's CDR decoder for a channel, built from the bag's own schema text (fields as
-    attributes, like the ROS message)."""
+    """
+    mcap_ros2's CDR decoder for a channel, built from the bag's own schema text (fields as attributes, like the ROS message).
+    """
     decoder = DecoderFactory().decoder_for(channel.message_encoding, channel.schema)
     if decoder is None:
         raise ValueError(
-            f'{channel.topic}: no CDR decoder for {channel.message_encoding!r} / {channel.msg_type!r}'
+            f'{channel.topic}: no CDR decoder for {channel.message_encoding!r} / '
+            f'{channel.msg_type!r}'
         )
     return decoder
 
@@ -160,10 +164,12 @@ _FIXED_STAMPED = {
 
 
 def decode_fixed_stamped(data: list[bytes], n_floats: int) -> tuple[np.ndarray, np.ndarray] | None:
-    """Vectorised CDR decode of ``Header header`` + ``n_floats`` float64 (little endian) when
-    every message of the topic has the same layout (same frame_id length); else ``None``
-    (the caller falls back to mcap_ros2's decoder). Measured on a 40 s run it takes the report's
-    decoding of these types from 2.5 s to 0.1 s (docs/recording.md)."""
+    """
+    Vectorised CDR decode of ``Header header`` + ``n_floats`` float64 (little endian) when every message of the topic has the same layout (same frame_id length); else ``None`` (the caller falls back to mcap_ros2's decoder).
+
+    Measured on a 40 s run it takes the report's decoding of these types from 2.5 s to 0.1 s
+    (docs/recording.md).
+    """
     if not data:
         return None
     length = len(data[0])
@@ -285,8 +291,9 @@ def decode_topic(messages: list[RawMessage]) -> dict[str, np.ndarray]:
 
 
 def read_bag(path: Path | str) -> Bag:
-    """Decode every topic the report can use; a topic that fails to decode is recorded as a
-    problem and left out, never raised."""
+    """
+    Decode every topic the report can use; a topic that fails to decode is recorded as a problem and left out, never raised.
+    """
     path = Path(path)
     files = mcap_files(path)
     by_topic, metadata, problems = read_messages(files)
@@ -304,7 +311,8 @@ def read_bag(path: Path | str) -> Bag:
             decoded = decode_topic(messages)
         except Exception as exc:  # noqa: BLE001 - a bad topic must not take the report down
             problems.append(
-                f'{topic}: could not decode {messages[0].channel.msg_type} ({type(exc).__name__}: {exc})'
+                f'{topic}: could not decode {messages[0].channel.msg_type} ({type(exc).__name__}: '
+                f'{exc})'
             )
             continue
         if 'stamp' in decoded:
@@ -326,9 +334,9 @@ def read_bag(path: Path | str) -> Bag:
 
 
 def run_record_from_topic(message: RawMessage) -> dict[str, str] | None:
-    """The ``phri_run`` record from a ``/phri/run`` message (ROS runs publish the timeline and
-    its sim-time origin there, see phri_controller.apps.demo): keys scenario, timeline, t0, and
-    force_ramp_rate and tool where the run announced them."""
+    """
+    Return the ``phri_run`` record from a ``/phri/run`` message (ROS runs publish the timeline and its sim-time origin there, see phri_controller.apps.demo): keys scenario, timeline, t0, and force_ramp_rate and tool where the run announced them.
+    """
     try:
         run = json.loads(cdr_decoder(message.channel)(message.data).data)
         record = {
@@ -382,9 +390,9 @@ def run_description(bag: Bag) -> tuple[str | None, dict[str, Any] | None, list[s
 
 
 def timeline_origin(bag: Bag, runner: dict[str, Any] | None) -> float:
-    """Sim time (s) of the timeline's t = 0: the ``t0`` metadata key if the runner wrote one;
-    else 0 (sim time starts at 0 with the sim) when the bag's earliest header stamp is a sim
-    time (< 1e6 s); else (wall-clock stamps) the earliest stamp."""
+    """
+    Sim time (s) of the timeline's t = 0: the ``t0`` metadata key if the runner wrote one; else 0 (sim time starts at 0 with the sim) when the bag's earliest header stamp is a sim time (< 1e6 s); else (wall-clock stamps) the earliest stamp.
+    """
     if runner is not None and runner.get('t0') is not None:
         return float(runner['t0'])
     stamps = [s['stamp'][0] for s in bag.series.values() if 'stamp' in s and len(s['stamp'])]
@@ -410,17 +418,19 @@ class Signals:
 
 
 def effort_limits() -> np.ndarray:
-    """The URDF effort limits of the arm's joints (N*m, JOINT_NAMES order), as the model reads them."""
+    """
+    Return the URDF effort limits of the arm's joints (N*m, JOINT_NAMES order), as the model reads them.
+    """
     return RobotModel().effort_limits
 
 
 def times_since(series: dict[str, np.ndarray], t0: float) -> np.ndarray:
-    """A topic's stamps in s since the timeline's t = 0."""
+    """Return a topic's stamps in s since the timeline's t = 0."""
     return series['stamp'] - t0
 
 
 def _phase_reference(phases: list[mx.Phase], t: np.ndarray, what: str) -> np.ndarray:
-    """The timeline's commanded force (N) or velocity (m/s, (N, 2)) held over each phase."""
+    """Return the timeline's commanded force (N) or velocity (m/s, (N, 2)) held over each phase."""
     starts = np.array([p.start for p in phases])
     values = np.array(
         [
@@ -441,9 +451,9 @@ def _rowwise_nanmax(x: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True)
 class Judge:
-    """What a run is judged against from the user's side, never from the controller's view of
-    itself: the ramp the paper puts on the commanded force (rate, 1/s), when contact control
-    was engaged (timeline s), and the tool geometry."""
+    """
+    What a run is judged against from the user's side, never from the controller's view of itself: the ramp the paper puts on the commanded force (rate, 1/s), when contact control was engaged (timeline s), and the tool geometry.
+    """
 
     force_ramp_rate: float
     engage_at: float
@@ -460,7 +470,9 @@ def _positive_number(value: Any) -> float | None:
 
 
 def _tool_from_record(value: Any) -> ToolGeometry | None:
-    """A ``tool`` entry of the run record: a mapping (or its JSON) of ToolGeometry's fields."""
+    """
+    Return a ``tool`` entry of the run record: a mapping (or its JSON) of ToolGeometry's fields.
+    """
     try:
         fields = json.loads(value) if isinstance(value, str) else value
         return ToolGeometry(**{k: float(v) for k, v in fields.items()})
@@ -478,11 +490,13 @@ def _installed_scenario(name: str | None) -> dict[str, Any] | None:
 
 
 def judge_settings(bag: Bag) -> Judge:
-    """The judge of a bag: ``force_ramp_rate`` and ``tool`` from its run record (``/phri/run``,
-    :func:`~phri_controller.description.timeline.run_announcement`), ``engage_at`` from its
-    timeline. A bag from before these keys existed takes them from the installed scenario file
-    of the same name, else the controller's defaults (the paper's Sec. VI ramp, 0.2/s, and
-    the default tool); each fallback is noted."""
+    """
+    Return the judge of a bag: ``force_ramp_rate`` and ``tool`` from its run record (``/phri/run``, :func:`~phri_controller.description.timeline.run_announcement`), ``engage_at`` from its timeline.
+
+    A bag from before these keys existed takes them from the installed scenario file of the same
+    name, else the controller's defaults (the paper's Sec. VI ramp, 0.2/s, and the default tool);
+    each fallback is noted.
+    """
     from phri_controller.control.params import ControllerParams
     from phri_controller.description.scenario import tool_geometry
 
@@ -509,11 +523,13 @@ def judge_settings(bag: Bag) -> Judge:
                 )
                 tool = tool if tool is not None else tool_geometry(sc)
                 notes.append(
-                    f'the run record lacks {missing}: taken from the installed scenario file {scenario!r}'
+                    f'the run record lacks {missing}: taken from the installed scenario file '
+                    f'{scenario!r}'
                 )
             except ValueError as exc:
                 notes.append(
-                    f'the run record lacks {missing}, and scenario {scenario!r} is unusable ({exc})'
+                    f'the run record lacks {missing}, and scenario {scenario!r} is unusable '
+                    f'({exc})'
                 )
         if rate is None:
             rate = ControllerParams().force_ramp_rate
@@ -523,15 +539,16 @@ def judge_settings(bag: Bag) -> Judge:
         if tool is None:
             tool = ToolGeometry()
             notes.append(
-                f'no tool geometry known: the default one (r_off {tool.r_off:g} m, r_R {tool.r_R:g} m) is assumed'
+                f'no tool geometry known: the default one (r_off {tool.r_off:g} m, r_R '
+                f'{tool.r_R:g} m) is assumed'
             )
     return Judge(rate, engage_at, tool, tuple(notes))
 
 
 def user_force_reference(phases: list[mx.Phase], judge: Judge, t: np.ndarray) -> np.ndarray:
-    """The pressing force the user commanded (the timeline's), after the paper's ramp from 0 at
-    engage (:func:`~phri_controller.analysis.metrics.ramped_force_reference`); NaN without a
-    commanded force (phases inferred from the velocity carry none)."""
+    """
+    Return the pressing force the user commanded (the timeline's), after the paper's ramp from 0 at engage (:func:`~phri_controller.analysis.metrics.ramped_force_reference`); NaN without a commanded force (phases inferred from the velocity carry none).
+    """
     commanded = [p for p in phases if p.force is not None]
     if not commanded:
         return np.full(np.shape(t), np.nan)
@@ -545,11 +562,13 @@ def user_force_reference(phases: list[mx.Phase], judge: Judge, t: np.ndarray) ->
 
 
 def derive_signals(bag: Bag, t0: float, phases: list[mx.Phase], th: Thresholds) -> Signals:
-    """Everything the metrics and figures use, from whatever topics the bag holds.
+    """
+    Everything the metrics and figures use, from whatever topics the bag holds.
 
     Errors are judged against what the user commanded (:func:`user_force_reference`) and, where
     the bag has it, on the ground-truth contact wrench; ``*_controller`` signals are the
-    controller's view of itself (its own f_d), kept beside them as secondary numbers."""
+    controller's view of itself (its own f_d), kept beside them as secondary numbers.
+    """
     s = Signals()
     series = bag.series
     judge = judge_settings(bag)

@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Where a 1 kHz step's time goes, in one process: `python -m phri_controller.apps.bench [SCENARIO] [SECONDS]`.
+"""
+Where a 1 kHz step's time goes, in one process: `python -m phri_controller.apps.bench [SCENARIO] [SECONDS]`.
 
 Runs the scenario headless (sim and controller in lockstep, no ROS graph, no bag) and times the
 controller's update and the sim's step separately with perf_counter; prints microseconds per
@@ -62,11 +63,13 @@ def main(argv: list[str] | None = None) -> int:
     world.close()
     for name, t in (('controller update', t_ctl), ('sim step', t_sim)):
         print(
-            f'{name:18s} median {np.median(t) * 1e6:7.1f} us, p99 {np.percentile(t, 99) * 1e6:7.1f} us '
+            f'{name:18s} median {np.median(t) * 1e6:7.1f} us, p99 '
+            f'{np.percentile(t, 99) * 1e6:7.1f} us '
             f'-> {1.0 / np.median(t) / 1000:5.1f} x real time alone'
         )
     print(
-        f'controller / sim time ratio: {np.median(t_ctl) / np.median(t_sim):.2f} ({scenario}, {steps} steps)'
+        f'controller / sim time ratio: {np.median(t_ctl) / np.median(t_sim):.2f} ({scenario}, '
+        f'{steps} steps)'
     )
     return 0
 

@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Benchmark: can recorder_node keep up with 7 topics at 1 kHz, and at what CPU share and bag size?
+"""
+Benchmark: can recorder_node keep up with 7 topics at 1 kHz, and at what CPU share and bag size?
 
 Run: ``.venv/bin/python -m phri_controller.apps.bench_recorder [--seconds 10] [--executor events|single]``.
 Publishes (in this process) /joint_states, /wrist_ft, /clock and four controller telemetry topics
@@ -154,7 +155,8 @@ def main() -> None:
     size = contents.path.stat().st_size
     sim_seconds = step / 1000
     print(
-        f'executor={args.executor} exit={code} wall={wall:.1f}s sent={sent} recorded={len(contents.messages)} '
+        f'executor={args.executor} exit={code} wall={wall:.1f}s sent={sent} '
+        f'recorded={len(contents.messages)} '
         f'({len(contents.messages) / sent:.1%}) recorder CPU={used / wall:.1%} of one core, '
         f'bag={size / 1e6:.2f} MB = {size / sim_seconds / 1e3:.1f} kB per simulated second '
         f'({size / max(len(contents.messages), 1):.1f} B/message)'

@@ -12,9 +12,13 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""``phri``: the umbrella CLI. A dispatcher only: each subcommand lives in its own module, which
-provides ``add_parser(subparsers)`` (adding its parser and ``set_defaults(_run=run)``) and
-``run(args) -> int`` (the exit code). To add a subcommand, add its module to ``COMMAND_MODULES``."""
+"""
+``phri``: the umbrella CLI.
+
+A dispatcher only: each subcommand lives in its own module, which provides
+``add_parser(subparsers)`` (adding its parser and ``set_defaults(_run=run)``) and ``run(args) ->
+int`` (the exit code). To add a subcommand, add its module to ``COMMAND_MODULES``.
+"""
 
 from __future__ import annotations
 

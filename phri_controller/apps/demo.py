@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""``phri demo``: a full ROS run of a scenario, as a launch file would start it.
+"""
+``phri demo``: a full ROS run of a scenario, as a launch file would start it.
 
 Starts ``recorder_node``, ``controller_node`` and ``sim_bridge_node`` as separate processes
 (the same three that ``launch/phri.launch.py`` starts on a real ROS install), then plays the
@@ -75,7 +76,7 @@ RECORDED_TOPICS = (
 
 
 def node_command(module: str, ros_args: Sequence[str]) -> list[str]:
-    """The command line of one of the package's nodes, run with this interpreter."""
+    """Return the command line of one of the package's nodes, run with this interpreter."""
     return [sys.executable, '-m', module, '--ros-args', *ros_args]
 
 
@@ -98,7 +99,9 @@ def graph_commands(scenario: str, bag: Path, *, realtime: bool = False) -> dict[
 
 
 def ros_environment(log_dir: Path) -> dict[str, str]:
-    """The nodes' environment: a private DDS domain unless the user chose one, logs in the run."""
+    """
+    Return the nodes' environment: a private DDS domain unless the user chose one, logs in the run.
+    """
     env = dict(os.environ)
     env.setdefault('ROS_DOMAIN_ID', str(random.SystemRandom().randint(1, 101)))
     env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
@@ -231,7 +234,9 @@ class Runner:
         self.reference_z = msg.wrench.force.z
 
     def wait(self, predicate, timeout: float, what: str, graph: Graph | None = None) -> None:
-        """Spin until ``predicate()``; TimeoutError after ``timeout`` s, RuntimeError if a node died."""
+        """
+        Spin until ``predicate()``; TimeoutError after ``timeout`` s, RuntimeError if a node died.
+        """
 
         def ready() -> bool:
             if graph is not None:
@@ -247,7 +252,9 @@ class Runner:
         return future.result()
 
     def recorder_subscribed(self) -> bool:
-        """The recorder subscribes a topic only once it has seen its publisher (it needs the type)."""
+        """
+        Return the recorder subscribes a topic only once it has seen its publisher (it needs the type).
+        """
         return all(
             any(
                 info.node_name == 'recorder'
@@ -279,7 +286,9 @@ class Runner:
         self.wait(lambda: self.sim_time >= settled, STARTUP_TIMEOUT, 'the sim to run', graph)
 
     def play(self, graph: Graph, show_progress: bool = True) -> float:
-        """Play the timeline (:class:`TimelinePlayer`); returns its time offset (sim time of its t = 0)."""
+        """
+        Play the timeline (:class:`TimelinePlayer`); returns its time offset (sim time of its t = 0).
+        """
         Float64, TwistStamped, String, SetBool, Trigger = self._msgs
         t0 = float(self.sim_time)
         self.pub_run.publish(
@@ -365,7 +374,8 @@ def run_ros(
         )
         print(
             f'phri demo: {timeline.duration:g} s of sim time in {wall:.1f} s of wall time '
-            f'(real-time factor {timeline.duration / wall:.2f}); CPU per node (of one core): {shares}',
+            f'(real-time factor {timeline.duration / wall:.2f}); CPU per node (of one core): '
+            f'{shares}',
             flush=True,
         )
     finally:
@@ -411,7 +421,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     out = args.out or default_run_dir(args.scenario)
     print(
-        f'phri demo: scenario {args.scenario} -> {out} ({"headless" if args.headless else "ROS graph"})',
+        f'phri demo: scenario {args.scenario} -> {out} '
+        f'({"headless" if args.headless else "ROS graph"})',
         flush=True,
     )
     started = time.monotonic()

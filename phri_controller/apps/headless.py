@@ -12,9 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""A whole scenario in one process, without a ROS graph: SimWorld and HybridController in
-lockstep at 1 kHz, the scenario's command timeline, and (optionally) a bag with the same
-topics a ROS run records, so one analysis serves both.
+"""
+A whole scenario in one process, without a ROS graph: SimWorld and HybridController in lockstep at 1 kHz, the scenario's command timeline, and (optionally) a bag with the same topics a ROS run records, so one analysis serves both.
 
 Deterministic: same scenario and seed give the same trajectory and the same bag bytes.
 Used by the closed-loop tests, by benchmarks and by ``phri demo --headless``.
@@ -69,8 +68,9 @@ from std_msgs.msg import Float64, Float64MultiArray, String
 
 @dataclass
 class Trace:
-    """What a test wants to assert on, sampled every ``sample_every`` steps (ground truth
-    from the sim next to the controller's view)."""
+    """
+    What a test wants to assert on, sampled every ``sample_every`` steps (ground truth from the sim next to the controller's view).
+    """
 
     t: list[float] = field(default_factory=list)
     phase: list[str] = field(default_factory=list)
@@ -98,7 +98,8 @@ class Trace:
 
 @dataclass
 class StepInputs:
-    """One step's inputs to the controller, as a fault injector sees (and may change) them.
+    """
+    One step's inputs to the controller, as a fault injector sees (and may change) them.
 
     ``deliver_joint_state = False``: the joint state is lost; there is no control step and the
     sim, without a command, holds its position (its command_timeout behaviour).
@@ -136,10 +137,12 @@ class HeadlessResult:
 
 
 class UserSide:
-    """The user's side of a headless run: the timeline's commands (:class:`TimelinePlayer`, the
-    same as ``phri demo`` plays over ROS) sent to the controller's input supervisor, and to the
-    bag as the user's messages. Commands arrive between control steps, as they do over ROS; a
-    refused command stops the run (the scenario asks for something the controller refuses)."""
+    """
+    The user's side of a headless run: the timeline's commands (:class:`TimelinePlayer`, the same as ``phri demo`` plays over ROS) sent to the controller's input supervisor, and to the bag as the user's messages.
+
+    Commands arrive between control steps, as they do over ROS; a refused command stops the run
+    (the scenario asks for something the controller refuses).
+    """
 
     def __init__(self, timeline: Timeline, supervisor: InputSupervisor) -> None:
         self.player = TimelinePlayer(timeline)
@@ -184,8 +187,11 @@ def run_scenario(
     progress: Callable[[float, HybridController, SimWorld], None] | None = None,
     inject: Callable[[StepInputs], None] | None = None,
 ) -> HeadlessResult:
-    """Run ``scenario`` for its timeline's duration (or ``duration`` s of sim time).
-    ``inject``: a fault injector called every step (see :class:`StepInputs`)."""
+    """
+    Run ``scenario`` for its timeline's duration (or ``duration`` s of sim time).
+
+    ``inject``: a fault injector called every step (see :class:`StepInputs`).
+    """
     sc = load_scenario(scenario)
     tool = tool_geometry(sc)
     world = SimWorld(SimConfig.from_dict(sc['sim_bridge']), tool, seed=seed)
@@ -269,7 +275,9 @@ def _sample(trace: Trace, t: float, phase: str, world: SimWorld, ctl: HybridCont
 def _open_bag(
     bag_dir: Path, scenario: str, timeline: Timeline, force_ramp_rate: float, tool: ToolGeometry
 ) -> BagWriter:
-    """The bag, with the ``phri_run`` record a report reads (what ``/phri/run`` announces)."""
+    """
+    Return the bag, with the ``phri_run`` record a report reads (what ``/phri/run`` announces).
+    """
     writer = BagWriter(Path(bag_dir))
     write_run_metadata(
         writer,
@@ -347,9 +355,9 @@ class _BagTopics:
         command: np.ndarray | None,
         ctl: HybridController,
     ) -> None:
-        """One step's messages as a ROS run records them: what the sim published (a lost
-        message is absent), the controller's answer (none when it did not step) and, every
-        ``decimation`` steps, its telemetry."""
+        """
+        One step's messages as a ROS run records them: what the sim published (a lost message is absent), the controller's answer (none when it did not step) and, every ``decimation`` steps, its telemetry.
+        """
         ns = k * 1_000_000
         w = self.writer
         fill_stamp(self.clock.clock, ns)

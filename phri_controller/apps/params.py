@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""``phri params``: every node's parameters, from their one declaration.
+"""
+``phri params``: every node's parameters, from their one declaration.
 
 ``phri params`` prints each node's parameter table; ``phri params --write`` regenerates the
 files that come from the declarations: ``config/phri_controller.yaml``,
@@ -111,7 +112,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         'params',
         help="print every node's parameters, or regenerate their files",
-        description=__doc__,
+        description=__doc__.strip(),
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     mode = parser.add_mutually_exclusive_group()

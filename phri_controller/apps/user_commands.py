@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""What a user does by hand without the ``ros2`` CLI: small rclpy clients behind ``phri``.
+"""
+What a user does by hand without the ``ros2`` CLI: small rclpy clients behind ``phri``.
 
     phri pub force F            std_msgs/Float64 on /phri_controller/desired_force (N, >= 0)
     phri pub velocity VX VY     geometry_msgs/TwistStamped on /phri_controller/desired_velocity
@@ -112,7 +113,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         'velocity',
         parents=[common],
         help=f'tangential velocity in the tool frame, m/s -> {topics.DESIRED_VELOCITY}',
-        description=f"Publish geometry_msgs/TwistStamped (frame_id '{TOOL_FRAME}') on {topics.DESIRED_VELOCITY}.",
+        description=f"Publish geometry_msgs/TwistStamped (frame_id '{TOOL_FRAME}') "
+        f'on {topics.DESIRED_VELOCITY}.',
     )
     velocity.add_argument('vx', type=_finite, metavar='VX', help='linear.x in the tool frame, m/s')
     velocity.add_argument('vy', type=_finite, metavar='VY', help='linear.y in the tool frame, m/s')
@@ -126,7 +128,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     velocity.add_argument(
         '--once',
         action='store_true',
-        help='publish one message and exit (the controller stops the slide after velocity_timeout)',
+        help='publish one message and exit '
+        '(the controller stops the slide after velocity_timeout)',
     )
     velocity.set_defaults(_run=run, _command='pub_velocity')
 
@@ -275,7 +278,8 @@ def run(args: argparse.Namespace) -> int:
             if code == 0:
                 repeat = '' if args.once else f', re-sent at {args.rate:g} Hz until Ctrl-C'
                 print(
-                    f'{topics.DESIRED_VELOCITY}: vx {args.vx:g} m/s, vy {args.vy:g} m/s (tool frame){repeat}',
+                    f'{topics.DESIRED_VELOCITY}: vx {args.vx:g} m/s, vy {args.vy:g} m/s (tool '
+                    f'frame){repeat}',
                     flush=True,
                 )
             if code == 0 and not args.once:

@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The hybrid force/velocity/attitude controller as one stateful object, free of ROS.
+"""
+The hybrid force/velocity/attitude controller as one stateful object, free of ROS.
 
 :meth:`HybridController.update` maps one joint state and one raw F/T sample to joint torques;
 the same object runs inside ``controller_node`` (behind the input supervisor), in the headless
@@ -112,14 +113,17 @@ TRANSITIONS: dict[Mode, dict[Event, Mode]] = {
 
 
 def next_mode(mode: Mode, event: Event) -> Mode:
-    """The mode after ``event`` in ``mode`` (:data:`TRANSITIONS`)."""
+    """Return the mode after ``event`` in ``mode`` (:data:`TRANSITIONS`)."""
     return TRANSITIONS[mode].get(event, mode)
 
 
 @dataclass
 class Telemetry:
-    """What the controller shows after one update (arrays reused; copy what you keep). Only
-    published, never read back by the control law."""
+    """
+    What the controller shows after one update (arrays reused; copy what you keep).
+
+    Only published, never read back by the control law.
+    """
 
     t: float = 0.0
     mode: Mode = Mode.PASSIVE
@@ -185,7 +189,9 @@ class ControlState:
 
 
 class HybridController:
-    """Eqs. (14)-(36) (frictionless), (54)-(61), (69)-(70) (frictional) and (71)-(72) (experimental)."""
+    """
+    Eqs. (14)-(36) (frictionless), (54)-(61), (69)-(70) (frictional) and (71)-(72) (experimental).
+    """
 
     def __init__(self, params: ControllerParams, tool: ToolGeometry = ToolGeometry()) -> None:
         self.tool = tool
@@ -204,8 +210,12 @@ class HybridController:
 
     # ---------------------------------------------------------------- configuration
     def set_params(self, params: ControllerParams) -> None:
-        """Adopt new (already validated) parameters. The model is rebuilt only if its errors
-        changed, the F/T filter only if its window did; the tank keeps its level (capped)."""
+        """
+        Adopt new (already validated) parameters.
+
+        The model is rebuilt only if its errors changed, the F/T filter only if its window did; the
+        tank keeps its level (capped).
+        """
         errors = ModelErrors(params.gravity_scale, params.inertia_scale_last3)
         if self._model.errors != errors:
             self._model = RobotModel(self.tool, errors)
@@ -276,10 +286,14 @@ class HybridController:
             self.fault_count += 1
 
     def engage(self, on: bool) -> None:
-        """Start (or stop) contact control. Integrators restart at the next update, so S = 0 at
-        the switch and the desired force ramps from the force pressed then: engaging never jerks
-        the arm. Engaging clears a latched fault (and refills the energy tank); it is ignored
-        while the retract after an excessive contact force is under way (that ends in FAULTED)."""
+        """
+        Start (or stop) contact control.
+
+        Integrators restart at the next update, so S = 0 at the switch and the desired force ramps
+        from the force pressed then: engaging never jerks the arm. Engaging clears a latched fault
+        (and refills the energy tank); it is ignored while the retract after an excessive contact
+        force is under way (that ends in FAULTED).
+        """
         if not on:
             self._on(Event.DISENGAGE)
             return
@@ -288,8 +302,9 @@ class HybridController:
             self._on(Event.ENGAGE)
 
     def fault(self, reason: str) -> None:
-        """Leave contact control for the passive safe state and latch ``reason`` (the first
-        reason is kept until the next :meth:`engage`)."""
+        """
+        Leave contact control for the passive safe state and latch ``reason`` (the first reason is kept until the next :meth:`engage`).
+        """
         self._latch(reason)
         self._on(Event.FAULT)
 
@@ -309,7 +324,11 @@ class HybridController:
 
     # ---------------------------------------------------------------- commands
     def zero_ft(self) -> None:
-        """Take the current (averaged) raw reading as the sensor bias. Call it out of contact."""
+        """
+        Take the current (averaged) raw reading as the sensor bias.
+
+        Call it out of contact.
+        """
         self.state.bias = self._filter.value.copy()
 
     def set_desired_force(self, force: float) -> None:
@@ -326,7 +345,8 @@ class HybridController:
         speed = math.hypot(vx, vy)
         if speed > self.params.max_tangential_speed:
             raise ValueError(
-                f'desired tangential speed {speed:.4f} m/s exceeds max_tangential_speed {self.params.max_tangential_speed}'
+                f'desired tangential speed {speed:.4f} m/s exceeds max_tangential_speed '
+                f'{self.params.max_tangential_speed}'
             )
         if self.mode is Mode.RETRACTING:
             return  # the retract stops the slide; the deadman time is not refreshed either
@@ -345,7 +365,8 @@ class HybridController:
         tm.t = t
         if not (np.isfinite(q).all() and np.isfinite(qdot).all()):
             self.fault(
-                'non-finite joint state given to the controller: holding the last good position passively'
+                'non-finite joint state given to the controller: holding the last good position '
+                'passively'
             )
             q, qdot = s.q_last, np.zeros(7)
         else:
@@ -397,8 +418,9 @@ class HybridController:
         return safety.passive_effort(kin.G, qdot, self._joint_damping, self._model.velocity_limits)
 
     def _watch(self, dt: float, q: np.ndarray, qdot: np.ndarray, raw_force: float) -> None:
-        """The engaged-state watchdogs: joint limits, contact force, retract progress, contact
-        (gained, lost, or not found within ``max_approach_travel``)."""
+        """
+        The engaged-state watchdogs: joint limits, contact force, retract progress, contact (gained, lost, or not found within ``max_approach_travel``).
+        """
         p, s, tm = self.params, self.state, self.telemetry
         reason = self._limits.check(q, qdot)
         if reason:
@@ -425,7 +447,8 @@ class HybridController:
         s.approach_travel += max(v_z, 0.0) * dt
         if s.approach_travel > p.max_approach_travel:
             self.fault(
-                f'no contact after {s.approach_travel:.3f} m along the tool axis (max_approach_travel '
+                f'no contact after {s.approach_travel:.3f} m along the tool axis '
+                '(max_approach_travel '
                 f'{p.max_approach_travel:g} m): contact lost or surface removed'
             )
 
@@ -525,8 +548,9 @@ class HybridController:
         return effort
 
     def _restart(self, q: np.ndarray, qdot: np.ndarray, f_start: float) -> None:
-        """Engage: S = 0 (eq. 18's integral starts at qdot), empty integrals, the posture of now,
-        the force ramp from the force pressed now, a full tank."""
+        """
+        Engage: S = 0 (eq. 18's integral starts at qdot), empty integrals, the posture of now, the force ramp from the force pressed now, a full tank.
+        """
         s, tm = self.state, self.telemetry
         s.s_integral = np.array(qdot, dtype=float)
         s.e_v_integral = np.zeros(3)

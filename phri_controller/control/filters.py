@@ -12,7 +12,9 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Signal conditioning on the controller side (Sec. VI): F/T averaging and bias, command shaping."""
+"""
+Signal conditioning on the controller side (Sec. VI): F/T averaging and bias, command shaping.
+"""
 
 from __future__ import annotations
 
@@ -22,7 +24,8 @@ import numpy as np
 
 
 class MovingAverage:
-    """Running mean over the last ``window`` samples of a fixed-size vector (Sec. VI: 45 at 1 kHz).
+    """
+    Running mean over the last ``window`` samples of a fixed-size vector (Sec. VI: 45 at 1 kHz).
 
     O(1) per sample (ring buffer and running sum, re-summed every ``window`` samples so that
     floating-point drift cannot accumulate). Before the window is full it averages what it has.
@@ -57,8 +60,9 @@ class MovingAverage:
 
 
 def first_order_step(value: float, target: float, rate: float, dt: float) -> float:
-    """One exact step of x' = rate (target - x): a step command c becomes c (1 - exp(-rate t)),
-    the shape of the experiments' 10 (1 - e^(-0.2 t)) N desired force (Sec. VI)."""
+    """
+    One exact step of x' = rate (target - x): a step command c becomes c (1 - exp(-rate t)), the shape of the experiments' 10 (1 - e^(-0.2 t)) N desired force (Sec. VI).
+    """
     return target + (value - target) * math.exp(-rate * dt)
 
 

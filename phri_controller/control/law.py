@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The control law of Ding, Baghbahari & Behal as small pure functions (numpy only).
+"""
+The control law of Ding, Baghbahari & Behal as small pure functions (numpy only).
 
 Conventions (fixed for the whole package, see README "Frames and signs"):
 
@@ -40,8 +41,12 @@ _EPS = 1e-12
 
 
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a x b of two 3-vectors. (np.cross handles general shapes and costs ~15 us a call, which
-    adds up three times per 1 kHz step; this is the same product for the one shape used here.)"""
+    """
+    a x b of two 3-vectors.
+
+    (np.cross handles general shapes and costs ~15 us a call, which adds up three times per 1 kHz
+    step; this is the same product for the one shape used here.)
+    """
     return np.array(
         [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
     )
@@ -53,7 +58,8 @@ def skew(v: np.ndarray) -> np.ndarray:
 
 
 def right_pseudoinverse(J: np.ndarray, damping: float = 0.0) -> np.ndarray:
-    """J+ = J^T (J J^T)^-1 (Property 1), damped: J^T (J J^T + damping^2 I)^-1.
+    """
+    J+ = J^T (J J^T)^-1 (Property 1), damped: J^T (J J^T + damping^2 I)^-1.
 
     With ``damping = 0`` this is the exact right inverse (J J+ = I) where J has full row
     rank; a positive damping keeps it bounded near singularities (where Property 1 fails).
@@ -65,8 +71,9 @@ def right_pseudoinverse(J: np.ndarray, damping: float = 0.0) -> np.ndarray:
 
 
 def singularity_damping(J: np.ndarray, sigma_min: float, damping_max: float) -> float:
-    """Damping for :func:`right_pseudoinverse`: zero while the smallest singular value of J
-    stays above ``sigma_min``, rising smoothly to ``damping_max`` at a singularity."""
+    """
+    Damping for :func:`right_pseudoinverse`: zero while the smallest singular value of J stays above ``sigma_min``, rising smoothly to ``damping_max`` at a singularity.
+    """
     smallest = float(np.linalg.svd(J, compute_uv=False)[-1])
     if smallest >= sigma_min:
         return 0.0
@@ -86,8 +93,11 @@ def translational_acceleration(
     B_d: np.ndarray,
     K_d: np.ndarray,
 ) -> np.ndarray:
-    """Desired d(e_v)/dt in the tool frame from the target dynamics (23):
-    M_d e_v' + B_d e_v + K_d int(e_v) = e_f. Eq. (24) is R times this. Diagonal gains as vectors."""
+    """
+    Desired d(e_v)/dt in the tool frame from the target dynamics (23): M_d e_v' + B_d e_v + K_d int(e_v) = e_f.
+
+    Eq. (24) is R times this. Diagonal gains as vectors.
+    """
     return (-B_d * e_v - K_d * e_v_integral + e_f) / M_d
 
 
@@ -97,8 +107,9 @@ def translational_eigenvalues(m: float, b: float, k: float) -> np.ndarray:
 
 
 def _axis_angle_quaternion(axis_vector: np.ndarray, sin_angle: float) -> tuple[float, np.ndarray]:
-    """Unit quaternion of a rotation about -axis_vector/|axis_vector| (eq. 27's sign) by the
-    angle whose sine is ``sin_angle``, clamped to [0, 1] (angle in [0, pi/2], eqs. 28, 69, 70)."""
+    """
+    Unit quaternion of a rotation about -axis_vector/|axis_vector| (eq. 27's sign) by the angle whose sine is ``sin_angle``, clamped to [0, 1] (angle in [0, pi/2], eqs. 28, 69, 70).
+    """
     norm = float(np.linalg.norm(axis_vector))
     if norm < _EPS:
         return 1.0, np.zeros(3)
@@ -110,7 +121,8 @@ def _axis_angle_quaternion(axis_vector: np.ndarray, sin_angle: float) -> tuple[f
 def misalignment_quaternion(
     f: np.ndarray, tau: np.ndarray, lever: float, f_min: float
 ) -> tuple[float, np.ndarray]:
-    """Quaternion (q0, q) between the tool axis and the force direction from one wrench.
+    """
+    Quaternion (q0, q) between the tool axis and the force direction from one wrench.
 
     Frictionless surface, eqs. (25)-(28): with ``lever = |r_off|``, |tau| = |f| |r_off| sin(theta_m)
     and the axis is n = -tau/|tau| (27), so this is the tool-surface misalignment.
@@ -153,13 +165,13 @@ def quaternion_error(
 def rotational_acceleration(
     q0: float, q: np.ndarray, w_e: np.ndarray, I_d: np.ndarray, K1: np.ndarray, P: np.ndarray
 ) -> np.ndarray:
-    """Desired angular acceleration in the tool frame, eqs. (33)-(36) (and (59)-(61) with q := e):
-    I_d w' + B_dw w = tau_a, tau_a = -(P K1 + 1) q, and
-    B_dw w = (q0 I_d K1 w + 2 P w + I_d K1 (q x w)) / 2.
+    """
+    Desired angular acceleration in the tool frame, eqs. (33)-(36) (and (59)-(61) with q := e): I_d w' + B_dw w = tau_a, tau_a = -(P K1 + 1) q, and B_dw w = (q0 I_d K1 w + 2 P w + I_d K1 (q x w)) / 2.
 
     The paper's B_dw writes [q]x without the factor I_d K1; substituting (29) and (33) into
     (31) gives it, and only with it does eq. (34), I_d r' = -P r - q, hold (tested).
-    Eq. (36) is R times this. Diagonal gains as vectors."""
+    Eq. (36) is R times this. Diagonal gains as vectors.
+    """
     tau_a = -(P * K1 + 1.0) * q
     B_dw_w = 0.5 * (q0 * I_d * K1 * w_e + 2.0 * P * w_e + I_d * K1 * cross(q, w_e))
     return (tau_a - B_dw_w) / I_d
@@ -180,13 +192,14 @@ def joint_acceleration_reference(
     w_b: np.ndarray,
     Jdot_qdot: np.ndarray,
 ) -> np.ndarray:
-    """The joint acceleration the inner loop tracks: the integrand of the sliding surface (18),
-    with DESIGN.md's correction, so that dS/dt = qddot - this (eq. 19):
+    """
+    Return the joint acceleration the inner loop tracks: the integrand of the sliding surface (18), with DESIGN.md's correction, so that dS/dt = qddot - this (eq. 19).
 
         J+ (a_x + Rbar d(vbar_d)/dt + Rbardot (e + vbar_d) - Jdot qdot),
 
     where Rbardot (e + vbar_d) = Rbardot Rbar^T xdot = [w_b x v_b; 0] and Jdot J+ xdot = Jdot qdot
-    (b = 0 in eq. 2). This is also the bracket of the computed torque (14)."""
+    (b = 0 in eq. 2). This is also the bracket of the computed torque (14).
+    """
     task = a_x.copy()
     task[:3] += vd_dot_base + cross(w_b, v_b)
     task -= Jdot_qdot
@@ -196,17 +209,23 @@ def joint_acceleration_reference(
 def smc_acceleration(
     qddot_ref: np.ndarray, S: np.ndarray, Q: np.ndarray, K: np.ndarray, boundary: float
 ) -> np.ndarray:
-    """a_j of eq. (16) with tanh instead of sign (Sec. V-C), plus the K S term of eq. (71):
-    a_j = J+ a_x (...) - K S - Q tanh(S / boundary). ``K = 0`` gives the simulation law (16)."""
+    """
+    a_j of eq. (16) with tanh instead of sign (Sec. V-C), plus the K S term of eq. (71): a_j = J+ a_x (...) - K S - Q tanh(S / boundary).
+
+    ``K = 0`` gives the simulation law (16).
+    """
     return qddot_ref - K * S - Q * np.tanh(S / boundary)
 
 
 def computed_torque(
     M_hat: np.ndarray, a_j: np.ndarray, nle_hat: np.ndarray, J: np.ndarray, wrench_base: np.ndarray
 ) -> np.ndarray:
-    """Eq. (14): tau = M^ a_j + (C^ qdot + G^) - tau_env, tau_env = J^T F_e with F_e expressed
-    in J's frame (base-aligned, about the sensor origin). The -U^ xdot and M^ J+ Rbar vd' terms
-    are inside a_j (see :func:`joint_acceleration_reference`)."""
+    """
+    Eq. (14): tau = M^ a_j + (C^ qdot + G^) - tau_env, tau_env = J^T F_e with F_e expressed in J's frame (base-aligned, about the sensor origin).
+
+    The -U^ xdot and M^ J+ Rbar vd' terms are inside a_j (see
+    :func:`joint_acceleration_reference`).
+    """
     return M_hat @ a_j + nle_hat - J.T @ wrench_base
 
 
@@ -219,8 +238,9 @@ def nullspace_acceleration(
     k: float,
     d: float,
 ) -> np.ndarray:
-    """(I - J+ J) b, the secondary objective of eq. (2)-(3): a posture spring-damper in the
-    null space, so the redundant joint does not drift (the paper takes b = 0)."""
+    """
+    (I - J+ J) b, the secondary objective of eq. (2)-(3): a posture spring-damper in the null space, so the redundant joint does not drift (the paper takes b = 0).
+    """
     b = -k * (q - q_rest) - d * qdot
     return b - J_pinv @ (J @ b)
 
@@ -234,8 +254,9 @@ def wrench_to_base(R: np.ndarray, wrench_sensor: np.ndarray) -> np.ndarray:
 
 
 def interaction_power(wrench_on_tool: np.ndarray, v_e: np.ndarray, w_e: np.ndarray) -> float:
-    """F_env^T [v_e; w_e] of Theorem 5: power the robot delivers to the environment, with
-    F_env = -(wrench the environment exerts on the tool), all in the sensor frame."""
+    """
+    F_env^T [v_e; w_e] of Theorem 5: power the robot delivers to the environment, with F_env = -(wrench the environment exerts on the tool), all in the sensor frame.
+    """
     return -float(wrench_on_tool[:3] @ v_e + wrench_on_tool[3:] @ w_e)
 
 
@@ -245,8 +266,9 @@ def essential_dissipation_power(v_d: np.ndarray, b_e: float) -> float:
 
 
 def equivalent_lever(wrench: np.ndarray, f_min: float) -> float:
-    """sqrt(tau_x^2 + tau_y^2) / |f_z| in metres (DESIGN.md's dimensionally right form of
-    Sec. IV-C's r_tan); NaN-free: 0 below ``f_min``."""
+    """
+    sqrt(tau_x^2 + tau_y^2) / |f_z| in metres (DESIGN.md's dimensionally right form of Sec. IV-C's r_tan); NaN-free: 0 below ``f_min``.
+    """
     fz = abs(float(wrench[2]))
     if fz < f_min:
         return 0.0

@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The controller's rigid-body model of the arm (Pinocchio), Sec. III-A.
+"""
+The controller's rigid-body model of the arm (Pinocchio), Sec. III-A.
 
 One :class:`RobotModel` evaluates, for a joint state (q, qdot), everything the law needs in
 one pass: the inertia matrix M (eq. 1), the nonlinear effects C(q, qdot) qdot + G(q), the
@@ -43,7 +44,8 @@ import pinocchio as pin
 
 @dataclass(frozen=True)
 class ModelErrors:
-    """Deliberate model errors of the controller's estimate (Sec. V-C).
+    """
+    Deliberate model errors of the controller's estimate (Sec. V-C).
 
     ``gravity_scale``: G^ = gravity_scale * G (0.97 = the paper's 3 % error).
     ``inertia_scale_last3``: mass and rotational inertia of the links moved by the last three

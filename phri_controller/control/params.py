@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The controller's parameters: declared, defaulted (Table I) and validated in this one place.
+"""
+The controller's parameters: declared, defaulted (Table I) and validated in this one place.
 
 :class:`ControllerParams` is a frozen :class:`~phri_controller.description.parameters.Parameters`
 dataclass: each field carries its description (with units), bounds and whether it may change at
@@ -130,7 +131,7 @@ class ControllerParams(Parameters):
         minimum=0.1,
         maximum=10.0,
     )
-    # --- sensor side and commands ------------------------------------------------------------------
+    # --- sensor side and commands ---------------------------------------------------------------
     ft_filter_window: int = param(
         45,
         'moving-average window of the F/T signal, samples (Sec. VI: 45 at 1 kHz)',
@@ -170,7 +171,7 @@ class ControllerParams(Parameters):
         length=7,
         nonnegative=True,
     )
-    # --- safety (issue 5, docs/safety.md) ---------------------------------------------------------
+    # --- safety (issue 5, docs/safety.md) -------------------------------------------------------
     input_timeout: float = param(
         0.01,
         '/joint_states or /wrist_ft older than this (sim time: the wrench behind the joint state, '
@@ -186,7 +187,8 @@ class ControllerParams(Parameters):
     max_contact_force: float = param(
         50.0,
         '|f| above this -> drop the desired force to 0, retract along the tool axis, then the '
-        'passive safe state, N (face-safe: ISO/TS 15066 quasi-static face 65, chest 140, back 210 N)',
+        'passive safe state, N (face-safe: ISO/TS 15066 quasi-static face 65, chest 140, back 210 '
+        'N)',
         positive=True,
     )
     retract_speed: float = param(
@@ -208,7 +210,8 @@ class ControllerParams(Parameters):
     )
     joint_position_margin: float = param(
         0.05,
-        'a joint closer than this to a URDF position limit while engaged -> passive safe state, rad',
+        'a joint closer than this to a URDF position limit while engaged -> passive safe state, '
+        'rad',
         nonnegative=True,
     )
     joint_velocity_fraction: float = param(
@@ -225,7 +228,8 @@ class ControllerParams(Parameters):
     )
     tank_initial: float = param(
         1.0,
-        'energy tank level at engage = the bound on W - int v_d^T B_e v_d (Thm 9) per engagement, J',
+        'energy tank level at engage = the bound on W - int v_d^T B_e v_d (Thm 9) per engagement, '
+        'J',
         positive=True,
     )
     tank_max: float = param(
@@ -233,7 +237,8 @@ class ControllerParams(Parameters):
     )
     tank_low: float = param(
         0.25,
-        'below this tank level the desired force and velocity are scaled down linearly to 0 at empty, J '
+        'below this tank level the desired force and velocity are scaled down linearly to 0 at '
+        'empty, J '
         '(0 = no scaling)',
         nonnegative=True,
     )
@@ -259,7 +264,10 @@ class ControllerParams(Parameters):
         return np.asarray(getattr(self, name), dtype=float)
 
 
-PARAMS_FILE_HEADER = """Defaults of controller_node (node name phri_controller): Table I of the paper where it
-gives a value. Generated from the declarations (`phri params --write`); do not edit by hand.
-Values from a params file are ROS overrides, like -p NAME:=VALUE: they win over the
-scenario's phri_controller section (-p scenario:=NAME), so pass only what you change."""
+PARAMS_FILE_HEADER = (
+    'Defaults of controller_node (node name phri_controller): Table I of the paper where it\n'
+    'gives a value. Generated from the declarations (`phri params --write`); '
+    'do not edit by hand.\n'
+    'Values from a params file are ROS overrides, like -p NAME:=VALUE: they win over the\n'
+    "scenario's phri_controller section (-p scenario:=NAME), so pass only what you change."
+)

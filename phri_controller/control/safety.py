@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Safety logic around the control law, as small pure functions and classes (numpy only, no ROS).
+"""
+Safety logic around the control law, as small pure functions and classes (numpy only, no ROS).
 
 What the controller does when the paper's assumptions break (docs/safety.md has the table):
 
@@ -55,7 +56,8 @@ ISO_TS_15066_QUASI_STATIC_FORCE: dict[str, float] = {
 
 @dataclass
 class InputWatchdog:
-    """Ages of the two sensor streams, on sim time (message stamps) and on the wall clock.
+    """
+    Ages of the two sensor streams, on sim time (message stamps) and on the wall clock.
 
     ``timeout``: s of sim time a sample may lag (the wrench behind the joint state it is used
     with; the joint state behind ``/clock``). ``wall_timeout``: s of wall time without a new
@@ -85,14 +87,16 @@ class InputWatchdog:
         return self.joint_state_stamp > -math.inf and self.wrench_stamp > -math.inf
 
     def wrench_stale(self, stamp: float, wall: float | None = None) -> str | None:
-        """Why the latest wrench is too old to be used with a joint state stamped ``stamp``
-        (received at ``wall``), or None."""
+        """
+        Why the latest wrench is too old to be used with a joint state stamped ``stamp`` (received at ``wall``), or None.
+        """
         age = stamp - self.wrench_stamp
         if age > self.timeout + 1e-9:  # stamps are whole nanoseconds
             if self.wrench_stamp == -math.inf:
                 return '/wrist_ft: no wrench received'
             return (
-                f'/wrist_ft stale: newest wrench {age:.4f} s of sim time older than the joint state '
+                f'/wrist_ft stale: newest wrench {age:.4f} s of sim time older than the joint '
+                'state '
                 f'(input_timeout {self.timeout:g} s)'
             )
         if wall is not None and wall - self.wrench_wall > self.wall_timeout:
@@ -103,18 +107,23 @@ class InputWatchdog:
         return None
 
     def joint_state_stale(self, sim_now: float | None, wall_now: float | None) -> str | None:
-        """Why the latest joint state is too old at sim time ``sim_now`` / wall time ``wall_now``
-        (either may be None: not checked), or None. Nothing is stale before the first joint state."""
+        """
+        Why the latest joint state is too old at sim time ``sim_now`` / wall time ``wall_now`` (either may be None: not checked), or None.
+
+        Nothing is stale before the first joint state.
+        """
         if self.joint_state_stamp == -math.inf:
             return None
         if sim_now is not None and sim_now - self.joint_state_stamp > self.timeout + 1e-9:
             return (
-                f'/joint_states stale: newest joint state {sim_now - self.joint_state_stamp:.4f} s of sim time '
+                f'/joint_states stale: newest joint state {sim_now - self.joint_state_stamp:.4f} '
+                's of sim time '
                 f'behind /clock (input_timeout {self.timeout:g} s)'
             )
         if wall_now is not None and wall_now - self.joint_state_wall > self.wall_timeout:
             return (
-                f'/joint_states stale: none for {wall_now - self.joint_state_wall:.3f} s of wall time '
+                f'/joint_states stale: none for {wall_now - self.joint_state_wall:.3f} s of wall '
+                'time '
                 f'(input_wall_timeout {self.wall_timeout:g} s; a frozen /clock or a stopped sim)'
             )
         return None
@@ -126,7 +135,9 @@ class InputWatchdog:
 def wrench_rejection(
     values: Sequence[float], frame_id: str, expected_frame: str
 ) -> tuple[str, str] | None:
-    """(key, reason) if a /wrist_ft sample must be rejected: non-finite values or the wrong frame."""
+    """
+    (key, reason) if a /wrist_ft sample must be rejected: non-finite values or the wrong frame.
+    """
     w = np.asarray(values, dtype=float)
     if w.shape != (6,):
         return (
@@ -143,7 +154,9 @@ def wrench_rejection(
 
 
 def desired_force_rejection(value: float, max_force: float) -> str | None:
-    """Reason to refuse a desired pressing force, or None: it must be finite and in [0, max_force] N."""
+    """
+    Reason to refuse a desired pressing force, or None: it must be finite and in [0, max_force] N.
+    """
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         return f'desired force must be a number, got {value!r}'
     if not (math.isfinite(value) and 0.0 <= value <= max_force):
@@ -154,9 +167,9 @@ def desired_force_rejection(value: float, max_force: float) -> str | None:
 def desired_velocity_rejection(
     twist: Sequence[float], frame_id: str, accepted_frames: Sequence[str], max_speed: float
 ) -> tuple[str, str] | None:
-    """(key, reason) if a desired tool-frame twist (vx vy vz wx wy wz) must be refused: wrong
-    frame, non-finite values, non-zero linear.z or angular parts (the normal direction is
-    force-controlled, the attitude follows the surface) or a tangential speed above ``max_speed``."""
+    """
+    (key, reason) if a desired tool-frame twist (vx vy vz wx wy wz) must be refused: wrong frame, non-finite values, non-zero linear.z or angular parts (the normal direction is force-controlled, the attitude follows the surface) or a tangential speed above ``max_speed``.
+    """
     v = np.asarray(twist, dtype=float)
     if v.shape != (6,):
         return 'desired_velocity', f'twist must have 6 values, got shape {v.shape}'
@@ -184,9 +197,8 @@ def desired_velocity_rejection(
 
 
 class JointStateValidator:
-    """A JointState's names and arrays -> (q, qdot) in ``names`` order, or ValueError naming the
-    problem: missing, unknown or duplicate names; position/velocity lengths that do not match
-    ``name`` (an empty velocity reads as zeros; an empty position is refused); non-finite values.
+    """
+    A JointState's names and arrays -> (q, qdot) in ``names`` order, or ValueError naming the problem: missing, unknown or duplicate names; position/velocity lengths that do not match ``name`` (an empty velocity reads as zeros; an empty position is refused); non-finite values.
 
     The name -> index map is cached for the last accepted name list, so the steady state costs
     one tuple comparison and two fancy-index copies.
@@ -243,15 +255,18 @@ class JointStateValidator:
         return q, qdot
 
 
-# --------------------------------------------------------------------------- output and state limits
+# ----------------------------------------------------------------------- output and state limits
 
 
 def passive_effort(
     G: np.ndarray, qdot: np.ndarray, damping: np.ndarray, velocity_limits: np.ndarray
 ) -> np.ndarray:
-    """The passive safe state: tau = G^(q) - D sat(qdot), gravity compensation plus joint damping.
+    """
+    Return the passive safe state: tau = G^(q) - D sat(qdot), gravity compensation plus joint damping.
+
     The measured speed is clipped to the URDF velocity limits in the damping term, so an absurd
-    reading cannot command an absurd torque (the sign, hence dissipation, is kept)."""
+    reading cannot command an absurd torque (the sign, hence dissipation, is kept).
+    """
     return G - damping * np.clip(qdot, -velocity_limits, velocity_limits)
 
 
@@ -265,8 +280,9 @@ def rate_limited_effort(
 
 
 class JointLimitWatch:
-    """Position-limit margins and joint speeds: :meth:`check` is a few vector comparisons; the
-    reason string is built only when a limit is violated."""
+    """
+    Position-limit margins and joint speeds: :meth:`check` is a few vector comparisons; the reason string is built only when a limit is violated.
+    """
 
     def __init__(
         self,
@@ -291,13 +307,15 @@ class JointLimitWatch:
         if fast.any():
             i = int(np.flatnonzero(fast)[0])
             return (
-                f'joint {self.names[i]} at {qdot[i]:.3f} rad/s, above {self.velocity_fraction:g} of its '
+                f'joint {self.names[i]} at {qdot[i]:.3f} rad/s, above {self.velocity_fraction:g} '
+                'of its '
                 f'velocity limit ({self.speed[i]:.3f} rad/s, joint_velocity_fraction)'
             )
         i = int(np.flatnonzero(low | high)[0])
         side = 'lower' if low[i] else 'upper'
         return (
-            f'joint {self.names[i]} at {q[i]:.4f} rad, within {self.position_margin:g} rad of its {side} '
+            f'joint {self.names[i]} at {q[i]:.4f} rad, within {self.position_margin:g} rad of its '
+            f'{side} '
             f'limit (joint_position_margin)'
         )
 
@@ -308,17 +326,19 @@ class JointLimitWatch:
 def approach_limited_acceleration(
     a_z: float, v_z: float, v_max: float, b_z: float, m_z: float
 ) -> float:
-    """Cap the tool-axis target acceleration (eq. 23's z row, +z = towards the surface) so that
-    the approach speed settles at ``v_max`` or below: a_z <= b_z (v_max - v_z) / m_z.
+    """
+    Cap the tool-axis target acceleration (eq. 23's z row, +z = towards the surface) so that the approach speed settles at ``v_max`` or below: a_z <= b_z (v_max - v_z) / m_z.
 
     The cap is the target dynamics m_z v' = -b_z (v_z - v_max) itself, i.e. the force term of
     eq. (23) is limited to what drives the desired damper to ``v_max``; it only ever removes
     acceleration towards the surface (retreating is never limited). With the surface gone the
-    force error stays at +f_d, and without the cap the tool would run away at f_d / b_z."""
+    force error stays at +f_d, and without the cap the tool would run away at f_d / b_z.
+    """
     return min(a_z, b_z * (v_max - v_z) / m_z)
 
 
 def retract_force_offset(b_z: float, retract_speed: float) -> float:
-    """Virtual force (N, on the tool-axis row of eq. 23) that drives the desired damper to move
-    the tool back at ``retract_speed`` out of contact (faster while still pressed)."""
+    """
+    Virtual force (N, on the tool-axis row of eq. 23) that drives the desired damper to move the tool back at ``retract_speed`` out of contact (faster while still pressed).
+    """
     return -b_z * retract_speed

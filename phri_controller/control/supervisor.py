@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The input supervisor: everything between the controller's inputs and its control law.
+"""
+The input supervisor: everything between the controller's inputs and its control law.
 
 One :class:`InputSupervisor` per controller validates every input with the pure functions of
 :mod:`.safety`, judges the age of ``/joint_states`` and ``/wrist_ft`` with an
@@ -66,7 +67,8 @@ def _ignore(_key: str, _message: str) -> None:
 
 
 class InputSupervisor:
-    """Validation, watchdog, fault latching and engage refusals around one controller.
+    """
+    Validation, watchdog, fault latching and engage refusals around one controller.
 
     ``on_reject(key, message)`` hears of every rejected input (the node logs it, throttled per
     key); the counts per key are kept in :attr:`rejected`. Wall times are any monotonic clock
@@ -111,7 +113,9 @@ class InputSupervisor:
         stamp: float,
         wall: float | None = None,
     ) -> bool:
-        """A ``/wrist_ft`` sample (fx fy fz tx ty tz); False if rejected (the last good one stays)."""
+        """
+        Return a ``/wrist_ft`` sample (fx fy fz tx ty tz); False if rejected (the last good one stays).
+        """
         problem = safety.wrench_rejection(values, frame_id, SENSOR_FRAME)
         if problem is not None:
             self._reject(problem[0], f'rejected {topics.WRIST_FT}: {problem[1]}')
@@ -129,9 +133,12 @@ class InputSupervisor:
         stamp: float,
         wall: float | None = None,
     ) -> np.ndarray | None:
-        """A ``/joint_states`` message: one control step with the newest wrench. Returns the
-        torques in the order of the ``joints`` parameter, or None if the message was rejected
-        (no step: the robot keeps its last command or holds)."""
+        """
+        Return a ``/joint_states`` message: one control step with the newest wrench.
+
+        Returns the torques in the order of the ``joints`` parameter, or None if the message was
+        rejected (no step: the robot keeps its last command or holds).
+        """
         try:
             q, qdot = self.reader.read(names, position, velocity)
         except ValueError as err:
@@ -147,9 +154,9 @@ class InputSupervisor:
         return effort
 
     def check_inputs(self, sim_now: float | None, wall_now: float | None) -> str | None:
-        """The joint-state watchdog against ``/clock`` (``sim_now``) and the wall clock: faults
-        the controller while one is stale; returns the problem, or None (and clears a joint-state
-        problem that has gone away)."""
+        """
+        Return the joint-state watchdog against ``/clock`` (``sim_now``) and the wall clock: faults the controller while one is stale; returns the problem, or None (and clears a joint-state problem that has gone away).
+        """
         stale = self.watchdog.joint_state_stale(sim_now, wall_now)
         if stale is not None:
             self.input_problem = stale
@@ -169,7 +176,9 @@ class InputSupervisor:
         return True
 
     def on_desired_velocity(self, twist: Sequence[float] | np.ndarray, frame_id: str) -> bool:
-        """A desired tool-frame twist (vx vy vz wx wy wz); only linear x/y may be non-zero."""
+        """
+        Return a desired tool-frame twist (vx vy vz wx wy wz); only linear x/y may be non-zero.
+        """
         problem = safety.desired_velocity_rejection(
             twist, frame_id, ACCEPTED_VELOCITY_FRAMES, self.ctl.params.max_tangential_speed
         )
@@ -186,15 +195,20 @@ class InputSupervisor:
     def engage(
         self, on: bool, sim_now: float | None = None, wall_now: float | None = None
     ) -> tuple[bool, str]:
-        """Start or stop contact control: (accepted, message). Engaging is refused without a
-        wrench or a joint state yet, while inputs are stale, and while retracting."""
+        """
+        Start or stop contact control: (accepted, message).
+
+        Engaging is refused without a wrench or a joint state yet, while inputs are stale, and
+        while retracting.
+        """
         if on:
             if not self.have_wrench:
                 return False, f'no {topics.WRIST_FT} received yet: cannot engage contact control'
             if self.ctl.telemetry.retracting:
                 return (
                     False,
-                    'refused: retracting after max_contact_force was exceeded; engage once it has ended',
+                    'refused: retracting after max_contact_force was exceeded; engage once it has '
+                    'ended',
                 )
             stale = self.check_inputs(sim_now, wall_now) or self.watchdog.wrench_stale(
                 self.watchdog.joint_state_stamp, wall_now
@@ -202,7 +216,8 @@ class InputSupervisor:
             if self.steps == 0 or stale:
                 return (
                     False,
-                    f'cannot engage contact control: {stale or "no " + topics.JOINT_STATES + " received yet"}',
+                    'cannot engage contact control: '
+                    f'{stale or "no " + topics.JOINT_STATES + " received yet"}',
                 )
         self.ctl.engage(on)
         return True, 'contact control engaged' if on else 'disengaged: passive hold'
@@ -219,9 +234,9 @@ class InputSupervisor:
 
     # ------------------------------------------------------------------ state
     def status(self) -> Status:
-        """The controller's state as a diagnostic: ERROR with the reason while a fault is
-        latched or an input is stale; WARN while waiting for inputs, while the energy tank scales
-        the commands, or after rejected inputs."""
+        """
+        Return the controller's state as a diagnostic: ERROR with the reason while a fault is latched or an input is stale; WARN while waiting for inputs, while the energy tank scales the commands, or after rejected inputs.
+        """
         ctl = self.ctl
         tm = ctl.telemetry
         level = Level.OK
@@ -245,7 +260,10 @@ class InputSupervisor:
             message += f'; {self.input_problem}'
         elif tm.tank_scale < 1.0 and tm.engaged:
             level = max(level, Level.WARN)
-            message += f'; energy tank low ({tm.tank:.3f} J): injected commands scaled by {tm.tank_scale:.2f}'
+            message += (
+                f'; energy tank low ({tm.tank:.3f} J): '
+                f'injected commands scaled by {tm.tank_scale:.2f}'
+            )
         if any(self.rejected.values()):
             level = max(level, Level.WARN)
             message += f'; rejected inputs: {dict(self.rejected)}'

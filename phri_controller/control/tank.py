@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The energy tank: a passivity guard beyond the paper (pure, numpy-free arithmetic).
+"""
+The energy tank: a passivity guard beyond the paper (pure, numpy-free arithmetic).
 
 After Ferraguti, Secchi & Fantuzzi, "A tank-based approach to impedance control with
 variable stiffness" (ICRA 2013): a virtual store of energy that must pay for every joule the
@@ -48,8 +49,11 @@ def tank_step(level: float, excess_power: float, dt: float, maximum: float) -> f
 
 
 def injection_scale(level: float, low: float) -> float:
-    """Scale in [0, 1] on the injected commands: 1 while the tank holds at least ``low`` J,
-    falling linearly to 0 when it is empty. ``low = 0`` switches the scaling off."""
+    """
+    Scale in [0, 1] on the injected commands: 1 while the tank holds at least ``low`` J, falling linearly to 0 when it is empty.
+
+    ``low = 0`` switches the scaling off.
+    """
     if low <= 0.0 or level >= low:
         return 1.0
     if level <= 0.0:
@@ -59,9 +63,12 @@ def injection_scale(level: float, low: float) -> float:
 
 @dataclass
 class EnergyTank:
-    """The tank's state between control steps. ``initial`` (J) is the bound on W - int v_d^T
-    B_e v_d per engagement, ``maximum`` (J) the cap on the stored energy, ``low`` (J) the level
-    below which injections are scaled down."""
+    """
+    The tank's state between control steps.
+
+    ``initial`` (J) is the bound on W - int v_d^T B_e v_d per engagement, ``maximum`` (J) the cap
+    on the stored energy, ``low`` (J) the level below which injections are scaled down.
+    """
 
     initial: float
     maximum: float
@@ -71,7 +78,8 @@ class EnergyTank:
     def __post_init__(self) -> None:
         if not (0.0 < self.initial <= self.maximum):
             raise ValueError(
-                f'energy tank: need 0 < tank_initial <= tank_max, got {self.initial}, {self.maximum}'
+                f'energy tank: need 0 < tank_initial <= tank_max, got {self.initial}, '
+                f'{self.maximum}'
             )
         if not (0.0 <= self.low <= self.maximum):
             raise ValueError(

@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""How a node's parameters are declared: once, as typed fields with their rules (pure Python).
+"""
+How a node's parameters are declared: once, as typed fields with their rules (pure Python).
 
 Every node's parameters are a frozen dataclass deriving from :class:`Parameters`, one field per
 parameter made with :func:`param`: its default (whose type is the parameter's type: bool, int,
@@ -66,7 +67,7 @@ class Rule:
     kind: str | None = None  # the type, where the default cannot tell (an empty array)
 
     def bounds(self) -> str:
-        """The numeric bounds in words, e.g. ``> 0 and <= 5`` ("" without bounds)."""
+        """Return the numeric bounds in words, e.g. ``> 0 and <= 5`` ("" without bounds)."""
         parts = []
         if self.minimum is not None:
             parts.append(f'{">" if self.exclusive_minimum else ">="} {self.minimum:g}')
@@ -75,7 +76,9 @@ class Rule:
         return ' and '.join(parts)
 
     def constraints(self) -> str:
-        """The rules in words (``ros2 param describe``'s additional constraints, the docs)."""
+        """
+        Return the rules in words (``ros2 param describe``'s additional constraints, the docs).
+        """
         parts = []
         if self.length is not None:
             parts.append(f'{self.length} values')
@@ -103,8 +106,12 @@ def param(
     nonnegative: bool = False,
     kind: str | None = None,
 ) -> Any:
-    """A parameter field. ``positive`` / ``nonnegative`` are shorthands for ``minimum=0``
-    (exclusive / inclusive). A tuple default is an array parameter; ``length`` fixes its size."""
+    """
+    Return a parameter field.
+
+    ``positive`` / ``nonnegative`` are shorthands for ``minimum=0`` (exclusive / inclusive). A
+    tuple default is an array parameter; ``length`` fixes its size.
+    """
     if positive:
         minimum, exclusive_minimum = 0.0, True
     elif nonnegative:
@@ -119,7 +126,7 @@ def param(
 
 
 def kind_of(default: Any) -> str:
-    """The parameter type of a default: bool, int, float, str, float[] or str[]."""
+    """Return the parameter type of a default: bool, int, float, str, float[] or str[]."""
     if isinstance(default, bool):
         return 'bool'
     if isinstance(default, int):
@@ -161,8 +168,11 @@ def _article(noun: str) -> str:
 
 
 def coerce(name: str, kind: str, rule: Rule, value: Any) -> Any:
-    """``value`` as the parameter's type, checked against its rule; ParamValueError otherwise.
-    An integer is accepted for a double (``-p timeout:=1``), a list for an array."""
+    """
+    ``value`` as the parameter's type, checked against its rule; ParamValueError otherwise.
+
+    An integer is accepted for a double (``-p timeout:=1``), a list for an array.
+    """
     if kind in ('float[]', 'str[]'):
         if isinstance(value, (str, bytes)) or not isinstance(
             value, Sequence
@@ -230,7 +240,10 @@ class Parameters:
     def specs(cls) -> list[Spec]:
         out = []
         for f in dataclasses.fields(cls):
-            default = f.default if f.default is not dataclasses.MISSING else f.default_factory()  # type: ignore[misc]
+            if f.default is not dataclasses.MISSING:
+                default = f.default
+            else:
+                default = f.default_factory()  # type: ignore[misc]
             rule = f.metadata['rule']
             out.append(Spec(f.name, rule.kind or kind_of(default), default, rule))
         return out
@@ -246,8 +259,9 @@ class Parameters:
 
     @classmethod
     def from_dict(cls, values: Mapping[str, Any]) -> Self:
-        """Validated parameters from a flat mapping (a YAML section, ROS values); unknown
-        names are refused."""
+        """
+        Validated parameters from a flat mapping (a YAML section, ROS values); unknown names are refused.
+        """
         names = {s.name for s in cls.specs()}
         unknown = sorted(set(values) - names)
         if unknown:
@@ -274,12 +288,13 @@ class Parameters:
 
     @classmethod
     def markdown_table(cls) -> str:
-        """A Markdown table: name, type, default, rule, description."""
+        """Return a Markdown table: name, type, default, rule, description."""
         rows = ['| parameter | type | default | rule | description |', '|---|---|---|---|---|']
         for spec in cls.specs():
             default = _yaml_value(spec.default).replace('|', '\\|')
             rows.append(
-                f'| `{spec.name}` | {_KIND_NAMES[spec.kind]} | `{default}` | {spec.rule.constraints()} | '
+                f'| `{spec.name}` | {_KIND_NAMES[spec.kind]} | `{default}` | '
+                f'{spec.rule.constraints()} | '
                 f'{spec.rule.description.replace("|", "/")} |'
             )
         return '\n'.join(rows) + '\n'
@@ -291,8 +306,9 @@ def params_file(
     groups: Sequence[type[Parameters]],
     extra: Mapping[str, Any] | None = None,
 ) -> str:
-    """A ROS params file (``--params-file``) for ``node_name``: every parameter of ``groups``
-    with its description and rule as a comment and its default, then ``extra`` values."""
+    """
+    Return a ROS params file (``--params-file``) for ``node_name``: every parameter of ``groups`` with its description and rule as a comment and its default, then ``extra`` values.
+    """
     lines = [f'# {line}'.rstrip() for line in header.strip().splitlines()]
     lines += [f'{node_name}:', '  ros__parameters:']
     for group in groups:

@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The physical robot, stated once: Baxter's right arm, its wrist F/T sensor and the end tool.
+"""
+The physical robot, stated once: Baxter's right arm, its wrist F/T sensor and the end tool.
 
 Both the simulator (PyBullet) and the controller's model (Pinocchio) load the URDF that
 :func:`build_urdf` writes, so the two see the same links, masses and frames. Starting from
@@ -65,7 +66,8 @@ _PACKAGE_PREFIX = 'package://example-robot-data/robots/baxter_description/'
 
 @dataclass(frozen=True)
 class ToolGeometry:
-    """The end tool of Fig. 2: a rigid partial sphere behind/after the wrist F/T sensor.
+    """
+    The end tool of Fig. 2: a rigid partial sphere behind/after the wrist F/T sensor.
 
     ``r_off``: distance from the sphere centre to the sensor origin (the centre lies on the
     tool axis, behind the sensor), m. ``r_R``: sphere radius, m, larger than ``r_off`` so the
@@ -88,29 +90,37 @@ class ToolGeometry:
 
     @property
     def tip_offset(self) -> float:
-        """Distance from the sensor origin to the tool tip on the tool axis, |r_d| of eq. (54)ff."""
+        """
+        Distance from the sensor origin to the tool tip on the tool axis, |r_d| of eq. (54)ff.
+        """
         return self.r_R - self.r_off
 
     @property
     def lever_bound(self) -> float:
-        """A known upper bound r_m on |r_e| for misalignments up to 90 degrees (eqs. 69, 70)."""
+        """
+        A known upper bound r_m on |r_e| for misalignments up to 90 degrees (eqs. 69, 70).
+        """
         return float((self.r_off**2 + self.r_R**2) ** 0.5)
 
 
 def misalignment_angle_deg(normal_tool: np.ndarray) -> np.ndarray:
-    """Angle between the tool's approach axis (+z) and the inward surface normal, degrees.
+    """
+    Angle between the tool's approach axis (+z) and the inward surface normal, degrees.
 
     ``normal_tool`` is the unit outward surface normal in the tool frame, shape (3,) or (N, 3);
     aligned means the tool z axis points straight into the surface, n = (0, 0, -1). The angle
     is arccos(-n_z / |n|), computed as atan2(|n_xy|, -n_z), the same angle but accurate near 0.
-    A zero normal (no contact) gives NaN."""
+    A zero normal (no contact) gives NaN.
+    """
     n = np.asarray(normal_tool, dtype=float)
     angle = np.degrees(np.arctan2(np.hypot(n[..., 0], n[..., 1]), -n[..., 2]))
     return np.where(np.linalg.norm(n, axis=-1) > 0, angle, np.nan)
 
 
 def baxter_description_dir() -> Path:
-    """The ``baxter_description`` folder of example-robot-data (env ``PHRI_BAXTER_DESCRIPTION`` wins)."""
+    """
+    Return the ``baxter_description`` folder of example-robot-data (env ``PHRI_BAXTER_DESCRIPTION`` wins).
+    """
     override = os.environ.get('PHRI_BAXTER_DESCRIPTION')
     if override:
         return Path(override)
@@ -148,8 +158,12 @@ def _fixed_joint(
 
 
 def _frame_link(name: str) -> ET.Element:
-    """A link that only names a frame. PyBullet gives a link without <inertial> 1 kg, so it
-    gets a negligible explicit one (both simulators then agree on the arm's inertia)."""
+    """
+    Return a link that only names a frame.
+
+    PyBullet gives a link without <inertial> 1 kg, so it gets a negligible explicit one (both
+    simulators then agree on the arm's inertia).
+    """
     link = ET.Element('link', name=name)
     inertial = ET.SubElement(link, 'inertial')
     ET.SubElement(inertial, 'origin', xyz='0 0 0', rpy='0 0 0')
@@ -161,7 +175,7 @@ def _frame_link(name: str) -> ET.Element:
 
 
 def _tool_link(tool: ToolGeometry) -> ET.Element:
-    """The tool body, with its origin at the sensor and its sphere centre at -r_off on z."""
+    """Return the tool body, with its origin at the sensor and its sphere centre at -r_off on z."""
     link = ET.Element('link', name='phri_tool_body')
     inertial = ET.SubElement(link, 'inertial')
     # The mass is lumped at the tool's centroid, taken at the sphere centre (a solid ball).
@@ -190,7 +204,8 @@ def _tool_link(tool: ToolGeometry) -> ET.Element:
 
 
 def build_urdf(tool: ToolGeometry = ToolGeometry(), *, arm_collisions: bool = False) -> str:
-    """The URDF text of Baxter with only the right arm movable and the paper's tool mounted.
+    """
+    Return the URDF text of Baxter with only the right arm movable and the paper's tool mounted.
 
     ``arm_collisions=False`` drops every link's collision geometry except the tool's (the
     simulator needs only the tool to touch the surfaces; the dynamics do not change).

@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Scenario files: one YAML per scenario in ``config/scenarios``, a section per reader.
+"""
+Scenario files: one YAML per scenario in ``config/scenarios``, a section per reader.
 
 Sections: ``tool`` (the physical tool geometry, read by sim and controller alike),
 ``sim_bridge`` (the simulated world), ``phri_controller`` (law variant, model errors, gain
@@ -33,9 +34,9 @@ SECTIONS = ('name', 'description', 'tool', 'sim_bridge', 'phri_controller', 'run
 
 
 def config_dir() -> Path:
-    """The package's ``config`` folder: the ament share dir when installed by colcon, else the
-    source tree (``pip install -e .`` installs no data files, and a plain venv has no
-    AMENT_PREFIX_PATH)."""
+    """
+    Return the package's ``config`` folder: the ament share dir when installed by colcon, else the source tree (``pip install -e .`` installs no data files, and a plain venv has no AMENT_PREFIX_PATH).
+    """
     override = os.environ.get('PHRI_CONFIG_DIR')
     if override:
         return Path(override)
@@ -66,7 +67,7 @@ def scenario_names() -> list[str]:
 
 
 def scenario_path(name_or_path: str) -> Path:
-    """A scenario name (file in config/scenarios) or a path to a YAML file."""
+    """Return a scenario name (file in config/scenarios) or a path to a YAML file."""
     candidate = Path(name_or_path)
     if candidate.suffix in ('.yaml', '.yml') and candidate.is_file():
         return candidate
@@ -79,7 +80,7 @@ def scenario_path(name_or_path: str) -> Path:
 
 
 def load_scenario(name_or_path: str) -> dict[str, Any]:
-    """The scenario as a dict with every section present (missing ones are empty dicts)."""
+    """Return the scenario as a dict with every section present (missing ones are empty dicts)."""
     path = scenario_path(name_or_path)
     data = yaml.safe_load(path.read_text()) or {}
     if not isinstance(data, dict):
@@ -96,7 +97,7 @@ def load_scenario(name_or_path: str) -> dict[str, Any]:
 
 
 def tool_geometry(scenario: dict[str, Any]) -> ToolGeometry:
-    """The tool of a scenario (defaults of :class:`ToolGeometry` for missing keys)."""
+    """Return the tool of a scenario (defaults of :class:`ToolGeometry` for missing keys)."""
     section = scenario.get('tool') or {}
     allowed = {'r_off', 'r_R', 'mass'}
     unknown = set(section) - allowed

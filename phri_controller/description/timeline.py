@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""A scenario's command timeline (its ``runner`` section): what a user would command, when.
+"""
+A scenario's command timeline (its ``runner`` section): what a user would command, when.
 
 ```yaml
 runner:
@@ -101,7 +102,7 @@ class Timeline:
         return cls(duration, engage_at, zero_ft_at, tuple(segments))
 
     def at(self, t: float) -> Segment:
-        """The segment in force at time ``t`` (the first one before it starts)."""
+        """Return the segment in force at time ``t`` (the first one before it starts)."""
         current = self.segments[0]
         for segment in self.segments:
             if segment.t <= t:
@@ -136,15 +137,17 @@ VELOCITY_REFRESH = (
 
 @dataclass(frozen=True)
 class Command:
-    """One thing the user sends: ``zero_ft``, ``force`` (N), ``velocity`` ((vx, vy), m/s) or ``engage``."""
+    """
+    One thing the user sends: ``zero_ft``, ``force`` (N), ``velocity`` ((vx, vy), m/s) or ``engage``.
+    """
 
     kind: str
     value: Any = None
 
 
 class TimelinePlayer:
-    """What a user sends while a timeline plays, and when (the same for ``phri demo`` over ROS
-    and for a headless run).
+    """
+    What a user sends while a timeline plays, and when (the same for ``phri demo`` over ROS and for a headless run).
 
     Call :meth:`due` with increasing times t (s since the timeline's t = 0): it returns the
     segment in force and the commands due now, in this order: ``zero_ft`` once t reaches
@@ -195,10 +198,11 @@ def run_announcement(
     force_ramp_rate: float | None = None,
     tool: ToolGeometry | None = None,
 ) -> str:
-    """The JSON of ``/phri/run``: which scenario, its timeline, and the sim time of its t = 0;
-    with what a report needs to judge the run from the user's side: the controller's
-    ``force_ramp_rate`` (1/s, the paper's ramp on the commanded force) and the ``tool``
-    geometry (recorded as ``{r_off, r_R, mass}``). Either is left out when None."""
+    """
+    Return the JSON of ``/phri/run``: which scenario, its timeline, and the sim time of its t = 0; with what a report needs to judge the run from the user's side: the controller's ``force_ramp_rate`` (1/s, the paper's ramp on the commanded force) and the ``tool`` geometry (recorded as ``{r_off, r_R, mass}``).
+
+    Either is left out when None.
+    """
     run: dict[str, Any] = {
         'scenario': scenario,
         'time_offset': time_offset,
@@ -212,7 +216,7 @@ def run_announcement(
 
 
 def tool_record(tool: ToolGeometry) -> dict[str, float]:
-    """The tool as a run records it (``/phri/run``, a bag's ``phri_run`` record)."""
+    """Return the tool as a run records it (``/phri/run``, a bag's ``phri_run`` record)."""
     return {'r_off': float(tool.r_off), 'r_R': float(tool.r_R), 'mass': float(tool.mass)}
 
 

@@ -45,9 +45,11 @@ RUN = '/phri/run'
 WRENCH_FILTERED = (
     '/phri_controller/wrench_filtered'  # WrenchStamped, ft_sensor, bias-free, averaged
 )
-WRENCH_REFERENCE = '/phri_controller/wrench_reference'  # WrenchStamped, ft_sensor: force.z = -f_d(ramped), torque = tau_d
+# WrenchStamped, ft_sensor: force.z = -f_d(ramped), torque = tau_d
+WRENCH_REFERENCE = '/phri_controller/wrench_reference'
 TOOL_POSE = '/phri_controller/tool_pose'  # PoseStamped, base: the tool frame (tip)
-TOOL_TWIST = '/phri_controller/tool_twist'  # TwistStamped, ft_sensor: v_e, w_e (the sensor frame's twist, tool axes)
+# TwistStamped, ft_sensor: v_e, w_e (the sensor frame's twist, tool axes)
+TOOL_TWIST = '/phri_controller/tool_twist'
 TWIST_REFERENCE = (
     '/phri_controller/twist_reference'  # TwistStamped, tool: v_d in use (after deadman)
 )
@@ -57,4 +59,5 @@ MISALIGNMENT = (
 SLIDING_SURFACE = (
     '/phri_controller/sliding_surface'  # JointState: velocity[i] = S_i (eq. 18), rad/s
 )
-PASSIVITY = '/phri_controller/passivity'  # Vector3Stamped: x = W (Thm 5), y = W - int v_d^T B_e v_d (Thm 9), z = tank level
+# Vector3Stamped: x = W (Thm 5), y = W - int v_d^T B_e v_d (Thm 9), z = tank level
+PASSIVITY = '/phri_controller/passivity'

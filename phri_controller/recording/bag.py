@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""rosbag2-layout MCAP bags on the ``mcap`` library: writer, the one reader, repair, ``phri bag``.
+"""
+rosbag2-layout MCAP bags on the ``mcap`` library: writer, the one reader, repair, ``phri bag``.
 
 A bag is a directory ``<dir>/metadata.yaml`` + ``<dir>/<name>_0.mcap`` laid out as rosbag2 (Jazzy,
 metadata version 9, storage ``mcap``) writes it: MCAP profile ``ros2``, one schema per message type
@@ -113,7 +114,8 @@ def _provisional_trailer() -> bytes:
 
 
 PROVISIONAL_TRAILER = _provisional_trailer()  # DataEnd + Footer without summary + magic
-# what breakup_chunk raises for a damaged chunk: CRC mismatch (a ValueError), zstd's and lz4's errors
+# what breakup_chunk raises for a damaged chunk: CRC mismatch (a ValueError), zstd's and lz4's
+# errors
 _CHUNK_ERRORS = (McapError, ValueError, RuntimeError, zstandard.ZstdError)
 
 
@@ -121,7 +123,8 @@ _CHUNK_ERRORS = (McapError, ValueError, RuntimeError, zstandard.ZstdError)
 # The serialize_message trap (see BagWriter.write_msg)
 # ---------------------------------------------------------------------------------------------
 
-# rclpy's names of the float64/int64/uint64 sequences (which serialize_message pads wrongly when empty)
+# rclpy's names of the float64/int64/uint64 sequences (which serialize_message pads wrongly when
+# empty)
 _WIDE_SEQUENCE_TYPE = re.compile(r'sequence<(?:double|u?int64)(?:, ?\d+)?>')
 _NESTED_TYPE = re.compile(r'(?:sequence<)?([A-Za-z0-9_]+)/([A-Za-z0-9_]+)(?:, ?\d+>|>|\[\d+\])?')
 
@@ -132,8 +135,9 @@ SequencePlan = list[tuple[str, 'SequencePlan | None']]
 
 
 def wide_sequence_plan(cls: type) -> SequencePlan:
-    """The fields of an rclpy message class through which an empty float64/int64/uint64 sequence
-    can be reached (empty for most types)."""
+    """
+    Return the fields of an rclpy message class through which an empty float64/int64/uint64 sequence can be reached (empty for most types).
+    """
     plan: SequencePlan = []
     for name, kind in cls.get_fields_and_field_types().items():
         if _WIDE_SEQUENCE_TYPE.fullmatch(kind):
@@ -149,8 +153,9 @@ def wide_sequence_plan(cls: type) -> SequencePlan:
 
 
 def empty_wide_sequence(msg: Any, plan: SequencePlan) -> str | None:
-    """The path (``"effort"``, ``"new_parameters[0].value.integer_array_value"``) of the first empty float64/int64/uint64
-    sequence of an rclpy message along ``plan`` (:func:`wide_sequence_plan`), or None."""
+    """
+    Return the path (``"effort"``, ``"new_parameters[0].value.integer_array_value"``) of the first empty float64/int64/uint64 sequence of an rclpy message along ``plan`` (:func:`wide_sequence_plan`), or None.
+    """
     for field, inner in plan:
         if inner is None:
             if len(getattr(msg, field)) == 0:
@@ -173,10 +178,12 @@ def empty_wide_sequence(msg: Any, plan: SequencePlan) -> str | None:
 
 
 class _TrailerFile:
-    """The output stream of ``mcap.writer.Writer``: each ``write`` is one ``pwrite`` of the data
-    and a provisional trailer at the tail (the file stays a valid MCAP file), ``tell`` is the
-    tail. Between :meth:`begin_finish` and :meth:`end_finish` (the summary and footer) writes are
-    collected and land in one ``pwrite`` over the provisional trailer, and the file is cut there."""
+    """
+    The output stream of ``mcap.writer.Writer``: each ``write`` is one ``pwrite`` of the data and a provisional trailer at the tail (the file stays a valid MCAP file), ``tell`` is the tail.
+
+    Between :meth:`begin_finish` and :meth:`end_finish` (the summary and footer) writes are
+    collected and land in one ``pwrite`` over the provisional trailer, and the file is cut there.
+    """
 
     def __init__(self, path: Path, fsync: bool) -> None:
         self.path = path
@@ -239,9 +246,9 @@ def bag_file_name(name: str) -> str:
 
 
 def check_writable(directory: Path, min_free_bytes: int = DEFAULT_MIN_FREE_BYTES) -> None:
-    """Raise :class:`BagError` unless a new bag can be written at ``directory``: it must not hold a
-    bag already, its nearest existing ancestor must be a writable directory, and the file system
-    must have ``min_free_bytes`` free."""
+    """
+    Raise :class:`BagError` unless a new bag can be written at ``directory``: it must not hold a bag already, its nearest existing ancestor must be a writable directory, and the file system must have ``min_free_bytes`` free.
+    """
     directory = Path(directory)
     if directory.exists():
         if not directory.is_dir():
@@ -260,12 +267,16 @@ def check_writable(directory: Path, min_free_bytes: int = DEFAULT_MIN_FREE_BYTES
     free = shutil.disk_usage(ancestor).free
     if free < min_free_bytes:
         raise BagError(
-            f'output {str(directory)!r}: only {free / 1e6:.1f} MB free on the disk, need at least {min_free_bytes / 1e6:.1f} MB'
+            f'output {str(directory)!r}: only {free / 1e6:.1f} MB free on the disk, need at least '
+            f'{min_free_bytes / 1e6:.1f} MB'
         )
 
 
 class BagWriter:
-    """Writes one rosbag2 directory (``metadata.yaml`` + ``<name>_0.mcap``). A context manager.
+    """
+    Writes one rosbag2 directory (``metadata.yaml`` + ``<name>_0.mcap``).
+
+    A context manager.
 
     ``write`` takes CDR bytes (e.g. from a ``raw=True`` subscription), ``write_msg`` serializes an
     rclpy message with ``rclpy.serialization.serialize_message``.
@@ -321,9 +332,12 @@ class BagWriter:
         definition: str | None = None,
         type_hash: str | None = None,
     ) -> None:
-        """Declare a topic (once). ``msg_type`` like ``sensor_msgs/msg/JointState``; ``qos`` the
-        publisher's offered profile(s); ``definition``/``type_hash`` default to the installed
-        message package's texts."""
+        """
+        Declare a topic (once).
+
+        ``msg_type`` like ``sensor_msgs/msg/JointState``; ``qos`` the publisher's offered
+        profile(s); ``definition``/``type_hash`` default to the installed message package's texts.
+        """
         self._check_open()
         if not topic.startswith('/'):
             raise BagError(f"topic {topic!r} must be absolute (start with '/')")
@@ -331,7 +345,8 @@ class BagWriter:
         if topic in self._topics:
             if self._topics[topic].msg_type != full:
                 raise BagError(
-                    f'topic {topic!r} already added with type {self._topics[topic].msg_type}, not {full}'
+                    f'topic {topic!r} already added with type {self._topics[topic].msg_type}, not '
+                    f'{full}'
                 )
             return
         if qos is None:
@@ -375,8 +390,12 @@ class BagWriter:
     def write(
         self, topic: str, data: bytes, log_time_ns: int, publish_time_ns: int | None = None
     ) -> None:
-        """Append one CDR-serialized message. ``publish_time_ns`` defaults to the header stamp
-        for types whose first field is a std_msgs/Header, else to ``log_time_ns``."""
+        """
+        Append one CDR-serialized message.
+
+        ``publish_time_ns`` defaults to the header stamp for types whose first field is a
+        std_msgs/Header, else to ``log_time_ns``.
+        """
         info = self._topics.get(topic)
         if info is None:
             self._check_open()
@@ -414,12 +433,14 @@ class BagWriter:
     def write_msg(
         self, topic: str, msg: Any, log_time_ns: int, publish_time_ns: int | None = None
     ) -> None:
-        """Serialize an rclpy message with ``rclpy.serialization.serialize_message`` and write it.
+        """
+        Serialize an rclpy message with ``rclpy.serialization.serialize_message`` and write it.
 
         Refuses (:class:`BagError`) a message with an empty float64/int64/uint64 sequence at any
         depth (e.g. a JointState with ``effort=[]``): for those, serialize_message returns the
         right CDR followed by 4 to 12 bytes of uninitialised memory, which rosbags rejects
-        ("CDR message size mismatch"). Publish such messages and record them, or fill the list."""
+        ("CDR message size mismatch"). Publish such messages and record them, or fill the list.
+        """
         info = self._topics.get(topic)
         if info is None:
             raise BagError(f'topic {topic!r} was not added (call add_topic first)')
@@ -429,8 +450,10 @@ class BagWriter:
             field = empty_wide_sequence(msg, info.sequence_plan)
             if field is not None:
                 raise BagError(
-                    f'write_msg({topic!r}): field {field!r} of the {info.msg_type} is an empty float64/int64/uint64 '
-                    "list, which rclpy's serialize_message encodes with trailing garbage bytes; fill it, or "
+                    f'write_msg({topic!r}): field {field!r} of the {info.msg_type} is an empty '
+                    'float64/int64/uint64 '
+                    "list, which rclpy's serialize_message encodes with trailing garbage bytes; "
+                    'fill it, or '
                     'publish the message and record the wire bytes'
                 )
         if self._serialize is None:
@@ -449,8 +472,9 @@ class BagWriter:
 
     # -- durability -----------------------------------------------------------------------------
     def flush(self) -> None:
-        """Write the chunk being built (the library compresses it and appends it and its message
-        indexes; the file stays valid) and update metadata.yaml."""
+        """
+        Write the chunk being built (the library compresses it and appends it and its message indexes; the file stays valid) and update metadata.yaml.
+        """
         self._check_open()
         if not self._pending:
             return
@@ -474,9 +498,9 @@ class BagWriter:
         self._write_metadata_yaml()
 
     def close(self) -> None:
-        """Write the last chunk, then (in one write) DataEnd, the library's summary (schemas,
-        channels, statistics, chunk and metadata indexes, summary offsets) and footer, and the
-        final metadata.yaml."""
+        """
+        Write the last chunk, then (in one write) DataEnd, the library's summary (schemas, channels, statistics, chunk and metadata indexes, summary offsets) and footer, and the final metadata.yaml.
+        """
         if self._closed:
             return
         try:
@@ -630,14 +654,15 @@ class McapContents:
     problems: list[str]
 
     def metadata_record(self, name: str) -> dict[str, str] | None:
-        """The last metadata record called ``name``, or None."""
+        """Return the last metadata record called ``name``, or None."""
         found = [data for n, data in self.metadata if n == name]
         return found[-1] if found else None
 
 
 def mcap_file(bag: Path | str) -> Path:
-    """The ``.mcap`` file of a bag directory (from metadata.yaml, else the lone ``*.mcap``) or the
-    file itself."""
+    """
+    Return the ``.mcap`` file of a bag directory (from metadata.yaml, else the lone ``*.mcap``) or the file itself.
+    """
     bag = Path(bag)
     if bag.is_file():
         return bag
@@ -663,10 +688,11 @@ def mcap_file(bag: Path | str) -> Path:
 def read_mcap(
     bag: Path | str, topics: Iterable[str] | None = None, *, with_data: bool = True
 ) -> McapContents:
-    """Every record of a bag's MCAP file (a bag directory or the file) in file order, through
-    ``StreamReader``: tolerates a missing summary, skips a damaged chunk (CRC or decompression
-    error) and stops at a truncated or damaged record, returning everything before it; what went
-    wrong is in ``problems``. ``topics`` selects messages; ``with_data=False`` drops their bytes."""
+    """
+    Every record of a bag's MCAP file (a bag directory or the file) in file order, through ``StreamReader``: tolerates a missing summary, skips a damaged chunk (CRC or decompression error) and stops at a truncated or damaged record, returning everything before it; what went wrong is in ``problems``.
+
+    ``topics`` selects messages; ``with_data=False`` drops their bytes.
+    """
     path = mcap_file(bag)
     size = path.stat().st_size
     wanted = set(topics) if topics is not None else None
@@ -772,8 +798,9 @@ class RepairResult:
 
 
 def repair_bag(bag: Path | str, *, compression: str = 'zstd') -> RepairResult:
-    """Rewrite a bag's MCAP file with everything readable in it, a full summary and a correct
-    metadata.yaml (the original file is replaced atomically)."""
+    """
+    Rewrite a bag's MCAP file with everything readable in it, a full summary and a correct metadata.yaml (the original file is replaced atomically).
+    """
     contents = read_mcap(bag)
     source = contents.path
     directory = source.parent
@@ -829,7 +856,7 @@ def repair_bag(bag: Path | str, *, compression: str = 'zstd') -> RepairResult:
 
 
 def bag_info(bag: Path | str) -> str:
-    """A ``ros2 bag info``-like text of a bag."""
+    """Return a ``ros2 bag info``-like text of a bag."""
     contents = read_mcap(bag, with_data=False)
     path = contents.path
     counts: dict[int, int] = {}
@@ -842,7 +869,8 @@ def bag_info(bag: Path | str) -> str:
         f'Bag size:          {path.stat().st_size / 1e6:.2f} MB',
         f'Storage id:        {STORAGE_IDENTIFIER}',
         f'Written by:        {contents.library}',
-        f'State:             {"finalized" if contents.finalized else "not finalized (run `phri bag repair`)"}'
+        'State:             '
+        f'{"finalized" if contents.finalized else "not finalized (run `phri bag repair`)"}'
         + ('' if contents.complete else f'; damaged: {"; ".join(contents.problems)}'),
         f'Duration:          {(end - start) / 1e9:.3f}s',
         f'Start:             {start / 1e9:.9f}',

@@ -12,7 +12,10 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Message definitions, type hashes and offered-QoS descriptions as rosbag2 stores them. Pure Python.
+"""
+Message definitions, type hashes and offered-QoS descriptions as rosbag2 stores them.
+
+Pure Python.
 
 - :func:`message_definition_text`: the full ``ros2msg`` schema text of a type: the root ``.msg``
   followed by every dependency behind a line of 80 ``=`` and ``MSG: pkg/Type``, as rosbag2's
@@ -37,7 +40,8 @@ import yaml
 
 DELIMITER = '=' * 80 + '\n'
 _PRIMITIVES = frozenset(
-    'bool byte char float32 float64 int8 uint8 int16 uint16 int32 uint32 int64 uint64 string wstring'.split()
+    'bool byte char float32 float64 int8 uint8 int16 uint16 int32 uint32 int64 uint64 string '
+    'wstring'.split()
 )
 # a field type at the start of a line (rosbag2's MSG_FIELD_TYPE_REGEX)
 _FIELD_TYPE = re.compile(r'(?:^|\n)\s*([a-zA-Z0-9_/]+)(?:\[[^\]]*\])?\s+')
@@ -77,14 +81,17 @@ def _share_candidates(package: str) -> Iterator[Path]:
 
 
 def interface_file(msg_type: str, extension: str = '.msg') -> Path:
-    """The ``.msg`` (or ``.json``) file of a message type, from the package's share directory."""
+    """
+    Return the ``.msg`` (or ``.json``) file of a message type, from the package's share directory.
+    """
     package, namespace, name = normalize_type(msg_type).split('/')
     for share in _share_candidates(package):
         candidate = share / namespace / f'{name}{extension}'
         if candidate.is_file():
             return candidate
     raise BagError(
-        f'no {extension} file for {msg_type!r}: package {package!r} has no share/{package}/{namespace}'
+        f'no {extension} file for {msg_type!r}: package {package!r} has no '
+        f'share/{package}/{namespace}'
     )
 
 
@@ -100,8 +107,9 @@ def msg_dependencies(text: str, package: str) -> set[str]:
 
 
 def message_definition_text(msg_type: str) -> str:
-    """The full ``ros2msg`` text: root definition, then each dependency (depth first, sorted, each
-    once) behind ``"=" * 80`` and ``MSG: pkg/Type`` lines, exactly as rosbag2 writes it."""
+    """
+    Return the full ``ros2msg`` text: root definition, then each dependency (depth first, sorted, each once) behind ``"=" * 80`` and ``MSG: pkg/Type`` lines, exactly as rosbag2 writes it.
+    """
     seen: set[str] = set()
 
     def text_of(type_name: str) -> str:
@@ -122,8 +130,9 @@ def message_definition_text(msg_type: str) -> str:
 
 
 def type_description_hash(msg_type: str) -> str:
-    """The RIHS01 type hash of a message type (from the package's ``.json`` type description),
-    or ``""`` when the package ships none."""
+    """
+    Return the RIHS01 type hash of a message type (from the package's ``.json`` type description), or ``""`` when the package ships none.
+    """
     full = normalize_type(msg_type)
     try:
         data = json.loads(interface_file(full, '.json').read_text())
@@ -136,8 +145,9 @@ def type_description_hash(msg_type: str) -> str:
 
 
 def definition_has_leading_header(text: str) -> bool:
-    """True when the first field of a ``ros2msg`` definition text is a ``std_msgs/Header`` (its
-    stamp is the publish time)."""
+    """
+    True when the first field of a ``ros2msg`` definition text is a ``std_msgs/Header`` (its stamp is the publish time).
+    """
     root = text.split(DELIMITER, 1)[0]
     for line in root.splitlines():
         parts = line.split('#', 1)[0].split()
@@ -166,8 +176,9 @@ def header_stamp_ns(cdr: bytes | memoryview) -> int:
 
 @dataclasses.dataclass(frozen=True)
 class QosProfileDescription:
-    """An offered QoS profile as rosbag2 stores it (v9: policy names as lowercase strings,
-    durations as ``{sec, nsec}``)."""
+    """
+    An offered QoS profile as rosbag2 stores it (v9: policy names as lowercase strings, durations as ``{sec, nsec}``).
+    """
 
     history: str = 'keep_last'
     depth: int = 10
@@ -253,7 +264,9 @@ class QosProfileDescription:
 
 
 def offered_qos_yaml(profiles: Iterable[QosProfileDescription]) -> str:
-    """The ``offered_qos_profiles`` channel-metadata string (a YAML list, as rosbag2 dumps it)."""
+    """
+    Return the ``offered_qos_profiles`` channel-metadata string (a YAML list, as rosbag2 dumps it).
+    """
     dicts = [p.to_dict() for p in profiles]
     if not dicts:
         return ''

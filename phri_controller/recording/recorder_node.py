@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""``recorder_node`` (node name ``recorder``): records topics to a rosbag2-layout MCAP bag.
+"""
+``recorder_node`` (node name ``recorder``): records topics to a rosbag2-layout MCAP bag.
 
 Parameters (:class:`RecorderParams`, all fixed at start; docs/parameters.md): ``output`` (the
 bag directory; it must not exist or be empty, and must be writable with ``min_free_mb`` free,
@@ -114,7 +115,9 @@ Generated from the declarations (`phri params --write`); see docs/recording.md."
 
 
 def message_class(msg_type: str) -> Any:
-    """The Python class of ``pkg/msg/Type`` (raises ImportError/AttributeError if not installed)."""
+    """
+    Return the Python class of ``pkg/msg/Type`` (raises ImportError/AttributeError if not installed).
+    """
     package, namespace, name = normalize_type(msg_type).split('/')
     return getattr(importlib.import_module(f'{package}.{namespace}'), name)
 
@@ -140,8 +143,9 @@ def describe_qos(qos: QoSProfile) -> QosProfileDescription:
 
 
 def subscription_qos(offers: list[QoSProfile], depth: int) -> QoSProfile:
-    """A request compatible with every offer: reliable only if all publishers are reliable,
-    transient-local only if all are (rosbag2's adapt_request_to_offers)."""
+    """
+    Return a request compatible with every offer: reliable only if all publishers are reliable, transient-local only if all are (rosbag2's adapt_request_to_offers).
+    """
     reliable = bool(offers) and all(o.reliability == ReliabilityPolicy.RELIABLE for o in offers)
     latched = bool(offers) and all(
         o.durability == DurabilityPolicy.TRANSIENT_LOCAL for o in offers
@@ -189,13 +193,15 @@ class Recorder(Node):
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._poll_timer = self.create_timer(poll, self.poll_graph, clock=steady)
         self.get_logger().info(
-            f'recording {"all topics" if not topics else sorted(topics)} to {self.output} ({compression})'
+            f'recording {"all topics" if not topics else sorted(topics)} to {self.output} '
+            f'({compression})'
         )
         self.poll_graph()
 
     def receive_time_ns(self) -> int:
-        """Receive time (node clock under use_sim_time, else system time), never decreasing so the
-        bag is in log-time order."""
+        """
+        Receive time (node clock under use_sim_time, else system time), never decreasing so the bag is in log-time order.
+        """
         now = self.get_clock().now().nanoseconds if self.use_sim_time else time.time_ns()
         if now < self._last_log_time:
             now = self._last_log_time
@@ -273,16 +279,18 @@ def main(args: list[str] | None = None) -> int:
 
     plain = remove_ros_args(list(sys.argv if args is None else args))[1:]
     if '-h' in plain or '--help' in plain:
-        print(__doc__)
+        print(__doc__.strip())
         print(
-            'usage: recorder_node [--ros-args -p output:=DIR -p "topics:=[/a,/b]" -p compression:=zstd ...]'
+            'usage: recorder_node [--ros-args -p output:=DIR -p "topics:=[/a,/b]" -p '
+            'compression:=zstd ...]'
         )
         print('parameters:')
         print(RecorderParams.help_text())
         return EXIT_OK
     if plain:
         print(
-            f'recorder_node: unknown argument(s) {plain}; parameters go after --ros-args (see --help)',
+            f'recorder_node: unknown argument(s) {plain}; parameters go after --ros-args (see '
+            '--help)',
             file=sys.stderr,
         )
         return EXIT_BAD_CONFIG
@@ -337,7 +345,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 
 def ros_arguments(args: argparse.Namespace) -> list[str]:
-    """The recorder node's ROS arguments for a ``phri record`` command line."""
+    """Return the recorder node's ROS arguments for a ``phri record`` command line."""
     out = ['--ros-args', '-p', f'compression:={args.compression}']
     if args.output is not None:
         out += ['-p', f'output:={args.output}']

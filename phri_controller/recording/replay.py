@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""``phri replay BAG``: republish a bag on its topics, like ``ros2 bag play --clock``.
+"""
+``phri replay BAG``: republish a bag on its topics, like ``ros2 bag play --clock``.
 
 Messages are published as their recorded CDR bytes (rclpy raw publishing), on their recorded
 topics with their recorded QoS (reliability, durability, depth, deadline, lifespan, liveliness),
@@ -61,9 +62,9 @@ _INFINITE = (INFINITE_DURATION['sec'], INFINITE_DURATION['nsec'])
 
 
 def qos_from_description(profiles: list[QosProfileDescription]) -> QoSProfile:
-    """The publisher QoS to offer for recorded offers: the recorded profile when all publishers
-    agreed on reliability/durability (rosbag2's adapt_offer_to_recorded_offers), else the default
-    (reliable, volatile); history keep_last with at least REPLAY_MIN_DEPTH."""
+    """
+    Return the publisher QoS to offer for recorded offers: the recorded profile when all publishers agreed on reliability/durability (rosbag2's adapt_offer_to_recorded_offers), else the default (reliable, volatile); history keep_last with at least REPLAY_MIN_DEPTH.
+    """
     if not profiles or any(
         (p.reliability, p.durability) != (profiles[0].reliability, profiles[0].durability)
         for p in profiles
@@ -92,9 +93,9 @@ def qos_from_description(profiles: list[QosProfileDescription]) -> QoSProfile:
 def playback_schedule(
     messages: list[RawMessage], *, generate_clock: bool, clock_period_ns: int
 ) -> list[tuple[int, RawMessage | None]]:
-    """The replay timeline: ``(bag time ns, message)`` in order, with ``(t, None)`` entries where a
-    generated /clock tick of value ``t`` is due (ticks every ``clock_period_ns`` from the first log
-    time, each placed before the messages at or after it)."""
+    """
+    Return the replay timeline: ``(bag time ns, message)`` in order, with ``(t, None)`` entries where a generated /clock tick of value ``t`` is due (ticks every ``clock_period_ns`` from the first log time, each placed before the messages at or after it).
+    """
     ordered = sorted(messages, key=lambda m: m.log_time_ns)
     if not ordered:
         return []
@@ -109,7 +110,9 @@ def playback_schedule(
 
 
 def clock_message_bytes(stamp_ns: int) -> bytes:
-    """CDR of a rosgraph_msgs/Clock (little endian): encapsulation header, int32 sec, uint32 nsec."""
+    """
+    CDR of a rosgraph_msgs/Clock (little endian): encapsulation header, int32 sec, uint32 nsec.
+    """
     import struct
 
     return b'\x00\x01\x00\x00' + struct.pack(

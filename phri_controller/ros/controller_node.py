@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""``controller_node`` (node name ``phri_controller``): the thin ROS adapter around the controller.
+"""
+``controller_node`` (node name ``phri_controller``): the thin ROS adapter around the controller.
 
 One control step per received ``/joint_states`` (the sim publishes ``/wrist_ft`` first, so the
 matching wrench is already here), answered by exactly one ``/effort_commands`` message: in
@@ -141,7 +142,8 @@ class ControllerApp:
             clock=Clock(clock_type=ClockType.STEADY_TIME),
         )
         node.get_logger().info(
-            f'ready: attitude_law={params.attitude_law}, scenario={self.node_params.scenario or "(defaults)"}; '
+            f'ready: attitude_law={params.attitude_law}, '
+            f'scenario={self.node_params.scenario or "(defaults)"}; '
             f'call {topics.ENGAGE} to start contact control'
         )
 
@@ -229,7 +231,9 @@ class ControllerApp:
         self.pub_diag.publish(msg)
 
     def loop_tick(self) -> float:
-        """Runs after every dispatched callback and at least every ~50 ms: the joint-state watchdog."""
+        """
+        Runs after every dispatched callback and at least every ~50 ms: the joint-state watchdog.
+        """
         self.sup.check_inputs(self._sim_now(), time.monotonic())
         self._report_new_fault()
         return min(0.05, 0.25 * self.ctl.params.input_wall_timeout)
@@ -241,9 +245,10 @@ class ControllerApp:
 def main(args: Sequence[str] | None = None) -> int:
     argv = list(sys.argv if args is None else args)
     if '--help' in argv or '-h' in argv:
-        print(__doc__)
+        print(__doc__.strip())
         print(
-            'usage: controller_node [--ros-args -p scenario:=NAME -p use_sim_time:=true -p PARAM:=VALUE ...]\n'
+            'usage: controller_node [--ros-args -p scenario:=NAME -p use_sim_time:=true -p '
+            'PARAM:=VALUE ...]\n'
         )
         print('parameters of the node:')
         print(ControllerNodeParams.help_text())

@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Message conversion for the package's nodes (message types only; no rclpy node, no math).
+"""
+Message conversion for the package's nodes (message types only; no rclpy node, no math).
 
 * Stamps: :func:`stamp_to_sec`, :func:`fill_stamp`.
 * numpy <-> message: the ``fill_*`` functions write into an existing message, so a 1 kHz loop
@@ -73,7 +74,8 @@ def fill_float64_array(
 
 
 class JointStateBuffer:
-    """One reusable JointState with fixed joint names and numpy views on its arrays.
+    """
+    One reusable JointState with fixed joint names and numpy views on its arrays.
 
     ``position``, ``velocity`` and ``effort`` are writable numpy views on the message's own
     ``array('d')`` storage: writing into them updates the message without allocating.
@@ -189,8 +191,12 @@ class TelemetryMessages:
     def fill(
         self, tm: Telemetry, stamp: Time, joint_order: np.ndarray | None = None
     ) -> list[tuple[str, Any]]:
-        """Fill every message from ``tm`` with ``stamp``; returns (topic, message) pairs.
-        ``joint_order`` maps the model's joint order to the published one (the ``joints`` parameter)."""
+        """
+        Fill every message from ``tm`` with ``stamp``; returns (topic, message) pairs.
+
+        ``joint_order`` maps the model's joint order to the published one (the ``joints``
+        parameter).
+        """
         for _, msg in self.items:
             msg.header.stamp = stamp
         fill_wrench(self.wrench, tm.wrench)

@@ -12,8 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Node parameters over ROS: the declarations of :mod:`phri_controller.description.parameters`
-turned into declared rclpy parameters (rclpy only, no math).
+"""
+Node parameters over ROS: the declarations of :mod:`phri_controller.description.parameters` turned into declared rclpy parameters (rclpy only, no math).
 
 :func:`declare` declares every field of a parameter dataclass on a node with a full
 :class:`ParameterDescriptor` (type, description with units, ``FloatingPointRange`` /
@@ -101,9 +101,11 @@ def _ros_value(value: Any) -> Any:
 
 
 def declare(node: Node, cls: type[P], defaults: Mapping[str, Any] | None = None) -> P:
-    """Declare every parameter of ``cls`` on ``node`` (default: ``defaults[name]`` if given, e.g.
-    a scenario's section, else the declared default) and return the validated values.
-    ``-p`` and ``--params-file`` overrides win, as always in ROS."""
+    """
+    Declare every parameter of ``cls`` on ``node`` (default: ``defaults[name]`` if given, e.g. a scenario's section, else the declared default) and return the validated values.
+
+    ``-p`` and ``--params-file`` overrides win, as always in ROS.
+    """
     start = cls.from_dict(defaults or {})  # the defaults themselves must be valid
     values: dict[str, Any] = {}
     for spec in cls.specs():
@@ -134,10 +136,13 @@ def on_set(
     groups: Sequence[tuple[Callable[[], Parameters], Callable[[Any], None]]],
     extra: Callable[[Parameter], str | None] | None = None,
 ) -> None:
-    """Validate runtime changes: ``groups`` are (current values, apply new values) pairs, one
-    per parameter dataclass the node declared. A change is refused with the reason if a value
-    is bad (the old values stay); read-only parameters are refused by rclpy itself. ``extra``
-    may look at parameters of no group (``use_sim_time``) and return a refusal reason."""
+    """
+    Validate runtime changes: ``groups`` are (current values, apply new values) pairs, one per parameter dataclass the node declared.
+
+    A change is refused with the reason if a value is bad (the old values stay); read-only
+    parameters are refused by rclpy itself. ``extra`` may look at parameters of no group
+    (``use_sim_time``) and return a refusal reason.
+    """
 
     def callback(params: list[Parameter]) -> SetParametersResult:
         pending = []

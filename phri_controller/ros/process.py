@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The process skeleton of every node and CLI here (rclpy only, no math).
+"""
+The process skeleton of every node and CLI here (rclpy only, no math).
 
 * :func:`run_node` / :class:`SpinLoop`: rclpy is initialised without its own signal handlers;
   SIGINT and SIGTERM set a flag that the ``EventsExecutor.spin_once`` loop checks
@@ -44,7 +45,8 @@ from rclpy.signals import SignalHandlerOptions
 
 
 class ThrottledLog:
-    """Log at most once per ``period`` (wall seconds) per key; say how many were swallowed.
+    """
+    Log at most once per ``period`` (wall seconds) per key; say how many were swallowed.
 
     ``warn("bad_length", "rejected ...")`` logs the first time, then stays quiet for
     ``period`` seconds, then logs again with "(N similar messages suppressed)". Keys keep
@@ -67,7 +69,10 @@ class ThrottledLog:
             return False
         suppressed = self._suppressed.pop(key, 0)
         if suppressed:
-            message = f'{message} ({suppressed} similar message(s) suppressed in the last {self._period:g} s)'
+            message = (
+                f'{message} ({suppressed} similar message(s) suppressed '
+                f'in the last {self._period:g} s)'
+            )
         level(message)
         self._next[key] = now + self._period
         return True
@@ -86,8 +91,11 @@ class ThrottledLog:
 
 
 class StopSignals:
-    """SIGINT and SIGTERM set a flag instead of raising: a process loop checks :attr:`stopped`
-    and ends cleanly (finalizing what it must). rclpy's own handlers are off (init_context)."""
+    """
+    SIGINT and SIGTERM set a flag instead of raising: a process loop checks :attr:`stopped` and ends cleanly (finalizing what it must).
+
+    rclpy's own handlers are off (init_context).
+    """
 
     def __init__(self) -> None:
         self.stopped = False
@@ -104,7 +112,8 @@ class StopSignals:
 
 
 class SpinLoop:
-    """Spins an EventsExecutor with bounded ``spin_once`` calls until stopped.
+    """
+    Spins an EventsExecutor with bounded ``spin_once`` calls until stopped.
 
     ``stop()`` (also called by SIGINT/SIGTERM once :meth:`install_signal_handlers` ran) makes
     :meth:`run` return within ``max_wait`` seconds.
@@ -141,8 +150,9 @@ class SpinLoop:
         self.executor.spin_once(timeout_sec=max(0.0, min(timeout, self.max_wait)))
 
     def spin_until(self, predicate: Callable[[], Any], timeout: float) -> bool:
-        """Dispatch callbacks until ``predicate()`` is truthy (True), ``timeout`` s pass or the
-        loop is stopped (False)."""
+        """
+        Dispatch callbacks until ``predicate()`` is truthy (True), ``timeout`` s pass or the loop is stopped (False).
+        """
         deadline = time.monotonic() + timeout
         while not predicate():
             remaining = deadline - time.monotonic()
@@ -152,8 +162,9 @@ class SpinLoop:
         return True
 
     def run(self, tick: Callable[[], float] | None = None) -> None:
-        """Until stopped: ``tick()`` returns how long (s) the loop may block before the next
-        tick; without ``tick`` the loop only dispatches callbacks."""
+        """
+        Until stopped: ``tick()`` returns how long (s) the loop may block before the next tick; without ``tick`` the loop only dispatches callbacks.
+        """
         wait = self.max_wait
         while self.ok():
             self.spin_once(wait)
@@ -165,7 +176,9 @@ class SpinLoop:
 
 
 def init_context(args: Sequence[str] | None) -> Context:
-    """A fresh rclpy context initialised with ``args`` and without rclpy's signal handlers."""
+    """
+    Return a fresh rclpy context initialised with ``args`` and without rclpy's signal handlers.
+    """
     context = Context()
     rclpy.init(
         args=list(args) if args is not None else None,
@@ -181,7 +194,8 @@ def run_node(
     *,
     program: str = 'node',
 ) -> int:
-    """The whole life of a node process; returns the exit code.
+    """
+    Return the whole life of a node process; returns the exit code.
 
     ``build(context)`` returns an object with ``node`` (an rclpy Node), ``loop_tick()`` (the
     periodic work, returning how long the loop may block) and ``close()``. A

@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Measure the simulator's step rate: ``python -m sim_bridge.tools.bench [--steps N]``.
+"""
+Measure the simulator's step rate: ``python -m sim_bridge.tools.bench [--steps N]``.
 
 For each scenario surface it builds the world, runs N steps under the position hold (contact
 force, joint friction, noise all as configured) and N steps with a gravity-compensating effort
@@ -32,8 +33,9 @@ SCENARIOS = ('plane_frictionless', 'plane_friction', 'ball_move', 'mannequin')
 
 
 def steps_per_second(world: SimWorld, steps: int, hold: bool) -> tuple[float, float]:
-    """(steps per wall-clock second, steps per CPU second of this process); on a shared
-    machine the second is the one that says what the code costs."""
+    """
+    (steps per wall-clock second, steps per CPU second of this process); on a shared machine the second is the one that says what the code costs.
+    """
     wall, cpu = time.perf_counter(), time.process_time()
     for _ in range(steps):
         world.step(None if hold else world.gravity_torque())
@@ -42,7 +44,7 @@ def steps_per_second(world: SimWorld, steps: int, hold: bool) -> tuple[float, fl
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     ap.add_argument('--steps', type=int, default=5000)
     ap.add_argument('scenarios', nargs='*', default=list(SCENARIOS))
     args = ap.parse_args()

@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Lockstep round-trip benchmark of sim_bridge_node (not a pytest file; run by hand).
+"""
+Lockstep round-trip benchmark of sim_bridge_node (not a pytest file; run by hand).
 
     .venv/bin/python -m sim_bridge.tools.bench_lockstep [--steps 3000] [--scenario plane_friction]
 
@@ -37,7 +38,7 @@ import time
 
 def main() -> int:
     parser = argparse.ArgumentParser(
-        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+        description=__doc__.strip(), formatter_class=argparse.RawDescriptionHelpFormatter
     )
     parser.add_argument('--steps', type=int, default=3000)
     parser.add_argument('--scenario', default='plane_friction')

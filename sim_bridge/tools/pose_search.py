@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Search for scenario start poses (a developer tool, not used at run time).
+"""
+Search for scenario start poses (a developer tool, not used at run time).
 
 ``python -m sim_bridge.tools.pose_search plane|ball|mannequin [--tilt DEG] [--axis x|y] [--seed N]``
 samples right-arm configurations with Pinocchio and keeps those where
@@ -161,7 +162,8 @@ def search(kind: str, tilt: float, axis: np.ndarray, seed: int, samples: int) ->
         if all(ok for ok, _ in results):
             tip = arm.pose(q).translation
             print(
-                f'gravity ratio {arm.gravity_ratio(q):.2f}, sigma_min {arm.sigma_min(q):.3f}, worst on path {min(w for _, w in results):.3f}, tip {np.round(tip, 3)}'
+                f'gravity ratio {arm.gravity_ratio(q):.2f}, sigma_min {arm.sigma_min(q):.3f}, '
+                f'worst on path {min(w for _, w in results):.3f}, tip {np.round(tip, 3)}'
             )
             print(
                 'start_joints: {'
@@ -173,7 +175,7 @@ def search(kind: str, tilt: float, axis: np.ndarray, seed: int, samples: int) ->
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     ap.add_argument('kind', choices=('plane', 'ball', 'mannequin'))
     ap.add_argument('--tilt', type=float, default=15.0)
     ap.add_argument('--axis', choices=('x', 'y'), default='x')

@@ -12,8 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""A headless run judged the way ``phri report`` judges a bag: from ground truth, against what
-the user commanded, never against the controller's view of itself.
+"""
+A headless run judged the way ``phri report`` judges a bag: from ground truth, against what the user commanded, never against the controller's view of itself.
 
 Ground truth here: the sim's noise-free contact wrench and surface normal; the tool velocity
 v_e, which the controller computes from the *exact* joint states through its kinematic model
@@ -83,8 +83,9 @@ class JudgedRun:
 
 
 def judge_run(scenario: str, duration: float | None = None) -> JudgedRun:
-    """Run ``scenario`` headless (lockstep, seed 0, every step sampled), for ``duration`` s of
-    sim time if given (a prefix of the scenario's timeline), and judge it."""
+    """
+    Run ``scenario`` headless (lockstep, seed 0, every step sampled), for ``duration`` s of sim time if given (a prefix of the scenario's timeline), and judge it.
+    """
     sc = load_scenario(scenario)
     tool = tool_geometry(sc)
     params = ControllerParams.from_dict(sc['phri_controller'])

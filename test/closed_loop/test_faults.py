@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Fault injection, headless (SimWorld + HybridController in lockstep, deterministic).
+"""
+Fault injection, headless (SimWorld + HybridController in lockstep, deterministic).
 
 Every test runs plane_friction (force ramp 2/s to 10 N, Table I gains, joint friction, F/T
 noise, model errors), injects one fault at FAULT_AT and asserts over the whole run: no
@@ -67,7 +68,9 @@ def assert_safe(
     fault_at: float = FAULT_AT,
     max_delay: int | None = None,
 ) -> tuple[float, float]:
-    """The whole-run properties; returns (detection delay in control periods, peak |f| after the fault)."""
+    """
+    Return the whole-run properties; returns (detection delay in control periods, peak |f| after the fault).
+    """
     effort = a['effort']
     assert np.all(np.isfinite(effort)), f'{name}: a non-finite effort'
     assert np.all(np.abs(effort) <= EFFORT_LIMITS + 1e-9), (
@@ -78,7 +81,8 @@ def assert_safe(
     delay = first_after(a, ~a['engaged'], fault_at)
     peak = float(f[a['t'] >= fault_at].max())
     print(
-        f'\n{name}: passive safe state {delay} control periods after the fault, peak contact force {peak:.2f} N'
+        f'\n{name}: passive safe state {delay} control periods after the fault, peak contact '
+        f'force {peak:.2f} N'
     )
     if max_delay is not None:
         assert delay <= max_delay, f'{name}: safe state after {delay} periods, stated {max_delay}'
@@ -173,9 +177,12 @@ def test_a_non_finite_effort_from_the_law_is_replaced_by_the_passive_state(monke
 
 
 def test_excessive_contact_force_retracts_and_drops_the_desired_force():
-    """The surface (a person leaning in) moves 6 cm towards the tool at 0.3 m/s. With
-    max_contact_force 25 N the guard trips, the desired force drops to 0, the tool backs off
-    along its axis and ends in the passive state, clear of the surface."""
+    """
+    The surface (a person leaning in) moves 6 cm towards the tool at 0.3 m/s.
+
+    With max_contact_force 25 N the guard trips, the desired force drops to 0, the tool backs off
+    along its axis and ends in the passive state, clear of the surface.
+    """
     limit, speed, push = 25.0, 0.3, 0.2
     state: dict = {}
 
@@ -265,7 +272,8 @@ def test_surface_drops_away_reapproach_is_slow_and_the_force_ramps_again():
     assert a['desired_force'][k] <= ramp + 1e-6
     assert f[k:].max() < 10.0 + 0.5
     print(
-        f'  contact lost after {lost} periods, regained {back} periods later, peak on re-contact {f[k:].max():.2f} N'
+        f'  contact lost after {lost} periods, regained {back} periods later, peak on re-contact '
+        f'{f[k:].max():.2f} N'
     )
 
 
@@ -283,7 +291,8 @@ def test_deadman_stops_the_slide_when_the_user_publisher_dies():
     stop = first_after(a, np.linalg.norm(a['v_d'], axis=1) == 0.0, slide_at + 0.01)
     decel = 0.015 / DEFAULTS.max_tangential_accel
     print(
-        f'\ndeadman: v_d = 0 {stop} control periods after the last command (timeout {timeout} s + ramp {decel:.2f} s)'
+        f'\ndeadman: v_d = 0 {stop} control periods after the last command (timeout {timeout} s + '
+        f'ramp {decel:.2f} s)'
     )
     assert (
         a['v_d'][(a['t'] > slide_at) & (a['t'] < slide_at + 0.5), 1].max() > 0.01
@@ -310,13 +319,15 @@ def test_torque_rate_limit_bounds_every_step_including_the_switch_to_passive():
 
 
 def test_energy_tank_bounds_the_excess_work_by_scaling_the_force():
-    """Pressing 10 N into the 506 N/m plane stores ~0.1 J; a 0.05 J tank makes the controller
-    stop short: W - int v_d^T B_e v_d never exceeds the configured bound."""
+    """
+    Pressing 10 N into the 506 N/m plane stores ~0.1 J; a 0.05 J tank makes the controller stop short: W - int v_d^T B_e v_d never exceeds the configured bound.
+    """
     bound = 0.05
     a = run(lambda io: None, tank_initial=bound, tank_max=bound, tank_low=0.02)
     exc = a['excess_work']
     print(
-        f'\nenergy tank {bound} J: max W - int v_d^T B_e v_d {exc.max():.4f} J, min tank {a["tank"].min():.4f} J, '
+        f'\nenergy tank {bound} J: max W - int v_d^T B_e v_d {exc.max():.4f} J, min tank '
+        f'{a["tank"].min():.4f} J, '
         f'final force {-a["contact_wrench"][-1, 2]:.2f} N of 10'
     )
     assert exc.max() <= bound + 1e-3

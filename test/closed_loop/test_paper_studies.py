@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The paper's studies, closed loop on the simulated Baxter (headless, deterministic, lockstep).
+"""
+The paper's studies, closed loop on the simulated Baxter (headless, deterministic, lockstep).
 
 Sec. IV-C (frictionless plane) and Sec. V-C (frictional plane with joint friction, F/T noise
 and model errors), with Table I's gains and the paper's timeline: 0-5 s align, 5-20 s +1.5
@@ -32,10 +33,13 @@ def test_sec_iv_c_frictionless_plane_force_alignment_and_lever_converge():
     after, mis = run.after_alignment, run.misalignment_deg
     at_rest = run.last(1.0)  # the last second of the stop phase
     print(
-        f'\nplane_frictionless after 5 s: |force error| max {np.abs(run.force_error[after]).max():.2e} N '
-        f'(last 1 s: {np.abs(run.force_error[at_rest]).max():.2e} N), misalignment max {np.nanmax(mis[after]):.2e} deg, '
+        '\nplane_frictionless after 5 s: |force error| max '
+        f'{np.abs(run.force_error[after]).max():.2e} N '
+        f'(last 1 s: {np.abs(run.force_error[at_rest]).max():.2e} N), misalignment max '
+        f'{np.nanmax(mis[after]):.2e} deg, '
         f'lever max {np.nanmax(run.lever[after]) * 1e3:.2e} mm, '
-        f'position error max {run.position_error[after].max() * 100:.4f} cm; wall {run.wall_seconds:.1f} s'
+        f'position error max {run.position_error[after].max() * 100:.4f} cm; wall '
+        f'{run.wall_seconds:.1f} s'
     )
     assert mis[0] > 10.0  # it did start misaligned
     assert np.all(np.isfinite(mis[after]))  # contact held the whole time
@@ -44,7 +48,8 @@ def test_sec_iv_c_frictionless_plane_force_alignment_and_lever_converge():
     assert np.nanmax(mis[after]) < 0.1
     assert np.nanmax(run.lever[after]) < 1e-4
     assert run.position_error[after].max() < 0.002  # steps of +/-1.5 cm/s (Fig. 6)
-    # Fig. 4, "regulated to zero": once the slide stops, the tool rests and presses the commanded 10 N
+    # Fig. 4, "regulated to zero": once the slide stops, the tool rests and presses the commanded
+    # 10 N
     assert np.abs(run.force_error[at_rest]).max() < 1e-3
     assert np.abs(run.v_e[at_rest, :2]).max() < 1e-4
 
@@ -54,7 +59,8 @@ def test_sec_v_c_frictional_plane_meets_the_papers_bounds():
     run = judge_run('plane_friction')
     after, mis = run.after_alignment, run.misalignment_deg
     print(
-        f'\nplane_friction after 5 s: |force error| max {np.abs(run.force_error[after]).max():.4f} N, '
+        '\nplane_friction after 5 s: |force error| max '
+        f'{np.abs(run.force_error[after]).max():.4f} N, '
         f'|e| max {run.quaternion_error[after].max():.4f} (ground truth), '
         f'tangential position error max {run.position_error[after].max() * 100:.4f} cm, '
         f'misalignment max {np.nanmax(mis[after]):.3f} deg; wall {run.wall_seconds:.1f} s'

@@ -12,12 +12,13 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The paper's Sec. VI experiments, closed loop on the simulated Baxter (headless, deterministic,
-lockstep): the yoga ball (align and hold; align and slide +/-1.5 cm/s along tool x) and the
-mannequin back. Experimental laws (71)/(72), force command 10 N ramped as 10 (1 - e^{-0.2 t}) N.
-Judged from ground truth against the user's command (judged_run.py). Bounds are the paper's
-claims, as the README's "Results beside the paper" table lists them; the one claim we do not
-meet (Fig. 22) is pinned to the band our run measures instead. Numbers: pytest -s.
+"""
+The paper's Sec. VI experiments, closed loop on the simulated Baxter (headless, deterministic, lockstep): the yoga ball (align and hold; align and slide +/-1.5 cm/s along tool x) and the mannequin back.
+
+Experimental laws (71)/(72), force command 10 N ramped as 10 (1 - e^{-0.2 t}) N. Judged from ground
+truth against the user's command (judged_run.py). Bounds are the paper's claims, as the README's
+"Results beside the paper" table lists them; the one claim we do not meet (Fig. 22) is pinned to
+the band our run measures instead. Numbers: pytest -s.
 """
 
 from judged_run import judge_run
@@ -46,7 +47,8 @@ def test_ball_align_meets_the_papers_bounds():
         float(np.nanmedian(run.lever[hold])),
     )
     print(
-        f'\nball_align, hold phase: |force error| max {force:.4f} N, position error max {position * 100:.4f} cm, '
+        f'\nball_align, hold phase: |force error| max {force:.4f} N, position error max '
+        f'{position * 100:.4f} cm, '
         f'tilting torque (last 1 s) {torque_end:.5f} N*m, lever median {lever_end * 1e3:.3f} mm; '
         f'wall {run.wall_seconds:.1f} s'
     )
@@ -61,7 +63,9 @@ def test_ball_align_meets_the_papers_bounds():
 
 @pytest.mark.slow
 def test_ball_move_tracks_force_and_position_but_not_the_papers_torque_error():
-    """Figs. 21, 22, 24: align 10 s, then +1.5 cm/s along tool x for 10 s, -1.5 cm/s for 10 s, stop."""
+    """
+    Figs. 21, 22, 24: align 10 s, then +1.5 cm/s along tool x for 10 s, -1.5 cm/s for 10 s, stop.
+    """
     run = judge_run('ball_move')
     moving = run.moving
     force, position, torque = (
@@ -74,8 +78,10 @@ def test_ball_move_tracks_force_and_position_but_not_the_papers_torque_error():
     settled = moving & ~np.any([(run.t >= step) & (run.t < step + 2.0) for step in steps], axis=0)
     torque_between = float(np.median(run.torque_error[settled]))
     print(
-        f'\nball_move while moving: |force error| max {force:.4f} N, position error max {position * 100:.4f} cm, '
-        f'tilting-torque error max {torque:.4f} N*m (median between the steps {torque_between:.4f}); '
+        f'\nball_move while moving: |force error| max {force:.4f} N, position error max '
+        f'{position * 100:.4f} cm, '
+        f'tilting-torque error max {torque:.4f} N*m (median between the steps '
+        f'{torque_between:.4f}); '
         f'wall {run.wall_seconds:.1f} s'
     )
     v = run.v_e[:, 0]  # the slide happened: the commanded speed out and back along tool x
@@ -95,9 +101,9 @@ def test_ball_move_tracks_force_and_position_but_not_the_papers_torque_error():
 
 @pytest.mark.slow
 def test_mannequin_meets_the_papers_bounds_but_the_alignment_force_error_sits_at_its_bound():
-    """Figs. 27, 28, 30, 31 over the first 40 s of the timeline: align 10 s, 0.15 cm/s along
-    tool y (up a shoulder blade) for 20 s, 0.05 cm/s along x for 10 s. The alignment-phase
-    force error sits at the paper's bound, not below it: pinned to a band."""
+    """
+    Figs. 27, 28, 30, 31 over the first 40 s of the timeline: align 10 s, 0.15 cm/s along tool y (up a shoulder blade) for 20 s, 0.05 cm/s along x for 10 s. The alignment-phase force error sits at the paper's bound, not below it: pinned to a band.
+    """
     run = judge_run('mannequin', duration=MANNEQUIN_DURATION)
     align, after = run.alignment, run.after_alignment
     force_align, force_after = _max(run.force_error[align]), _max(run.force_error[after])
@@ -107,10 +113,13 @@ def test_mannequin_meets_the_papers_bounds_but_the_alignment_force_error_sits_at
     )
     position, lever = _max(run.position_error[after]), _max(run.lever[after])
     print(
-        f'\nmannequin, first {MANNEQUIN_DURATION:g} s: |force error| max {force_align:.4f} N aligning '
+        f'\nmannequin, first {MANNEQUIN_DURATION:g} s: |force error| max {force_align:.4f} N '
+        'aligning '
         f'({run.force_error[0]:.4f} N at engage), '
-        f'{force_after:.4f} N after; tilting-torque error max {torque_max:.4f} / p95 {torque_p95:.4f} N*m; '
-        f'position error max {position * 100:.4f} cm; lever max {lever * 1e3:.3f} mm; wall {run.wall_seconds:.1f} s'
+        f'{force_after:.4f} N after; tilting-torque error max {torque_max:.4f} / p95 '
+        f'{torque_p95:.4f} N*m; '
+        f'position error max {position * 100:.4f} cm; lever max {lever * 1e3:.3f} mm; wall '
+        f'{run.wall_seconds:.1f} s'
     )
     assert run.t[-1] == pytest.approx(MANNEQUIN_DURATION)
     assert np.all(np.isfinite(run.misalignment_deg[after]))  # in contact all along

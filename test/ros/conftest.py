@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Shared fixtures for the ROS tests (real DDS, separate processes).
+"""
+Shared fixtures for the ROS tests (real DDS, separate processes).
 
 Use them like this::
 
@@ -58,7 +59,7 @@ SHM_MIN_AGE = 5.0  # s: never touch lock files this young (a process may be crea
 
 
 def domain_id_for(test_id: str, salt: int) -> int:
-    """A ROS_DOMAIN_ID in 1..200, fixed for (test id, salt)."""
+    """Return a ROS_DOMAIN_ID in 1..200, fixed for (test id, salt)."""
     return random.Random(f'{test_id}#{salt}').randint(1, 200)
 
 
@@ -73,10 +74,11 @@ def _lock_is_free(path: Path) -> bool:
 
 
 def clean_dead_fastdds_shm(shm_dir: Path = SHM_DIR, min_age: float = SHM_MIN_AGE) -> list[Path]:
-    """Remove Fast DDS shared-memory files whose owner processes are gone (what
-    ``fastdds shm clean`` does): a segment or port ``X`` has a lock file ``X_el``/``X_sl`` that a
-    live owner keeps flock()ed; if the lock can be taken, ``X``, its lock file and its
-    ``sem.X_mutex`` are removed. Returns the removed paths."""
+    """
+    Remove Fast DDS shared-memory files whose owner processes are gone (what ``fastdds shm clean`` does): a segment or port ``X`` has a lock file ``X_el``/``X_sl`` that a live owner keeps flock()ed; if the lock can be taken, ``X``, its lock file and its ``sem.X_mutex`` are removed.
+
+    Returns the removed paths.
+    """
     removed: list[Path] = []
     now = time.time()
     try:
@@ -153,7 +155,9 @@ class RosProcess:
         return self.stderr_path.read_text(errors='replace')
 
     def wait_exit(self, timeout: float) -> int:
-        """The exit code; raises subprocess.TimeoutExpired if still running after ``timeout``."""
+        """
+        Return the exit code; raises subprocess.TimeoutExpired if still running after ``timeout``.
+        """
         return self.proc.wait(timeout=timeout)
 
     def failure_report(self) -> str:
@@ -225,7 +229,9 @@ class RosClient:
         self.executor.add_node(self.node)
 
     def spin_until(self, predicate: Callable[[], Any], timeout: float) -> bool:
-        """Dispatch callbacks until ``predicate()`` is truthy (True) or ``timeout`` s pass (False)."""
+        """
+        Dispatch callbacks until ``predicate()`` is truthy (True) or ``timeout`` s pass (False).
+        """
         deadline = time.monotonic() + timeout
         while not predicate():
             remaining = deadline - time.monotonic()

@@ -12,9 +12,9 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""controller_node with sim_bridge_node over real DDS (two processes, lockstep on sim time):
-engage, the force ramps to the commanded value, velocity commands move the tool, disengage
-leaves a passive hold."""
+"""
+controller_node with sim_bridge_node over real DDS (two processes, lockstep on sim time): engage, the force ramps to the commanded value, velocity commands move the tool, disengage leaves a passive hold.
+"""
 
 from __future__ import annotations
 
@@ -87,8 +87,9 @@ class Probe:
         velocity: tuple[float, float] | None = None,
         timeout: float = 120.0,
     ) -> list:
-        """Spin for `seconds` of sim time, re-sending `velocity` (10 Hz, like a user's publisher);
-        returns the tool-frame y velocities seen in the last half second."""
+        """
+        Spin for `seconds` of sim time, re-sending `velocity` (10 Hz, like a user's publisher); returns the tool-frame y velocities seen in the last half second.
+        """
         start, last_sent, tail = self.t, -1.0, []
         msg = TwistStamped()
         msg.header.frame_id = 'tool'
@@ -113,8 +114,9 @@ class Probe:
     'joints', [JOINT_NAMES, tuple(reversed(JOINT_NAMES))], ids=['default_order', 'reversed_order']
 )
 def test_engage_press_slide_and_disengage_over_ros(ros_process, ros_client, joints):
-    """Also with /effort_commands in another joint order, set alike on both sides (the
-    JointGroupEffortController convention): a wrong mapping would throw the arm about."""
+    """
+    Also with /effort_commands in another joint order, set alike on both sides (the JointGroupEffortController convention): a wrong mapping would throw the arm about.
+    """
     order = 'joints:=[' + ','.join(joints) + ']'
     sim = ros_process('sim_bridge_node', '-p', 'scenario:=plane_friction', '-p', order)
     ctl = ros_process(
@@ -132,7 +134,8 @@ def test_engage_press_slide_and_disengage_over_ros(ros_process, ros_client, join
         START_TIMEOUT,
     )
     assert ready, (
-        f'no telemetry: sim alive {sim.alive()}, controller alive {ctl.alive()}\n{ctl.failure_report()}'
+        f'no telemetry: sim alive {sim.alive()}, controller alive '
+        f'{ctl.alive()}\n{ctl.failure_report()}'
     )
 
     probe.force.publish(Float64(data=10.0))

@@ -12,8 +12,9 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""`phri demo` end to end: three node processes over DDS, the scenario timeline played by the
-runner, the bag recorded, the report written; and the headless variant with the same topics."""
+"""
+`phri demo` end to end: three node processes over DDS, the scenario timeline played by the runner, the bag recorded, the report written; and the headless variant with the same topics.
+"""
 
 from __future__ import annotations
 
@@ -56,8 +57,9 @@ def _stamps(bag: Path, topic: str) -> np.ndarray:
 
 
 def _check_bag_reads_back(bag: Path) -> None:
-    """The bag opens in rosbags (directory and lone .mcap) and in mcap_ros2's decoder; every
-    message deserializes; counts agree; log times are monotonic per topic."""
+    """
+    The bag opens in rosbags (directory and lone .mcap) and in mcap_ros2's decoder; every message deserializes; counts agree; log times are monotonic per topic.
+    """
     from mcap.reader import make_reader
     from mcap_ros2.decoder import DecoderFactory
     from rosbags.highlevel import AnyReader

@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Fault injection over real DDS: controller_node as a process.
+"""
+Fault injection over real DDS: controller_node as a process.
 
 * stale inputs with the test as a lockstep fake sim (so the test decides exactly which message
   stops): a stale /wrist_ft and a stopped sim (no /clock, no /joint_states: only the wall clock
@@ -92,7 +93,9 @@ class Controller:
     def wait_diagnostic(
         self, predicate, since: int = 0, timeout: float = 30.0
     ) -> DiagnosticStatus:
-        """The first status from index ``since`` on that satisfies ``predicate`` (bounded wait)."""
+        """
+        Return the first status from index ``since`` on that satisfies ``predicate`` (bounded wait).
+        """
 
         def found() -> DiagnosticStatus | None:
             return next((s for s in self.diagnostics[since:] if predicate(s)), None)
@@ -107,8 +110,9 @@ class Controller:
 
 
 class FakeSim:
-    """Publishes /clock, /wrist_ft and /joint_states like the sim in lockstep: step k is sent
-    once the effort answering step k-1 has arrived."""
+    """
+    Publishes /clock, /wrist_ft and /joint_states like the sim in lockstep: step k is sent once the effort answering step k-1 has arrived.
+    """
 
     def __init__(self, client, controller: Controller) -> None:
         node = client.node
@@ -183,7 +187,9 @@ def start_recorder(ros_process, output: Path):
 
 
 def recorded_count(output: Path, topic: str) -> int:
-    """Messages of ``topic`` in the bag's finalized chunks so far (metadata.yaml is rewritten per chunk)."""
+    """
+    Messages of ``topic`` in the bag's finalized chunks so far (metadata.yaml is rewritten per chunk).
+    """
     path = output / 'metadata.yaml'
     if not path.exists():
         return 0
@@ -196,8 +202,9 @@ def recorded_count(output: Path, topic: str) -> int:
 
 
 def wait_recording(client, sim: 'FakeSim', output: Path) -> int:
-    """Step the fake sim until the recorder has an effort on disk; returns the efforts seen so far
-    (every later one must be in the bag)."""
+    """
+    Step the fake sim until the recorder has an effort on disk; returns the efforts seen so far (every later one must be in the bag).
+    """
     assert client.spin_until(
         lambda: sim.run(5) is None and recorded_count(output, topics.EFFORT_COMMANDS) > 0, 60.0
     ), 'the recorder records no /effort_commands'
@@ -205,8 +212,11 @@ def wait_recording(client, sim: 'FakeSim', output: Path) -> int:
 
 
 def assert_bag_intact(recorder, output: Path, min_efforts: int) -> np.ndarray:
-    """Stop the recorder; its bag is finalized, undamaged, opens in rosbags, and every effort in
-    it is finite and within the URDF limits. Returns the recorded efforts."""
+    """
+    Stop the recorder; its bag is finalized, undamaged, opens in rosbags, and every effort in it is finite and within the URDF limits.
+
+    Returns the recorded efforts.
+    """
     from rosbags.rosbag2 import Reader
 
     assert recorder.stop() == 0, recorder.failure_report()
@@ -278,7 +288,8 @@ def test_stale_wrench_and_stopped_sim_give_the_passive_state_and_an_error(
     )
     assert 'wall time' in status.message
     print(
-        f'ROS stopped sim: ERROR on /diagnostics {ctl.arrived[ctl.diagnostics.index(status)] - stopped:.3f} s '
+        'ROS stopped sim: ERROR on /diagnostics '
+        f'{ctl.arrived[ctl.diagnostics.index(status)] - stopped:.3f} s '
         f'(wall) after the last message (input_wall_timeout {DEFAULTS.input_wall_timeout} s)'
     )
     refused = ctl.engage(True)
@@ -453,7 +464,9 @@ def test_restart_the_controller_mid_contact_and_reengage(ros_process, ros_client
     engage = node.create_client(SetBool, topics.ENGAGE)
 
     def run_for(seconds: float, timeout: float = 120.0) -> None:
-        """Spin for ``seconds`` of sim time, re-sending the desired force at 10 Hz like a user's script."""
+        """
+        Spin for ``seconds`` of sim time, re-sending the desired force at 10 Hz like a user's script.
+        """
         start, sent = state['t'], {'t': -1.0}
 
         def done() -> bool:
@@ -508,7 +521,8 @@ def test_restart_the_controller_mid_contact_and_reengage(ros_process, ros_client
     assert state['max_contact'] < DEFAULTS.max_contact_force
     assert second.alive() and sim.alive()
     print(
-        f'restart: re-engaged, {state["contact"]:.2f} N; peak contact force over the run {state["max_contact"]:.2f} N'
+        f'restart: re-engaged, {state["contact"]:.2f} N; peak contact force over the run '
+        f'{state["max_contact"]:.2f} N'
     )
 
     sim.stop()

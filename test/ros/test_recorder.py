@@ -12,7 +12,9 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""recorder_node over real DDS (separate process): bytes, counts, QoS, SIGINT/SIGKILL, bad output."""
+"""
+recorder_node over real DDS (separate process): bytes, counts, QoS, SIGINT/SIGKILL, bad output.
+"""
 
 from __future__ import annotations
 
@@ -152,7 +154,8 @@ def test_recorded_bytes_equal_published(ros_process, ros_client, tmp_path):
     assert ros_client.spin_until(
         lambda: all(len(pubs.wire[t]) == k for t, k in expected.items()), 30.0
     )
-    # best effort may drop in a burst (the recorder's copy need not equal the test's): >= 1 received
+    # best effort may drop in a burst (the recorder's copy need not equal the test's):
+    # >= 1 received
     assert ros_client.spin_until(
         lambda: (
             {t: c for t, c in metadata_counts(output).items() if t != '/rt/be'} == expected
@@ -211,7 +214,9 @@ def test_recorded_bytes_equal_published(ros_process, ros_client, tmp_path):
 
 
 def chunk_log_times(path: Path) -> list[list[int]]:
-    """The log times of each chunk's messages, read with mcap's StreamReader (the file as it is)."""
+    """
+    Return the log times of each chunk's messages, read with mcap's StreamReader (the file as it is).
+    """
     from mcap.records import Chunk, Message
     from mcap.stream_reader import breakup_chunk, StreamReader
 
@@ -224,8 +229,9 @@ def chunk_log_times(path: Path) -> list[list[int]]:
 
 
 def test_sigkill_loses_at_most_the_last_chunk(ros_process, ros_client, tmp_path):
-    """After a SIGKILL the bag opens as it is and lost only the chunk in memory, which holds at
-    most max_chunk_interval (0.2 s here) of messages; repair finalizes it."""
+    """
+    After a SIGKILL the bag opens as it is and lost only the chunk in memory, which holds at most max_chunk_interval (0.2 s here) of messages; repair finalizes it.
+    """
     from rosbags.rosbag2 import Reader
 
     output = tmp_path / 'killed'

@@ -12,8 +12,9 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""phri_controller.ros helpers in process (no DDS peers): parameter declaration, the throttled
-log, message conversion."""
+"""
+phri_controller.ros helpers in process (no DDS peers): parameter declaration, the throttled log, message conversion.
+"""
 
 from __future__ import annotations
 
@@ -35,7 +36,7 @@ from std_msgs.msg import Float64MultiArray
 
 @pytest.fixture
 def context(rclpy_context):
-    """An rclpy context in this test's own ROS domain (conftest.py)."""
+    """Return an rclpy context in this test's own ROS domain (conftest.py)."""
     return rclpy_context
 
 

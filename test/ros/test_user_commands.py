@@ -12,9 +12,9 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The user-side ROS commands of ``phri`` (pub force/velocity, engage, zero-ft, reset), each run as
-its own process against real DDS peers: the sim for ``reset``, test-side subscribers/services
-standing in for the controller's for the others."""
+"""
+The user-side ROS commands of ``phri`` (pub force/velocity, engage, zero-ft, reset), each run as its own process against real DDS peers: the sim for ``reset``, test-side subscribers/services standing in for the controller's for the others.
+"""
 
 from __future__ import annotations
 
@@ -36,7 +36,9 @@ WAIT = 60.0
 
 
 class Command:
-    """``python -m phri_controller.apps.user_commands ARGS`` as a subprocess, spun alongside the client."""
+    """
+    ``python -m phri_controller.apps.user_commands ARGS`` as a subprocess, spun alongside the client.
+    """
 
     def __init__(self, ros_env, *args: str) -> None:
         self.proc = subprocess.Popen(
@@ -165,7 +167,9 @@ def test_reset_puts_the_sim_clock_back_to_zero(ros_env, ros_process, ros_client)
 
 
 def test_registers_with_the_phri_dispatcher():
-    """The subcommands plug into ``phri`` (phri_controller.apps.cli) without name clashes."""
+    """
+    The subcommands plug into ``phri`` (phri_controller.apps.cli) without name clashes.
+    """
     import argparse
 
     from phri_controller.apps import cli, user_commands

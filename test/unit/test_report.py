@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""`phri report`: metrics equal hand computations on synthetic bags with known signals.
+"""
+`phri report`: metrics equal hand computations on synthetic bags with known signals.
 
 The bags are written here with mcap_ros2's writer (and rosbags' writer), independently of the
 recorder. Every expected number is computed in the test from the generated arrays or from
@@ -96,7 +97,7 @@ def write_bag(
     metadata: bool = True,
     frame_ids: dict[str, list[str]] | None = None,
 ) -> Path:
-    """An MCAP bag of the synthetic run (log time = stamp + a small receive delay)."""
+    """Return an MCAP bag of the synthetic run (log time = stamp + a small receive delay)."""
     path.parent.mkdir(parents=True, exist_ok=True)
     schemas: dict[str, object] = {}
     with open(path, 'wb') as stream:
@@ -322,7 +323,8 @@ def test_velocity_and_position_error(full_report: tuple[Path, dict], sig: Signal
     assert m['after_alignment']['velocity_error']['max_abs'] == pytest.approx(
         np.max(e_v), abs=1e-12
     )
-    # position error = int_0^t (v_d - v) = 0.001 (cos t - 1), analytically (trapezoid error ~1e-9 m)
+    # position error = int_0^t (v_d - v) = 0.001 (cos t - 1), analytically
+    # (trapezoid error ~1e-9 m)
     e_p = np.abs(0.001 * (np.cos(sig.t[after]) - 1.0))
     assert m['after_alignment']['position_error']['max_abs'] == pytest.approx(
         np.max(e_p), abs=1e-7
@@ -482,9 +484,9 @@ def test_bad_paths_are_clear_errors(tmp_path: Path) -> None:
 
 
 def test_decoders_equal_rosbags(tmp_path: Path, sig: Signals) -> None:
-    """What the report decodes (the vectorised CDR path for fixed-layout stamped types, mcap_ros2's
-    decoder otherwise) equals rosbags' deserializer; varying frame_id lengths (no fixed layout)
-    fall back to mcap_ros2's decoder with the same values."""
+    """
+    What the report decodes (the vectorised CDR path for fixed-layout stamped types, mcap_ros2's decoder otherwise) equals rosbags' deserializer; varying frame_id lengths (no fixed layout) fall back to mcap_ros2's decoder with the same values.
+    """
     bag = write_bag(
         tmp_path / 'frames.mcap',
         sig,
@@ -539,7 +541,9 @@ def test_decoders_equal_rosbags(tmp_path: Path, sig: Signals) -> None:
 
 
 def test_rosbags_written_directory_bag(tmp_path: Path) -> None:
-    """A rosbag2 directory written by rosbags' own writer (no phri_run metadata) reads too."""
+    """
+    A rosbag2 directory written by rosbags' own writer (no phri_run metadata) reads too.
+    """
     from rosbags.rosbag2 import StoragePlugin
     from rosbags.rosbag2 import Writer as RosbagsWriter
 
@@ -580,8 +584,9 @@ def test_rosbags_written_directory_bag(tmp_path: Path) -> None:
 def test_every_claim_names_a_metric_the_report_computes(
     full_report: tuple[Path, dict], sig: Signals
 ) -> None:
-    """A typo in a claim's metric path would silently show "not measured": the full synthetic
-    bag must give every claim of every scenario a number."""
+    """
+    A typo in a claim's metric path would silently show "not measured": the full synthetic bag must give every claim of every scenario a number.
+    """
     _, m = full_report
     for claim in claims.CLAIMS:
         value = claims.lookup(m, claim.metric)

@@ -165,8 +165,9 @@ def test_ramped_force_reference_is_the_papers_first_order_ramp_of_the_command() 
 
 
 def _tilted_contact(theta: float, force: float, tool) -> tuple[np.ndarray, np.ndarray]:
-    """Frictionless wrench of the tool's sphere (centre r_off behind the sensor, radius r_R)
-    on a surface whose inward normal is tilted by ``theta`` from tool z, about tool x."""
+    """
+    Frictionless wrench of the tool's sphere (centre r_off behind the sensor, radius r_R) on a surface whose inward normal is tilted by ``theta`` from tool z, about tool x.
+    """
     n = np.array([0.0, np.sin(theta), np.cos(theta)])
     r = np.array([0.0, 0.0, -tool.r_off]) + tool.r_R * n  # contact point, sensor frame
     f = -force * n
@@ -189,7 +190,8 @@ def test_quaternion_error_norm_of_ground_truth_wrenches() -> None:
         assert mx.quaternion_error_norm(f, tau, tip, r_m, 0.5)[0] == pytest.approx(
             expected, rel=1e-9, abs=1e-15
         )
-    # aligned, pressing through the tip, with friction: q' = q_d, so e = 0 although q' is not the identity
+    # aligned, pressing through the tip, with friction: q' = q_d, so e = 0 although q' is not the
+    # identity
     f = np.array([[1.5, -0.7, -10.0]])
     tau = np.cross(np.array([0.0, 0.0, tip]), f[0])[None]
     assert mx.quaternion_error_norm(f, tau, tip, r_m, 0.5)[0] == pytest.approx(0.0, abs=1e-15)
@@ -219,7 +221,9 @@ def test_tilting_torque_error_of_ground_truth_wrenches() -> None:
 def _bag_of(
     record: dict[str, str], wrenches: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]
 ):
-    """A decoded bag (no file) with a run record and wrench topics {topic: (stamp, force, torque)}."""
+    """
+    Return a decoded bag (no file) with a run record and wrench topics {topic: (stamp, force, torque)}.
+    """
     from pathlib import Path
 
     series = {
@@ -238,8 +242,9 @@ def _bag_of(
 
 
 def test_report_judges_the_force_against_the_users_command_not_the_controllers_target() -> None:
-    """A controller that lowered its own target (10 % below the command, e.g. a draining energy
-    tank) and tracked that exactly looks perfect to itself; the report must see the 10 %."""
+    """
+    A controller that lowered its own target (10 % below the command, e.g. a draining energy tank) and tracked that exactly looks perfect to itself; the report must see the 10 %.
+    """
     import json
 
     from phri_controller.description import topics

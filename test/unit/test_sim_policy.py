@@ -103,7 +103,7 @@ def test_realtime_policy_steps_every_period():
     assert p.next_deadline() == pytest.approx(1.0 + 2 * DT)
 
 
-# --------------------------------------------------------------------------- command and parameter rules
+# ------------------------------------------------------------------- command and parameter rules
 
 
 @pytest.mark.parametrize(

@@ -12,9 +12,11 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The simulated robot (sim_bridge.world) against independent computations: Pinocchio's dynamics
-of the same URDF, hand-computed contact forces of eq. (12), the sensor's frame change (eq. 13),
-eq. (68) friction, the noise statistics, and bad input. No ROS."""
+"""
+The simulated robot (sim_bridge.world) against independent computations: Pinocchio's dynamics of the same URDF, hand-computed contact forces of eq. (12), the sensor's frame change (eq. 13), eq. (68) friction, the noise statistics, and bad input.
+
+No ROS.
+"""
 
 from __future__ import annotations
 
@@ -35,7 +37,7 @@ TOOL = ToolGeometry()
 
 
 def sim_section(name: str, **changes: dict) -> dict:
-    """A scenario's sim_bridge section with some sub-sections updated."""
+    """Return a scenario's sim_bridge section with some sub-sections updated."""
     section = copy.deepcopy(yaml.safe_load((SCENARIOS / f'{name}.yaml').read_text())['sim_bridge'])
     for key, value in changes.items():
         if key == 'placement':
@@ -105,8 +107,11 @@ def random_free_state(
 
 
 def test_one_step_acceleration_matches_pinocchio_aba(free_world: SimWorld, ref: Pin) -> None:
-    """Semi-implicit Euler: (qd1 - qd0)/dt is the forward dynamics at the step's start.
-    Tolerance: 1e-6 relative to max(1, |qdd|) (measured agreement is ~1e-10)."""
+    """
+    Semi-implicit Euler: (qd1 - qd0)/dt is the forward dynamics at the step's start.
+
+    Tolerance: 1e-6 relative to max(1, |qdd|) (measured agreement is ~1e-10).
+    """
     rng = np.random.default_rng(1)
     for _ in range(20):
         q, qd = random_free_state(free_world, ref, rng)
@@ -185,8 +190,9 @@ def test_position_hold_keeps_the_arm_still_and_brakes_motion(free_world: SimWorl
 
 
 def test_joint_friction_follows_eq_68_on_spun_up_joints(ref: Pin) -> None:
-    """The acceleration of spun-up joints is Pinocchio's forward dynamics with the motor torque
-    minus eq. (68) computed here by hand from Table I."""
+    """
+    The acceleration of spun-up joints is Pinocchio's forward dynamics with the motor torque minus eq. (68) computed here by hand from Table I.
+    """
     fc = np.array([0.07, 0.07, 0.07, 0.07, 0.014, 0.014, 0.0035])
     fs = np.array([0.14, 0.14, 0.14, 0.14, 0.028, 0.028, 0.007])
     fv = np.array([0.13, 0.13, 0.13, 0.13, 0.026, 0.026, 0.013])
@@ -280,8 +286,11 @@ def test_static_press_on_the_ball_gives_k_e_delta(ref: Pin) -> None:
 
 
 def test_static_press_on_the_mannequin_gives_k_e_delta(ref: Pin) -> None:
-    """Against the analytic back: closest point by brute-force search on a fine grid. The mesh
-    (2.5 mm) differs from the analytic surface by < 0.1 mm, its normals by < 1 deg."""
+    """
+    Against the analytic back: closest point by brute-force search on a fine grid.
+
+    The mesh (2.5 mm) differs from the analytic surface by < 0.1 mm, its normals by < 1 deg.
+    """
     with make_world('mannequin', sensor={'noise': False}) as w:
         size, k_e = w.config.surface.size, w.config.surface.contact.k_e
         rot_s, pos_s = w.surface_pose.rotation, w.surface_pose.position
@@ -336,8 +345,9 @@ def test_tangential_slide_on_the_frictional_plane_gives_b_e_v(
 
 
 def test_contact_force_pushes_the_tool_out_of_the_surface(ref: Pin) -> None:
-    """With the arm free (gravity compensated only) in a 2 cm press, the spring pushes the tool
-    out: the penetration falls (the force is really applied to the tool link)."""
+    """
+    With the arm free (gravity compensated only) in a 2 cm press, the spring pushes the tool out: the penetration falls (the force is really applied to the tool link).
+    """
     with make_world('plane_frictionless', placement={'depth': 0.02}) as w:
         pen0 = w.contact().penetration
         for _ in range(200):
@@ -402,9 +412,9 @@ def test_frame_poses_match_pinocchio_and_render_shows_a_scene(
 
 
 def test_mannequin_contact_is_continuous_across_spine_and_shoulder_blade_rims() -> None:
-    """Sweep a tool sphere 2 mm deep across the back (groove, both blades' rims): the
-    penetration matches the analytic back and the contact normal never jumps (< 1.5 deg per
-    0.2 mm of travel, also on the sharp rims)."""
+    """
+    Sweep a tool sphere 2 mm deep across the back (groove, both blades' rims): the penetration matches the analytic back and the contact normal never jumps (< 1.5 deg per 0.2 mm of travel, also on the sharp rims).
+    """
     with make_world('mannequin', sensor={'noise': False}) as w:
         size, r_R = w.config.surface.size, w.tool.r_R
         rot, pos = w.surface_pose.rotation, w.surface_pose.position

@@ -12,8 +12,9 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The input supervisor and the controller's modes, in process (no sim, no ROS): what a user sees
-when inputs are missing, stale or bad, and that every mode change follows the one table."""
+"""
+The input supervisor and the controller's modes, in process (no sim, no ROS): what a user sees when inputs are missing, stale or bad, and that every mode change follows the one table.
+"""
 
 from __future__ import annotations
 
@@ -142,8 +143,8 @@ def test_the_controller_follows_the_table_through_a_press_an_over_force_and_a_re
     ctl.engage(True)
     seen.append(ctl.mode)
     t = 0.0
-    # free space, a press, contact lost, then a raw over-force (judged unfiltered, so at once, while
-    # the averaged force still reads no contact)
+    # free space, a press, contact lost, then a raw over-force (judged unfiltered, so at once,
+    # while the averaged force still reads no contact)
     for fz in [0.0] * 3 + [-5.0] * 60 + [0.0] * 60 + [-50.0] * 3:
         t += 0.001
         update(t, fz)
