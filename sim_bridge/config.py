@@ -24,11 +24,11 @@ Schema (defaults in brackets)::
     sim_bridge:
       start_joints: {right_s0: rad, ..., right_w2: rad}   # required, all seven arm joints
       surface:
-        type: plane | ball | mannequin                     # required
-        size: {...}                                        # per type, see PlaneSize/BallSize/MannequinSize
-        placement:                                         # surface pose RELATIVE to the tool at start_joints
+        type: plane | ball | mannequin   # required
+        size: {...}         # per type, see PlaneSize/BallSize/MannequinSize
+        placement:          # surface pose RELATIVE to the tool at start_joints
           tilt_deg: [0]     # angle between the tool z axis and the inward surface normal, deg
-          tilt_axis: [[1, 0, 0]]  # tool-frame axis the inward normal is rotated about (from +z_tool)
+          tilt_axis: [[1, 0, 0]]  # tool-frame axis the inward normal turns about (from +z_tool)
           depth: [0.001]    # start penetration of the tool sphere into the surface, m (< 0: a gap)
           yaw_deg: [0]      # turn of the surface about its normal (its local x vs. the tool's x)
           anchor: [[0, 0]]  # plane/mannequin: local (x, y) of the surface point touched at start
@@ -148,11 +148,7 @@ def _get(d: Mapping[str, Any], key: str, default: Any) -> Any:
 
 @dataclass(frozen=True)
 class PlaneSize:
-    """
-    A flat rectangular slab; its top face is the surface.
-
-    m.
-    """
+    """A flat rectangular slab; its top face is the surface. Sizes in m."""
 
     length: float = 1.0  # along the plane's local x
     width: float = 1.0  # along the plane's local y
@@ -166,11 +162,7 @@ class PlaneSize:
 
 @dataclass(frozen=True)
 class BallSize:
-    """
-    A yoga ball (rigid sphere + the contact spring of eq. 12).
-
-    m.
-    """
+    """A yoga ball (rigid sphere + the contact spring of eq. 12). Sizes in m."""
 
     radius: float = 0.325
 
@@ -185,9 +177,7 @@ class MannequinSize:
     """
     An analytic human back (see :mod:`sim_bridge.surfaces`), meshed at ``resolution``.
 
-    m.
-
-    Local frame: x along the spine (towards the head), y across, z out of the back.
+    Sizes in m. Local frame: x along the spine (towards the head), y across, z out of the back.
     """
 
     length: float = 0.56  # extent along the spine

@@ -89,7 +89,10 @@ def wrench_in_frame(
     force: np.ndarray, point: np.ndarray, origin: np.ndarray, rotation: np.ndarray
 ) -> np.ndarray:
     """
-    [f; tau] of a force acting at ``point`` (all in the world), expressed in a frame with ``origin`` and ``rotation`` (world_R_frame), torque about the frame origin: tau = r x f with r from the origin to the point (eq. 13).
+    Return [f; tau] of a force acting at ``point`` (all in the world) in a given frame.
+
+    The frame has ``origin`` and ``rotation`` (world_R_frame); torque about the frame origin: tau =
+    r x f with r from the origin to the point (eq. 13).
     """
     f_w = np.asarray(force, dtype=float)
     tau_w = np.cross(np.asarray(point, dtype=float) - np.asarray(origin, dtype=float), f_w)

@@ -430,7 +430,7 @@ class SimBridge:
     # ------------------------------------------------------------------ loop
 
     def loop_tick(self) -> float:
-        """Steps that are due now; returns how long the loop may block (s)."""
+        """Step what is due now; return how long the loop may block (s)."""
         now = time.monotonic()
         if self.lockstep:
             policy = self.lockstep_policy

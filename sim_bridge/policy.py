@@ -65,7 +65,7 @@ class LockstepPolicy:
         self.wait_since = now
 
     def on_command(self, now: float) -> Action:
-        """Return a valid command arrived: STEP_COMMAND to step with it now, else NONE."""
+        """Take a valid command that arrived: STEP_COMMAND to step with it now, else NONE."""
         self.last_command = now
         if self.phase is Phase.WAIT and not self.sync_needed:
             self.wait_since = now
@@ -76,7 +76,7 @@ class LockstepPolicy:
         return Action.NONE
 
     def poll(self, now: float) -> Action:
-        """What is due at ``now``; call again after a step until it returns NONE."""
+        """Return what is due at ``now``; call again after a step until it returns NONE."""
         if self.phase is Phase.WAIT and now - self.wait_since >= self.command_timeout:
             self.phase = Phase.HOLD
             self.next_hold_step = now
@@ -118,7 +118,7 @@ class RealtimePolicy:
         self.next_step = now
 
     def poll(self, now: float) -> bool:
-        """True when a step is due (call again after stepping)."""
+        """Return True when a step is due (call again after stepping)."""
         if now < self.next_step:
             return False
         self.next_step = max(self.next_step + self.period, now - MAX_LAG)

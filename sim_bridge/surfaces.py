@@ -13,7 +13,10 @@
 # limitations under the License.
 
 """
-The surfaces the tool touches: their shape in a local frame, their PyBullet body, and where they are put relative to the tool at the scenario start (the ``placement`` of a scenario).
+The surfaces the tool touches.
+
+Their shape in a local frame, their PyBullet body, and where they are put relative to the tool at
+the scenario start (the ``placement`` of a scenario).
 
 Local frames: every surface has its outward side towards local +z at its anchor point.
 
@@ -93,7 +96,11 @@ def mannequin_height(x: np.ndarray, y: np.ndarray, s: MannequinSize) -> np.ndarr
 
 
 def mannequin_normal(x: float, y: float, s: MannequinSize, h: float = 1e-6) -> np.ndarray:
-    """Unit outward normal of the analytic back at local (x, y) (central differences)."""
+    """
+    Return the unit outward normal of the analytic back at local (x, y).
+
+    By central differences.
+    """
     hx = (mannequin_height(x + h, y, s) - mannequin_height(x - h, y, s)) / (2 * h)
     hy = (mannequin_height(x, y + h, s) - mannequin_height(x, y - h, s)) / (2 * h)
     n = np.array([-float(hx), -float(hy), 1.0])
@@ -102,7 +109,10 @@ def mannequin_normal(x: float, y: float, s: MannequinSize, h: float = 1e-6) -> n
 
 def mannequin_mesh(s: MannequinSize) -> tuple[np.ndarray, np.ndarray]:
     """
-    Vertices (N, 3) and triangles (M, 3) of the back on a grid of spacing ``resolution``, wound counter-clockwise seen from +z (outward normals up).
+    Return vertices (N, 3) and triangles (M, 3) of the back on a grid.
+
+    The grid spacing is ``resolution``; triangles are wound counter-clockwise seen from +z (outward
+    normals up).
     """
     nx = int(np.ceil(s.length / s.resolution)) + 1
     ny = int(np.ceil(s.width / s.resolution)) + 1
@@ -119,7 +129,7 @@ def mannequin_mesh(s: MannequinSize) -> tuple[np.ndarray, np.ndarray]:
 
 
 def write_mannequin_obj(s: MannequinSize) -> Path:
-    """Return the mannequin mesh as an OBJ file in the cache folder (named by its parameters)."""
+    """Write the mannequin mesh as an OBJ file in the cache folder (named by its parameters)."""
     verts, tris = mannequin_mesh(s)
     key = hashlib.sha1(repr(s).encode()).hexdigest()[:12]
     folder = Path(
@@ -137,9 +147,7 @@ def write_mannequin_obj(s: MannequinSize) -> Path:
 
 
 def local_anchor(surface: SurfaceConfig) -> tuple[np.ndarray, np.ndarray]:
-    """
-    Return the surface point touched at the start and its outward normal, in the surface frame.
-    """
+    """Return the surface point touched at the start and its outward normal (surface frame)."""
     size, (ax, ay) = surface.size, surface.placement.anchor
     if isinstance(size, PlaneSize):
         return np.array([ax, ay, 0.0]), np.array([0.0, 0.0, 1.0])
@@ -176,7 +184,9 @@ def _tangent_frame(normal: np.ndarray, hint: np.ndarray) -> np.ndarray:
 
 def inward_normal_in_tool(placement: Placement) -> np.ndarray:
     """
-    Return the start inward surface normal in the tool frame: +z_tool turned by tilt about tilt_axis.
+    Return the start inward surface normal in the tool frame.
+
+    It is +z_tool turned by tilt about tilt_axis.
     """
     return rotation_about(
         np.array(placement.tilt_axis), np.radians(placement.tilt_deg)
@@ -193,7 +203,11 @@ def place_surface(
     surface: SurfaceConfig, sphere_centre: np.ndarray, tool_rotation: np.ndarray, r_R: float
 ) -> SurfacePose:
     """
-    Where the surface goes so that, at the start pose, the tool sphere (``sphere_centre``, radius ``r_R``, tool axes ``tool_rotation`` = world_R_tool) touches its anchor with penetration ``depth`` and the angle between z_tool and the inward normal is ``tilt_deg``.
+    Return where the surface goes so that the tool touches its anchor at the start pose.
+
+    At the start pose, the tool sphere (``sphere_centre``, radius ``r_R``, tool axes
+    ``tool_rotation`` = world_R_tool) touches the surface's anchor with penetration ``depth`` and
+    the angle between z_tool and the inward normal is ``tilt_deg``.
     """
     pl = surface.placement
     n_in = tool_rotation @ inward_normal_in_tool(pl)
@@ -209,7 +223,10 @@ def place_surface(
 
 class MannequinNormals:
     """
-    Smooth normals of the mannequin mesh: per-vertex normals of the height grid (central differences of the vertex heights), interpolated bilinearly inside each grid cell.
+    Smooth normals of the mannequin mesh.
+
+    Per-vertex normals of the height grid (central differences of the vertex heights), interpolated
+    bilinearly inside each grid cell.
 
     Facet normals of a fine mesh still jump by (spacing / curvature radius) at every edge (~12 deg
     on the shoulder-blade rims at 2.5 mm); interpolated vertex normals are continuous.

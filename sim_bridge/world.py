@@ -79,7 +79,7 @@ class ContactState:
 
 
 def quaternion_from_matrix(r: np.ndarray) -> np.ndarray:
-    """Unit quaternion [x, y, z, w] of a rotation matrix (Shepperd's method), w >= 0."""
+    """Return the unit quaternion [x, y, z, w] of a rotation matrix (Shepperd's method), w >= 0."""
     m = np.asarray(r, dtype=float)
     tr = np.trace(m)
     if tr > 0.0:
@@ -237,7 +237,9 @@ class SimWorld:
 
     def _mesh_height(self, x: float, y: float) -> np.ndarray | None:
         """
-        Return the mannequin's surface point over its local (x, y), from a PyBullet ray cast down through the mesh (local frame), or None off the mesh.
+        Return the mannequin's surface point over its local (x, y), or None off the mesh.
+
+        From a PyBullet ray cast down through the mesh (local frame).
         """
         lo, hi = self._mesh_normals.z_range
         pos, rot = self.surface_pose.position, self.surface_pose.rotation
@@ -252,7 +254,10 @@ class SimWorld:
         self, c_l: np.ndarray, x: float, y: float
     ) -> tuple[np.ndarray, np.ndarray] | None:
         """
-        Foot point of the local point ``c_l`` on the mannequin mesh, searched from (x, y): the (x, y) where c_l - S(x, y) is along the interpolated normal N(x, y), i.e. the tangents T(x, y) satisfy T (c_l - S) = 0; heights S by PyBullet ray casts.
+        Return the foot point of the local point ``c_l`` on the mannequin mesh.
+
+        Searched from (x, y): the (x, y) where c_l - S(x, y) is along the interpolated normal N(x,
+        y), i.e. the tangents T(x, y) satisfy T (c_l - S) = 0; heights S by PyBullet ray casts.
 
         Gauss-Newton steps with step halving on |T (c_l - S)|: plain GN oscillates where the sphere
         centre is farther from the surface than the convex curvature radius, and minimising the raw
@@ -290,7 +295,9 @@ class SimWorld:
 
     def _mesh_closest_point(self, centre: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
         """
-        Closest point of the mannequin mesh to the tool sphere's centre and the smooth outward normal there (surface frame).
+        Return the closest point of the mannequin mesh to the tool sphere's centre.
+
+        With the smooth outward normal there (surface frame).
 
         A search warm-started from the last step's point and, every MESH_RESEED_STEPS steps (and
         whenever there is no last point), one from the point right below the centre; the closer
@@ -314,7 +321,10 @@ class SimWorld:
 
     def query_surface(self, centre: np.ndarray) -> tuple[float, np.ndarray, np.ndarray] | None:
         """
-        Contact geometry of a tool sphere centred at ``centre`` (world): (penetration m, deepest tool point, unit outward normal), or None when farther than QUERY_MARGIN or off the surface.
+        Return the contact geometry of a tool sphere centred at ``centre`` (world).
+
+        That is (penetration m, deepest tool point, unit outward normal), or None when farther than
+        QUERY_MARGIN or off the surface.
 
         Plane and ball: PyBullet's getClosestPoints on the tool link (the sphere must be the
         tool's, at its current pose); mannequin: ray-cast projection on the mesh.
@@ -375,7 +385,9 @@ class SimWorld:
 
     def reset(self) -> None:
         """
-        Back to the scenario start: start joints at rest, time 0, no hold, noise stream restarted.
+        Go back to the scenario start.
+
+        Start joints at rest, time 0, no hold, noise stream restarted.
         """
         self._rng = np.random.default_rng(self.seed)
         self._mesh_guess: tuple[float, float] | None = None
@@ -433,7 +445,9 @@ class SimWorld:
 
     def step(self, effort: np.ndarray | None) -> None:
         """
-        One 1 ms physics step with joint torques ``effort`` (JOINT_NAMES order, N*m, saturated to the URDF limits) or, for ``None``, the position hold.
+        Run one 1 ms physics step with joint torques ``effort`` or, for ``None``, a position hold.
+
+        ``effort`` in JOINT_NAMES order, N*m, saturated to the URDF limits.
 
         Bad input raises ValueError and leaves the state untouched.
         """
@@ -473,7 +487,7 @@ class SimWorld:
 
     @property
     def time(self) -> float:
-        """Simulation time since reset, s."""
+        """Return the simulation time since reset, s."""
         return self._steps * DT
 
     @property
@@ -482,14 +496,14 @@ class SimWorld:
 
     @property
     def holding(self) -> bool:
-        """True while the arm holds its position (last step had no effort command)."""
+        """Return True while the arm holds its position (last step had no effort command)."""
         return self._holding
 
     def joint_state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """
-        q (rad), qdot (rad/s), applied motor effort (N*m, after saturation, incl.
+        Return q (rad), qdot (rad/s) and the applied motor effort (N*m, after saturation).
 
-        the hold torque; joint friction is not part of it).
+        The effort includes the hold torque; joint friction is not part of it.
         """
         return self._q.copy(), self._qd.copy(), self._effort.copy()
 
@@ -505,11 +519,19 @@ class SimWorld:
         return self._contact_wrench.copy()
 
     def measured_wrench(self) -> np.ndarray:
-        """What the F/T sensor reads: contact wrench + bias + this step's N(mean, sigma) noise."""
+        """
+        Return what the F/T sensor reads.
+
+        That is the contact wrench + bias + this step's N(mean, sigma) noise.
+        """
         return self._contact_wrench + self._bias + self._noise
 
     def surface_normal(self) -> np.ndarray | None:
-        """Unit outward surface normal at the contact in the tool frame; None without contact."""
+        """
+        Return the unit outward surface normal at the contact in the tool frame.
+
+        None without contact.
+        """
         if not self._contact.in_contact:
             return None
         return self._sensor_rot.T @ self._contact.normal
@@ -521,7 +543,9 @@ class SimWorld:
 
     def frame_pose(self, frame: str) -> tuple[np.ndarray, np.ndarray]:
         """
-        Position (3,) and quaternion xyzw (4,) of a robot frame ("ft_sensor", "tool", any URDF link) in the base frame.
+        Return position (3,) and quaternion xyzw (4,) of a robot frame in the base frame.
+
+        A robot frame: "ft_sensor", "tool", any URDF link.
         """
         if frame not in self._links:
             raise ValueError(
@@ -533,7 +557,9 @@ class SimWorld:
 
     def render(self, width: int = 640, height: int = 480) -> np.ndarray:
         """
-        Return an RGB image (height, width, 3) uint8 of the scene, looking at the tool (headless).
+        Return an RGB image (height, width, 3) uint8 of the scene, looking at the tool.
+
+        Rendered headless.
         """
         c = self._client
         target, _ = self.frame_pose(TOOL_FRAME)

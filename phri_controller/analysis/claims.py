@@ -367,7 +367,9 @@ SCENARIOS: tuple[str, ...] = (
 
 def paper_scenario(name: str | None) -> str | None:
     """
-    Return the paper scenario whose claims apply to a scenario name (exact, or ``<paper>_<suffix>``).
+    Return the paper scenario whose claims apply to a scenario name.
+
+    The name matches exactly, or as ``<paper>_<suffix>``.
     """
     if not name:
         return None
@@ -385,7 +387,9 @@ def claims_for(name: str | None) -> list[Claim]:
 
 def lookup(metrics: dict[str, Any], path: str) -> Any:
     """
-    Return the value at a dotted path like ``phases[-1].misalignment_deg.steady`` (None if absent); ``a|b`` is the value at ``a`` if present, else at ``b``.
+    Return the value at a dotted path like ``phases[-1].misalignment_deg.steady``.
+
+    None if absent; ``a|b`` is the value at ``a`` if present, else at ``b``.
     """
     if '|' in path:
         for alternative in path.split('|'):
@@ -411,7 +415,9 @@ def lookup(metrics: dict[str, Any], path: str) -> Any:
 
 def evaluate(claim: Claim, metrics: dict[str, Any]) -> tuple[float | None, bool | None]:
     """
-    Our value of the claim's quantity (in the claim's unit) and whether it passes (None: no value measured, or a qualitative claim).
+    Return our value of the claim's quantity (in the claim's unit) and whether it passes.
+
+    None for the verdict: no value measured, or a qualitative claim.
     """
     raw = lookup(metrics, claim.metric)
     if not isinstance(raw, (int, float)) or isinstance(raw, bool):

@@ -70,7 +70,7 @@ def median(x: np.ndarray) -> float | None:
 
 
 def percentile(x: np.ndarray, q: float) -> float | None:
-    """Return the ``q``-th percentile (0..100, linear interpolation) of the finite samples."""
+    """Return the ``q``-th percentile of the finite samples (0..100, linear interpolation)."""
     x = _finite(x)
     return float(np.percentile(x, q)) if x.size else None
 
@@ -106,7 +106,10 @@ def log_to_sim_time(
     log_ns: np.ndarray, ref_log_ns: np.ndarray, ref_sim_s: np.ndarray
 ) -> np.ndarray:
     """
-    Sim time of messages without a header (``/effort_commands``): the sim time of the nearest preceding reference message (``/clock`` or ``/joint_states``) by receive (log) time.
+    Return the sim time of messages without a header (``/effort_commands``).
+
+    That is the sim time of the nearest preceding reference message (``/clock`` or
+    ``/joint_states``) by receive (log) time.
 
     A command logged before any reference gets NaN.
     """
@@ -119,7 +122,7 @@ def log_to_sim_time(
 
 
 def window_mask(t: np.ndarray, start: float, end: float) -> np.ndarray:
-    """Samples with ``start <= t < end`` (``end`` may be ``inf``)."""
+    """Select the samples with ``start <= t < end`` (``end`` may be ``inf``)."""
     t = np.asarray(t, dtype=float)
     return (t >= start) & (t < end)
 
@@ -139,7 +142,10 @@ def force_error(f_press: np.ndarray, f_desired: np.ndarray) -> np.ndarray:
 
 def equivalent_lever(torque: np.ndarray, force: np.ndarray, min_force: float) -> np.ndarray:
     """
-    Equivalent lever r_tan = sqrt(tau_x^2 + tau_y^2) / |F_z| in metres (Sec. IV-C, in the dimensionally right form of DESIGN.md), NaN where |F_z| < ``min_force`` (no contact).
+    Return the equivalent lever r_tan = sqrt(tau_x^2 + tau_y^2) / |F_z| in metres.
+
+    Sec. IV-C, in the dimensionally right form of DESIGN.md; NaN where |F_z| < ``min_force`` (no
+    contact).
     """
     tau = np.asarray(torque, dtype=float)
     fz = np.abs(np.asarray(force, dtype=float)[:, 2])
@@ -172,7 +178,10 @@ def cumulative_integral(t: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 def path_displacement_in_tool_frame(position: np.ndarray, q_xyzw: np.ndarray) -> np.ndarray:
     """
-    Distance travelled along the path, in the tool frame of each step: the sum over steps of R_k^T (p_{k+1} - p_k), with R_k the tool orientation (base frame) at step k. This is the pose-based counterpart of integrating the tool-frame velocity v_e.
+    Return the distance travelled along the path, in the tool frame of each step.
+
+    It is the sum over steps of R_k^T (p_{k+1} - p_k), with R_k the tool orientation (base frame)
+    at step k. This is the pose-based counterpart of integrating the tool-frame velocity v_e.
     """
     p = np.asarray(position, dtype=float)
     out = np.zeros_like(p)
@@ -211,7 +220,9 @@ def ramped_force_reference(
     t: np.ndarray, command_t: np.ndarray, command_force: np.ndarray, engage_at: float, rate: float
 ) -> np.ndarray:
     """
-    Return the pressing force the user asked for, shaped by the paper's first-order ramp (Sec. VI: a 10 N command becomes 10 (1 - e^{-0.2 t}) N), at the times ``t``.
+    Return the pressing force the user asked for, with the paper's ramp, at the times ``t``.
+
+    The paper's first-order ramp (Sec. VI): a 10 N command becomes 10 (1 - e^{-0.2 t}) N.
 
     ``command_force[i]`` is commanded from ``command_t[i]`` on (held; 0 before the first one).
     The reference is 0 before ``engage_at`` and starts from 0 there; between the command
@@ -240,7 +251,10 @@ def quaternion_error_norm(
     force: np.ndarray, torque: np.ndarray, tip_offset: float, lever_bound: float, f_min: float
 ) -> np.ndarray:
     """
-    ||e|| of eq. (57) that each wrench (N, 3) + (N, 3) implies, with the frictional law's own functions: e = q_d^-1 o q', q' of eq. (69) (the rotation between r_e and f, lever bound r_m), q_d of eq. (70) (between r_d = tip_offset z and f).
+    Return ||e|| of eq. (57) that each wrench (N, 3) + (N, 3) implies.
+
+    Computed with the frictional law's own functions: e = q_d^-1 o q', q' of eq. (69) (the rotation
+    between r_e and f, lever bound r_m), q_d of eq. (70) (between r_d = tip_offset z and f).
 
     Fed the noise-free ground-truth contact wrench, this is the true attitude error, free of the
     controller's filter and noise; 0 where |f| < ``f_min`` (no contact: the law's identity).
@@ -259,7 +273,10 @@ def quaternion_error_norm(
 
 def tilting_torque_error(force: np.ndarray, torque: np.ndarray, tip_offset: float) -> np.ndarray:
     """
-    norm over x, y of tau - tau_d per wrench row, tau_d = r_d x f (Sec. V-A, the torque of an aligned tool pressing through its tip): the tilting-torque error of Figs. 22 and 28.
+    Return the tilting-torque error of Figs. 22 and 28 per wrench row.
+
+    It is the norm over x, y of tau - tau_d, tau_d = r_d x f (Sec. V-A, the torque of an aligned
+    tool pressing through its tip).
     """
     from phri_controller.control import law
 
@@ -289,7 +306,9 @@ def time_to_settle(t: np.ndarray, x: np.ndarray, threshold: float) -> float | No
 
 def steady_window_mask(t: np.ndarray, end: float, window: float) -> np.ndarray:
     """
-    Samples of the last ``window`` seconds before ``end``: ``end - window <= t <= end`` (with 1 ns slack, since stamps are whole nanoseconds).
+    Return the samples of the last ``window`` seconds before ``end``.
+
+    That is ``end - window <= t <= end`` (with 1 ns slack, since stamps are whole nanoseconds).
     """
     t = np.asarray(t, dtype=float)
     return (t >= end - window - 1e-9) & (t <= end)
@@ -302,7 +321,10 @@ def steady_state_mean(t: np.ndarray, x: np.ndarray, end: float, window: float) -
 
 def longest_excursion(t: np.ndarray, x: np.ndarray, threshold: float) -> float:
     """
-    Longest run of consecutive samples with ``x > threshold``, in seconds: the run's sample count times the median sample period (0.0 if ``x`` never exceeds the threshold).
+    Return the longest run of consecutive samples with ``x > threshold``, in seconds.
+
+    It is the run's sample count times the median sample period (0.0 if ``x`` never exceeds the
+    threshold).
     """
     t = np.asarray(t, dtype=float)
     above = np.asarray(x, dtype=float) > threshold
@@ -328,7 +350,10 @@ def error_stats(e: np.ndarray) -> dict[str, float | int | None]:
 @dataclass(frozen=True)
 class Phase:
     """
-    One segment of the command timeline: ``start <= t < end`` (seconds since the timeline's t = 0), with the commanded tangential velocity (tool x, y; m/s) and force (N, if known).
+    One segment of the command timeline: ``start <= t < end``.
+
+    Times in seconds since the timeline's t = 0, with the commanded tangential velocity (tool x, y;
+    m/s) and force (N, if known).
     """
 
     name: str
@@ -353,7 +378,10 @@ class Phase:
 
 def phases_from_timeline(runner: dict[str, Any], data_end: float) -> list[Phase]:
     """
-    Phases of a scenario's ``runner`` section: ``{"duration": D, "timeline": [{"t": .., "force": .., "velocity": [vx, vy], "phase": name}, ...]}``.
+    Return the phases of a scenario's ``runner`` section.
+
+    The section reads ``{"duration": D, "timeline": [{"t": .., "force": .., "velocity": [vx, vy],
+    "phase": name}, ...]}``.
 
     Each entry starts a phase that lasts until the next one; the last until ``duration`` (else
     ``data_end``). ``force`` and ``velocity`` carry over from the previous entry when an entry
@@ -395,7 +423,11 @@ def phases_from_velocity(
     t: np.ndarray, v_xy: np.ndarray, tolerance: float = 1e-6, min_duration: float = 0.1
 ) -> list[Phase]:
     """
-    Phases inferred from a piecewise constant desired velocity (used when the bag carries no timeline): a new phase starts where the velocity differs from the current phase's by more than ``tolerance``; segments shorter than ``min_duration`` merge into the one before.
+    Return phases inferred from a piecewise constant desired velocity.
+
+    Used when the bag carries no timeline: a new phase starts where the velocity differs from the
+    current phase's by more than ``tolerance``; segments shorter than ``min_duration`` merge into
+    the one before.
     """
     t = np.asarray(t, dtype=float)
     v = np.asarray(v_xy, dtype=float)

@@ -13,12 +13,14 @@
 # limitations under the License.
 
 """
-``phri report BAG``: a recorded run -> ``metrics.json``, PNG figures like the paper's and ``report.md`` with the paper's numbers beside this run's.
+``phri report BAG``: a recorded run -> ``metrics.json``, PNG figures and ``report.md``.
+
+The figures are like the paper's, and ``report.md`` has the paper's numbers beside this run's.
 
 Pure Python (no rclpy), so it works on any machine with the bag alone. The bag becomes signals in
-:mod:`phri_controller.analysis.signals`, figures in :mod:`phri_controller.analysis.figures`; The metric definitions live in
-:mod:`phri_controller.analysis.metrics`, the paper's numbers in :mod:`phri_controller.analysis.claims`,
-the user documentation in ``docs/report.md``.
+:mod:`phri_controller.analysis.signals`, figures in :mod:`phri_controller.analysis.figures`;
+the metric definitions live in :mod:`phri_controller.analysis.metrics`, the paper's numbers in
+:mod:`phri_controller.analysis.claims`, the user documentation in ``docs/report.md``.
 """
 
 from __future__ import annotations
@@ -76,7 +78,9 @@ def _steady(t: np.ndarray, x: np.ndarray, th: Thresholds) -> float | None:
 
 def window_metrics(s: Signals, intervals: Intervals, th: Thresholds) -> dict[str, Any]:
     """
-    All statistics over a window, the union of ``intervals`` ``[start, end)`` (a phase, the whole run, after alignment, while moving).
+    Return all statistics over a window, the union of ``intervals`` ``[start, end)``.
+
+    A window is a phase, the whole run, after alignment, or while moving.
 
     A statistic whose signal is missing is ``None``; "steady" values are means over the window's
     last ``steady_window`` seconds of data.
@@ -409,7 +413,10 @@ def render_report(metrics: dict[str, Any], figures: dict[str, Path], out_dir: Pa
 
 def default_out_dir(bag_path: Path) -> Path:
     """
-    Where the report goes by default: ``<bag dir>/report`` for a rosbag2 directory, ``<stem>_report`` beside a lone ``.mcap`` file.
+    Return where the report goes by default.
+
+    That is ``<bag dir>/report`` for a rosbag2 directory, ``<stem>_report`` beside a lone ``.mcap``
+    file.
     """
     bag_path = Path(bag_path)
     return (
@@ -421,7 +428,9 @@ def make_report(
     bag_path: Path | str, out_dir: Path | str | None = None, thresholds: Thresholds = Thresholds()
 ) -> Path:
     """
-    Read the bag, write ``metrics.json``, the PNG figures and ``report.md`` into ``out_dir`` (default :func:`default_out_dir`); returns the path of ``report.md``.
+    Read the bag, write ``metrics.json``, the PNG figures and ``report.md`` into ``out_dir``.
+
+    ``out_dir`` defaults to :func:`default_out_dir`; returns the path of ``report.md``.
     """
     bag = read_bag(bag_path)
     out = Path(out_dir) if out_dir is not None else default_out_dir(Path(bag_path))
@@ -441,7 +450,7 @@ def make_report(
 def scene_frames(
     bag: Bag, metrics: dict[str, Any], phases: list[mx.Phase], out: Path
 ) -> list[dict[str, Any]]:
-    """Rendered frames of the arm at key moments (needs the scenario and /joint_states)."""
+    """Render frames of the arm at key moments (needs the scenario and /joint_states)."""
     from phri_controller.analysis import scene
 
     states = bag.series.get(topics.JOINT_STATES)

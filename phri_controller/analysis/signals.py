@@ -13,7 +13,10 @@
 # limitations under the License.
 
 """
-A recorded run as time-aligned signals: the bag read and decoded, the run's description (scenario, timeline, its sim-time origin, what to judge with) and the derived signals that the metrics and figures use.
+A recorded run as time-aligned signals.
+
+The bag read and decoded, the run's description (scenario, timeline, its sim-time origin, what to
+judge with) and the derived signals that the metrics and figures use.
 
 Pure Python (mcap, mcap_ros2's public CDR decoder with a vectorised path for fixed-layout stamped
 types, numpy); no rclpy, so it works on any machine with the bag alone.
@@ -86,7 +89,9 @@ class Thresholds:
 @dataclass
 class Bag:
     """
-    The decoded bag: per topic a dict of numpy arrays (``stamp`` = header stamp in sim seconds, or ``log_ns`` for header-less messages), MCAP metadata records, and notes.
+    The decoded bag: per topic a dict of numpy arrays, MCAP metadata records, and notes.
+
+    In the arrays, ``stamp`` = header stamp in sim seconds, or ``log_ns`` for header-less messages.
     """
 
     path: Path
@@ -100,7 +105,9 @@ class Bag:
 
 def mcap_files(path: Path) -> list[Path]:
     """
-    Return the ``.mcap`` files of a bag: the file itself, or every ``*.mcap`` in a rosbag2 directory (split bags in name order).
+    Return the ``.mcap`` files of a bag.
+
+    That is the file itself, or every ``*.mcap`` in a rosbag2 directory (split bags in name order).
     """
     path = Path(path)
     if path.is_file():
@@ -119,7 +126,11 @@ def read_messages(
     files: list[Path],
 ) -> tuple[dict[str, list[RawMessage]], dict[str, dict[str, str]], list[str]]:
     """
-    Return the messages per topic (file order), the metadata records and the problems of the files, through the recorder's tolerant reader (:func:`phri_controller.recording.bag.read_mcap`: files without a summary, e.g. after the recorder was killed, and cut or damaged files up to the damage).
+    Return the messages per topic (file order), the metadata records and the files' problems.
+
+    Read through the recorder's tolerant reader (:func:`phri_controller.recording.bag.read_mcap`:
+    files without a summary, e.g. after the recorder was killed, and cut or damaged files up to the
+    damage).
     """
     by_topic: dict[str, list[RawMessage]] = {}
     metadata: dict[str, dict[str, str]] = {}
@@ -142,7 +153,9 @@ def read_messages(
 
 def cdr_decoder(channel: ChannelInfo) -> Callable[[bytes], Any]:
     """
-    mcap_ros2's CDR decoder for a channel, built from the bag's own schema text (fields as attributes, like the ROS message).
+    Return mcap_ros2's CDR decoder for a channel, built from the bag's own schema text.
+
+    The decoded messages have the fields as attributes, like the ROS message.
     """
     decoder = DecoderFactory().decoder_for(channel.message_encoding, channel.schema)
     if decoder is None:
@@ -165,7 +178,10 @@ _FIXED_STAMPED = {
 
 def decode_fixed_stamped(data: list[bytes], n_floats: int) -> tuple[np.ndarray, np.ndarray] | None:
     """
-    Vectorised CDR decode of ``Header header`` + ``n_floats`` float64 (little endian) when every message of the topic has the same layout (same frame_id length); else ``None`` (the caller falls back to mcap_ros2's decoder).
+    Decode ``Header header`` + ``n_floats`` float64 (little endian), vectorised.
+
+    Only when every message of the topic has the same layout (same frame_id length); else ``None``
+    (the caller falls back to mcap_ros2's decoder).
 
     Measured on a 40 s run it takes the report's decoding of these types from 2.5 s to 0.1 s
     (docs/recording.md).
@@ -225,7 +241,7 @@ def _series_of_fixed(schema: str, stamp: np.ndarray, values: np.ndarray) -> dict
 
 
 def _joint_order(names: list[str]) -> list[int] | None:
-    """Indices that put a JointState's entries in JOINT_NAMES order (None if names differ)."""
+    """Return the indices that put a JointState in JOINT_NAMES order (None if names differ)."""
     if set(JOINT_NAMES) <= set(names):
         return [names.index(n) for n in JOINT_NAMES]
     return None
@@ -292,7 +308,9 @@ def decode_topic(messages: list[RawMessage]) -> dict[str, np.ndarray]:
 
 def read_bag(path: Path | str) -> Bag:
     """
-    Decode every topic the report can use; a topic that fails to decode is recorded as a problem and left out, never raised.
+    Decode every topic the report can use.
+
+    A topic that fails to decode is recorded as a problem and left out, never raised.
     """
     path = Path(path)
     files = mcap_files(path)
@@ -335,7 +353,10 @@ def read_bag(path: Path | str) -> Bag:
 
 def run_record_from_topic(message: RawMessage) -> dict[str, str] | None:
     """
-    Return the ``phri_run`` record from a ``/phri/run`` message (ROS runs publish the timeline and its sim-time origin there, see phri_controller.apps.demo): keys scenario, timeline, t0, and force_ramp_rate and tool where the run announced them.
+    Return the ``phri_run`` record from a ``/phri/run`` message.
+
+    ROS runs publish the timeline and its sim-time origin there, see phri_controller.apps.demo.
+    Keys: scenario, timeline, t0, and force_ramp_rate and tool where the run announced them.
     """
     try:
         run = json.loads(cdr_decoder(message.channel)(message.data).data)
@@ -391,7 +412,11 @@ def run_description(bag: Bag) -> tuple[str | None, dict[str, Any] | None, list[s
 
 def timeline_origin(bag: Bag, runner: dict[str, Any] | None) -> float:
     """
-    Sim time (s) of the timeline's t = 0: the ``t0`` metadata key if the runner wrote one; else 0 (sim time starts at 0 with the sim) when the bag's earliest header stamp is a sim time (< 1e6 s); else (wall-clock stamps) the earliest stamp.
+    Return the sim time (s) of the timeline's t = 0.
+
+    It is the ``t0`` metadata key if the runner wrote one; else 0 (sim time starts at 0 with the
+    sim) when the bag's earliest header stamp is a sim time (< 1e6 s); else (wall-clock stamps) the
+    earliest stamp.
     """
     if runner is not None and runner.get('t0') is not None:
         return float(runner['t0'])
@@ -419,7 +444,9 @@ class Signals:
 
 def effort_limits() -> np.ndarray:
     """
-    Return the URDF effort limits of the arm's joints (N*m, JOINT_NAMES order), as the model reads them.
+    Return the URDF effort limits of the arm's joints, as the model reads them.
+
+    In N*m, JOINT_NAMES order.
     """
     return RobotModel().effort_limits
 
@@ -452,7 +479,10 @@ def _rowwise_nanmax(x: np.ndarray) -> np.ndarray:
 @dataclass(frozen=True)
 class Judge:
     """
-    What a run is judged against from the user's side, never from the controller's view of itself: the ramp the paper puts on the commanded force (rate, 1/s), when contact control was engaged (timeline s), and the tool geometry.
+    What a run is judged against from the user's side.
+
+    Never from the controller's view of itself: the ramp the paper puts on the commanded force
+    (rate, 1/s), when contact control was engaged (timeline s), and the tool geometry.
     """
 
     force_ramp_rate: float
@@ -470,9 +500,7 @@ def _positive_number(value: Any) -> float | None:
 
 
 def _tool_from_record(value: Any) -> ToolGeometry | None:
-    """
-    Return a ``tool`` entry of the run record: a mapping (or its JSON) of ToolGeometry's fields.
-    """
+    """Return a run record's ``tool`` entry: a mapping (or its JSON) of ToolGeometry's fields."""
     try:
         fields = json.loads(value) if isinstance(value, str) else value
         return ToolGeometry(**{k: float(v) for k, v in fields.items()})
@@ -491,7 +519,11 @@ def _installed_scenario(name: str | None) -> dict[str, Any] | None:
 
 def judge_settings(bag: Bag) -> Judge:
     """
-    Return the judge of a bag: ``force_ramp_rate`` and ``tool`` from its run record (``/phri/run``, :func:`~phri_controller.description.timeline.run_announcement`), ``engage_at`` from its timeline.
+    Return the judge of a bag.
+
+    ``force_ramp_rate`` and ``tool`` come from its run record (``/phri/run``,
+    :func:`~phri_controller.description.timeline.run_announcement`), ``engage_at`` from its
+    timeline.
 
     A bag from before these keys existed takes them from the installed scenario file of the same
     name, else the controller's defaults (the paper's Sec. VI ramp, 0.2/s, and the default tool);
@@ -547,7 +579,11 @@ def judge_settings(bag: Bag) -> Judge:
 
 def user_force_reference(phases: list[mx.Phase], judge: Judge, t: np.ndarray) -> np.ndarray:
     """
-    Return the pressing force the user commanded (the timeline's), after the paper's ramp from 0 at engage (:func:`~phri_controller.analysis.metrics.ramped_force_reference`); NaN without a commanded force (phases inferred from the velocity carry none).
+    Return the pressing force the user commanded (the timeline's), after the paper's ramp.
+
+    The ramp starts from 0 at engage
+    (:func:`~phri_controller.analysis.metrics.ramped_force_reference`); NaN without a commanded
+    force (phases inferred from the velocity carry none).
     """
     commanded = [p for p in phases if p.force is not None]
     if not commanded:

@@ -13,7 +13,9 @@
 # limitations under the License.
 
 """
-Where a 1 kHz step's time goes, in one process: `python -m phri_controller.apps.bench [SCENARIO] [SECONDS]`.
+Where a 1 kHz step's time goes, in one process.
+
+Run as `python -m phri_controller.apps.bench [SCENARIO] [SECONDS]`.
 
 Runs the scenario headless (sim and controller in lockstep, no ROS graph, no bag) and times the
 controller's update and the sim's step separately with perf_counter; prints microseconds per

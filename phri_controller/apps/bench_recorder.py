@@ -13,14 +13,14 @@
 # limitations under the License.
 
 """
-Benchmark: can recorder_node keep up with 7 topics at 1 kHz, and at what CPU share and bag size?
+Benchmark whether recorder_node keeps up with 7 topics at 1 kHz, at what CPU share and bag size.
 
-Run: ``.venv/bin/python -m phri_controller.apps.bench_recorder [--seconds 10] [--executor events|single]``.
-Publishes (in this process) /joint_states, /wrist_ft, /clock and four controller telemetry topics
-(wrench_filtered, tool_pose, tool_twist, effort_commands), each at 1 kHz of wall time with
-realistic contents, records them with a ``recorder_node`` subprocess, and prints the recorder's
-CPU share (utime+stime / wall time, of one core), messages received vs sent, and bag bytes per
-second of recorded (= simulated, at real-time factor 1) time.
+Run: ``.venv/bin/python -m phri_controller.apps.bench_recorder [--seconds 10] [--executor
+events|single]``. Publishes (in this process) /joint_states, /wrist_ft, /clock and four controller
+telemetry topics (wrench_filtered, tool_pose, tool_twist, effort_commands), each at 1 kHz of wall
+time with realistic contents, records them with a ``recorder_node`` subprocess, and prints the
+recorder's CPU share (utime+stime / wall time, of one core), messages received vs sent, and bag
+bytes per second of recorded (= simulated, at real-time factor 1) time.
 """
 
 from __future__ import annotations

@@ -81,7 +81,7 @@ def node_command(module: str, ros_args: Sequence[str]) -> list[str]:
 
 
 def graph_commands(scenario: str, bag: Path, *, realtime: bool = False) -> dict[str, list[str]]:
-    """What `phri demo` (and the launch file) start, in start order."""
+    """Return what `phri demo` (and the launch file) start, in start order."""
     return {
         'recorder': node_command(
             'phri_controller.recording.recorder_node',
@@ -100,7 +100,9 @@ def graph_commands(scenario: str, bag: Path, *, realtime: bool = False) -> dict[
 
 def ros_environment(log_dir: Path) -> dict[str, str]:
     """
-    Return the nodes' environment: a private DDS domain unless the user chose one, logs in the run.
+    Return the nodes' environment: a private DDS domain unless the user chose one.
+
+    Logs go in the run.
     """
     env = dict(os.environ)
     env.setdefault('ROS_DOMAIN_ID', str(random.SystemRandom().randint(1, 101)))
@@ -235,7 +237,9 @@ class Runner:
 
     def wait(self, predicate, timeout: float, what: str, graph: Graph | None = None) -> None:
         """
-        Spin until ``predicate()``; TimeoutError after ``timeout`` s, RuntimeError if a node died.
+        Spin until ``predicate()``.
+
+        TimeoutError after ``timeout`` s, RuntimeError if a node died.
         """
 
         def ready() -> bool:
@@ -253,7 +257,9 @@ class Runner:
 
     def recorder_subscribed(self) -> bool:
         """
-        Return the recorder subscribes a topic only once it has seen its publisher (it needs the type).
+        Return whether the recorder has subscribed to every topic.
+
+        The recorder subscribes a topic only once it has seen its publisher (it needs the type).
         """
         return all(
             any(
@@ -287,7 +293,9 @@ class Runner:
 
     def play(self, graph: Graph, show_progress: bool = True) -> float:
         """
-        Play the timeline (:class:`TimelinePlayer`); returns its time offset (sim time of its t = 0).
+        Play the timeline (:class:`TimelinePlayer`); return its time offset.
+
+        The offset is the sim time of the timeline's t = 0.
         """
         Float64, TwistStamped, String, SetBool, Trigger = self._msgs
         t0 = float(self.sim_time)

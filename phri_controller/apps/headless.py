@@ -13,7 +13,10 @@
 # limitations under the License.
 
 """
-A whole scenario in one process, without a ROS graph: SimWorld and HybridController in lockstep at 1 kHz, the scenario's command timeline, and (optionally) a bag with the same topics a ROS run records, so one analysis serves both.
+A whole scenario in one process, without a ROS graph.
+
+SimWorld and HybridController in lockstep at 1 kHz, the scenario's command timeline, and
+(optionally) a bag with the same topics a ROS run records, so one analysis serves both.
 
 Deterministic: same scenario and seed give the same trajectory and the same bag bytes.
 Used by the closed-loop tests, by benchmarks and by ``phri demo --headless``.
@@ -69,7 +72,9 @@ from std_msgs.msg import Float64, Float64MultiArray, String
 @dataclass
 class Trace:
     """
-    What a test wants to assert on, sampled every ``sample_every`` steps (ground truth from the sim next to the controller's view).
+    What a test wants to assert on, sampled every ``sample_every`` steps.
+
+    Ground truth from the sim next to the controller's view.
     """
 
     t: list[float] = field(default_factory=list)
@@ -138,7 +143,10 @@ class HeadlessResult:
 
 class UserSide:
     """
-    The user's side of a headless run: the timeline's commands (:class:`TimelinePlayer`, the same as ``phri demo`` plays over ROS) sent to the controller's input supervisor, and to the bag as the user's messages.
+    The user's side of a headless run.
+
+    The timeline's commands (:class:`TimelinePlayer`, the same as ``phri demo`` plays over ROS) are
+    sent to the controller's input supervisor, and to the bag as the user's messages.
 
     Commands arrive between control steps, as they do over ROS; a refused command stops the run
     (the scenario asks for something the controller refuses).
@@ -276,7 +284,9 @@ def _open_bag(
     bag_dir: Path, scenario: str, timeline: Timeline, force_ramp_rate: float, tool: ToolGeometry
 ) -> BagWriter:
     """
-    Return the bag, with the ``phri_run`` record a report reads (what ``/phri/run`` announces).
+    Return the bag, with the ``phri_run`` record a report reads.
+
+    The record is what ``/phri/run`` announces.
     """
     writer = BagWriter(Path(bag_dir))
     write_run_metadata(
@@ -356,7 +366,10 @@ class _BagTopics:
         ctl: HybridController,
     ) -> None:
         """
-        One step's messages as a ROS run records them: what the sim published (a lost message is absent), the controller's answer (none when it did not step) and, every ``decimation`` steps, its telemetry.
+        Return one step's messages as a ROS run records them.
+
+        What the sim published (a lost message is absent), the controller's answer (none when it
+        did not step) and, every ``decimation`` steps, its telemetry.
         """
         ns = k * 1_000_000
         w = self.writer

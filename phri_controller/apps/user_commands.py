@@ -22,17 +22,17 @@ What a user does by hand without the ``ros2`` CLI: small rclpy clients behind ``
     phri zero-ft                std_srvs/Trigger on /phri_controller/zero_ft
     phri reset                  std_srvs/Trigger on /sim/reset
 
-A ``pub`` waits until the topic has a subscriber, publishes one message (reliable) and waits
-until it is acknowledged; the controller keeps the last force it received. ``pub velocity``
-then keeps re-publishing at ``--rate`` (10 Hz) until Ctrl-C, because the controller's deadman
-(``velocity_timeout``, 0.5 s) stops a slide whose command is not refreshed; ``--once`` sends one. A service command
-waits for the service, calls it once and prints its answer. Exit code 0 on success, 1 when
-nobody answered within ``--timeout`` or the service refused, 2 on bad arguments. They use the
-environment's ROS_DOMAIN_ID like every node.
+A ``pub`` waits until the topic has a subscriber, publishes one message (reliable) and waits until
+it is acknowledged; the controller keeps the last force it received. ``pub velocity`` then keeps
+re-publishing at ``--rate`` (10 Hz) until Ctrl-C, because the controller's deadman
+(``velocity_timeout``, 0.5 s) stops a slide whose command is not refreshed; ``--once`` sends one. A
+service command waits for the service, calls it once and prints its answer. Exit code 0 on success,
+1 when nobody answered within ``--timeout`` or the service refused, 2 on bad arguments. They use
+the environment's ROS_DOMAIN_ID like every node.
 
-Registration with the ``phri`` dispatcher (``phri_controller.apps.cli``): ``add_parser(subparsers)``
-adds the five subcommands, ``run(args)`` runs the chosen one. ``python -m
-phri_controller.apps.user_commands ...`` works on its own too.
+Registration with the ``phri`` dispatcher (``phri_controller.apps.cli``):
+``add_parser(subparsers)`` adds the five subcommands, ``run(args)`` runs the chosen one. ``python
+-m phri_controller.apps.user_commands ...`` works on its own too.
 """
 
 from __future__ import annotations

@@ -25,12 +25,12 @@ eqs. 18 and 23, ramps, limiter memories), publishes what a user may look at in a
 
 Modes::
 
-    PASSIVE --engage--> ENGAGING --first update--> APPROACHING <--contact / no contact--> IN_CONTACT
-       ^                                               |      over-force                 |
-       |                                               +--------> RETRACTING <-----------+
-       +------ disengage (from any engaged mode) ------+              | retract done / disengage
-    FAULTED <--- a fault, from any mode (the reason is latched) ------+
-    FAULTED --engage--> ENGAGING (the latch is cleared)
+  PASSIVE --engage--> ENGAGING --first update--> APPROACHING <--contact / no contact--> IN_CONTACT
+     ^                                               |      over-force                 |
+     |                                               +--------> RETRACTING <-----------+
+     +------ disengage (from any engaged mode) ------+              | retract done / disengage
+  FAULTED <--- a fault, from any mode (the reason is latched) ------+
+  FAULTED --engage--> ENGAGING (the latch is cleared)
 
 PASSIVE and FAULTED command the passive safe state (gravity compensation plus joint damping).
 A fault (:meth:`HybridController.fault`, or one the controller detects itself: a non-finite
@@ -190,7 +190,10 @@ class ControlState:
 
 class HybridController:
     """
-    Eqs. (14)-(36) (frictionless), (54)-(61), (69)-(70) (frictional) and (71)-(72) (experimental).
+    The controller of eqs. (14)-(36), (54)-(61), (69)-(70) and (71)-(72).
+
+    Eqs. (14)-(36) are the frictionless law, (54)-(61) and (69)-(70) the frictional one and
+    (71)-(72) the experimental one.
     """
 
     def __init__(self, params: ControllerParams, tool: ToolGeometry = ToolGeometry()) -> None:
@@ -303,7 +306,9 @@ class HybridController:
 
     def fault(self, reason: str) -> None:
         """
-        Leave contact control for the passive safe state and latch ``reason`` (the first reason is kept until the next :meth:`engage`).
+        Leave contact control for the passive safe state and latch ``reason``.
+
+        The first reason is kept until the next :meth:`engage`.
         """
         self._latch(reason)
         self._on(Event.FAULT)
@@ -419,7 +424,10 @@ class HybridController:
 
     def _watch(self, dt: float, q: np.ndarray, qdot: np.ndarray, raw_force: float) -> None:
         """
-        The engaged-state watchdogs: joint limits, contact force, retract progress, contact (gained, lost, or not found within ``max_approach_travel``).
+        Run the engaged-state watchdogs.
+
+        Joint limits, contact force, retract progress, contact (gained, lost, or not found within
+        ``max_approach_travel``).
         """
         p, s, tm = self.params, self.state, self.telemetry
         reason = self._limits.check(q, qdot)
@@ -549,7 +557,9 @@ class HybridController:
 
     def _restart(self, q: np.ndarray, qdot: np.ndarray, f_start: float) -> None:
         """
-        Engage: S = 0 (eq. 18's integral starts at qdot), empty integrals, the posture of now, the force ramp from the force pressed now, a full tank.
+        Engage: S = 0 (eq. 18's integral starts at qdot), empty integrals, a full tank.
+
+        Also the posture of now, and the force ramp from the force pressed now.
         """
         s, tm = self.state, self.telemetry
         s.s_integral = np.array(qdot, dtype=float)

@@ -13,7 +13,9 @@
 # limitations under the License.
 
 """
-Signal conditioning on the controller side (Sec. VI): F/T averaging and bias, command shaping.
+Signal conditioning on the controller side (Sec. VI).
+
+F/T averaging and bias, command shaping.
 """
 
 from __future__ import annotations
@@ -61,7 +63,10 @@ class MovingAverage:
 
 def first_order_step(value: float, target: float, rate: float, dt: float) -> float:
     """
-    One exact step of x' = rate (target - x): a step command c becomes c (1 - exp(-rate t)), the shape of the experiments' 10 (1 - e^(-0.2 t)) N desired force (Sec. VI).
+    One exact step of x' = rate (target - x).
+
+    A step command c becomes c (1 - exp(-rate t)), the shape of the experiments' 10 (1 - e^(-0.2
+    t)) N desired force (Sec. VI).
     """
     return target + (value - target) * math.exp(-rate * dt)
 

@@ -42,7 +42,7 @@ _EPS = 1e-12
 
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """
-    a x b of two 3-vectors.
+    Return a x b of two 3-vectors.
 
     (np.cross handles general shapes and costs ~15 us a call, which adds up three times per 1 kHz
     step; this is the same product for the one shape used here.)
@@ -72,7 +72,10 @@ def right_pseudoinverse(J: np.ndarray, damping: float = 0.0) -> np.ndarray:
 
 def singularity_damping(J: np.ndarray, sigma_min: float, damping_max: float) -> float:
     """
-    Damping for :func:`right_pseudoinverse`: zero while the smallest singular value of J stays above ``sigma_min``, rising smoothly to ``damping_max`` at a singularity.
+    Return the damping for :func:`right_pseudoinverse`.
+
+    Zero while the smallest singular value of J stays above ``sigma_min``, rising smoothly to
+    ``damping_max`` at a singularity.
     """
     smallest = float(np.linalg.svd(J, compute_uv=False)[-1])
     if smallest >= sigma_min:
@@ -94,7 +97,9 @@ def translational_acceleration(
     K_d: np.ndarray,
 ) -> np.ndarray:
     """
-    Desired d(e_v)/dt in the tool frame from the target dynamics (23): M_d e_v' + B_d e_v + K_d int(e_v) = e_f.
+    Desired d(e_v)/dt in the tool frame from the target dynamics (23).
+
+    The target dynamics: M_d e_v' + B_d e_v + K_d int(e_v) = e_f.
 
     Eq. (24) is R times this. Diagonal gains as vectors.
     """
@@ -108,7 +113,10 @@ def translational_eigenvalues(m: float, b: float, k: float) -> np.ndarray:
 
 def _axis_angle_quaternion(axis_vector: np.ndarray, sin_angle: float) -> tuple[float, np.ndarray]:
     """
-    Unit quaternion of a rotation about -axis_vector/|axis_vector| (eq. 27's sign) by the angle whose sine is ``sin_angle``, clamped to [0, 1] (angle in [0, pi/2], eqs. 28, 69, 70).
+    Return the unit quaternion of a rotation about -axis_vector/|axis_vector| (eq. 27's sign).
+
+    The angle is the one whose sine is ``sin_angle``, clamped to [0, 1] (angle in [0, pi/2], eqs.
+    28, 69, 70).
     """
     norm = float(np.linalg.norm(axis_vector))
     if norm < _EPS:
@@ -124,8 +132,9 @@ def misalignment_quaternion(
     """
     Quaternion (q0, q) between the tool axis and the force direction from one wrench.
 
-    Frictionless surface, eqs. (25)-(28): with ``lever = |r_off|``, |tau| = |f| |r_off| sin(theta_m)
-    and the axis is n = -tau/|tau| (27), so this is the tool-surface misalignment.
+    Frictionless surface, eqs. (25)-(28): with ``lever = |r_off|``,
+    |tau| = |f| |r_off| sin(theta_m) and the axis is n = -tau/|tau| (27), so this is the
+    tool-surface misalignment.
     Frictional surface, eq. (69): with ``lever = r_m`` (a known bound on |r_e|) the same formula
     gives q' of the rotation between r_e and f. Below ``f_min`` (no contact) there is nothing to
     align to: the identity is returned (no rotation command, never NaN). The arcsin argument is
@@ -156,7 +165,7 @@ def desired_quaternion(
 def quaternion_error(
     qd0: float, qd: np.ndarray, q0: float, q: np.ndarray
 ) -> tuple[float, np.ndarray]:
-    """e = q_d^-1 o q, eq. (57): e0 = q0 qd0 + q.qd, e = qd0 q - q0 qd + q x qd."""
+    """Return e = q_d^-1 o q, eq. (57): e0 = q0 qd0 + q.qd, e = qd0 q - q0 qd + q x qd."""
     e0 = q0 * qd0 + float(q @ qd)
     e = qd0 * q - q0 * qd + cross(q, qd)
     return e0, e
@@ -166,7 +175,10 @@ def rotational_acceleration(
     q0: float, q: np.ndarray, w_e: np.ndarray, I_d: np.ndarray, K1: np.ndarray, P: np.ndarray
 ) -> np.ndarray:
     """
-    Desired angular acceleration in the tool frame, eqs. (33)-(36) (and (59)-(61) with q := e): I_d w' + B_dw w = tau_a, tau_a = -(P K1 + 1) q, and B_dw w = (q0 I_d K1 w + 2 P w + I_d K1 (q x w)) / 2.
+    Desired angular acceleration in the tool frame, eqs. (33)-(36).
+
+    Also (59)-(61) with q := e: I_d w' + B_dw w = tau_a, tau_a = -(P K1 + 1) q, and B_dw w = (q0
+    I_d K1 w + 2 P w + I_d K1 (q x w)) / 2.
 
     The paper's B_dw writes [q]x without the factor I_d K1; substituting (29) and (33) into
     (31) gives it, and only with it does eq. (34), I_d r' = -P r - q, hold (tested).
@@ -193,7 +205,10 @@ def joint_acceleration_reference(
     Jdot_qdot: np.ndarray,
 ) -> np.ndarray:
     """
-    Return the joint acceleration the inner loop tracks: the integrand of the sliding surface (18), with DESIGN.md's correction, so that dS/dt = qddot - this (eq. 19).
+    Return the joint acceleration the inner loop tracks (eqs. 18, 19).
+
+    It is the integrand of the sliding surface (18), with DESIGN.md's correction, so that dS/dt =
+    qddot - this (eq. 19).
 
         J+ (a_x + Rbar d(vbar_d)/dt + Rbardot (e + vbar_d) - Jdot qdot),
 
@@ -210,7 +225,9 @@ def smc_acceleration(
     qddot_ref: np.ndarray, S: np.ndarray, Q: np.ndarray, K: np.ndarray, boundary: float
 ) -> np.ndarray:
     """
-    a_j of eq. (16) with tanh instead of sign (Sec. V-C), plus the K S term of eq. (71): a_j = J+ a_x (...) - K S - Q tanh(S / boundary).
+    a_j of eq. (16) with tanh instead of sign (Sec. V-C), plus the K S term of eq. (71).
+
+    a_j = J+ a_x (...) - K S - Q tanh(S / boundary).
 
     ``K = 0`` gives the simulation law (16).
     """
@@ -221,7 +238,9 @@ def computed_torque(
     M_hat: np.ndarray, a_j: np.ndarray, nle_hat: np.ndarray, J: np.ndarray, wrench_base: np.ndarray
 ) -> np.ndarray:
     """
-    Eq. (14): tau = M^ a_j + (C^ qdot + G^) - tau_env, tau_env = J^T F_e with F_e expressed in J's frame (base-aligned, about the sensor origin).
+    Eq. (14): tau = M^ a_j + (C^ qdot + G^) - tau_env, tau_env = J^T F_e.
+
+    F_e is expressed in J's frame (base-aligned, about the sensor origin).
 
     The -U^ xdot and M^ J+ Rbar vd' terms are inside a_j (see
     :func:`joint_acceleration_reference`).
@@ -239,7 +258,10 @@ def nullspace_acceleration(
     d: float,
 ) -> np.ndarray:
     """
-    (I - J+ J) b, the secondary objective of eq. (2)-(3): a posture spring-damper in the null space, so the redundant joint does not drift (the paper takes b = 0).
+    (I - J+ J) b, the secondary objective of eq. (2)-(3).
+
+    A posture spring-damper in the null space, so the redundant joint does not drift (the paper
+    takes b = 0).
     """
     b = -k * (q - q_rest) - d * qdot
     return b - J_pinv @ (J @ b)
@@ -255,7 +277,9 @@ def wrench_to_base(R: np.ndarray, wrench_sensor: np.ndarray) -> np.ndarray:
 
 def interaction_power(wrench_on_tool: np.ndarray, v_e: np.ndarray, w_e: np.ndarray) -> float:
     """
-    F_env^T [v_e; w_e] of Theorem 5: power the robot delivers to the environment, with F_env = -(wrench the environment exerts on the tool), all in the sensor frame.
+    F_env^T [v_e; w_e] of Theorem 5: power the robot delivers to the environment.
+
+    F_env = -(wrench the environment exerts on the tool), all in the sensor frame.
     """
     return -float(wrench_on_tool[:3] @ v_e + wrench_on_tool[3:] @ w_e)
 
@@ -267,7 +291,9 @@ def essential_dissipation_power(v_d: np.ndarray, b_e: float) -> float:
 
 def equivalent_lever(wrench: np.ndarray, f_min: float) -> float:
     """
-    sqrt(tau_x^2 + tau_y^2) / |f_z| in metres (DESIGN.md's dimensionally right form of Sec. IV-C's r_tan); NaN-free: 0 below ``f_min``.
+    sqrt(tau_x^2 + tau_y^2) / |f_z| in metres; NaN-free: 0 below ``f_min``.
+
+    DESIGN.md's dimensionally right form of Sec. IV-C's r_tan.
     """
     fz = abs(float(wrench[2]))
     if fz < f_min:

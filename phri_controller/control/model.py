@@ -137,7 +137,7 @@ class RobotModel:
         return out
 
     def forward_dynamics(self, q: np.ndarray, qdot: np.ndarray, tau: np.ndarray) -> np.ndarray:
-        """qddot = M^-1 (tau - C qdot - G), eq. (1) with no environment or friction."""
+        """Return qddot = M^-1 (tau - C qdot - G), eq. (1) with no environment or friction."""
         kin = self.evaluate(q, qdot)
         return np.linalg.solve(kin.M, tau - kin.nle)
 

@@ -88,7 +88,9 @@ class InputWatchdog:
 
     def wrench_stale(self, stamp: float, wall: float | None = None) -> str | None:
         """
-        Why the latest wrench is too old to be used with a joint state stamped ``stamp`` (received at ``wall``), or None.
+        Return why the latest wrench is too old for a joint state stamped ``stamp``, or None.
+
+        The joint state was received at ``wall``.
         """
         age = stamp - self.wrench_stamp
         if age > self.timeout + 1e-9:  # stamps are whole nanoseconds
@@ -108,7 +110,9 @@ class InputWatchdog:
 
     def joint_state_stale(self, sim_now: float | None, wall_now: float | None) -> str | None:
         """
-        Why the latest joint state is too old at sim time ``sim_now`` / wall time ``wall_now`` (either may be None: not checked), or None.
+        Return why the latest joint state is too old, or None.
+
+        At sim time ``sim_now`` / wall time ``wall_now`` (either may be None: not checked).
 
         Nothing is stale before the first joint state.
         """
@@ -136,7 +140,9 @@ def wrench_rejection(
     values: Sequence[float], frame_id: str, expected_frame: str
 ) -> tuple[str, str] | None:
     """
-    (key, reason) if a /wrist_ft sample must be rejected: non-finite values or the wrong frame.
+    Return (key, reason) if a /wrist_ft sample must be rejected, else None.
+
+    A sample is rejected for non-finite values or the wrong frame.
     """
     w = np.asarray(values, dtype=float)
     if w.shape != (6,):
@@ -155,7 +161,9 @@ def wrench_rejection(
 
 def desired_force_rejection(value: float, max_force: float) -> str | None:
     """
-    Reason to refuse a desired pressing force, or None: it must be finite and in [0, max_force] N.
+    Return the reason to refuse a desired pressing force, or None.
+
+    The force must be finite and in [0, max_force] N.
     """
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         return f'desired force must be a number, got {value!r}'
@@ -168,7 +176,11 @@ def desired_velocity_rejection(
     twist: Sequence[float], frame_id: str, accepted_frames: Sequence[str], max_speed: float
 ) -> tuple[str, str] | None:
     """
-    (key, reason) if a desired tool-frame twist (vx vy vz wx wy wz) must be refused: wrong frame, non-finite values, non-zero linear.z or angular parts (the normal direction is force-controlled, the attitude follows the surface) or a tangential speed above ``max_speed``.
+    Return (key, reason) if a desired tool-frame twist (vx vy vz wx wy wz) must be refused.
+
+    Refused: wrong frame, non-finite values, non-zero linear.z or angular parts (the normal
+    direction is force-controlled, the attitude follows the surface) or a tangential speed above
+    ``max_speed``.
     """
     v = np.asarray(twist, dtype=float)
     if v.shape != (6,):
@@ -198,7 +210,11 @@ def desired_velocity_rejection(
 
 class JointStateValidator:
     """
-    A JointState's names and arrays -> (q, qdot) in ``names`` order, or ValueError naming the problem: missing, unknown or duplicate names; position/velocity lengths that do not match ``name`` (an empty velocity reads as zeros; an empty position is refused); non-finite values.
+    A JointState's names and arrays -> (q, qdot) in ``names`` order.
+
+    Or ValueError naming the problem: missing, unknown or duplicate names; position/velocity
+    lengths that do not match ``name`` (an empty velocity reads as zeros; an empty position is
+    refused); non-finite values.
 
     The name -> index map is cached for the last accepted name list, so the steady state costs
     one tuple comparison and two fancy-index copies.
@@ -262,7 +278,9 @@ def passive_effort(
     G: np.ndarray, qdot: np.ndarray, damping: np.ndarray, velocity_limits: np.ndarray
 ) -> np.ndarray:
     """
-    Return the passive safe state: tau = G^(q) - D sat(qdot), gravity compensation plus joint damping.
+    Return the passive safe state: tau = G^(q) - D sat(qdot).
+
+    Gravity compensation plus joint damping.
 
     The measured speed is clipped to the URDF velocity limits in the damping term, so an absurd
     reading cannot command an absurd torque (the sign, hence dissipation, is kept).
@@ -281,7 +299,10 @@ def rate_limited_effort(
 
 class JointLimitWatch:
     """
-    Position-limit margins and joint speeds: :meth:`check` is a few vector comparisons; the reason string is built only when a limit is violated.
+    Position-limit margins and joint speeds.
+
+    :meth:`check` is a few vector comparisons; the reason string is built only when a limit is
+    violated.
     """
 
     def __init__(
@@ -327,7 +348,9 @@ def approach_limited_acceleration(
     a_z: float, v_z: float, v_max: float, b_z: float, m_z: float
 ) -> float:
     """
-    Cap the tool-axis target acceleration (eq. 23's z row, +z = towards the surface) so that the approach speed settles at ``v_max`` or below: a_z <= b_z (v_max - v_z) / m_z.
+    Cap the tool-axis target acceleration (eq. 23's z row, +z = towards the surface).
+
+    So that the approach speed settles at ``v_max`` or below: a_z <= b_z (v_max - v_z) / m_z.
 
     The cap is the target dynamics m_z v' = -b_z (v_z - v_max) itself, i.e. the force term of
     eq. (23) is limited to what drives the desired damper to ``v_max``; it only ever removes
@@ -339,6 +362,9 @@ def approach_limited_acceleration(
 
 def retract_force_offset(b_z: float, retract_speed: float) -> float:
     """
-    Virtual force (N, on the tool-axis row of eq. 23) that drives the desired damper to move the tool back at ``retract_speed`` out of contact (faster while still pressed).
+    Return the virtual force that retracts the tool at ``retract_speed`` out of contact.
+
+    In N, on the tool-axis row of eq. 23: it drives the desired damper to move the tool back
+    (faster while still pressed).
     """
     return -b_z * retract_speed

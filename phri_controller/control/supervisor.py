@@ -114,7 +114,9 @@ class InputSupervisor:
         wall: float | None = None,
     ) -> bool:
         """
-        Return a ``/wrist_ft`` sample (fx fy fz tx ty tz); False if rejected (the last good one stays).
+        Take a ``/wrist_ft`` sample (fx fy fz tx ty tz); False if rejected.
+
+        A rejected sample leaves the last good one in place.
         """
         problem = safety.wrench_rejection(values, frame_id, SENSOR_FRAME)
         if problem is not None:
@@ -134,7 +136,7 @@ class InputSupervisor:
         wall: float | None = None,
     ) -> np.ndarray | None:
         """
-        Return a ``/joint_states`` message: one control step with the newest wrench.
+        Take a ``/joint_states`` message: one control step with the newest wrench.
 
         Returns the torques in the order of the ``joints`` parameter, or None if the message was
         rejected (no step: the robot keeps its last command or holds).
@@ -155,7 +157,10 @@ class InputSupervisor:
 
     def check_inputs(self, sim_now: float | None, wall_now: float | None) -> str | None:
         """
-        Return the joint-state watchdog against ``/clock`` (``sim_now``) and the wall clock: faults the controller while one is stale; returns the problem, or None (and clears a joint-state problem that has gone away).
+        Run the joint-state watchdog against ``/clock`` (``sim_now``) and the wall clock.
+
+        It faults the controller while one is stale; returns the problem, or None (and clears a
+        joint-state problem that has gone away).
         """
         stale = self.watchdog.joint_state_stale(sim_now, wall_now)
         if stale is not None:
@@ -176,9 +181,7 @@ class InputSupervisor:
         return True
 
     def on_desired_velocity(self, twist: Sequence[float] | np.ndarray, frame_id: str) -> bool:
-        """
-        Return a desired tool-frame twist (vx vy vz wx wy wz); only linear x/y may be non-zero.
-        """
+        """Take a desired tool-frame twist (vx vy vz wx wy wz); only linear x/y may be non-zero."""
         problem = safety.desired_velocity_rejection(
             twist, frame_id, ACCEPTED_VELOCITY_FRAMES, self.ctl.params.max_tangential_speed
         )
@@ -235,7 +238,10 @@ class InputSupervisor:
     # ------------------------------------------------------------------ state
     def status(self) -> Status:
         """
-        Return the controller's state as a diagnostic: ERROR with the reason while a fault is latched or an input is stale; WARN while waiting for inputs, while the energy tank scales the commands, or after rejected inputs.
+        Return the controller's state as a diagnostic.
+
+        ERROR with the reason while a fault is latched or an input is stale; WARN while waiting for
+        inputs, while the energy tank scales the commands, or after rejected inputs.
         """
         ctl = self.ctl
         tm = ctl.telemetry

@@ -50,7 +50,9 @@ def tank_step(level: float, excess_power: float, dt: float, maximum: float) -> f
 
 def injection_scale(level: float, low: float) -> float:
     """
-    Scale in [0, 1] on the injected commands: 1 while the tank holds at least ``low`` J, falling linearly to 0 when it is empty.
+    Return the scale in [0, 1] on the injected commands.
+
+    1 while the tank holds at least ``low`` J, falling linearly to 0 when it is empty.
 
     ``low = 0`` switches the scaling off.
     """

@@ -77,7 +77,9 @@ class Rule:
 
     def constraints(self) -> str:
         """
-        Return the rules in words (``ros2 param describe``'s additional constraints, the docs).
+        Return the rules in words.
+
+        For ``ros2 param describe``'s additional constraints and the docs.
         """
         parts = []
         if self.length is not None:
@@ -260,7 +262,9 @@ class Parameters:
     @classmethod
     def from_dict(cls, values: Mapping[str, Any]) -> Self:
         """
-        Validated parameters from a flat mapping (a YAML section, ROS values); unknown names are refused.
+        Return validated parameters from a flat mapping (a YAML section, ROS values).
+
+        Unknown names are refused.
         """
         names = {s.name for s in cls.specs()}
         unknown = sorted(set(values) - names)
@@ -307,7 +311,10 @@ def params_file(
     extra: Mapping[str, Any] | None = None,
 ) -> str:
     """
-    Return a ROS params file (``--params-file``) for ``node_name``: every parameter of ``groups`` with its description and rule as a comment and its default, then ``extra`` values.
+    Return a ROS params file (``--params-file``) for ``node_name``.
+
+    Every parameter of ``groups`` with its description and rule as a comment and its default, then
+    ``extra`` values.
     """
     lines = [f'# {line}'.rstrip() for line in header.strip().splitlines()]
     lines += [f'{node_name}:', '  ros__parameters:']

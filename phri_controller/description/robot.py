@@ -90,16 +90,12 @@ class ToolGeometry:
 
     @property
     def tip_offset(self) -> float:
-        """
-        Distance from the sensor origin to the tool tip on the tool axis, |r_d| of eq. (54)ff.
-        """
+        """Distance from the sensor origin to the tool tip on the tool axis (|r_d|, eq. 54ff)."""
         return self.r_R - self.r_off
 
     @property
     def lever_bound(self) -> float:
-        """
-        A known upper bound r_m on |r_e| for misalignments up to 90 degrees (eqs. 69, 70).
-        """
+        """Return a known bound r_m on |r_e| for misalignments up to 90 deg (eqs. 69, 70)."""
         return float((self.r_off**2 + self.r_R**2) ** 0.5)
 
 
@@ -119,7 +115,9 @@ def misalignment_angle_deg(normal_tool: np.ndarray) -> np.ndarray:
 
 def baxter_description_dir() -> Path:
     """
-    Return the ``baxter_description`` folder of example-robot-data (env ``PHRI_BAXTER_DESCRIPTION`` wins).
+    Return the ``baxter_description`` folder of example-robot-data.
+
+    The env ``PHRI_BAXTER_DESCRIPTION`` wins.
     """
     override = os.environ.get('PHRI_BAXTER_DESCRIPTION')
     if override:

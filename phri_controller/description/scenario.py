@@ -35,7 +35,10 @@ SECTIONS = ('name', 'description', 'tool', 'sim_bridge', 'phri_controller', 'run
 
 def config_dir() -> Path:
     """
-    Return the package's ``config`` folder: the ament share dir when installed by colcon, else the source tree (``pip install -e .`` installs no data files, and a plain venv has no AMENT_PREFIX_PATH).
+    Return the package's ``config`` folder.
+
+    The ament share dir when installed by colcon, else the source tree (``pip install -e .``
+    installs no data files, and a plain venv has no AMENT_PREFIX_PATH).
     """
     override = os.environ.get('PHRI_CONFIG_DIR')
     if override:
@@ -67,7 +70,11 @@ def scenario_names() -> list[str]:
 
 
 def scenario_path(name_or_path: str) -> Path:
-    """Return a scenario name (file in config/scenarios) or a path to a YAML file."""
+    """
+    Return the scenario file of a name or path.
+
+    ``name_or_path`` is a scenario name (file in config/scenarios) or a path to a YAML file.
+    """
     candidate = Path(name_or_path)
     if candidate.suffix in ('.yaml', '.yml') and candidate.is_file():
         return candidate

@@ -138,7 +138,9 @@ VELOCITY_REFRESH = (
 @dataclass(frozen=True)
 class Command:
     """
-    One thing the user sends: ``zero_ft``, ``force`` (N), ``velocity`` ((vx, vy), m/s) or ``engage``.
+    One thing the user sends.
+
+    ``zero_ft``, ``force`` (N), ``velocity`` ((vx, vy), m/s) or ``engage``.
     """
 
     kind: str
@@ -147,7 +149,9 @@ class Command:
 
 class TimelinePlayer:
     """
-    What a user sends while a timeline plays, and when (the same for ``phri demo`` over ROS and for a headless run).
+    What a user sends while a timeline plays, and when.
+
+    The same for ``phri demo`` over ROS and for a headless run.
 
     Call :meth:`due` with increasing times t (s since the timeline's t = 0): it returns the
     segment in force and the commands due now, in this order: ``zero_ft`` once t reaches
@@ -199,7 +203,11 @@ def run_announcement(
     tool: ToolGeometry | None = None,
 ) -> str:
     """
-    Return the JSON of ``/phri/run``: which scenario, its timeline, and the sim time of its t = 0; with what a report needs to judge the run from the user's side: the controller's ``force_ramp_rate`` (1/s, the paper's ramp on the commanded force) and the ``tool`` geometry (recorded as ``{r_off, r_R, mass}``).
+    Return the JSON of ``/phri/run``.
+
+    Which scenario, its timeline, and the sim time of its t = 0; with what a report needs to judge
+    the run from the user's side: the controller's ``force_ramp_rate`` (1/s, the paper's ramp on
+    the commanded force) and the ``tool`` geometry (recorded as ``{r_off, r_R, mass}``).
 
     Either is left out when None.
     """

@@ -136,7 +136,9 @@ SequencePlan = list[tuple[str, 'SequencePlan | None']]
 
 def wide_sequence_plan(cls: type) -> SequencePlan:
     """
-    Return the fields of an rclpy message class through which an empty float64/int64/uint64 sequence can be reached (empty for most types).
+    Return the fields of an rclpy message class that reach a float64/int64/uint64 sequence.
+
+    Those through which an empty such sequence can be reached (empty for most types).
     """
     plan: SequencePlan = []
     for name, kind in cls.get_fields_and_field_types().items():
@@ -154,7 +156,10 @@ def wide_sequence_plan(cls: type) -> SequencePlan:
 
 def empty_wide_sequence(msg: Any, plan: SequencePlan) -> str | None:
     """
-    Return the path (``"effort"``, ``"new_parameters[0].value.integer_array_value"``) of the first empty float64/int64/uint64 sequence of an rclpy message along ``plan`` (:func:`wide_sequence_plan`), or None.
+    Return the path of the first empty float64/int64/uint64 sequence of a message, or None.
+
+    A path such as ``"effort"``, ``"new_parameters[0].value.integer_array_value"``, in an rclpy
+    message, along ``plan`` (:func:`wide_sequence_plan`).
     """
     for field, inner in plan:
         if inner is None:
@@ -179,7 +184,10 @@ def empty_wide_sequence(msg: Any, plan: SequencePlan) -> str | None:
 
 class _TrailerFile:
     """
-    The output stream of ``mcap.writer.Writer``: each ``write`` is one ``pwrite`` of the data and a provisional trailer at the tail (the file stays a valid MCAP file), ``tell`` is the tail.
+    The output stream of ``mcap.writer.Writer``.
+
+    Each ``write`` is one ``pwrite`` of the data and a provisional trailer at the tail (the file
+    stays a valid MCAP file), ``tell`` is the tail.
 
     Between :meth:`begin_finish` and :meth:`end_finish` (the summary and footer) writes are
     collected and land in one ``pwrite`` over the provisional trailer, and the file is cut there.
@@ -247,7 +255,10 @@ def bag_file_name(name: str) -> str:
 
 def check_writable(directory: Path, min_free_bytes: int = DEFAULT_MIN_FREE_BYTES) -> None:
     """
-    Raise :class:`BagError` unless a new bag can be written at ``directory``: it must not hold a bag already, its nearest existing ancestor must be a writable directory, and the file system must have ``min_free_bytes`` free.
+    Raise :class:`BagError` unless a new bag can be written at ``directory``.
+
+    It must not hold a bag already, its nearest existing ancestor must be a writable directory, and
+    the file system must have ``min_free_bytes`` free.
     """
     directory = Path(directory)
     if directory.exists():
@@ -473,7 +484,10 @@ class BagWriter:
     # -- durability -----------------------------------------------------------------------------
     def flush(self) -> None:
         """
-        Write the chunk being built (the library compresses it and appends it and its message indexes; the file stays valid) and update metadata.yaml.
+        Write the chunk being built and update metadata.yaml.
+
+        The library compresses the chunk and appends it and its message indexes; the file stays
+        valid.
         """
         self._check_open()
         if not self._pending:
@@ -499,7 +513,10 @@ class BagWriter:
 
     def close(self) -> None:
         """
-        Write the last chunk, then (in one write) DataEnd, the library's summary (schemas, channels, statistics, chunk and metadata indexes, summary offsets) and footer, and the final metadata.yaml.
+        Write the last chunk, DataEnd, the summary and footer, and the final metadata.yaml.
+
+        After the last chunk, in one write: DataEnd, the library's summary (schemas, channels,
+        statistics, chunk and metadata indexes, summary offsets) and footer.
         """
         if self._closed:
             return
@@ -661,7 +678,9 @@ class McapContents:
 
 def mcap_file(bag: Path | str) -> Path:
     """
-    Return the ``.mcap`` file of a bag directory (from metadata.yaml, else the lone ``*.mcap``) or the file itself.
+    Return the ``.mcap`` file of a bag directory, or the file itself.
+
+    For a directory, from metadata.yaml, else the lone ``*.mcap``.
     """
     bag = Path(bag)
     if bag.is_file():
@@ -689,7 +708,11 @@ def read_mcap(
     bag: Path | str, topics: Iterable[str] | None = None, *, with_data: bool = True
 ) -> McapContents:
     """
-    Every record of a bag's MCAP file (a bag directory or the file) in file order, through ``StreamReader``: tolerates a missing summary, skips a damaged chunk (CRC or decompression error) and stops at a truncated or damaged record, returning everything before it; what went wrong is in ``problems``.
+    Return every record of a bag's MCAP file (a bag directory or the file) in file order.
+
+    Read through ``StreamReader``: tolerates a missing summary, skips a damaged chunk (CRC or
+    decompression error) and stops at a truncated or damaged record, returning everything before
+    it; what went wrong is in ``problems``.
 
     ``topics`` selects messages; ``with_data=False`` drops their bytes.
     """
@@ -799,7 +822,9 @@ class RepairResult:
 
 def repair_bag(bag: Path | str, *, compression: str = 'zstd') -> RepairResult:
     """
-    Rewrite a bag's MCAP file with everything readable in it, a full summary and a correct metadata.yaml (the original file is replaced atomically).
+    Rewrite a bag's MCAP file with everything readable in it.
+
+    With a full summary and a correct metadata.yaml (the original file is replaced atomically).
     """
     contents = read_mcap(bag)
     source = contents.path

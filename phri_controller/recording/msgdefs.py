@@ -82,7 +82,9 @@ def _share_candidates(package: str) -> Iterator[Path]:
 
 def interface_file(msg_type: str, extension: str = '.msg') -> Path:
     """
-    Return the ``.msg`` (or ``.json``) file of a message type, from the package's share directory.
+    Return the ``.msg`` (or ``.json``) file of a message type.
+
+    It is taken from the package's share directory.
     """
     package, namespace, name = normalize_type(msg_type).split('/')
     for share in _share_candidates(package):
@@ -108,7 +110,10 @@ def msg_dependencies(text: str, package: str) -> set[str]:
 
 def message_definition_text(msg_type: str) -> str:
     """
-    Return the full ``ros2msg`` text: root definition, then each dependency (depth first, sorted, each once) behind ``"=" * 80`` and ``MSG: pkg/Type`` lines, exactly as rosbag2 writes it.
+    Return the full ``ros2msg`` text, exactly as rosbag2 writes it.
+
+    Root definition, then each dependency (depth first, sorted, each once) behind ``"=" * 80`` and
+    ``MSG: pkg/Type`` lines.
     """
     seen: set[str] = set()
 
@@ -131,7 +136,9 @@ def message_definition_text(msg_type: str) -> str:
 
 def type_description_hash(msg_type: str) -> str:
     """
-    Return the RIHS01 type hash of a message type (from the package's ``.json`` type description), or ``""`` when the package ships none.
+    Return the RIHS01 type hash of a message type, or ``""`` when the package ships none.
+
+    From the package's ``.json`` type description.
     """
     full = normalize_type(msg_type)
     try:
@@ -146,7 +153,9 @@ def type_description_hash(msg_type: str) -> str:
 
 def definition_has_leading_header(text: str) -> bool:
     """
-    True when the first field of a ``ros2msg`` definition text is a ``std_msgs/Header`` (its stamp is the publish time).
+    Return True when the first field of a ``ros2msg`` definition is a ``std_msgs/Header``.
+
+    Its stamp is then the publish time.
     """
     root = text.split(DELIMITER, 1)[0]
     for line in root.splitlines():
@@ -177,7 +186,9 @@ def header_stamp_ns(cdr: bytes | memoryview) -> int:
 @dataclasses.dataclass(frozen=True)
 class QosProfileDescription:
     """
-    An offered QoS profile as rosbag2 stores it (v9: policy names as lowercase strings, durations as ``{sec, nsec}``).
+    Return an offered QoS profile as rosbag2 stores it.
+
+    v9: policy names as lowercase strings, durations as ``{sec, nsec}``.
     """
 
     history: str = 'keep_last'
@@ -265,7 +276,9 @@ class QosProfileDescription:
 
 def offered_qos_yaml(profiles: Iterable[QosProfileDescription]) -> str:
     """
-    Return the ``offered_qos_profiles`` channel-metadata string (a YAML list, as rosbag2 dumps it).
+    Return the ``offered_qos_profiles`` channel-metadata string.
+
+    A YAML list, as rosbag2 dumps it.
     """
     dicts = [p.to_dict() for p in profiles]
     if not dicts:

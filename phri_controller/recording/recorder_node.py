@@ -116,7 +116,9 @@ Generated from the declarations (`phri params --write`); see docs/recording.md."
 
 def message_class(msg_type: str) -> Any:
     """
-    Return the Python class of ``pkg/msg/Type`` (raises ImportError/AttributeError if not installed).
+    Return the Python class of ``pkg/msg/Type``.
+
+    Raises ImportError/AttributeError if not installed.
     """
     package, namespace, name = normalize_type(msg_type).split('/')
     return getattr(importlib.import_module(f'{package}.{namespace}'), name)
@@ -128,7 +130,7 @@ def _duration_pair(duration: Any) -> tuple[int, int]:
 
 
 def describe_qos(qos: QoSProfile) -> QosProfileDescription:
-    """rclpy QoSProfile -> the rosbag2 metadata description."""
+    """Convert an rclpy QoSProfile to the rosbag2 metadata description."""
     return QosProfileDescription(
         history=qos.history.name.lower(),
         depth=int(qos.depth),
@@ -144,7 +146,9 @@ def describe_qos(qos: QoSProfile) -> QosProfileDescription:
 
 def subscription_qos(offers: list[QoSProfile], depth: int) -> QoSProfile:
     """
-    Return a request compatible with every offer: reliable only if all publishers are reliable, transient-local only if all are (rosbag2's adapt_request_to_offers).
+    Return a request compatible with every offer (rosbag2's adapt_request_to_offers).
+
+    Reliable only if all publishers are reliable, transient-local only if all are.
     """
     reliable = bool(offers) and all(o.reliability == ReliabilityPolicy.RELIABLE for o in offers)
     latched = bool(offers) and all(
@@ -200,7 +204,9 @@ class Recorder(Node):
 
     def receive_time_ns(self) -> int:
         """
-        Receive time (node clock under use_sim_time, else system time), never decreasing so the bag is in log-time order.
+        Return the receive time, never decreasing so the bag is in log-time order.
+
+        The node clock under use_sim_time, else system time.
         """
         now = self.get_clock().now().nanoseconds if self.use_sim_time else time.time_ns()
         if now < self._last_log_time:

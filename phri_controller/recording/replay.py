@@ -63,7 +63,11 @@ _INFINITE = (INFINITE_DURATION['sec'], INFINITE_DURATION['nsec'])
 
 def qos_from_description(profiles: list[QosProfileDescription]) -> QoSProfile:
     """
-    Return the publisher QoS to offer for recorded offers: the recorded profile when all publishers agreed on reliability/durability (rosbag2's adapt_offer_to_recorded_offers), else the default (reliable, volatile); history keep_last with at least REPLAY_MIN_DEPTH.
+    Return the publisher QoS to offer for recorded offers.
+
+    The recorded profile when all publishers agreed on reliability/durability (rosbag2's
+    adapt_offer_to_recorded_offers), else the default (reliable, volatile); history keep_last with
+    at least REPLAY_MIN_DEPTH.
     """
     if not profiles or any(
         (p.reliability, p.durability) != (profiles[0].reliability, profiles[0].durability)
@@ -94,7 +98,10 @@ def playback_schedule(
     messages: list[RawMessage], *, generate_clock: bool, clock_period_ns: int
 ) -> list[tuple[int, RawMessage | None]]:
     """
-    Return the replay timeline: ``(bag time ns, message)`` in order, with ``(t, None)`` entries where a generated /clock tick of value ``t`` is due (ticks every ``clock_period_ns`` from the first log time, each placed before the messages at or after it).
+    Return the replay timeline: ``(bag time ns, message)`` in order, with /clock ticks.
+
+    A ``(t, None)`` entry is where a generated /clock tick of value ``t`` is due (ticks every
+    ``clock_period_ns`` from the first log time, each placed before the messages at or after it).
     """
     ordered = sorted(messages, key=lambda m: m.log_time_ns)
     if not ordered:
@@ -111,7 +118,9 @@ def playback_schedule(
 
 def clock_message_bytes(stamp_ns: int) -> bytes:
     """
-    CDR of a rosgraph_msgs/Clock (little endian): encapsulation header, int32 sec, uint32 nsec.
+    Return the CDR of a rosgraph_msgs/Clock (little endian).
+
+    Encapsulation header, int32 sec, uint32 nsec.
     """
     import struct
 

@@ -232,7 +232,9 @@ class ControllerApp:
 
     def loop_tick(self) -> float:
         """
-        Runs after every dispatched callback and at least every ~50 ms: the joint-state watchdog.
+        Run the joint-state watchdog.
+
+        Called after every dispatched callback and at least every ~50 ms.
         """
         self.sup.check_inputs(self._sim_now(), time.monotonic())
         self._report_new_fault()

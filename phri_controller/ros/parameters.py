@@ -13,7 +13,10 @@
 # limitations under the License.
 
 """
-Node parameters over ROS: the declarations of :mod:`phri_controller.description.parameters` turned into declared rclpy parameters (rclpy only, no math).
+Node parameters over ROS (rclpy only, no math).
+
+The declarations of :mod:`phri_controller.description.parameters` turned into declared rclpy
+parameters.
 
 :func:`declare` declares every field of a parameter dataclass on a node with a full
 :class:`ParameterDescriptor` (type, description with units, ``FloatingPointRange`` /
@@ -71,7 +74,7 @@ class ParameterError(ValueError):
 
 
 def descriptor(spec: Spec) -> ParameterDescriptor:
-    """What ``ros2 param describe`` shows for ``spec``."""
+    """Return what ``ros2 param describe`` shows for ``spec``."""
     rule = spec.rule
     d = ParameterDescriptor(
         name=spec.name,
@@ -102,7 +105,10 @@ def _ros_value(value: Any) -> Any:
 
 def declare(node: Node, cls: type[P], defaults: Mapping[str, Any] | None = None) -> P:
     """
-    Declare every parameter of ``cls`` on ``node`` (default: ``defaults[name]`` if given, e.g. a scenario's section, else the declared default) and return the validated values.
+    Declare every parameter of ``cls`` on ``node`` and return the validated values.
+
+    The default is ``defaults[name]`` if given (e.g. a scenario's section), else the declared
+    default.
 
     ``-p`` and ``--params-file`` overrides win, as always in ROS.
     """
@@ -137,7 +143,10 @@ def on_set(
     extra: Callable[[Parameter], str | None] | None = None,
 ) -> None:
     """
-    Validate runtime changes: ``groups`` are (current values, apply new values) pairs, one per parameter dataclass the node declared.
+    Validate runtime changes.
+
+    ``groups`` are (current values, apply new values) pairs, one per parameter dataclass the node
+    declared.
 
     A change is refused with the reason if a value is bad (the old values stay); read-only
     parameters are refused by rclpy itself. ``extra`` may look at parameters of no group
@@ -169,7 +178,7 @@ def on_set(
 
 
 def require_parameter_value(node: Node, name: str, expected: Any, why: str) -> None:
-    """ParameterError unless the (already declared) parameter ``name`` equals ``expected``."""
+    """Raise ParameterError unless the (declared) parameter ``name`` equals ``expected``."""
     value = node.get_parameter(name).value
     if value != expected:
         raise ParameterError(name, f'must be {expected!r} for this node ({why}), got {value!r}')

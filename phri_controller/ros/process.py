@@ -92,7 +92,9 @@ class ThrottledLog:
 
 class StopSignals:
     """
-    SIGINT and SIGTERM set a flag instead of raising: a process loop checks :attr:`stopped` and ends cleanly (finalizing what it must).
+    SIGINT and SIGTERM set a flag instead of raising.
+
+    A process loop checks :attr:`stopped` and ends cleanly (finalizing what it must).
 
     rclpy's own handlers are off (init_context).
     """
@@ -151,7 +153,9 @@ class SpinLoop:
 
     def spin_until(self, predicate: Callable[[], Any], timeout: float) -> bool:
         """
-        Dispatch callbacks until ``predicate()`` is truthy (True), ``timeout`` s pass or the loop is stopped (False).
+        Dispatch callbacks until ``predicate()`` is truthy, ``timeout`` s pass or the loop stops.
+
+        Returns True for the predicate, False for a timeout or a stop.
         """
         deadline = time.monotonic() + timeout
         while not predicate():
@@ -163,7 +167,9 @@ class SpinLoop:
 
     def run(self, tick: Callable[[], float] | None = None) -> None:
         """
-        Until stopped: ``tick()`` returns how long (s) the loop may block before the next tick; without ``tick`` the loop only dispatches callbacks.
+        Run until stopped: ``tick()`` returns how long (s) the loop may block before the next tick.
+
+        Without ``tick`` the loop only dispatches callbacks.
         """
         wait = self.max_wait
         while self.ok():
@@ -176,9 +182,7 @@ class SpinLoop:
 
 
 def init_context(args: Sequence[str] | None) -> Context:
-    """
-    Return a fresh rclpy context initialised with ``args`` and without rclpy's signal handlers.
-    """
+    """Return a fresh rclpy context initialised with ``args``, without rclpy's signal handlers."""
     context = Context()
     rclpy.init(
         args=list(args) if args is not None else None,
@@ -195,7 +199,7 @@ def run_node(
     program: str = 'node',
 ) -> int:
     """
-    Return the whole life of a node process; returns the exit code.
+    Run the whole life of a node process; return the exit code.
 
     ``build(context)`` returns an object with ``node`` (an rclpy Node), ``loop_tick()`` (the
     periodic work, returning how long the loop may block) and ``close()``. A

@@ -34,7 +34,9 @@ SCENARIOS = ('plane_frictionless', 'plane_friction', 'ball_move', 'mannequin')
 
 def steps_per_second(world: SimWorld, steps: int, hold: bool) -> tuple[float, float]:
     """
-    (steps per wall-clock second, steps per CPU second of this process); on a shared machine the second is the one that says what the code costs.
+    Return (steps per wall-clock second, steps per CPU second of this process).
+
+    On a shared machine the second is the one that says what the code costs.
     """
     wall, cpu = time.perf_counter(), time.process_time()
     for _ in range(steps):

@@ -15,11 +15,11 @@
 """
 Search for scenario start poses (a developer tool, not used at run time).
 
-``python -m sim_bridge.tools.pose_search plane|ball|mannequin [--tilt DEG] [--axis x|y] [--seed N]``
-samples right-arm configurations with Pinocchio and keeps those where
+``python -m sim_bridge.tools.pose_search plane|ball|mannequin [--tilt DEG] [--axis x|y]
+[--seed N]`` samples right-arm configurations with Pinocchio and keeps those where
 
-* the tool tip is in front of the robot (base x > 0.45 m) and points roughly down at a surface in front of the robot (plane, mannequin) or
-  forward/down (ball),
+* the tool tip is in front of the robot (base x > 0.45 m) and points roughly down at a surface
+  in front of the robot (plane, mannequin) or forward/down (ball),
 * gravity leaves every joint a margin (max |G_i| / limit_i small),
 * the scenario's motion (plane: +/-22.5 cm along the aligned tool y; ball: +/-15 cm along the
   aligned tool x over the ball; mannequin: +/-4 cm in x and y) is reachable by damped

@@ -13,7 +13,9 @@
 # limitations under the License.
 
 """
-A headless run judged the way ``phri report`` judges a bag: from ground truth, against what the user commanded, never against the controller's view of itself.
+A headless run judged the way ``phri report`` judges a bag.
+
+From ground truth, against what the user commanded, never against the controller's view of itself.
 
 Ground truth here: the sim's noise-free contact wrench and surface normal; the tool velocity
 v_e, which the controller computes from the *exact* joint states through its kinematic model
@@ -53,7 +55,11 @@ class JudgedRun:
     v_e: np.ndarray  # tool-frame velocity, m/s
 
     def phase(self, name: str) -> np.ndarray:
-        """Samples of the timeline phase ``name`` (the last phase runs to the end of the data)."""
+        """
+        Return the samples of the timeline phase ``name``.
+
+        The last phase runs to the end of the data.
+        """
         spans = self.timeline.phases()
         for i, (phase, start, end) in enumerate(spans):
             if phase == name:
@@ -62,7 +68,7 @@ class JudgedRun:
 
     @property
     def alignment(self) -> np.ndarray:
-        """The first phase (the paper's initial alignment)."""
+        """Return the first phase (the paper's initial alignment)."""
         return self.phase(self.timeline.segments[0].phase)
 
     @property
@@ -71,7 +77,7 @@ class JudgedRun:
 
     @property
     def moving(self) -> np.ndarray:
-        """The phases with a non-zero commanded tangential velocity."""
+        """Return the phases with a non-zero commanded tangential velocity."""
         moving = np.zeros(self.t.shape, dtype=bool)
         for segment in self.timeline.segments:
             if np.hypot(*segment.velocity) > 0.0:
@@ -84,7 +90,9 @@ class JudgedRun:
 
 def judge_run(scenario: str, duration: float | None = None) -> JudgedRun:
     """
-    Run ``scenario`` headless (lockstep, seed 0, every step sampled), for ``duration`` s of sim time if given (a prefix of the scenario's timeline), and judge it.
+    Run ``scenario`` headless (lockstep, seed 0, every step sampled), and judge it.
+
+    For ``duration`` s of sim time if given (a prefix of the scenario's timeline).
     """
     sc = load_scenario(scenario)
     tool = tool_geometry(sc)

@@ -13,7 +13,10 @@
 # limitations under the License.
 
 """
-A small truth plant for controller tests, independent of PyBullet: the same URDF in Pinocchio (forward dynamics by ABA, semi-implicit Euler at 1 kHz) pressing on an analytic spring-damper plane (eq. 12).
+A small truth plant for controller tests, independent of PyBullet.
+
+The same URDF in Pinocchio (forward dynamics by ABA, semi-implicit Euler at 1 kHz) pressing on an
+analytic spring-damper plane (eq. 12).
 
 Used where a test needs a closed loop in milliseconds.
 """

@@ -95,7 +95,9 @@ def test_disengaged_is_a_passive_hold_and_engaging_does_not_jerk():
 
 def test_sliding_surface_obeys_eq_19_after_a_disturbance():
     """
-    With an exact model, dS/dt = -D - Q tanh(S) reduces to S' = -Q tanh(S): a torque pulse on the plant kicks S, which then decays at the rate Q per joint.
+    With an exact model, dS/dt = -D - Q tanh(S) reduces to S' = -Q tanh(S).
+
+    A torque pulse on the plant kicks S, which then decays at the rate Q per joint.
     """
     plant = PlanePlant(tilt_deg=0.0, depth=-0.05)
     ctl = HybridController(

@@ -69,7 +69,9 @@ def assert_safe(
     max_delay: int | None = None,
 ) -> tuple[float, float]:
     """
-    Return the whole-run properties; returns (detection delay in control periods, peak |f| after the fault).
+    Check the whole-run properties.
+
+    Returns (detection delay in control periods, peak |f| after the fault).
     """
     effort = a['effort']
     assert np.all(np.isfinite(effort)), f'{name}: a non-finite effort'
@@ -320,7 +322,10 @@ def test_torque_rate_limit_bounds_every_step_including_the_switch_to_passive():
 
 def test_energy_tank_bounds_the_excess_work_by_scaling_the_force():
     """
-    Pressing 10 N into the 506 N/m plane stores ~0.1 J; a 0.05 J tank makes the controller stop short: W - int v_d^T B_e v_d never exceeds the configured bound.
+    A 0.05 J tank makes the controller stop short of pressing 10 N.
+
+    Pressing 10 N into the 506 N/m plane stores ~0.1 J; a 0.05 J tank makes the controller stop
+    short: W - int v_d^T B_e v_d never exceeds the configured bound.
     """
     bound = 0.05
     a = run(lambda io: None, tank_initial=bound, tank_max=bound, tank_low=0.02)

@@ -13,7 +13,10 @@
 # limitations under the License.
 
 """
-The paper's Sec. VI experiments, closed loop on the simulated Baxter (headless, deterministic, lockstep): the yoga ball (align and hold; align and slide +/-1.5 cm/s along tool x) and the mannequin back.
+The paper's Sec. VI experiments, closed loop on the simulated Baxter.
+
+Headless, deterministic, lockstep: the yoga ball (align and hold; align and slide +/-1.5 cm/s along
+tool x) and the mannequin back.
 
 Experimental laws (71)/(72), force command 10 N ramped as 10 (1 - e^{-0.2 t}) N. Judged from ground
 truth against the user's command (judged_run.py). Bounds are the paper's claims, as the README's
@@ -64,7 +67,9 @@ def test_ball_align_meets_the_papers_bounds():
 @pytest.mark.slow
 def test_ball_move_tracks_force_and_position_but_not_the_papers_torque_error():
     """
-    Figs. 21, 22, 24: align 10 s, then +1.5 cm/s along tool x for 10 s, -1.5 cm/s for 10 s, stop.
+    Figs. 21, 22, 24.
+
+    Align 10 s, then +1.5 cm/s along tool x for 10 s, -1.5 cm/s for 10 s, stop.
     """
     run = judge_run('ball_move')
     moving = run.moving
@@ -102,7 +107,10 @@ def test_ball_move_tracks_force_and_position_but_not_the_papers_torque_error():
 @pytest.mark.slow
 def test_mannequin_meets_the_papers_bounds_but_the_alignment_force_error_sits_at_its_bound():
     """
-    Figs. 27, 28, 30, 31 over the first 40 s of the timeline: align 10 s, 0.15 cm/s along tool y (up a shoulder blade) for 20 s, 0.05 cm/s along x for 10 s. The alignment-phase force error sits at the paper's bound, not below it: pinned to a band.
+    Figs. 27, 28, 30, 31 over the first 40 s of the timeline.
+
+    Align 10 s, 0.15 cm/s along tool y (up a shoulder blade) for 20 s, 0.05 cm/s along x for 10 s.
+    The alignment-phase force error sits at the paper's bound, not below it: pinned to a band.
     """
     run = judge_run('mannequin', duration=MANNEQUIN_DURATION)
     align, after = run.alignment, run.after_alignment

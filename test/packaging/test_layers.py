@@ -13,7 +13,10 @@
 # limitations under the License.
 
 """
-The layers import one way (DESIGN.md): description <- control <- ros / recording <- analysis / apps; sim_bridge imports only the description and the ROS helpers; the math imports no ROS.
+The layers import one way (DESIGN.md).
+
+description <- control <- ros / recording <- analysis / apps; sim_bridge imports only the
+description and the ROS helpers; the math imports no ROS.
 """
 
 from __future__ import annotations

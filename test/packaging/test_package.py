@@ -13,7 +13,11 @@
 # limitations under the License.
 
 """
-The package as ROS tooling sees it: package.xml is format 3 with every dependency the code imports, `colcon build` installs the executables where `ros2 run` looks for them, and the installed share folder (config, scenarios, launch file) is what the code finds.
+The package as ROS tooling sees it.
+
+package.xml is format 3 with every dependency the code imports, `colcon build` installs the
+executables where `ros2 run` looks for them, and the installed share folder (config, scenarios,
+launch file) is what the code finds.
 """
 
 from __future__ import annotations

@@ -75,7 +75,11 @@ def _lock_is_free(path: Path) -> bool:
 
 def clean_dead_fastdds_shm(shm_dir: Path = SHM_DIR, min_age: float = SHM_MIN_AGE) -> list[Path]:
     """
-    Remove Fast DDS shared-memory files whose owner processes are gone (what ``fastdds shm clean`` does): a segment or port ``X`` has a lock file ``X_el``/``X_sl`` that a live owner keeps flock()ed; if the lock can be taken, ``X``, its lock file and its ``sem.X_mutex`` are removed.
+    Remove Fast DDS shared-memory files whose owner processes are gone.
+
+    This is what ``fastdds shm clean`` does: a segment or port ``X`` has a lock file
+    ``X_el``/``X_sl`` that a live owner keeps flock()ed; if the lock can be taken, ``X``, its lock
+    file and its ``sem.X_mutex`` are removed.
 
     Returns the removed paths.
     """
@@ -156,7 +160,9 @@ class RosProcess:
 
     def wait_exit(self, timeout: float) -> int:
         """
-        Return the exit code; raises subprocess.TimeoutExpired if still running after ``timeout``.
+        Return the exit code.
+
+        Raises subprocess.TimeoutExpired if still running after ``timeout``.
         """
         return self.proc.wait(timeout=timeout)
 
@@ -230,7 +236,9 @@ class RosClient:
 
     def spin_until(self, predicate: Callable[[], Any], timeout: float) -> bool:
         """
-        Dispatch callbacks until ``predicate()`` is truthy (True) or ``timeout`` s pass (False).
+        Dispatch callbacks until ``predicate()`` is truthy or ``timeout`` s pass.
+
+        Returns True for the predicate, False for the timeout.
         """
         deadline = time.monotonic() + timeout
         while not predicate():

@@ -13,7 +13,10 @@
 # limitations under the License.
 
 """
-controller_node with sim_bridge_node over real DDS (two processes, lockstep on sim time): engage, the force ramps to the commanded value, velocity commands move the tool, disengage leaves a passive hold.
+controller_node with sim_bridge_node over real DDS.
+
+Two processes, lockstep on sim time: engage, the force ramps to the commanded value, velocity
+commands move the tool, disengage leaves a passive hold.
 """
 
 from __future__ import annotations
@@ -88,7 +91,9 @@ class Probe:
         timeout: float = 120.0,
     ) -> list:
         """
-        Spin for `seconds` of sim time, re-sending `velocity` (10 Hz, like a user's publisher); returns the tool-frame y velocities seen in the last half second.
+        Spin for `seconds` of sim time, re-sending `velocity` (10 Hz, like a user's publisher).
+
+        Returns the tool-frame y velocities seen in the last half second.
         """
         start, last_sent, tail = self.t, -1.0, []
         msg = TwistStamped()
@@ -115,7 +120,9 @@ class Probe:
 )
 def test_engage_press_slide_and_disengage_over_ros(ros_process, ros_client, joints):
     """
-    Also with /effort_commands in another joint order, set alike on both sides (the JointGroupEffortController convention): a wrong mapping would throw the arm about.
+    Also with /effort_commands in another joint order, set alike on both sides.
+
+    The JointGroupEffortController convention: a wrong mapping would throw the arm about.
     """
     order = 'joints:=[' + ','.join(joints) + ']'
     sim = ros_process('sim_bridge_node', '-p', 'scenario:=plane_friction', '-p', order)

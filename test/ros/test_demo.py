@@ -13,7 +13,10 @@
 # limitations under the License.
 
 """
-`phri demo` end to end: three node processes over DDS, the scenario timeline played by the runner, the bag recorded, the report written; and the headless variant with the same topics.
+`phri demo` end to end, and the headless variant with the same topics.
+
+Three node processes over DDS, the scenario timeline played by the runner, the bag recorded, the
+report written.
 """
 
 from __future__ import annotations
@@ -58,7 +61,9 @@ def _stamps(bag: Path, topic: str) -> np.ndarray:
 
 def _check_bag_reads_back(bag: Path) -> None:
     """
-    The bag opens in rosbags (directory and lone .mcap) and in mcap_ros2's decoder; every message deserializes; counts agree; log times are monotonic per topic.
+    Check that the bag opens in rosbags (directory and lone .mcap) and mcap_ros2's decoder.
+
+    Every message deserializes; counts agree; log times are monotonic per topic.
     """
     from mcap.reader import make_reader
     from mcap_ros2.decoder import DecoderFactory

@@ -94,7 +94,9 @@ class Controller:
         self, predicate, since: int = 0, timeout: float = 30.0
     ) -> DiagnosticStatus:
         """
-        Return the first status from index ``since`` on that satisfies ``predicate`` (bounded wait).
+        Return the first status from index ``since`` on that satisfies ``predicate``.
+
+        The wait is bounded.
         """
 
         def found() -> DiagnosticStatus | None:
@@ -111,7 +113,9 @@ class Controller:
 
 class FakeSim:
     """
-    Publishes /clock, /wrist_ft and /joint_states like the sim in lockstep: step k is sent once the effort answering step k-1 has arrived.
+    Publishes /clock, /wrist_ft and /joint_states like the sim in lockstep.
+
+    Step k is sent once the effort answering step k-1 has arrived.
     """
 
     def __init__(self, client, controller: Controller) -> None:
@@ -188,7 +192,9 @@ def start_recorder(ros_process, output: Path):
 
 def recorded_count(output: Path, topic: str) -> int:
     """
-    Messages of ``topic`` in the bag's finalized chunks so far (metadata.yaml is rewritten per chunk).
+    Count the messages of ``topic`` in the bag's finalized chunks so far.
+
+    metadata.yaml is rewritten per chunk.
     """
     path = output / 'metadata.yaml'
     if not path.exists():
@@ -203,7 +209,9 @@ def recorded_count(output: Path, topic: str) -> int:
 
 def wait_recording(client, sim: 'FakeSim', output: Path) -> int:
     """
-    Step the fake sim until the recorder has an effort on disk; returns the efforts seen so far (every later one must be in the bag).
+    Step the fake sim until the recorder has an effort on disk.
+
+    Returns the efforts seen so far (every later one must be in the bag).
     """
     assert client.spin_until(
         lambda: sim.run(5) is None and recorded_count(output, topics.EFFORT_COMMANDS) > 0, 60.0
@@ -213,7 +221,9 @@ def wait_recording(client, sim: 'FakeSim', output: Path) -> int:
 
 def assert_bag_intact(recorder, output: Path, min_efforts: int) -> np.ndarray:
     """
-    Stop the recorder; its bag is finalized, undamaged, opens in rosbags, and every effort in it is finite and within the URDF limits.
+    Stop the recorder; its bag is finalized, undamaged and opens in rosbags.
+
+    Every effort in it is finite and within the URDF limits.
 
     Returns the recorded efforts.
     """
@@ -465,7 +475,9 @@ def test_restart_the_controller_mid_contact_and_reengage(ros_process, ros_client
 
     def run_for(seconds: float, timeout: float = 120.0) -> None:
         """
-        Spin for ``seconds`` of sim time, re-sending the desired force at 10 Hz like a user's script.
+        Spin for ``seconds`` of sim time, re-sending the desired force at 10 Hz.
+
+        Like a user's script.
         """
         start, sent = state['t'], {'t': -1.0}
 

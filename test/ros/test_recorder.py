@@ -13,7 +13,9 @@
 # limitations under the License.
 
 """
-recorder_node over real DDS (separate process): bytes, counts, QoS, SIGINT/SIGKILL, bad output.
+recorder_node over real DDS (separate process).
+
+Bytes, counts, QoS, SIGINT/SIGKILL, bad output.
 """
 
 from __future__ import annotations
@@ -215,7 +217,9 @@ def test_recorded_bytes_equal_published(ros_process, ros_client, tmp_path):
 
 def chunk_log_times(path: Path) -> list[list[int]]:
     """
-    Return the log times of each chunk's messages, read with mcap's StreamReader (the file as it is).
+    Return the log times of each chunk's messages.
+
+    Read with mcap's StreamReader (the file as it is).
     """
     from mcap.records import Chunk, Message
     from mcap.stream_reader import breakup_chunk, StreamReader
@@ -230,7 +234,9 @@ def chunk_log_times(path: Path) -> list[list[int]]:
 
 def test_sigkill_loses_at_most_the_last_chunk(ros_process, ros_client, tmp_path):
     """
-    After a SIGKILL the bag opens as it is and lost only the chunk in memory, which holds at most max_chunk_interval (0.2 s here) of messages; repair finalizes it.
+    After a SIGKILL the bag opens as it is and lost only the chunk in memory.
+
+    That chunk holds at most max_chunk_interval (0.2 s here) of messages; repair finalizes it.
     """
     from rosbags.rosbag2 import Reader
 

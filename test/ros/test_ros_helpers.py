@@ -13,7 +13,9 @@
 # limitations under the License.
 
 """
-phri_controller.ros helpers in process (no DDS peers): parameter declaration, the throttled log, message conversion.
+phri_controller.ros helpers in process (no DDS peers).
+
+Parameter declaration, the throttled log, message conversion.
 """
 
 from __future__ import annotations

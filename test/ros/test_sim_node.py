@@ -94,7 +94,9 @@ class SimProbe:
 
     def connected(self) -> None:
         """
-        Both directions discovered: the sim's publishers and its /effort_commands subscription.
+        Wait until both directions are discovered.
+
+        The sim's publishers and its /effort_commands subscription.
         """
         node = self.client.node
         self.spin_until(
@@ -168,7 +170,9 @@ def values(status: DiagnosticStatus) -> dict[str, str]:
 
 def stamps_after_start(messages) -> list[int]:
     """
-    Stamps of the messages, without the start's state 0 (published before discovery, so it may or may not have been received).
+    Return the stamps of the messages, without the start's state 0.
+
+    State 0 is published before discovery, so it may or may not have been received.
     """
     return [ns(m.header.stamp) for m in messages if ns(m.header.stamp) > 0]
 
@@ -196,7 +200,11 @@ def small_efforts(n: int) -> list[np.ndarray]:
 
 def test_lockstep_one_command_one_step_and_no_advance_without_commands(ros_process, ros_client):
     """
-    N commands -> exactly N steps: /clock, /wrist_ft, ground truth and /joint_states each carry stamps 1..N ms (1 kHz per sim second), each state shows the command that produced it, and without commands the sim time stays (command_timeout far away).
+    N commands -> exactly N steps.
+
+    /clock, /wrist_ft, ground truth and /joint_states each carry stamps 1..N ms (1 kHz per sim
+    second), each state shows the command that produced it, and without commands the sim time stays
+    (command_timeout far away).
     """
     probe = start(ros_process, ros_client, command_timeout=60.0)
     n = 40
@@ -245,7 +253,9 @@ def test_lockstep_one_command_one_step_and_no_advance_without_commands(ros_proce
 
 def test_lockstep_below_the_physics_rate_applies_each_command_for_a_block(ros_process, ros_client):
     """
-    publish_rate:=250 in lockstep: each command drives 4 physics steps and yields one state; /clock still ticks every 1 ms.
+    publish_rate:=250 in lockstep: each command drives 4 physics steps and yields one state.
+
+    /clock still ticks every 1 ms.
     """
     probe = start(ros_process, ros_client, command_timeout=60.0, publish_rate=250.0)
     n = 10
@@ -259,7 +269,10 @@ def test_lockstep_below_the_physics_rate_applies_each_command_for_a_block(ros_pr
 
 def test_effort_moves_arm_and_timeout_holds_position(ros_process, ros_client):
     """
-    After command_timeout (wall) without commands the lockstep sim holds position and says so; a torque added to the hold torque accelerates a joint in its direction; when commands stop again the arm comes to rest near where it was.
+    After command_timeout (wall) without commands the lockstep sim holds position.
+
+    It says so; a torque added to the hold torque accelerates a joint in its direction; when
+    commands stop again the arm comes to rest near where it was.
 
     (command_timeout 1 s rather than the default 0.2 s, so that a test process stalled by a loaded
     machine does not look like a stopped controller.)
@@ -302,7 +315,9 @@ def test_effort_moves_arm_and_timeout_holds_position(ros_process, ros_client):
 
 def test_bad_efforts_rejected_throttled_and_node_keeps_answering(ros_process, ros_client):
     """
-    Wrong length, NaN and inf never reach the physics (no step, counted in /diagnostics, logged at most once per second per reason); a good command afterwards is applied.
+    Wrong length, NaN and inf never reach the physics; a good command afterwards is applied.
+
+    No step, counted in /diagnostics, logged at most once per second per reason.
     """
     probe = start(ros_process, ros_client, command_timeout=60.0)
     t_first = time.monotonic()
@@ -397,7 +412,9 @@ def test_reset_returns_clock_to_zero_and_arm_to_start(ros_process, ros_client):
 
 def test_resync_after_hold_applies_only_the_newest_command(ros_process, ros_client):
     """
-    Commands that queued up while the sim was holding (answers to older states) are dropped: lockstep resumes with the newest one, applied once.
+    Commands that queued up while the sim was holding are dropped.
+
+    They are answers to older states: lockstep resumes with the newest one, applied once.
     """
     probe = start(ros_process, ros_client, command_timeout=1.5, resync_window=0.3)
     probe.wait_status(lambda s: s.level == DiagnosticStatus.WARN, 'the hold warning')
@@ -420,7 +437,10 @@ def test_resync_after_hold_applies_only_the_newest_command(ros_process, ros_clie
 
 def test_realtime_mode_rates_and_sim_time_command_timeout(ros_process, ros_client):
     """
-    lockstep:=false, publish_rate:=500: /clock every 1 ms and states every 2 ms of sim time; a single command is applied for exactly command_timeout (0.2 s) of sim time, then the arm holds again and /diagnostics says so.
+    lockstep:=false, publish_rate:=500: /clock every 1 ms, states every 2 ms of sim time.
+
+    A single command is applied for exactly command_timeout (0.2 s) of sim time, then the arm holds
+    again and /diagnostics says so.
     """
     probe = start(
         ros_process, ros_client, lockstep=False, publish_rate=500.0, publish_ground_truth=False
@@ -476,7 +496,9 @@ def test_each_scenario_runs_from_the_params_file_and_stops_cleanly(
     ros_process, ros_client, scenario, sig
 ):
     """
-    --params-file config/sim_bridge.yaml + -p scenario:=NAME: the sim comes up, holds and publishes states and a finite wrench; SIGINT/SIGTERM end it with exit code 0.
+    --params-file config/sim_bridge.yaml + -p scenario:=NAME: the sim comes up.
+
+    It holds and publishes states and a finite wrench; SIGINT/SIGTERM end it with exit code 0.
     """
     sim = ros_process(
         'sim_bridge_node',

@@ -13,7 +13,10 @@
 # limitations under the License.
 
 """
-The user-side ROS commands of ``phri`` (pub force/velocity, engage, zero-ft, reset), each run as its own process against real DDS peers: the sim for ``reset``, test-side subscribers/services standing in for the controller's for the others.
+The user-side ROS commands of ``phri`` (pub force/velocity, engage, zero-ft, reset).
+
+Each is run as its own process against real DDS peers: the sim for ``reset``, test-side
+subscribers/services standing in for the controller's for the others.
 """
 
 from __future__ import annotations
@@ -37,7 +40,9 @@ WAIT = 60.0
 
 class Command:
     """
-    ``python -m phri_controller.apps.user_commands ARGS`` as a subprocess, spun alongside the client.
+    Run ``python -m phri_controller.apps.user_commands ARGS`` as a subprocess.
+
+    It is spun alongside the client.
     """
 
     def __init__(self, ros_env, *args: str) -> None:
@@ -167,9 +172,7 @@ def test_reset_puts_the_sim_clock_back_to_zero(ros_env, ros_process, ros_client)
 
 
 def test_registers_with_the_phri_dispatcher():
-    """
-    The subcommands plug into ``phri`` (phri_controller.apps.cli) without name clashes.
-    """
+    """The subcommands plug into ``phri`` (phri_controller.apps.cli), no name clashing."""
     import argparse
 
     from phri_controller.apps import cli, user_commands

@@ -212,7 +212,10 @@ def test_mcap_ros2_decoder_and_crcs(written):
 
 def test_every_mcap_record_comes_from_the_library(written):
     """
-    The Header names mcap-python as the writer, and the summary the library wrote indexes every chunk and the metadata record (what an indexed reader such as Foxglove seeks by).
+    The Header names mcap-python as the writer; the summary indexes every chunk.
+
+    The summary the library wrote indexes every chunk and the metadata record (what an indexed
+    reader such as Foxglove seeks by).
     """
     from mcap.reader import make_reader
     from mcap.writer import LIBRARY_IDENTIFIER
@@ -290,7 +293,11 @@ def test_one_reader_returns_what_rosbags_reads(written):
 
 def test_write_msg_refuses_what_serialize_message_gets_wrong(tmp_path):
     """
-    rclpy's serialize_message returns the right CDR followed by garbage bytes when a float64/int64/uint64 sequence is empty (rosbags then rejects the message): write_msg refuses such a message with an error naming the field, at any depth, and writes the others.
+    write_msg refuses a message with an empty float64/int64/uint64 sequence.
+
+    rclpy's serialize_message returns the right CDR followed by garbage bytes when such a sequence
+    is empty (rosbags then rejects the message): write_msg refuses such a message with an error
+    naming the field, at any depth, and writes the others.
     """
     from rcl_interfaces.msg import Parameter, ParameterEvent, ParameterValue
     from rclpy.serialization import serialize_message
@@ -329,7 +336,9 @@ def test_write_msg_refuses_what_serialize_message_gets_wrong(tmp_path):
 
 def record_ends(data: bytes) -> list[tuple[str, int]]:
     """
-    (record type, offset of its end) of each record of an MCAP file, read by mcap's StreamReader.
+    Return (record type, offset of its end) of each record of an MCAP file.
+
+    Read by mcap's StreamReader.
     """
     import io
 
@@ -344,7 +353,9 @@ def record_ends(data: bytes) -> list[tuple[str, int]]:
 
 def snapshot_writes(tmp_path: Path) -> tuple[list[bytes], list[int], Path]:
     """
-    Write a bag chunk by chunk and keep a copy of the file after each flush: what a SIGKILL between writes leaves on disk.
+    Write a bag chunk by chunk and keep a copy of the file after each flush.
+
+    That is what a SIGKILL between writes leaves on disk.
 
     Returns the snapshots and the message count in each.
     """
@@ -366,7 +377,10 @@ def snapshot_writes(tmp_path: Path) -> tuple[list[bytes], list[int], Path]:
 
 def test_file_is_valid_mcap_after_every_write(tmp_path, monkeypatch):
     """
-    Each pwrite (the library's chunk, its message indexes, a metadata record) leaves a file that opens in rosbags, with every message of the chunks written so far.
+    Each pwrite leaves a file that opens in rosbags, with every message written so far.
+
+    A pwrite is the library's chunk, its message indexes or a metadata record; the file holds every
+    message of the chunks written so far.
     """
     import os
 
@@ -420,7 +434,9 @@ def test_killed_writer_leaves_an_openable_bag(tmp_path):
 
 def test_repair_recovers_a_write_cut_in_the_middle(tmp_path):
     """
-    A SIGKILL during a pwrite leaves a prefix of the new data over the old trailer: repair keeps every complete chunk (loses at most the chunk being written).
+    A SIGKILL during a pwrite leaves a prefix of the new data over the old trailer.
+
+    Repair keeps every complete chunk (loses at most the chunk being written).
     """
     from rosbags.rosbag2 import Reader
 
@@ -525,7 +541,9 @@ def test_lz4_and_uncompressed(tmp_path):
 
 def test_disk_full_mid_run_raises_and_keeps_finalized_chunks(tmp_path, monkeypatch):
     """
-    A failing write (ENOSPC) is an OSError to the caller; chunks written before stay readable.
+    A failing write (ENOSPC) is an OSError to the caller.
+
+    Chunks written before stay readable.
     """
     import errno
     import os

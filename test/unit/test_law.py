@@ -32,7 +32,10 @@ def _random_unit(rng):
 
 def _frictionless_wrench(axis, angle, magnitude, tool=TOOL):
     """
-    Wrench on a spherical tool whose axis z_e is rotated by `angle` about `axis` away from the inward surface normal (built from the geometry of Fig. 2, not from the law).
+    Return the wrench on a spherical tool whose axis z_e is rotated by `angle` about `axis`.
+
+    Rotated away from the inward surface normal (built from the geometry of Fig. 2, not from the
+    law).
     """
     inward = np.array([0.0, 0.0, 1.0])  # aligned: z_e == inward normal
     R_tool_from_aligned = pin.exp3(axis * angle)
@@ -140,7 +143,10 @@ def test_pseudoinverse_is_a_right_inverse_and_damping_keeps_it_bounded():
 
 def test_one_dimensional_force_loop_settles_at_the_commanded_pressing_force():
     """
-    Sign convention check: the tool (z into the surface) on a spring surface, driven by the target dynamics (23) with the force error of law.force_error, settles at f_z = -f_d.
+    Sign convention check: the tool (z into the surface) on a spring surface.
+
+    Driven by the target dynamics (23) with the force error of law.force_error, it settles at f_z =
+    -f_d.
     """
     k_e, f_d, dt = 506.0, 10.0, 1e-3
     M_d, B_d, K_d = np.array([1, 1, 10.0]), np.array([10, 10, 70.0]), np.array([30, 30, 0.0])

@@ -97,7 +97,7 @@ def write_bag(
     metadata: bool = True,
     frame_ids: dict[str, list[str]] | None = None,
 ) -> Path:
-    """Return an MCAP bag of the synthetic run (log time = stamp + a small receive delay)."""
+    """Write an MCAP bag of the synthetic run (log time = stamp + a small receive delay)."""
     path.parent.mkdir(parents=True, exist_ok=True)
     schemas: dict[str, object] = {}
     with open(path, 'wb') as stream:
@@ -485,7 +485,10 @@ def test_bad_paths_are_clear_errors(tmp_path: Path) -> None:
 
 def test_decoders_equal_rosbags(tmp_path: Path, sig: Signals) -> None:
     """
-    What the report decodes (the vectorised CDR path for fixed-layout stamped types, mcap_ros2's decoder otherwise) equals rosbags' deserializer; varying frame_id lengths (no fixed layout) fall back to mcap_ros2's decoder with the same values.
+    What the report decodes equals rosbags' deserializer.
+
+    The vectorised CDR path for fixed-layout stamped types, mcap_ros2's decoder otherwise; varying
+    frame_id lengths (no fixed layout) fall back to mcap_ros2's decoder with the same values.
     """
     bag = write_bag(
         tmp_path / 'frames.mcap',
@@ -541,9 +544,7 @@ def test_decoders_equal_rosbags(tmp_path: Path, sig: Signals) -> None:
 
 
 def test_rosbags_written_directory_bag(tmp_path: Path) -> None:
-    """
-    A rosbag2 directory written by rosbags' own writer (no phri_run metadata) reads too.
-    """
+    """A rosbag2 directory written by rosbags' writer (no phri_run metadata) reads too."""
     from rosbags.rosbag2 import StoragePlugin
     from rosbags.rosbag2 import Writer as RosbagsWriter
 
@@ -585,7 +586,9 @@ def test_every_claim_names_a_metric_the_report_computes(
     full_report: tuple[Path, dict], sig: Signals
 ) -> None:
     """
-    A typo in a claim's metric path would silently show "not measured": the full synthetic bag must give every claim of every scenario a number.
+    Every claim of every scenario gets a number from the full synthetic bag.
+
+    A typo in a claim's metric path would silently show "not measured".
     """
     _, m = full_report
     for claim in claims.CLAIMS:

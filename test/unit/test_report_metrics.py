@@ -166,7 +166,10 @@ def test_ramped_force_reference_is_the_papers_first_order_ramp_of_the_command() 
 
 def _tilted_contact(theta: float, force: float, tool) -> tuple[np.ndarray, np.ndarray]:
     """
-    Frictionless wrench of the tool's sphere (centre r_off behind the sensor, radius r_R) on a surface whose inward normal is tilted by ``theta`` from tool z, about tool x.
+    Return the frictionless wrench of the tool's sphere on a tilted surface.
+
+    The sphere's centre is r_off behind the sensor, radius r_R; the surface's inward normal is
+    tilted by ``theta`` from tool z, about tool x.
     """
     n = np.array([0.0, np.sin(theta), np.cos(theta)])
     r = np.array([0.0, 0.0, -tool.r_off]) + tool.r_R * n  # contact point, sensor frame
@@ -222,7 +225,9 @@ def _bag_of(
     record: dict[str, str], wrenches: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]
 ):
     """
-    Return a decoded bag (no file) with a run record and wrench topics {topic: (stamp, force, torque)}.
+    Return a decoded bag (no file) with a run record and wrench topics.
+
+    Wrench topics as {topic: (stamp, force, torque)}.
     """
     from pathlib import Path
 
@@ -243,7 +248,10 @@ def _bag_of(
 
 def test_report_judges_the_force_against_the_users_command_not_the_controllers_target() -> None:
     """
-    A controller that lowered its own target (10 % below the command, e.g. a draining energy tank) and tracked that exactly looks perfect to itself; the report must see the 10 %.
+    The report sees a 10 % lower target that the controller tracks perfectly.
+
+    A controller that lowered its own target (10 % below the command, e.g. a draining energy tank)
+    and tracked that exactly looks perfect to itself; the report must see the 10 %.
     """
     import json
 

@@ -13,7 +13,10 @@
 # limitations under the License.
 
 """
-The pure safety pieces (phri_controller.control.safety, phri_controller.control.tank, the new parameters), with property-based tests (hypothesis) of the input validation that controller_node uses.
+The pure safety pieces, with property-based tests of the input validation.
+
+phri_controller.control.safety, phri_controller.control.tank, the new parameters; property-based
+tests (hypothesis) of the input validation that controller_node uses.
 """
 
 from __future__ import annotations
@@ -257,7 +260,9 @@ def test_tank_drains_with_excess_power_fills_with_absorbed_power_and_is_capped()
 @given(powers=st.lists(st.floats(-50, 50), min_size=1, max_size=200))
 def test_tank_level_bounds_the_excess_work(powers):
     """
-    T = initial - W_excess - (energy lost at the cap), so W_excess <= initial - T at all times.
+    T = initial - W_excess - (energy lost at the cap).
+
+    So W_excess <= initial - T at all times.
     """
     tank = EnergyTank(initial=0.5, maximum=0.8, low=0.1)
     work = 0.0

@@ -13,7 +13,10 @@
 # limitations under the License.
 
 """
-The simulated robot (sim_bridge.world) against independent computations: Pinocchio's dynamics of the same URDF, hand-computed contact forces of eq. (12), the sensor's frame change (eq. 13), eq. (68) friction, the noise statistics, and bad input.
+The simulated robot (sim_bridge.world) against independent computations.
+
+Pinocchio's dynamics of the same URDF, hand-computed contact forces of eq. (12), the sensor's frame
+change (eq. 13), eq. (68) friction, the noise statistics, and bad input.
 
 No ROS.
 """
@@ -191,7 +194,10 @@ def test_position_hold_keeps_the_arm_still_and_brakes_motion(free_world: SimWorl
 
 def test_joint_friction_follows_eq_68_on_spun_up_joints(ref: Pin) -> None:
     """
-    The acceleration of spun-up joints is Pinocchio's forward dynamics with the motor torque minus eq. (68) computed here by hand from Table I.
+    Spun-up joints accelerate by Pinocchio's forward dynamics with eq. (68) friction.
+
+    The acceleration of spun-up joints is Pinocchio's forward dynamics with the motor torque minus
+    eq. (68) computed here by hand from Table I.
     """
     fc = np.array([0.07, 0.07, 0.07, 0.07, 0.014, 0.014, 0.0035])
     fs = np.array([0.14, 0.14, 0.14, 0.14, 0.028, 0.028, 0.007])
@@ -346,7 +352,10 @@ def test_tangential_slide_on_the_frictional_plane_gives_b_e_v(
 
 def test_contact_force_pushes_the_tool_out_of_the_surface(ref: Pin) -> None:
     """
-    With the arm free (gravity compensated only) in a 2 cm press, the spring pushes the tool out: the penetration falls (the force is really applied to the tool link).
+    With the arm free (gravity compensated only) in a 2 cm press, the spring pushes it out.
+
+    The spring pushes the tool out: the penetration falls (the force is really applied to the tool
+    link).
     """
     with make_world('plane_frictionless', placement={'depth': 0.02}) as w:
         pen0 = w.contact().penetration
@@ -413,7 +422,10 @@ def test_frame_poses_match_pinocchio_and_render_shows_a_scene(
 
 def test_mannequin_contact_is_continuous_across_spine_and_shoulder_blade_rims() -> None:
     """
-    Sweep a tool sphere 2 mm deep across the back (groove, both blades' rims): the penetration matches the analytic back and the contact normal never jumps (< 1.5 deg per 0.2 mm of travel, also on the sharp rims).
+    Sweep a tool sphere 2 mm deep across the back (groove, both blades' rims).
+
+    The penetration matches the analytic back and the contact normal never jumps (< 1.5 deg per 0.2
+    mm of travel, also on the sharp rims).
     """
     with make_world('mannequin', sensor={'noise': False}) as w:
         size, r_R = w.config.surface.size, w.tool.r_R

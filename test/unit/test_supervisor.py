@@ -13,7 +13,10 @@
 # limitations under the License.
 
 """
-The input supervisor and the controller's modes, in process (no sim, no ROS): what a user sees when inputs are missing, stale or bad, and that every mode change follows the one table.
+The input supervisor and the controller's modes, in process (no sim, no ROS).
+
+What a user sees when inputs are missing, stale or bad, and that every mode change follows the one
+table.
 """
 
 from __future__ import annotations
