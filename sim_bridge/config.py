@@ -277,7 +277,7 @@ class ContactParams:
 
 @dataclass(frozen=True)
 class SurfaceConfig:
-    type: str
+    kind: str  # the YAML key `type`: plane, ball or mannequin
     size: PlaneSize | BallSize | MannequinSize
     placement: Placement
     contact: ContactParams
@@ -290,7 +290,7 @@ class SurfaceConfig:
             raise ValueError(f'{path}.type: must be one of {list(SURFACE_TYPES)}, got {kind!r}')
         size_cls = {'plane': PlaneSize, 'ball': BallSize, 'mannequin': MannequinSize}[kind]
         return cls(
-            type=kind,
+            kind=kind,
             size=size_cls.from_dict(d.get('size'), f'{path}.size'),
             placement=Placement.from_dict(d.get('placement'), f'{path}.placement', kind),
             contact=ContactParams.from_dict(d.get('contact'), f'{path}.contact'),

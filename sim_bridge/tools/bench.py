@@ -58,7 +58,7 @@ def main() -> None:
             held = steps_per_second(world, args.steps, hold=True)
             world.reset()
             commanded = steps_per_second(world, args.steps, hold=False)
-            surface = world.config.surface.type
+            surface = world.config.surface.kind
         print(
             f'{name:20s} {surface:10s} hold: {held[0]:6.0f} steps/s ({held[1]:6.0f} per CPU s)   '
             f'effort command: {commanded[0]:6.0f} steps/s ({commanded[1]:6.0f} per CPU s)',

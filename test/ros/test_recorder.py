@@ -103,7 +103,7 @@ class Publishers:
         self.wire: dict[str, list[bytes]] = {t: [] for t in topics}
         for topic, (cls, _, qos) in topics.items():
             client.node.create_subscription(cls, topic, self.wire[topic].append, qos, raw=True)
-        self.sent = {t: 0 for t in topics}
+        self.sent = dict.fromkeys(topics, 0)
 
     def wait_matched(self, subscribers: int, timeout: float = 30.0) -> bool:
         return self.client.spin_until(

@@ -27,7 +27,7 @@ import copy
 from pathlib import Path
 
 import numpy as np
-from phri_controller.description.robot import JOINT_NAMES, SENSOR_FRAME, ToolGeometry, write_urdf
+from phri_controller.description.robot import SENSOR_FRAME, ToolGeometry, write_urdf
 import pinocchio as pin
 import pytest
 from sim_bridge.config import SimConfig
