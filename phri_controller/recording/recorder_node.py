@@ -167,6 +167,8 @@ def default_output() -> Path:
 
 
 class Recorder(Node):
+    """The ``recorder`` node: writes the topics it subscribes to a rosbag2 MCAP bag."""
+
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(NODE_NAME, **kwargs)
         self.params = declare(self, RecorderParams)

@@ -130,6 +130,8 @@ def clock_message_bytes(stamp_ns: int) -> bytes:
 
 
 class Player(Node):
+    """The replay node: republishes a bag's messages on their topics."""
+
     def __init__(self, bag: Path, topics: list[str] | None, **kwargs: Any) -> None:
         super().__init__(NODE_NAME, **kwargs)
         contents = read_mcap(bag, topics)

@@ -100,6 +100,8 @@ class ControllerNodeParams(Parameters):
 
 
 class ControllerApp:
+    """The ``controller_node`` process: its node, parameters, controller, topics and services."""
+
     def __init__(self, context: Context) -> None:
         node = Node(topics.CONTROLLER_NODE, context=context)
         self.node = node

@@ -161,6 +161,8 @@ TELEMETRY_TYPES: dict[str, type] = {
 
 
 class TelemetryMessages:
+    """The controller's telemetry messages, built once and filled in by :meth:`fill`."""
+
     def __init__(self, joints: Sequence[str]) -> None:
         self.wrench, self.wrench_ref = WrenchStamped(), WrenchStamped()
         self.wrench.header.frame_id = self.wrench_ref.header.frame_id = SENSOR_FRAME

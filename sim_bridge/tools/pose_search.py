@@ -47,6 +47,8 @@ LIMIT_MARGIN = 0.15  # rad
 
 
 class Arm:
+    """The right arm with the tool in Pinocchio: poses, gravity ratio, IK and limits."""
+
     def __init__(self, tool: ToolGeometry):
         self.model = pin.buildModelFromUrdf(str(write_urdf(tool)))
         self.data = self.model.createData()

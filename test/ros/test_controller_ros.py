@@ -43,6 +43,8 @@ QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 
 
 class Probe:
+    """The test's side of the graph: the latest sim and controller values, the user's commands."""
+
     def __init__(self, client) -> None:
         node = client.node
         self.client = client

@@ -130,6 +130,8 @@ def test_runtime_changes_validated_and_read_only_parameters_refused(context):
 
 
 class FakeLogger:
+    """A stand-in for an rclpy logger that keeps the lines it is given."""
+
     def __init__(self):
         self.lines = []
 
