@@ -49,12 +49,13 @@ import math
 
 import numpy as np
 from phri_controller.control import law, safety
+from phri_controller.control.arrays import IndexVector, Vector
 from phri_controller.control.filters import first_order_step, MovingAverage, rate_limited_step
 from phri_controller.control.model import Kinematics, ModelErrors, RobotModel
 from phri_controller.control.params import ControllerParams
 from phri_controller.control.tank import EnergyTank
 from phri_controller.description.robot import JOINT_NAMES, ToolGeometry
-import pinocchio as pin
+import pinocchio as pin  # type: ignore[import-untyped]  # no stubs, no py.typed
 
 NOMINAL_DT = 1e-3  # the sim's and Baxter's 1 kHz
 MAX_DT = 0.02  # a longer gap between samples is not integrated over (stale input is a fault)
@@ -128,31 +129,29 @@ class Telemetry:
     t: float = 0.0
     mode: Mode = Mode.PASSIVE
     in_contact: bool = False
-    wrench: np.ndarray = field(
+    wrench: Vector = field(
         default_factory=lambda: np.zeros(6)
     )  # filtered, bias-free, sensor frame
-    wrench_reference: np.ndarray = field(
-        default_factory=lambda: np.zeros(6)
-    )  # [0, 0, -f_d(t), tau_d]
-    tool_position: np.ndarray = field(default_factory=lambda: np.zeros(3))  # base
-    tool_orientation: np.ndarray = field(
+    wrench_reference: Vector = field(default_factory=lambda: np.zeros(6))  # [0, 0, -f_d(t), tau_d]
+    tool_position: Vector = field(default_factory=lambda: np.zeros(3))  # base
+    tool_orientation: Vector = field(
         default_factory=lambda: np.array([0.0, 0.0, 0.0, 1.0])
     )  # xyzw, base
-    v_e: np.ndarray = field(default_factory=lambda: np.zeros(3))  # tool frame
-    w_e: np.ndarray = field(default_factory=lambda: np.zeros(3))  # tool frame
-    v_d: np.ndarray = field(
+    v_e: Vector = field(default_factory=lambda: np.zeros(3))  # tool frame
+    w_e: Vector = field(default_factory=lambda: np.zeros(3))  # tool frame
+    v_d: Vector = field(
         default_factory=lambda: np.zeros(3)
     )  # tool frame, after rate limit/deadman
-    misalignment: np.ndarray = field(
+    misalignment: Vector = field(
         default_factory=lambda: np.array([1.0, 0.0, 0.0, 0.0])
     )  # (w, x, y, z): q or e
-    S: np.ndarray = field(default_factory=lambda: np.zeros(7))
+    S: Vector = field(default_factory=lambda: np.zeros(7))
     work: float = 0.0  # W of Theorem 5 since engage, J
     excess_work: float = 0.0  # W - int v_d^T B_e v_d of Theorem 9, J
     tank: float = 0.0  # energy-tank level, J (tank.py)
     tank_scale: float = 1.0  # scale on the injected force and velocity commands, [0, 1]
     fault: str = ''  # latched reason of the last fault ("" = none); cleared by engage
-    effort: np.ndarray = field(default_factory=lambda: np.zeros(7))  # model order, as commanded
+    effort: Vector = field(default_factory=lambda: np.zeros(7))  # model order, as commanded
 
     @property
     def engaged(self) -> bool:
@@ -168,24 +167,20 @@ class ControlState:
     """What the law carries from one step to the next (model order, tool frame)."""
 
     t_prev: float | None = None
-    q_last: np.ndarray = field(default_factory=lambda: np.zeros(7))  # last finite joint position
-    bias: np.ndarray = field(default_factory=lambda: np.zeros(6))  # F/T bias taken by zero_ft
+    q_last: Vector = field(default_factory=lambda: np.zeros(7))  # last finite joint position
+    bias: Vector = field(default_factory=lambda: np.zeros(6))  # F/T bias taken by zero_ft
     f_command: float = 0.0  # the user's desired pressing force, N
-    v_command: np.ndarray = field(
-        default_factory=lambda: np.zeros(3)
-    )  # the user's desired velocity
+    v_command: Vector = field(default_factory=lambda: np.zeros(3))  # the user's desired velocity
     v_command_time: float = -math.inf  # when it was last refreshed (the deadman)
     f_ramped: float = 0.0  # the ramped desired force before the tank's scale, N
-    v_d: np.ndarray = field(default_factory=lambda: np.zeros(3))  # rate-limited desired velocity
-    s_integral: np.ndarray = field(default_factory=lambda: np.zeros(7))  # the integral in eq. (18)
-    e_v_integral: np.ndarray = field(default_factory=lambda: np.zeros(3))  # int e_v of eq. (23)
-    q_rest: np.ndarray = field(default_factory=lambda: np.zeros(7))  # null-space posture
+    v_d: Vector = field(default_factory=lambda: np.zeros(3))  # rate-limited desired velocity
+    s_integral: Vector = field(default_factory=lambda: np.zeros(7))  # the integral in eq. (18)
+    e_v_integral: Vector = field(default_factory=lambda: np.zeros(3))  # int e_v of eq. (23)
+    q_rest: Vector = field(default_factory=lambda: np.zeros(7))  # null-space posture
     approach_travel: float = 0.0  # m along the tool axis without contact
     retract_left: float = 0.0  # m still to back off
     retract_time_left: float = 0.0  # s before the retract gives up
-    effort: np.ndarray | None = (
-        None  # last commanded effort (model order): the torque-rate limiter
-    )
+    effort: Vector | None = None  # last commanded effort (model order): the torque-rate limiter
 
 
 class HybridController:
@@ -260,12 +255,12 @@ class HybridController:
         return self._model
 
     @property
-    def command_order(self) -> np.ndarray:
+    def command_order(self) -> IndexVector:
         """Index array: model-order vector[command_order] is in the order of ``params.joints``."""
         return self._command_order
 
     @property
-    def effort_limits(self) -> np.ndarray:
+    def effort_limits(self) -> Vector:
         return self._model.effort_limits
 
     # ---------------------------------------------------------------- modes
@@ -360,9 +355,7 @@ class HybridController:
         s.v_command_time = s.t_prev if s.t_prev is not None else 0.0
 
     # ---------------------------------------------------------------- the loop
-    def update(
-        self, t: float, q: np.ndarray, qdot: np.ndarray, wrench_raw: np.ndarray
-    ) -> np.ndarray:
+    def update(self, t: float, q: Vector, qdot: Vector, wrench_raw: Vector) -> Vector:
         """One control step at time ``t`` (s): joint torques in the order of ``params.joints``."""
         s, tm, p = self.state, self.telemetry, self.params
         dt = NOMINAL_DT if s.t_prev is None else min(max(t - s.t_prev, 0.0), MAX_DT)
@@ -417,12 +410,13 @@ class HybridController:
             safety.rate_limited_effort(effort, s.effort, p.max_effort_rate, max(dt, NOMINAL_DT))
         s.effort = effort
         tm.effort[:] = effort
-        return effort[self._command_order]
+        commanded: Vector = effort[self._command_order]
+        return commanded
 
-    def _passive_effort(self, kin: Kinematics, qdot: np.ndarray) -> np.ndarray:
+    def _passive_effort(self, kin: Kinematics, qdot: Vector) -> Vector:
         return safety.passive_effort(kin.G, qdot, self._joint_damping, self._model.velocity_limits)
 
-    def _watch(self, dt: float, q: np.ndarray, qdot: np.ndarray, raw_force: float) -> None:
+    def _watch(self, dt: float, q: Vector, qdot: Vector, raw_force: float) -> None:
         """
         Run the engaged-state watchdogs.
 
@@ -463,15 +457,15 @@ class HybridController:
     def _contact_control(
         self,
         dt: float,
-        q: np.ndarray,
-        qdot: np.ndarray,
+        q: Vector,
+        qdot: Vector,
         kin: Kinematics,
-        v_b: np.ndarray,
-        w_b: np.ndarray,
-        f: np.ndarray,
-        tau: np.ndarray,
-        wrench: np.ndarray,
-    ) -> np.ndarray:
+        v_b: Vector,
+        w_b: Vector,
+        f: Vector,
+        tau: Vector,
+        wrench: Vector,
+    ) -> Vector:
         p, s, tm = self.params, self.state, self.telemetry
         R = kin.R
         retracting = self.mode is Mode.RETRACTING
@@ -555,7 +549,7 @@ class HybridController:
         tm.tank = self._tank.update(excess, dt)
         return effort
 
-    def _restart(self, q: np.ndarray, qdot: np.ndarray, f_start: float) -> None:
+    def _restart(self, q: Vector, qdot: Vector, f_start: float) -> None:
         """
         Engage: S = 0 (eq. 18's integral starts at qdot), empty integrals, a full tank.
 

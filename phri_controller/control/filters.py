@@ -23,6 +23,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from phri_controller.control.arrays import Vector
 
 
 class MovingAverage:
@@ -50,7 +51,7 @@ class MovingAverage:
         self._index = 0
         self.value[:] = 0.0
 
-    def update(self, sample: np.ndarray) -> np.ndarray:
+    def update(self, sample: Vector) -> Vector:
         self._sum += sample - self._buf[self._index]
         self._buf[self._index] = sample
         self._index = (self._index + 1) % self.window
@@ -71,9 +72,7 @@ def first_order_step(value: float, target: float, rate: float, dt: float) -> flo
     return target + (value - target) * math.exp(-rate * dt)
 
 
-def rate_limited_step(
-    value: np.ndarray, target: np.ndarray, max_rate: float, dt: float
-) -> np.ndarray:
+def rate_limited_step(value: Vector, target: Vector, max_rate: float, dt: float) -> Vector:
     """Move ``value`` towards ``target`` by at most ``max_rate * dt`` (Euclidean norm)."""
     delta = target - value
     norm = float(np.linalg.norm(delta))

@@ -35,12 +35,15 @@ All vectors are numpy arrays; quaternions are (w, x, y, z) scalar-first tuples (
 
 from __future__ import annotations
 
+from typing import Any, cast
+
 import numpy as np
+from phri_controller.control.arrays import Matrix, Vector
 
 _EPS = 1e-12
 
 
-def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+def cross(a: Vector, b: Vector) -> Vector:
     """
     Return a x b of two 3-vectors.
 
@@ -52,12 +55,12 @@ def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     )
 
 
-def skew(v: np.ndarray) -> np.ndarray:
+def skew(v: Vector) -> Matrix:
     """[v]x, the cross-product matrix."""
     return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
 
 
-def right_pseudoinverse(J: np.ndarray, damping: float = 0.0) -> np.ndarray:
+def right_pseudoinverse(J: Matrix, damping: float = 0.0) -> Matrix:
     """
     J+ = J^T (J J^T)^-1 (Property 1), damped: J^T (J J^T + damping^2 I)^-1.
 
@@ -67,10 +70,11 @@ def right_pseudoinverse(J: np.ndarray, damping: float = 0.0) -> np.ndarray:
     JJt = J @ J.T
     if damping > 0.0:
         JJt = JJt + (damping * damping) * np.eye(J.shape[0])
-    return np.linalg.solve(JJt, J).T
+    # numpy's stubs type solve() as floating[Any]: it is float64 for float64 inputs
+    return cast(Matrix, np.linalg.solve(JJt, J).T)
 
 
-def singularity_damping(J: np.ndarray, sigma_min: float, damping_max: float) -> float:
+def singularity_damping(J: Matrix, sigma_min: float, damping_max: float) -> float:
     """
     Return the damping for :func:`right_pseudoinverse`.
 
@@ -83,19 +87,19 @@ def singularity_damping(J: np.ndarray, sigma_min: float, damping_max: float) -> 
     return damping_max * float(np.sqrt(1.0 - (smallest / sigma_min) ** 2))
 
 
-def force_error(f_z: float, f_d: float) -> np.ndarray:
+def force_error(f_z: float, f_d: float) -> Vector:
     """e_f of eq. (23) in our sign convention: [0, 0, f_z + f_d] (see module docstring)."""
     return np.array([0.0, 0.0, f_z + f_d])
 
 
 def translational_acceleration(
-    e_v: np.ndarray,
-    e_v_integral: np.ndarray,
-    e_f: np.ndarray,
-    M_d: np.ndarray,
-    B_d: np.ndarray,
-    K_d: np.ndarray,
-) -> np.ndarray:
+    e_v: Vector,
+    e_v_integral: Vector,
+    e_f: Vector,
+    M_d: Vector,
+    B_d: Vector,
+    K_d: Vector,
+) -> Vector:
     """
     Desired d(e_v)/dt in the tool frame from the target dynamics (23).
 
@@ -106,12 +110,14 @@ def translational_acceleration(
     return (-B_d * e_v - K_d * e_v_integral + e_f) / M_d
 
 
-def translational_eigenvalues(m: float, b: float, k: float) -> np.ndarray:
+def translational_eigenvalues(
+    m: float, b: float, k: float
+) -> np.ndarray[tuple[int], np.dtype[np.inexact[Any]]]:
     """Eigenvalues of the x-y target dynamics (41): (-b +- sqrt(b^2 - 4 k m)) / (2 m)."""
     return np.roots([m, b, k])
 
 
-def _axis_angle_quaternion(axis_vector: np.ndarray, sin_angle: float) -> tuple[float, np.ndarray]:
+def _axis_angle_quaternion(axis_vector: Vector, sin_angle: float) -> tuple[float, Vector]:
     """
     Return the unit quaternion of a rotation about -axis_vector/|axis_vector| (eq. 27's sign).
 
@@ -127,8 +133,8 @@ def _axis_angle_quaternion(axis_vector: np.ndarray, sin_angle: float) -> tuple[f
 
 
 def misalignment_quaternion(
-    f: np.ndarray, tau: np.ndarray, lever: float, f_min: float
-) -> tuple[float, np.ndarray]:
+    f: Vector, tau: Vector, lever: float, f_min: float
+) -> tuple[float, Vector]:
     """
     Quaternion (q0, q) between the tool axis and the force direction from one wrench.
 
@@ -146,14 +152,14 @@ def misalignment_quaternion(
     return _axis_angle_quaternion(tau, float(np.linalg.norm(tau)) / (f_norm * lever))
 
 
-def desired_torque(f: np.ndarray, tip_offset: float) -> np.ndarray:
+def desired_torque(f: Vector, tip_offset: float) -> Vector:
     """tau_d = r_d x f with the desired lever r_d = (|r_R| - |r_off|) z_e (Sec. V-A)."""
     return np.array([-tip_offset * f[1], tip_offset * f[0], 0.0])
 
 
 def desired_quaternion(
-    f: np.ndarray, tip_offset: float, lever_bound: float, f_min: float
-) -> tuple[float, np.ndarray]:
+    f: Vector, tip_offset: float, lever_bound: float, f_min: float
+) -> tuple[float, Vector]:
     """q'_d of eq. (70): the rotation between r_d and f, angle from sin = |tau_d| / (r_m |f|)."""
     f_norm = float(np.linalg.norm(f))
     if f_norm < f_min:
@@ -162,9 +168,7 @@ def desired_quaternion(
     return _axis_angle_quaternion(tau_d, float(np.linalg.norm(tau_d)) / (f_norm * lever_bound))
 
 
-def quaternion_error(
-    qd0: float, qd: np.ndarray, q0: float, q: np.ndarray
-) -> tuple[float, np.ndarray]:
+def quaternion_error(qd0: float, qd: Vector, q0: float, q: Vector) -> tuple[float, Vector]:
     """Return e = q_d^-1 o q, eq. (57): e0 = q0 qd0 + q.qd, e = qd0 q - q0 qd + q x qd."""
     e0 = q0 * qd0 + float(q @ qd)
     e = qd0 * q - q0 * qd + cross(q, qd)
@@ -172,8 +176,8 @@ def quaternion_error(
 
 
 def rotational_acceleration(
-    q0: float, q: np.ndarray, w_e: np.ndarray, I_d: np.ndarray, K1: np.ndarray, P: np.ndarray
-) -> np.ndarray:
+    q0: float, q: Vector, w_e: Vector, I_d: Vector, K1: Vector, P: Vector
+) -> Vector:
     """
     Desired angular acceleration in the tool frame, eqs. (33)-(36).
 
@@ -190,20 +194,20 @@ def rotational_acceleration(
 
 
 def rotational_acceleration_experimental(
-    tau_e: np.ndarray, tau_d: np.ndarray, w_e: np.ndarray, I_d: np.ndarray, B_dw: np.ndarray
-) -> np.ndarray:
+    tau_e: Vector, tau_d: Vector, w_e: Vector, I_d: Vector, B_dw: Vector
+) -> Vector:
     """Eq. (72) in the tool frame: I_d^-1 (-B_dw w_e + e_tau), e_tau = tau_e - tau_d."""
     return (-B_dw * w_e + (tau_e - tau_d)) / I_d
 
 
 def joint_acceleration_reference(
-    J_pinv: np.ndarray,
-    a_x: np.ndarray,
-    vd_dot_base: np.ndarray,
-    v_b: np.ndarray,
-    w_b: np.ndarray,
-    Jdot_qdot: np.ndarray,
-) -> np.ndarray:
+    J_pinv: Matrix,
+    a_x: Vector,
+    vd_dot_base: Vector,
+    v_b: Vector,
+    w_b: Vector,
+    Jdot_qdot: Vector,
+) -> Vector:
     """
     Return the joint acceleration the inner loop tracks (eqs. 18, 19).
 
@@ -222,8 +226,8 @@ def joint_acceleration_reference(
 
 
 def smc_acceleration(
-    qddot_ref: np.ndarray, S: np.ndarray, Q: np.ndarray, K: np.ndarray, boundary: float
-) -> np.ndarray:
+    qddot_ref: Vector, S: Vector, Q: Vector, K: Vector, boundary: float
+) -> Vector:
     """
     a_j of eq. (16) with tanh instead of sign (Sec. V-C), plus the K S term of eq. (71).
 
@@ -235,8 +239,8 @@ def smc_acceleration(
 
 
 def computed_torque(
-    M_hat: np.ndarray, a_j: np.ndarray, nle_hat: np.ndarray, J: np.ndarray, wrench_base: np.ndarray
-) -> np.ndarray:
+    M_hat: Matrix, a_j: Vector, nle_hat: Vector, J: Matrix, wrench_base: Vector
+) -> Vector:
     """
     Eq. (14): tau = M^ a_j + (C^ qdot + G^) - tau_env, tau_env = J^T F_e.
 
@@ -249,14 +253,14 @@ def computed_torque(
 
 
 def nullspace_acceleration(
-    J: np.ndarray,
-    J_pinv: np.ndarray,
-    q: np.ndarray,
-    qdot: np.ndarray,
-    q_rest: np.ndarray,
+    J: Matrix,
+    J_pinv: Matrix,
+    q: Vector,
+    qdot: Vector,
+    q_rest: Vector,
     k: float,
     d: float,
-) -> np.ndarray:
+) -> Vector:
     """
     (I - J+ J) b, the secondary objective of eq. (2)-(3).
 
@@ -267,7 +271,7 @@ def nullspace_acceleration(
     return b - J_pinv @ (J @ b)
 
 
-def wrench_to_base(R: np.ndarray, wrench_sensor: np.ndarray) -> np.ndarray:
+def wrench_to_base(R: Matrix, wrench_sensor: Vector) -> Vector:
     """Re-express a wrench from the sensor frame in base axes (same reference point)."""
     out = np.empty(6)
     out[:3] = R @ wrench_sensor[:3]
@@ -275,7 +279,7 @@ def wrench_to_base(R: np.ndarray, wrench_sensor: np.ndarray) -> np.ndarray:
     return out
 
 
-def interaction_power(wrench_on_tool: np.ndarray, v_e: np.ndarray, w_e: np.ndarray) -> float:
+def interaction_power(wrench_on_tool: Vector, v_e: Vector, w_e: Vector) -> float:
     """
     F_env^T [v_e; w_e] of Theorem 5: power the robot delivers to the environment.
 
@@ -284,12 +288,12 @@ def interaction_power(wrench_on_tool: np.ndarray, v_e: np.ndarray, w_e: np.ndarr
     return -float(wrench_on_tool[:3] @ v_e + wrench_on_tool[3:] @ w_e)
 
 
-def essential_dissipation_power(v_d: np.ndarray, b_e: float) -> float:
+def essential_dissipation_power(v_d: Vector, b_e: float) -> float:
     """v_d^T B_e v_d of Theorem 9 with B_e = diag(b_e, b_e, 0)."""
     return b_e * float(v_d[0] ** 2 + v_d[1] ** 2)
 
 
-def equivalent_lever(wrench: np.ndarray, f_min: float) -> float:
+def equivalent_lever(wrench: Vector, f_min: float) -> float:
     """
     sqrt(tau_x^2 + tau_y^2) / |f_z| in metres; NaN-free: 0 below ``f_min``.
 

@@ -30,8 +30,10 @@ in the paper), the gravity vector G^ from the true masses, scaled (3 %).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import cast
 
 import numpy as np
+from phri_controller.control.arrays import Matrix, Vector
 from phri_controller.description.robot import (
     JOINT_NAMES,
     SENSOR_FRAME,
@@ -39,7 +41,7 @@ from phri_controller.description.robot import (
     ToolGeometry,
     write_urdf,
 )
-import pinocchio as pin
+import pinocchio as pin  # type: ignore[import-untyped]  # no stubs, no py.typed
 
 
 @dataclass(frozen=True)
@@ -66,14 +68,14 @@ class ModelErrors:
 class Kinematics:
     """What the law needs from the model at one joint state (arrays reused between calls)."""
 
-    M: np.ndarray = field(default_factory=lambda: np.zeros((7, 7)))
-    nle: np.ndarray = field(default_factory=lambda: np.zeros(7))  # C qdot + G
-    G: np.ndarray = field(default_factory=lambda: np.zeros(7))
-    J: np.ndarray = field(default_factory=lambda: np.zeros((6, 7)))  # sensor frame, base-aligned
-    Jdot_qdot: np.ndarray = field(default_factory=lambda: np.zeros(6))
-    R: np.ndarray = field(default_factory=lambda: np.eye(3))  # sensor (= tool) axes in base
-    p_sensor: np.ndarray = field(default_factory=lambda: np.zeros(3))
-    p_tool: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    M: Matrix = field(default_factory=lambda: np.zeros((7, 7)))
+    nle: Vector = field(default_factory=lambda: np.zeros(7))  # C qdot + G
+    G: Vector = field(default_factory=lambda: np.zeros(7))
+    J: Matrix = field(default_factory=lambda: np.zeros((6, 7)))  # sensor frame, base-aligned
+    Jdot_qdot: Vector = field(default_factory=lambda: np.zeros(6))
+    R: Matrix = field(default_factory=lambda: np.eye(3))  # sensor (= tool) axes in base
+    p_sensor: Vector = field(default_factory=lambda: np.zeros(3))
+    p_tool: Vector = field(default_factory=lambda: np.zeros(3))
 
 
 class RobotModel:
@@ -110,7 +112,7 @@ class RobotModel:
     def joint_names(self) -> tuple[str, ...]:
         return JOINT_NAMES
 
-    def evaluate(self, q: np.ndarray, qdot: np.ndarray) -> Kinematics:
+    def evaluate(self, q: Vector, qdot: Vector) -> Kinematics:
         """Fill and return :attr:`out` for the joint state (q, qdot)."""
         model, data, out = self.model, self.data, self.out
         pin.forwardKinematics(model, data, q, qdot, self._zero)
@@ -136,10 +138,11 @@ class RobotModel:
         out.p_tool[:] = data.oMf[self.tool_id].translation
         return out
 
-    def forward_dynamics(self, q: np.ndarray, qdot: np.ndarray, tau: np.ndarray) -> np.ndarray:
+    def forward_dynamics(self, q: Vector, qdot: Vector, tau: Vector) -> Vector:
         """Return qddot = M^-1 (tau - C qdot - G), eq. (1) with no environment or friction."""
         kin = self.evaluate(q, qdot)
-        return np.linalg.solve(kin.M, tau - kin.nle)
+        # numpy's stubs type solve() as floating[Any]: it is float64 for float64 inputs
+        return cast(Vector, np.linalg.solve(kin.M, tau - kin.nle))
 
 
 def _scale_last_three_inertias(model: pin.Model, scale: float) -> None:

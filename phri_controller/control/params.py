@@ -28,13 +28,14 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from phri_controller.control.arrays import Vector
 from phri_controller.description.parameters import param, Parameters, ParamValueError
 from phri_controller.description.robot import JOINT_NAMES
 
 ATTITUDE_LAWS = ('frictionless', 'frictional', 'experimental')
 
 
-def _permutation_of_joints(value: tuple) -> str | None:
+def _permutation_of_joints(value: tuple[str, ...]) -> str | None:
     if len(set(value)) != len(JOINT_NAMES) or set(value) != set(JOINT_NAMES):
         return f'must be a permutation of {list(JOINT_NAMES)}, got {list(value)}'
     return None
@@ -260,7 +261,7 @@ class ControllerParams(Parameters):
                 'tank_low', f'must be <= tank_max ({self.tank_max:g} J), got {self.tank_low:g}'
             )
 
-    def vec(self, name: str) -> np.ndarray:
+    def vec(self, name: str) -> Vector:
         return np.asarray(getattr(self, name), dtype=float)
 
 

@@ -42,6 +42,7 @@ import math
 from typing import Sequence
 
 import numpy as np
+from phri_controller.control.arrays import IndexVector, Vector
 
 # ISO/TS 15066:2016 (Annex A), maximum permissible quasi-static contact force per body region, N
 ISO_TS_15066_QUASI_STATIC_FORCE: dict[str, float] = {
@@ -137,7 +138,7 @@ class InputWatchdog:
 
 
 def wrench_rejection(
-    values: Sequence[float], frame_id: str, expected_frame: str
+    values: Sequence[float] | Vector, frame_id: str, expected_frame: str
 ) -> tuple[str, str] | None:
     """
     Return (key, reason) if a /wrist_ft sample must be rejected, else None.
@@ -173,7 +174,10 @@ def desired_force_rejection(value: float, max_force: float) -> str | None:
 
 
 def desired_velocity_rejection(
-    twist: Sequence[float], frame_id: str, accepted_frames: Sequence[str], max_speed: float
+    twist: Sequence[float] | Vector,
+    frame_id: str,
+    accepted_frames: Sequence[str],
+    max_speed: float,
 ) -> tuple[str, str] | None:
     """
     Return (key, reason) if a desired tool-frame twist (vx vy vz wx wy wz) must be refused.
@@ -226,7 +230,7 @@ class JointStateValidator:
         self._key: tuple[str, ...] | None = None
         self._index = np.zeros(len(self.names), dtype=np.intp)
 
-    def _index_for(self, msg_names: Sequence[str]) -> np.ndarray:
+    def _index_for(self, msg_names: Sequence[str]) -> IndexVector:
         key = tuple(msg_names)
         if key == self._key:
             return self._index
@@ -248,7 +252,7 @@ class JointStateValidator:
 
     def read(
         self, names: Sequence[str], position: Sequence[float], velocity: Sequence[float]
-    ) -> tuple[np.ndarray, np.ndarray]:
+    ) -> tuple[Vector, Vector]:
         index = self._index_for(names)
         n = len(names)
         if len(position) != n:
@@ -274,9 +278,7 @@ class JointStateValidator:
 # ----------------------------------------------------------------------- output and state limits
 
 
-def passive_effort(
-    G: np.ndarray, qdot: np.ndarray, damping: np.ndarray, velocity_limits: np.ndarray
-) -> np.ndarray:
+def passive_effort(G: Vector, qdot: Vector, damping: Vector, velocity_limits: Vector) -> Vector:
     """
     Return the passive safe state: tau = G^(q) - D sat(qdot).
 
@@ -288,9 +290,7 @@ def passive_effort(
     return G - damping * np.clip(qdot, -velocity_limits, velocity_limits)
 
 
-def rate_limited_effort(
-    effort: np.ndarray, previous: np.ndarray, max_rate: float, dt: float
-) -> np.ndarray:
+def rate_limited_effort(effort: Vector, previous: Vector, max_rate: float, dt: float) -> Vector:
     """Each joint torque moves from ``previous`` by at most ``max_rate * dt`` (N*m); in place."""
     step = max_rate * dt
     np.clip(effort, previous - step, previous + step, out=effort)
@@ -308,9 +308,9 @@ class JointLimitWatch:
     def __init__(
         self,
         names: Sequence[str],
-        lower: np.ndarray,
-        upper: np.ndarray,
-        velocity_limits: np.ndarray,
+        lower: Vector,
+        upper: Vector,
+        velocity_limits: Vector,
         position_margin: float,
         velocity_fraction: float,
     ) -> None:
@@ -321,7 +321,7 @@ class JointLimitWatch:
         self.upper = np.asarray(upper, dtype=float) - position_margin
         self.speed = velocity_fraction * np.asarray(velocity_limits, dtype=float)
 
-    def check(self, q: np.ndarray, qdot: np.ndarray) -> str | None:
+    def check(self, q: Vector, qdot: Vector) -> str | None:
         low, high, fast = q < self.lower, q > self.upper, np.abs(qdot) > self.speed
         if not (low.any() or high.any() or fast.any()):
             return None

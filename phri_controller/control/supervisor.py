@@ -33,6 +33,7 @@ from enum import IntEnum
 
 import numpy as np
 from phri_controller.control import safety
+from phri_controller.control.arrays import Vector
 from phri_controller.control.controller import HybridController
 from phri_controller.control.params import ControllerParams
 from phri_controller.description import topics
@@ -108,7 +109,7 @@ class InputSupervisor:
 
     def on_wrench(
         self,
-        values: Sequence[float] | np.ndarray,
+        values: Sequence[float] | Vector,
         frame_id: str,
         stamp: float,
         wall: float | None = None,
@@ -134,7 +135,7 @@ class InputSupervisor:
         velocity: Sequence[float],
         stamp: float,
         wall: float | None = None,
-    ) -> np.ndarray | None:
+    ) -> Vector | None:
         """
         Take a ``/joint_states`` message: one control step with the newest wrench.
 
@@ -180,7 +181,7 @@ class InputSupervisor:
             return False
         return True
 
-    def on_desired_velocity(self, twist: Sequence[float] | np.ndarray, frame_id: str) -> bool:
+    def on_desired_velocity(self, twist: Sequence[float] | Vector, frame_id: str) -> bool:
         """Take a desired tool-frame twist (vx vy vz wx wy wz); only linear x/y may be non-zero."""
         problem = safety.desired_velocity_rejection(
             twist, frame_id, ACCEPTED_VELOCITY_FRAMES, self.ctl.params.max_tangential_speed

@@ -245,7 +245,7 @@ class Parameters:
             if f.default is not dataclasses.MISSING:
                 default = f.default
             else:
-                default = f.default_factory()  # type: ignore[misc]
+                default = f.default_factory()  # type: ignore[operator]
             rule = f.metadata['rule']
             out.append(Spec(f.name, rule.kind or kind_of(default), default, rule))
         return out
