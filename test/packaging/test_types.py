@@ -36,9 +36,15 @@ def mypy(paths: list[str], cache: str) -> tuple[str, int]:
     return report, status
 
 
+@pytest.fixture(scope='module')
+def cache(tmp_path_factory):
+    """Return a mypy cache folder shared by this module's runs (numpy's stubs parse once)."""
+    return str(tmp_path_factory.mktemp('mypy_cache'))
+
+
 @pytest.mark.linter
-def test_control_core_passes_mypy_strict(tmp_path):
-    report, status = mypy([str(CONTROL)], str(tmp_path / 'cache'))
+def test_control_core_passes_mypy_strict(cache):
+    report, status = mypy([str(CONTROL)], cache)
     assert status == 0, report
 
 
@@ -71,11 +77,11 @@ norm2(jacobian())
 """
 
 
-def test_mypy_reports_a_matrix_where_a_vector_is_annotated(tmp_path, monkeypatch):
+def test_mypy_reports_a_matrix_where_a_vector_is_annotated(tmp_path, monkeypatch, cache):
     monkeypatch.setenv('MYPYPATH', str(REPO))
     module = tmp_path / 'shapes.py'
     module.write_text(SHAPES)
-    report, status = mypy([str(module)], str(tmp_path / 'cache'))
+    report, status = mypy([str(module)], cache)
     assert status == 1
     lines = report.splitlines()
     assert len(lines) == 2, report
@@ -89,5 +95,5 @@ def test_mypy_reports_a_matrix_where_a_vector_is_annotated(tmp_path, monkeypatch
     # the same module without the two mistakes passes
     fixed = SHAPES.replace('    return jacobian()', '    return wrench()')
     module.write_text(fixed.replace('norm2(jacobian())', 'norm2(jacobian()[0])'))
-    report, status = mypy([str(module)], str(tmp_path / 'cache2'))
+    report, status = mypy([str(module)], cache)
     assert status == 0, report
