@@ -152,8 +152,7 @@ PARAMS_FILE_HEADER = (
     'Defaults of sim_bridge_node (node name sim_bridge), in ros__parameters form:\n'
     '  sim_bridge_node --ros-args --params-file config/sim_bridge.yaml -p scenario:=ball_align\n'
     'Generated from the declarations (`phri params --write`); see docs/sim_node.md for the '
-    'semantics.\n'
-    'use_sim_time must stay false: this node publishes /clock.'
+    'semantics.\nuse_sim_time must stay false: this node publishes /clock.'
 )
 
 
@@ -289,8 +288,8 @@ class SimBridge:
         self.last_status: tuple[int, str] | None = None
 
         self.log.info(
-            f'scenario {self.scenario_name!r}, {"lockstep" if self.lockstep else "real-time"} '
-            'mode, '
+            f'scenario {self.scenario_name!r}, '
+            f'{"lockstep" if self.lockstep else "real-time"} mode, '
             f'dt {self.dt * 1e3:g} ms, states every {self.decimation} step(s), command_timeout '
             f'{self.command_timeout:g} s'
         )

@@ -73,8 +73,8 @@ CLAIMS: tuple[Claim, ...] = (
         'Fig. 4',
         'Sec. IV-C',
         'force error, last phase (mean abs. over last 1 s)',
-        'the force error along the end-effector z axis is regulated to zero after the initial '
-        'alignment',
+        'the force error along the end-effector z axis '
+        'is regulated to zero after the initial alignment',
         '->0',
         None,
         'N',
@@ -196,8 +196,8 @@ CLAIMS: tuple[Claim, ...] = (
         'Fig. 14',
         'Sec. V-C',
         'max abs. S_i over the last 1 s',
-        'the sliding-mode signal compensates the disturbances; the dynamics converge to the '
-        'desired ones',
+        'the sliding-mode signal compensates the disturbances; '
+        'the dynamics converge to the desired ones',
         'info',
         None,
         'rad/s',

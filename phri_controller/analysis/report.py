@@ -286,8 +286,7 @@ def claims_table(metrics: dict[str, Any]) -> list[str]:
     if not applicable:
         return [
             f"No paper claims apply to scenario `{metrics.get('scenario')}` (the paper's "
-            'scenarios: '
-            f'{", ".join(claims.SCENARIOS)}).'
+            f'scenarios: {", ".join(claims.SCENARIOS)}).'
         ]
     lines = ['| claim | figure | paper | this run | pass? |', '|---|---|---|---|---|']
     for c in applicable:
@@ -365,12 +364,10 @@ def render_report(metrics: dict[str, Any], figures: dict[str, Path], out_dir: Pa
         '',
         'Force error = f_press - f_d (N); velocity error RMS (cm/s); position error max (cm); '
         "misalignment = mean over the last second (deg); norm(q) = max of the quaternion's "
-        'vector-part '
-        'norm; lever median (mm).',
+        'vector-part norm; lever median (mm).',
         '',
         '| window | f err RMS (filt.) | f err max (filt.) | f err RMS (truth) | v err RMS | p err '
-        'max '
-        '| misalign. steady | norm(q) max | lever median |',
+        'max | misalign. steady | norm(q) max | lever median |',
         '|---|---|---|---|---|---|---|---|---|',
     ]
     for p in metrics['phases']:
@@ -563,8 +560,7 @@ def summary_lines(metrics: dict[str, Any]) -> list[str]:
     pe = after.get('position_error_commanded') or after.get('position_error') or {}
     lines = [
         f'after alignment: force error RMS {_fmt(fe.get("rms"))} N, max {_fmt(fe.get("max_abs"))} '
-        'N; '
-        f'position error max {_fmt(pe.get("max_abs"), 100)} cm; time to align '
+        f'N; position error max {_fmt(pe.get("max_abs"), 100)} cm; time to align '
         f'{_fmt(metrics["events"]["time_to_align_s"])} s; peak contact force '
         f'{_fmt(metrics["events"]["peak_contact_force_N"])} N'
     ]

@@ -329,8 +329,8 @@ def read_bag(path: Path | str) -> Bag:
             decoded = decode_topic(messages)
         except Exception as exc:  # noqa: BLE001 - a bad topic must not take the report down
             problems.append(
-                f'{topic}: could not decode {messages[0].channel.msg_type} ({type(exc).__name__}: '
-                f'{exc})'
+                f'{topic}: could not decode {messages[0].channel.msg_type} '
+                f'({type(exc).__name__}: {exc})'
             )
             continue
         if 'stamp' in decoded:
@@ -555,13 +555,13 @@ def judge_settings(bag: Bag) -> Judge:
                 )
                 tool = tool if tool is not None else tool_geometry(sc)
                 notes.append(
-                    f'the run record lacks {missing}: taken from the installed scenario file '
-                    f'{scenario!r}'
+                    f'the run record lacks {missing}: taken from '
+                    f'the installed scenario file {scenario!r}'
                 )
             except ValueError as exc:
                 notes.append(
-                    f'the run record lacks {missing}, and scenario {scenario!r} is unusable '
-                    f'({exc})'
+                    f'the run record lacks {missing}, and '
+                    f'scenario {scenario!r} is unusable ({exc})'
                 )
         if rate is None:
             rate = ControllerParams().force_ramp_rate

@@ -382,8 +382,8 @@ def run_ros(
         )
         print(
             f'phri demo: {timeline.duration:g} s of sim time in {wall:.1f} s of wall time '
-            f'(real-time factor {timeline.duration / wall:.2f}); CPU per node (of one core): '
-            f'{shares}',
+            f'(real-time factor {timeline.duration / wall:.2f}); '
+            f'CPU per node (of one core): {shares}',
             flush=True,
         )
     finally:

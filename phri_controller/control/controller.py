@@ -363,8 +363,8 @@ class HybridController:
         tm.t = t
         if not (np.isfinite(q).all() and np.isfinite(qdot).all()):
             self.fault(
-                'non-finite joint state given to the controller: holding the last good position '
-                'passively'
+                'non-finite joint state given to the controller: '
+                'holding the last good position passively'
             )
             q, qdot = s.q_last, np.zeros(7)
         else:

@@ -188,8 +188,8 @@ class ControllerParams(Parameters):
     max_contact_force: float = param(
         50.0,
         '|f| above this -> drop the desired force to 0, retract along the tool axis, then the '
-        'passive safe state, N (face-safe: ISO/TS 15066 quasi-static face 65, chest 140, back 210 '
-        'N)',
+        'passive safe state, N (face-safe: ISO/TS 15066 '
+        'quasi-static face 65, chest 140, back 210 N)',
         positive=True,
     )
     retract_speed: float = param(
@@ -211,8 +211,8 @@ class ControllerParams(Parameters):
     )
     joint_position_margin: float = param(
         0.05,
-        'a joint closer than this to a URDF position limit while engaged -> passive safe state, '
-        'rad',
+        'a joint closer than this to a URDF position '
+        'limit while engaged -> passive safe state, rad',
         nonnegative=True,
     )
     joint_velocity_fraction: float = param(
@@ -229,8 +229,8 @@ class ControllerParams(Parameters):
     )
     tank_initial: float = param(
         1.0,
-        'energy tank level at engage = the bound on W - int v_d^T B_e v_d (Thm 9) per engagement, '
-        'J',
+        'energy tank level at engage = the bound on W '
+        '- int v_d^T B_e v_d (Thm 9) per engagement, J',
         positive=True,
     )
     tank_max: float = param(
@@ -239,8 +239,7 @@ class ControllerParams(Parameters):
     tank_low: float = param(
         0.25,
         'below this tank level the desired force and velocity are scaled down linearly to 0 at '
-        'empty, J '
-        '(0 = no scaling)',
+        'empty, J (0 = no scaling)',
         nonnegative=True,
     )
 

@@ -99,8 +99,7 @@ class InputWatchdog:
                 return '/wrist_ft: no wrench received'
             return (
                 f'/wrist_ft stale: newest wrench {age:.4f} s of sim time older than the joint '
-                'state '
-                f'(input_timeout {self.timeout:g} s)'
+                f'state (input_timeout {self.timeout:g} s)'
             )
         if wall is not None and wall - self.wrench_wall > self.wall_timeout:
             return (
@@ -127,8 +126,8 @@ class InputWatchdog:
             )
         if wall_now is not None and wall_now - self.joint_state_wall > self.wall_timeout:
             return (
-                f'/joint_states stale: none for {wall_now - self.joint_state_wall:.3f} s of wall '
-                'time '
+                '/joint_states stale: none for '
+                f'{wall_now - self.joint_state_wall:.3f} s of wall time '
                 f'(input_wall_timeout {self.wall_timeout:g} s; a frozen /clock or a stopped sim)'
             )
         return None
@@ -329,15 +328,13 @@ class JointLimitWatch:
             i = int(np.flatnonzero(fast)[0])
             return (
                 f'joint {self.names[i]} at {qdot[i]:.3f} rad/s, above {self.velocity_fraction:g} '
-                'of its '
-                f'velocity limit ({self.speed[i]:.3f} rad/s, joint_velocity_fraction)'
+                f'of its velocity limit ({self.speed[i]:.3f} rad/s, joint_velocity_fraction)'
             )
         i = int(np.flatnonzero(low | high)[0])
         side = 'lower' if low[i] else 'upper'
         return (
             f'joint {self.names[i]} at {q[i]:.4f} rad, within {self.position_margin:g} rad of its '
-            f'{side} '
-            f'limit (joint_position_margin)'
+            f'{side} limit (joint_position_margin)'
         )
 
 

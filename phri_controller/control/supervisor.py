@@ -211,8 +211,8 @@ class InputSupervisor:
             if self.ctl.telemetry.retracting:
                 return (
                     False,
-                    'refused: retracting after max_contact_force was exceeded; engage once it has '
-                    'ended',
+                    'refused: retracting after max_contact_force '
+                    'was exceeded; engage once it has ended',
                 )
             stale = self.check_inputs(sim_now, wall_now) or self.watchdog.wrench_stale(
                 self.watchdog.joint_state_stamp, wall_now

@@ -356,8 +356,8 @@ class BagWriter:
         if topic in self._topics:
             if self._topics[topic].msg_type != full:
                 raise BagError(
-                    f'topic {topic!r} already added with type {self._topics[topic].msg_type}, not '
-                    f'{full}'
+                    f'topic {topic!r} already added with type '
+                    f'{self._topics[topic].msg_type}, not {full}'
                 )
             return
         if qos is None:
@@ -464,8 +464,7 @@ class BagWriter:
                     f'write_msg({topic!r}): field {field!r} of the {info.msg_type} is an empty '
                     'float64/int64/uint64 '
                     "list, which rclpy's serialize_message encodes with trailing garbage bytes; "
-                    'fill it, or '
-                    'publish the message and record the wire bytes'
+                    'fill it, or publish the message and record the wire bytes'
                 )
         if self._serialize is None:
             from rclpy.serialization import serialize_message

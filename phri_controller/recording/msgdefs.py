@@ -40,8 +40,8 @@ import yaml
 
 DELIMITER = '=' * 80 + '\n'
 _PRIMITIVES = frozenset(
-    'bool byte char float32 float64 int8 uint8 int16 uint16 int32 uint32 int64 uint64 string '
-    'wstring'.split()
+    'bool byte char float32 float64 int8 uint8 int16 '
+    'uint16 int32 uint32 int64 uint64 string wstring'.split()
 )
 # a field type at the start of a line (rosbag2's MSG_FIELD_TYPE_REGEX)
 _FIELD_TYPE = re.compile(r'(?:^|\n)\s*([a-zA-Z0-9_/]+)(?:\[[^\]]*\])?\s+')

@@ -297,8 +297,8 @@ def main(args: list[str] | None = None) -> int:
         return EXIT_OK
     if plain:
         print(
-            f'recorder_node: unknown argument(s) {plain}; parameters go after --ros-args (see '
-            '--help)',
+            f'recorder_node: unknown argument(s) {plain}; '
+            'parameters go after --ros-args (see --help)',
             file=sys.stderr,
         )
         return EXIT_BAD_CONFIG

@@ -122,8 +122,7 @@ def test_mannequin_meets_the_papers_bounds_but_the_alignment_force_error_sits_at
     position, lever = _max(run.position_error[after]), _max(run.lever[after])
     print(
         f'\nmannequin, first {MANNEQUIN_DURATION:g} s: |force error| max {force_align:.4f} N '
-        'aligning '
-        f'({run.force_error[0]:.4f} N at engage), '
+        f'aligning ({run.force_error[0]:.4f} N at engage), '
         f'{force_after:.4f} N after; tilting-torque error max {torque_max:.4f} / p95 '
         f'{torque_p95:.4f} N*m; '
         f'position error max {position * 100:.4f} cm; lever max {lever * 1e3:.3f} mm; wall '
