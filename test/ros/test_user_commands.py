@@ -157,8 +157,10 @@ def test_engage_off_and_zero_ft_call_the_services(ros_env, ros_client):
 
 def test_reset_puts_the_sim_clock_back_to_zero(ros_env, ros_process, ros_client):
     clock: list[int] = []
+    # The free-running sim publishes /clock at 1 kHz: a deep queue keeps the reset's 0 even when
+    # this process is descheduled for a while (depth 100 lost it on a loaded machine).
     ros_client.node.create_subscription(
-        Clock, topics.CLOCK, lambda m: clock.append(m.clock.sec * 10**9 + m.clock.nanosec), 100
+        Clock, topics.CLOCK, lambda m: clock.append(m.clock.sec * 10**9 + m.clock.nanosec), 100_000
     )
     sim = ros_process('sim_bridge_node', '-p', 'lockstep:=false')
     assert ros_client.spin_until(lambda: clock and clock[-1] > 100_000_000, WAIT), (
