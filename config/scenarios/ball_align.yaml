@@ -2,18 +2,8 @@ name: ball_align
 description: >
   Sec. VI, experiment 1: align with a 0.65 m yoga ball from a 25 deg misalignment, no sliding.
   Frictional contact (b_e = 100 N*s/m), joint friction and F/T noise on.
-tool: {r_off: 0.05, r_R: 0.08, mass: 0.3}   # m, m, kg (Fig. 2); one tool for all scenarios
 sim_bridge:
-  # `python -m sim_bridge.tools.pose_search ball --tilt 25 --axis y`: max |G_i| = 30 % of the
-  # limit; the +/-15 cm arc over the ball is reachable with joint-limit margin.
-  start_joints:
-    right_s0: -0.4845
-    right_s1: -1.5635
-    right_e0: 0.4638
-    right_e1: 2.1718
-    right_w0: 0.9241
-    right_w1: 0.9149
-    right_w2: -2.4593
+  start_joints: forward_down   # a posture of the robot profile (config/robots)
   surface:
     type: ball
     size: {radius: 0.325}
@@ -29,7 +19,7 @@ sim_bridge:
     bias: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
 phri_controller:              # Sec. VI: the experimental laws (71)/(72), 45-sample F/T average
   attitude_law: experimental
-  K: [5.0, 5.0, 5.0, 5.0, 5.0, 5.0, 5.0]
+  K: [5.0]                    # 1/s, every joint (eq. 71)
   force_ramp_rate: 0.2        # 10 (1 - exp(-0.2 t)) N
   gravity_scale: 0.97
   inertia_scale_last3: 1.2

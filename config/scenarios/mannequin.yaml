@@ -4,17 +4,8 @@ description: >
   The tool starts 5 cm beside the spine on the foot of a shoulder blade, 10 deg misaligned,
   and moves ~3 cm across the back (up towards the blade's rim), then ~1 cm along the spine,
   and back.
-tool: {r_off: 0.05, r_R: 0.08, mass: 0.3}   # m, m, kg (Fig. 2); one tool for all scenarios
 sim_bridge:
-  # `python -m sim_bridge.tools.pose_search mannequin --tilt 10 --axis x`: max |G_i| = 25 % of limit.
-  start_joints:
-    right_s0: -0.6790
-    right_s1: -0.9705
-    right_e0: 2.0430
-    right_e1: 2.0352
-    right_w0: -0.7084
-    right_w1: 1.4468
-    right_w2: 0.0220
+  start_joints: down   # a posture of the robot profile (config/robots)
   surface:
     type: mannequin
     size: {length: 0.56, width: 0.44, resolution: 0.0025}
@@ -32,7 +23,7 @@ sim_bridge:
     bias: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
 phri_controller:
   attitude_law: experimental
-  K: [5.0, 5.0, 5.0, 5.0, 5.0, 5.0, 5.0]
+  K: [5.0]                    # 1/s, every joint (eq. 71)
   force_ramp_rate: 0.2
   gravity_scale: 0.97
   inertia_scale_last3: 1.2

@@ -2,16 +2,8 @@ name: plane_friction
 description: >
   Sec. V-C: the tilted plane with tangential damping b_e = 100 N*s/m, joint friction of
   eq. (68) and F/T noise. Align for 5 s, then slide +/-22.5 cm along the tool y axis.
-tool: {r_off: 0.05, r_R: 0.08, mass: 0.3}   # m, m, kg (Fig. 2); one tool for all scenarios
 sim_bridge:
-  start_joints:                # same pose as plane_frictionless
-    right_s0: -0.6790
-    right_s1: -0.9705
-    right_e0: 2.0430
-    right_e1: 2.0352
-    right_w0: -0.7084
-    right_w1: 1.4468
-    right_w2: 0.0220
+  start_joints: down   # a posture of the robot profile (config/robots)
   surface:
     type: plane
     size: {length: 1.2, width: 1.2, thickness: 0.05}

@@ -2,19 +2,8 @@ name: plane_frictionless
 description: >
   Sec. IV-C: a flat, frictionless (b_e = 0) plane tilted 15 deg against the tool; no joint
   friction, no sensor noise. Align for 5 s, then slide +/-22.5 cm along the tool y axis.
-tool: {r_off: 0.05, r_R: 0.08, mass: 0.3}   # m, m, kg (Fig. 2); one tool for all scenarios
 sim_bridge:
-  # Start pose found with `python -m sim_bridge.tools.pose_search plane --tilt 15 --axis x`:
-  # tool pointing down in front of the robot, max |G_i| = 25 % of the joint's limit,
-  # the +/-22.5 cm slide reachable with joint-limit margin.
-  start_joints:
-    right_s0: -0.6790
-    right_s1: -0.9705
-    right_e0: 2.0430
-    right_e1: 2.0352
-    right_w0: -0.7084
-    right_w1: 1.4468
-    right_w2: 0.0220
+  start_joints: down   # a posture of the robot profile (config/robots)
   surface:
     type: plane
     size: {length: 1.2, width: 1.2, thickness: 0.05}

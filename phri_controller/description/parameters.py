@@ -65,6 +65,7 @@ class Rule:
     read_only: bool = False
     check: Callable[[Any], str | None] | None = None
     kind: str | None = None  # the type, where the default cannot tell (an empty array)
+    per_joint: bool = False  # an array of one value per joint of the robot, or one for all
 
     def bounds(self) -> str:
         """Return the numeric bounds in words, e.g. ``> 0 and <= 5`` ("" without bounds)."""
@@ -84,8 +85,11 @@ class Rule:
         parts = []
         if self.length is not None:
             parts.append(f'{self.length} values')
+        if self.per_joint:
+            parts.append('one value per joint, or one for all')
         if self.bounds():
-            parts.append(('each ' if self.length is not None else '') + self.bounds())
+            each = self.length is not None or self.per_joint
+            parts.append(('each ' if each else '') + self.bounds())
         if self.choices is not None:
             parts.append('one of ' + ', '.join(self.choices))
         if self.read_only:
@@ -107,19 +111,30 @@ def param(
     positive: bool = False,
     nonnegative: bool = False,
     kind: str | None = None,
+    per_joint: bool = False,
 ) -> Any:
     """
     Return a parameter field.
 
     ``positive`` / ``nonnegative`` are shorthands for ``minimum=0`` (exclusive / inclusive). A
-    tuple default is an array parameter; ``length`` fixes its size.
+    tuple default is an array parameter; ``length`` fixes its size, ``per_joint`` says it holds
+    one value per joint of the robot or one for all (the user of the values checks the size).
     """
     if positive:
         minimum, exclusive_minimum = 0.0, True
     elif nonnegative:
         minimum = 0.0
     rule = Rule(
-        description, minimum, maximum, exclusive_minimum, length, choices, read_only, check, kind
+        description,
+        minimum,
+        maximum,
+        exclusive_minimum,
+        length,
+        choices,
+        read_only,
+        check,
+        kind,
+        per_joint,
     )
     if isinstance(default, (list, tuple)):
         frozen = tuple(default)

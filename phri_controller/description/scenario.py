@@ -15,54 +15,25 @@
 """
 Scenario files: one YAML per scenario in ``config/scenarios``, a section per reader.
 
-Sections: ``tool`` (the physical tool geometry, read by sim and controller alike),
-``sim_bridge`` (the simulated world), ``phri_controller`` (law variant, model errors, gain
-overrides) and ``runner`` (the command timeline). Pure Python, no ROS.
+Sections: ``sim_bridge`` (the simulated world), ``phri_controller`` (law variant, model
+errors, gain overrides) and ``runner`` (the command timeline). A scenario names no robot: it
+runs with any robot profile (``-p robot:=NAME``), whose own defaults for the
+``sim_bridge`` and ``phri_controller`` sections lie under the scenario's values
+(:func:`merged`); its start posture is one of the profile's (``start_joints: down``) or a
+position for every joint. Pure Python, no ROS.
 """
 
 from __future__ import annotations
 
-import os
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from phri_controller.description.robot import ToolGeometry
+from phri_controller.description.files import config_dir
+from phri_controller.description.robot import RobotProfile
 import yaml
 
-PACKAGE = 'phri_controller'
-SECTIONS = ('name', 'description', 'tool', 'sim_bridge', 'phri_controller', 'runner')
-
-
-def config_dir() -> Path:
-    """
-    Return the package's ``config`` folder.
-
-    The ament share dir when installed by colcon, else the source tree (``pip install -e .``
-    installs no data files, and a plain venv has no AMENT_PREFIX_PATH).
-    """
-    override = os.environ.get('PHRI_CONFIG_DIR')
-    if override:
-        return Path(override)
-    try:
-        from ament_index_python.packages import get_package_share_directory, PackageNotFoundError
-
-        try:
-            share = Path(get_package_share_directory(PACKAGE)) / 'config'
-            if share.is_dir():
-                return share
-        except (
-            PackageNotFoundError,
-            ValueError,
-            KeyError,
-            OSError,
-        ):  # OSError: AMENT_PREFIX_PATH unset
-            pass
-    except ImportError:
-        pass
-    source = Path(__file__).resolve().parents[2] / 'config'
-    if source.is_dir():
-        return source
-    raise FileNotFoundError('phri_controller config folder not found (set PHRI_CONFIG_DIR)')
+SECTIONS = ('name', 'description', 'sim_bridge', 'phri_controller', 'runner')
 
 
 def scenario_names() -> list[str]:
@@ -98,16 +69,27 @@ def load_scenario(name_or_path: str) -> dict[str, Any]:
             f'scenario {path}: unknown section(s) {sorted(unknown)}; allowed: {list(SECTIONS)}'
         )
     data.setdefault('name', path.stem)
-    for section in ('tool', 'sim_bridge', 'phri_controller', 'runner'):
+    for section in ('sim_bridge', 'phri_controller', 'runner'):
         data[section] = data.get(section) or {}
     return data
 
 
-def tool_geometry(scenario: dict[str, Any]) -> ToolGeometry:
-    """Return the tool of a scenario (defaults of :class:`ToolGeometry` for missing keys)."""
-    section = scenario.get('tool') or {}
-    allowed = {'r_off', 'r_R', 'mass'}
-    unknown = set(section) - allowed
-    if unknown:
-        raise ValueError(f'tool: unknown key(s) {sorted(unknown)}; allowed: {sorted(allowed)}')
-    return ToolGeometry(**{k: float(v) for k, v in section.items()})
+def merged(base: Mapping[str, Any], override: Mapping[str, Any]) -> dict[str, Any]:
+    """Return ``base`` with ``override`` laid over it, mapping by mapping (override wins)."""
+    out = dict(base)
+    for key, value in override.items():
+        if isinstance(value, Mapping) and isinstance(out.get(key), Mapping):
+            out[key] = merged(out[key], value)
+        else:
+            out[key] = value
+    return out
+
+
+def sim_section(scenario: Mapping[str, Any], robot: RobotProfile) -> dict[str, Any]:
+    """Return a scenario's ``sim_bridge`` section over the robot profile's defaults."""
+    return merged(robot.sim, scenario.get('sim_bridge') or {})
+
+
+def controller_section(scenario: Mapping[str, Any] | None, robot: RobotProfile) -> dict[str, Any]:
+    """Return a scenario's ``phri_controller`` section over the robot profile's defaults."""
+    return merged(robot.controller, (scenario or {}).get('phri_controller') or {})

@@ -201,21 +201,25 @@ def run_announcement(
     *,
     force_ramp_rate: float | None = None,
     tool: ToolGeometry | None = None,
+    robot: str | None = None,
 ) -> str:
     """
     Return the JSON of ``/phri/run``.
 
     Which scenario, its timeline, and the sim time of its t = 0; with what a report needs to judge
     the run from the user's side: the controller's ``force_ramp_rate`` (1/s, the paper's ramp on
-    the commanded force) and the ``tool`` geometry (recorded as ``{r_off, r_R, mass}``).
+    the commanded force), the ``tool`` geometry (recorded as ``{r_off, r_R, mass}``) and the
+    ``robot`` profile's name.
 
-    Either is left out when None.
+    Each of these is left out when None.
     """
     run: dict[str, Any] = {
         'scenario': scenario,
         'time_offset': time_offset,
         'timeline': json.loads(timeline.to_json()),
     }
+    if robot is not None:
+        run['robot'] = robot
     if force_ramp_rate is not None:
         run['force_ramp_rate'] = float(force_ramp_rate)
     if tool is not None:

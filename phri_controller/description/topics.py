@@ -18,6 +18,7 @@ from __future__ import annotations
 
 # sim -> all
 JOINT_STATES = '/joint_states'  # sensor_msgs/JointState
+ROBOT_DESCRIPTION = '/robot_description'  # std_msgs/String, transient local: the URDF in use
 WRIST_FT = '/wrist_ft'  # geometry_msgs/WrenchStamped, frame ft_sensor, noisy
 CLOCK = '/clock'  # rosgraph_msgs/Clock
 SURFACE_NORMAL = '/sim/surface_normal'  # geometry_msgs/Vector3Stamped, frame tool (ground truth)

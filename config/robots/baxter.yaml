@@ -1,0 +1,30 @@
+# Rethink Baxter, right arm (example-robot-data's baxter_description). The paper's robot:
+# Table I's gains and friction coefficients are for it, so the controller's and the sim's
+# defaults are its own; this profile adds only the passive hold's joint damping.
+name: baxter
+description: Rethink Robotics Baxter, right arm (7 joints), with the paper's tool in place of the gripper
+urdf: example-robot-data:robots/baxter_description/urdf/baxter.urdf
+joints: [right_s0, right_s1, right_e0, right_e1, right_w0, right_w1, right_w2]
+base_frame: base
+sensor: {parent: right_hand_link, xyz: [0.0, 0.0, 0.0], rpy: [0.0, 0.0, 0.0]}  # z out of the wrist
+remove: [right_gripper_base_link]   # the electric gripper
+tool: {r_off: 0.05, r_R: 0.08, mass: 0.3}   # m, m, kg (Fig. 2)
+postures:                # rad; `python -m sim_bridge.tools.pose_search baxter KIND ...`
+  down:                  # tool pointing down in front of the robot: planes, the mannequin
+    right_s0: -0.6790
+    right_s1: -0.9705
+    right_e0: 2.0430
+    right_e1: 2.0352
+    right_w0: -0.7084
+    right_w1: 1.4468
+    right_w2: 0.0220
+  forward_down:          # tool pointing forward and down: the yoga ball
+    right_s0: -0.4845
+    right_s1: -1.5635
+    right_e0: 0.4638
+    right_e1: 2.1718
+    right_w0: 0.9241
+    right_w1: 0.9149
+    right_w2: -2.4593
+phri_controller:
+  joint_damping: [4.0, 4.0, 4.0, 4.0, 1.0, 1.0, 1.0]   # N*m*s/rad, the passive hold
