@@ -43,18 +43,25 @@ W - int v_d^T B_e v_d stays below ``tank_initial`` (Theorem 9, :mod:`.tank`).
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from enum import Enum
 import math
+from typing import Any
 
 import numpy as np
 from phri_controller.control import law, safety
 from phri_controller.control.arrays import IndexVector, Vector
-from phri_controller.control.filters import first_order_step, MovingAverage, rate_limited_step
+from phri_controller.control.filters import (
+    first_order_step,
+    MovingAverage,
+    rate_limited_step,
+)
 from phri_controller.control.model import Kinematics, ModelErrors, RobotModel
 from phri_controller.control.params import ControllerParams
 from phri_controller.control.tank import EnergyTank
-from phri_controller.description.robot import JOINT_NAMES, ToolGeometry
+from phri_controller.description.robot import RobotProfile, ToolGeometry
+from phri_controller.description.scenario import controller_section
 import pinocchio as pin  # type: ignore[import-untyped]  # no stubs, no py.typed
 
 NOMINAL_DT = 1e-3  # the sim's and Baxter's 1 kHz
@@ -145,13 +152,13 @@ class Telemetry:
     misalignment: Vector = field(
         default_factory=lambda: np.array([1.0, 0.0, 0.0, 0.0])
     )  # (w, x, y, z): q or e
-    S: Vector = field(default_factory=lambda: np.zeros(7))
+    S: Vector = field(default_factory=lambda: np.zeros(0))  # (n,)
     work: float = 0.0  # W of Theorem 5 since engage, J
     excess_work: float = 0.0  # W - int v_d^T B_e v_d of Theorem 9, J
     tank: float = 0.0  # energy-tank level, J (tank.py)
     tank_scale: float = 1.0  # scale on the injected force and velocity commands, [0, 1]
     fault: str = ''  # latched reason of the last fault ("" = none); cleared by engage
-    effort: Vector = field(default_factory=lambda: np.zeros(7))  # model order, as commanded
+    effort: Vector = field(default_factory=lambda: np.zeros(0))  # (n,) model order, as commanded
 
     @property
     def engaged(self) -> bool:
@@ -167,16 +174,18 @@ class ControlState:
     """What the law carries from one step to the next (model order, tool frame)."""
 
     t_prev: float | None = None
-    q_last: Vector = field(default_factory=lambda: np.zeros(7))  # last finite joint position
+    q_last: Vector = field(default_factory=lambda: np.zeros(0))  # (n,) last finite joint position
     bias: Vector = field(default_factory=lambda: np.zeros(6))  # F/T bias taken by zero_ft
     f_command: float = 0.0  # the user's desired pressing force, N
     v_command: Vector = field(default_factory=lambda: np.zeros(3))  # the user's desired velocity
     v_command_time: float = -math.inf  # when it was last refreshed (the deadman)
     f_ramped: float = 0.0  # the ramped desired force before the tank's scale, N
     v_d: Vector = field(default_factory=lambda: np.zeros(3))  # rate-limited desired velocity
-    s_integral: Vector = field(default_factory=lambda: np.zeros(7))  # the integral in eq. (18)
+    s_integral: Vector = field(
+        default_factory=lambda: np.zeros(0)
+    )  # (n,) the integral in eq. (18)
     e_v_integral: Vector = field(default_factory=lambda: np.zeros(3))  # int e_v of eq. (23)
-    q_rest: Vector = field(default_factory=lambda: np.zeros(7))  # null-space posture
+    q_rest: Vector = field(default_factory=lambda: np.zeros(0))  # (n,) null-space posture
     approach_travel: float = 0.0  # m along the tool axis without contact
     retract_left: float = 0.0  # m still to back off
     retract_time_left: float = 0.0  # s before the retract gives up
@@ -191,15 +200,35 @@ class HybridController:
     (71)-(72) the experimental one.
     """
 
-    def __init__(self, params: ControllerParams, tool: ToolGeometry = ToolGeometry()) -> None:
-        self.tool = tool
+    def __init__(
+        self,
+        params: ControllerParams,
+        robot: RobotProfile | None = None,
+        tool: ToolGeometry | None = None,
+        *,
+        urdf_text: str | None = None,
+    ) -> None:
+        """
+        Build the controller of ``robot`` (default Baxter) carrying ``tool`` (the profile's).
+
+        ``urdf_text`` is the robot description to use instead of the profile's URDF file.
+        ValueError (ParamValueError naming the parameter) if the parameters do not fit the
+        robot, e.g. a per-joint gain with the wrong number of values.
+        """
+        self._urdf_text = urdf_text
+        self._model = RobotModel(
+            robot,
+            tool,
+            ModelErrors(params.gravity_scale, params.inertia_scale_last3),
+            urdf_text=urdf_text,
+        )
+        self.robot, self.tool = self._model.robot, self._model.tool
+        n = self._model.n
+        self._check(params)
         self.mode = Mode.PASSIVE
         self.fault_count = 0  # faults latched since construction (a cheap change detector)
-        self.telemetry = Telemetry()
-        self.state = ControlState()
-        self._model = RobotModel(
-            tool, ModelErrors(params.gravity_scale, params.inertia_scale_last3)
-        )
+        self.telemetry = Telemetry(S=np.zeros(n), effort=np.zeros(n))
+        self.state = ControlState(q_last=np.zeros(n), s_integral=np.zeros(n), q_rest=np.zeros(n))
         self._filter = MovingAverage(params.ft_filter_window, 6)
         self._tank = EnergyTank(params.tank_initial, params.tank_max, params.tank_low)
         self.params = params
@@ -207,16 +236,23 @@ class HybridController:
         self.telemetry.tank = self._tank.level
 
     # ---------------------------------------------------------------- configuration
+    def _check(self, params: ControllerParams) -> None:
+        """Raise ParamValueError if ``params`` do not fit the robot (nothing is changed)."""
+        for name in ('Q', 'K', 'joint_damping'):
+            params.per_joint(name, self._model.n)
+        params.command_joints(self.robot.joints)
+
     def set_params(self, params: ControllerParams) -> None:
         """
-        Adopt new (already validated) parameters.
+        Adopt new (validated) parameters; ParamValueError, changing nothing, if they do not fit.
 
         The model is rebuilt only if its errors changed, the F/T filter only if its window did; the
         tank keeps its level (capped).
         """
+        self._check(params)
         errors = ModelErrors(params.gravity_scale, params.inertia_scale_last3)
         if self._model.errors != errors:
-            self._model = RobotModel(self.tool, errors)
+            self._model = RobotModel(self.robot, self.tool, errors, urdf_text=self._urdf_text)
         if self._filter.window != params.ft_filter_window:
             self._filter = MovingAverage(params.ft_filter_window, 6)
         level = self._tank.level
@@ -228,6 +264,7 @@ class HybridController:
 
     def _apply(self, p: ControllerParams) -> None:
         """Gains as vectors and the limits that follow from the parameters and the model."""
+        m = self._model
         self._M_d, self._B_d, self._K_d = p.vec('M_d'), p.vec('B_d'), p.vec('K_d')
         self._I_d, self._K1, self._P, self._B_dw = (
             p.vec('I_d'),
@@ -235,13 +272,14 @@ class HybridController:
             p.vec('P'),
             p.vec('B_dw'),
         )
-        self._Q, self._K = p.vec('Q'), p.vec('K')
-        self._joint_damping = p.vec('joint_damping')
+        self._Q, self._K = p.per_joint('Q', m.n), p.per_joint('K', m.n)
+        self._joint_damping = p.per_joint('joint_damping', m.n)
         # order of /effort_commands relative to the model's joint order
-        self._command_order = np.array([JOINT_NAMES.index(n) for n in p.joints])
-        m = self._model
+        joints = self.robot.joints
+        self._command_order = np.array([joints.index(n) for n in p.command_joints(joints)])
+        self._redundant = m.n > 6  # a null space for the posture term of eq. (2)
         self._limits = safety.JointLimitWatch(
-            JOINT_NAMES,
+            joints,
             m.position_lower,
             m.position_upper,
             m.velocity_limits,
@@ -366,7 +404,7 @@ class HybridController:
                 'non-finite joint state given to the controller: '
                 'holding the last good position passively'
             )
-            q, qdot = s.q_last, np.zeros(7)
+            q, qdot = s.q_last, np.zeros(self._model.n)
         else:
             s.q_last[:] = q
         if np.isfinite(wrench_raw).all():
@@ -404,7 +442,7 @@ class HybridController:
                 effort = self._passive_effort(kin, qdot)
             if not np.isfinite(effort).all():
                 self.fault('non-finite passive effort: commanding zero torque')
-                effort = np.zeros(7)
+                effort = np.zeros(self._model.n)
         np.clip(effort, -self.effort_limits, self.effort_limits, out=effort)
         if p.max_effort_rate > 0.0 and s.effort is not None:
             safety.rate_limited_effort(effort, s.effort, p.max_effort_rate, max(dt, NOMINAL_DT))
@@ -532,9 +570,10 @@ class HybridController:
         qdd_ref = law.joint_acceleration_reference(
             J_pinv, a_x, R @ vd_dot, v_b, w_b, kin.Jdot_qdot
         )
-        qdd_ref += law.nullspace_acceleration(
-            J, J_pinv, q, qdot, s.q_rest, p.nullspace_stiffness, p.nullspace_damping
-        )
+        if self._redundant:  # a 6-joint arm's J is square: no null space to use
+            qdd_ref += law.nullspace_acceleration(
+                J, J_pinv, q, qdot, s.q_rest, p.nullspace_stiffness, p.nullspace_damping
+            )
         S = qdot - s.s_integral
         tm.S[:] = S
         a_j = law.smc_acceleration(qdd_ref, S, self._Q, self._K, p.smc_boundary)
@@ -572,3 +611,18 @@ class HybridController:
         tm.excess_work = 0.0
         tm.S[:] = 0.0
         tm.misalignment[:] = (1.0, 0.0, 0.0, 0.0)
+
+
+def controller_for(
+    scenario: Mapping[str, Any] | None,
+    robot: RobotProfile,
+    overrides: Mapping[str, Any] | None = None,
+) -> HybridController:
+    """
+    Return the controller of a scenario with a robot.
+
+    Its parameters are the declared defaults, under the robot profile's, under the scenario's
+    ``phri_controller`` section, under ``overrides``.
+    """
+    values = {**controller_section(scenario, robot), **(overrides or {})}
+    return HybridController(ControllerParams.from_dict(values), robot)

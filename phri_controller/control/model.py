@@ -17,9 +17,9 @@ The controller's rigid-body model of the arm (Pinocchio), Sec. III-A.
 
 One :class:`RobotModel` evaluates, for a joint state (q, qdot), everything the law needs in
 one pass: the inertia matrix M (eq. 1), the nonlinear effects C(q, qdot) qdot + G(q), the
-gravity vector G, the 6x7 Jacobian J of the sensor frame, the product Jdot qdot, and the
-sensor frame's pose R, p. Twists and Jacobians are *base-aligned at the sensor origin*
-(Pinocchio's LOCAL_WORLD_ALIGNED), i.e. xdot = [v_b; w_b] of eq. (2)-(6).
+gravity vector G, the 6 x n Jacobian J of the sensor frame (n = the robot's joints), the
+product Jdot qdot, and the sensor frame's pose R, p. Twists and Jacobians are *base-aligned at
+the sensor origin* (Pinocchio's LOCAL_WORLD_ALIGNED), i.e. xdot = [v_b; w_b] of eq. (2)-(6).
 
 The best-guess model of Sec. V-C (M^, G^, U^) is the same URDF with configurable errors,
 kept separate as the paper states them: the inertia matrix (M^, and the Coriolis terms that
@@ -35,11 +35,12 @@ from typing import cast
 import numpy as np
 from phri_controller.control.arrays import Matrix, Vector
 from phri_controller.description.robot import (
-    JOINT_NAMES,
+    build_urdf,
+    load_robot,
+    RobotProfile,
     SENSOR_FRAME,
     TOOL_FRAME,
     ToolGeometry,
-    write_urdf,
 )
 import pinocchio as pin  # type: ignore[import-untyped]  # no stubs, no py.typed
 
@@ -51,7 +52,7 @@ class ModelErrors:
 
     ``gravity_scale``: G^ = gravity_scale * G (0.97 = the paper's 3 % error).
     ``inertia_scale_last3``: mass and rotational inertia of the links moved by the last three
-    joints (w0, w1, w2, including the tool) scaled by this factor (1.2 = the paper's 20 %).
+    joints (Baxter's w0, w1, w2; the tool included) scaled by this factor (1.2 = the paper's 20 %).
     """
 
     gravity_scale: float = 1.0
@@ -68,34 +69,48 @@ class ModelErrors:
 class Kinematics:
     """What the law needs from the model at one joint state (arrays reused between calls)."""
 
-    M: Matrix = field(default_factory=lambda: np.zeros((7, 7)))
-    nle: Vector = field(default_factory=lambda: np.zeros(7))  # C qdot + G
-    G: Vector = field(default_factory=lambda: np.zeros(7))
-    J: Matrix = field(default_factory=lambda: np.zeros((6, 7)))  # sensor frame, base-aligned
+    M: Matrix  # (n, n)
+    nle: Vector  # (n,) C qdot + G
+    G: Vector  # (n,)
+    J: Matrix  # (6, n) sensor frame, base-aligned
     Jdot_qdot: Vector = field(default_factory=lambda: np.zeros(6))
     R: Matrix = field(default_factory=lambda: np.eye(3))  # sensor (= tool) axes in base
     p_sensor: Vector = field(default_factory=lambda: np.zeros(3))
     p_tool: Vector = field(default_factory=lambda: np.zeros(3))
 
+    @classmethod
+    def of_size(cls, n: int) -> Kinematics:
+        return cls(np.zeros((n, n)), np.zeros(n), np.zeros(n), np.zeros((6, n)))
+
 
 class RobotModel:
-    """Pinocchio model of Baxter's right arm with the paper's tool, optionally with errors."""
+    """
+    Pinocchio model of a robot profile's arm with the paper's tool, optionally with errors.
+
+    ``urdf_text`` replaces the profile's URDF (the string on /robot_description). The model's
+    joints are the profile's, base to tip; ValueError (naming what is wrong) if the URDF does
+    not give the arm :func:`check_model` wants.
+    """
 
     def __init__(
-        self, tool: ToolGeometry = ToolGeometry(), errors: ModelErrors = ModelErrors()
+        self,
+        robot: RobotProfile | None = None,
+        tool: ToolGeometry | None = None,
+        errors: ModelErrors = ModelErrors(),
+        *,
+        urdf_text: str | None = None,
     ) -> None:
-        self.tool = tool
+        self.robot = load_robot() if robot is None else robot
+        self.tool = self.robot.tool if tool is None else tool
         self.errors = errors
-        model = pin.buildModelFromUrdf(str(write_urdf(tool)))
-        names = tuple(model.names[i] for i in range(1, model.njoints))
-        if names != JOINT_NAMES:
-            raise RuntimeError(f'URDF joints {names} are not the expected {JOINT_NAMES}')
+        model = pin.buildModelFromXML(build_urdf(self.robot, self.tool, urdf_text=urdf_text))
+        check_model(self.robot, model)
         self.model = model
         # gravity G^ from the true masses (scaled); M^ and C^ from the inertia-scaled copy
         self._gravity_model = pin.Model(model)
         self._gravity_model.gravity.linear = model.gravity.linear * errors.gravity_scale
         self._gravity_data = self._gravity_model.createData()
-        _scale_last_three_inertias(model, errors.inertia_scale_last3)
+        _scale_last_three_inertias(model, self.robot.joints[-3], errors.inertia_scale_last3)
         model.gravity.linear = np.zeros(3)
         self.data = model.createData()
         self.sensor_id = model.getFrameId(SENSOR_FRAME)
@@ -106,11 +121,16 @@ class RobotModel:
         self.velocity_limits = np.array(model.velocityLimit, dtype=float)
         self._zero = np.zeros(model.nv)
         self._lower = np.tril_indices(model.nv, -1)
-        self.out = Kinematics()
+        self.out = Kinematics.of_size(model.nv)
 
     @property
     def joint_names(self) -> tuple[str, ...]:
-        return JOINT_NAMES
+        return self.robot.joints
+
+    @property
+    def n(self) -> int:
+        """Return the number of joints."""
+        return int(self.model.nv)
 
     def evaluate(self, q: Vector, qdot: Vector) -> Kinematics:
         """Fill and return :attr:`out` for the joint state (q, qdot)."""
@@ -145,12 +165,58 @@ class RobotModel:
         return cast(Vector, np.linalg.solve(kin.M, tau - kin.nle))
 
 
-def _scale_last_three_inertias(model: pin.Model, scale: float) -> None:
+def _scale_last_three_inertias(model: pin.Model, first_joint: str, scale: float) -> None:
     if scale == 1.0:
         return
-    first = model.getJointId(JOINT_NAMES[4])
+    first = model.getJointId(first_joint)
     for joint_id in range(first, model.njoints):
         inertia = model.inertias[joint_id]
         model.inertias[joint_id] = pin.Inertia(
             inertia.mass * scale, inertia.lever.copy(), inertia.inertia * scale
+        )
+
+
+def check_model(robot: RobotProfile, model: pin.Model) -> None:
+    """
+    Check at start that a URDF gives the arm the controller needs; ValueError naming the fault.
+
+    The movable joints are exactly the profile's, base to tip, one degree of freedom each; the
+    sensor and tool frames exist; every moving link has a positive mass and inertia; the
+    effort and velocity limits are positive and each position range is not empty.
+    """
+    names = tuple(model.names[i] for i in range(1, model.njoints))
+    if names != robot.joints:
+        raise ValueError(
+            f'robot {robot.name!r}: the movable joints of the URDF are {list(names)}, '
+            f'the profile lists '
+            f'{list(robot.joints)} (list the controlled joints from base to tip)'
+        )
+    if model.nq != model.nv:
+        raise ValueError(f'robot {robot.name!r}: a joint has more than one degree of freedom')
+    for frame in (SENSOR_FRAME, TOOL_FRAME):
+        if not model.existFrame(frame):
+            raise ValueError(f'robot {robot.name!r}: the model has no frame {frame!r}')
+    for i, name in enumerate(names, start=1):
+        inertia = model.inertias[i]
+        subtree_mass = sum(model.inertias[j].mass for j in model.subtrees[i])
+        if not subtree_mass > 0.0 or not np.all(np.linalg.eigvalsh(inertia.inertia) >= 0.0):
+            raise ValueError(
+                f'robot {robot.name!r}: the links moved by joint {name!r} have no mass '
+                'or a bad inertia'
+            )
+    for label, limits in (('effort', model.effortLimit), ('velocity', model.velocityLimit)):
+        bad = [n for n, v in zip(names, limits) if not (np.isfinite(v) and v > 0.0)]
+        if bad:
+            raise ValueError(
+                f'robot {robot.name!r}: joint(s) {bad} have no positive {label} limit in the URDF '
+                f'(set limits.{label} in the profile)'
+            )
+    empty = [
+        n
+        for n, lo, hi in zip(names, model.lowerPositionLimit, model.upperPositionLimit)
+        if not lo < hi
+    ]
+    if empty:
+        raise ValueError(
+            f'robot {robot.name!r}: joint(s) {empty} have an empty position range in the URDF'
         )

@@ -30,15 +30,8 @@ from dataclasses import dataclass
 import numpy as np
 from phri_controller.control.arrays import Vector
 from phri_controller.description.parameters import param, Parameters, ParamValueError
-from phri_controller.description.robot import JOINT_NAMES
 
 ATTITUDE_LAWS = ('frictionless', 'frictional', 'experimental')
-
-
-def _permutation_of_joints(value: tuple[str, ...]) -> str | None:
-    if len(set(value)) != len(JOINT_NAMES) or set(value) != set(JOINT_NAMES):
-        return f'must be a permutation of {list(JOINT_NAMES)}, got {list(value)}'
-    return None
 
 
 @dataclass(frozen=True)
@@ -53,10 +46,11 @@ class ControllerParams(Parameters):
         choices=ATTITUDE_LAWS,
     )
     joints: tuple[str, ...] = param(
-        JOINT_NAMES,
-        'joint names, in the order of /effort_commands',
+        (),
+        "joint names, in the order of /effort_commands ([] = the robot profile's joints, base to "
+        "tip); a permutation of the robot's joints",
         read_only=True,
-        check=_permutation_of_joints,
+        kind='str[]',
     )
     # --- target dynamics, Table I --------------------------------------------------------
     M_d: tuple[float, ...] = param(
@@ -101,14 +95,14 @@ class ControllerParams(Parameters):
     # --- inner loop ------------------------------------------------------------------------
     Q: tuple[float, ...] = param(
         (24.0, 48.0, 48.0, 60.0, 72.0, 72.0, 84.0),
-        'sliding-mode gain Q (eqs. 16-17), rad/s^2',
-        length=7,
+        'sliding-mode gain Q (eqs. 16-17), rad/s^2 (Table I: Baxter)',
+        per_joint=True,
         positive=True,
     )
     K: tuple[float, ...] = param(
-        (0.0,) * 7,
+        (0.0,),
         'linear sliding-surface gain K of eq. (71), 1/s (0 = simulation law 16)',
-        length=7,
+        per_joint=True,
         nonnegative=True,
     )
     smc_boundary: float = param(
@@ -167,9 +161,10 @@ class ControllerParams(Parameters):
         100.0, 'b_e assumed for the essential dissipation of Theorem 9, N*s/m', nonnegative=True
     )
     joint_damping: tuple[float, ...] = param(
-        (4.0, 4.0, 4.0, 4.0, 1.0, 1.0, 1.0),
-        'joint damping of the passive hold when disengaged, N*m*s/rad',
-        length=7,
+        (2.0,),
+        'joint damping of the passive hold when disengaged, N*m*s/rad (a robot profile sets '
+        'its own)',
+        per_joint=True,
         nonnegative=True,
     )
     # --- safety (issue 5, docs/safety.md) -------------------------------------------------------
@@ -262,6 +257,33 @@ class ControllerParams(Parameters):
 
     def vec(self, name: str) -> Vector:
         return np.asarray(getattr(self, name), dtype=float)
+
+    def per_joint(self, name: str, n: int) -> Vector:
+        """
+        Return a per-joint parameter for an ``n``-joint robot (one value for all is repeated).
+
+        ParamValueError naming the parameter if it holds neither 1 nor ``n`` values.
+        """
+        values = self.vec(name)
+        if values.size == 1:
+            return np.full(n, float(values[0]))
+        if values.size != n:
+            raise ParamValueError(name, f'{values.size} values for a robot with {n} joints')
+        return values
+
+    def command_joints(self, robot_joints: tuple[str, ...]) -> tuple[str, ...]:
+        """
+        Return the order of /effort_commands for a robot's joints (``joints``, or the robot's own).
+
+        ParamValueError unless ``joints`` is empty or a permutation of ``robot_joints``.
+        """
+        if not self.joints:
+            return robot_joints
+        if len(self.joints) != len(robot_joints) or set(self.joints) != set(robot_joints):
+            raise ParamValueError(
+                'joints', f'must be a permutation of {list(robot_joints)}, got {list(self.joints)}'
+            )
+        return self.joints
 
 
 PARAMS_FILE_HEADER = (

@@ -213,46 +213,54 @@ def desired_velocity_rejection(
 
 class JointStateValidator:
     """
-    A JointState's names and arrays -> (q, qdot) in ``names`` order.
+    A JointState's names and arrays -> (q, qdot) of the controlled joints, in ``names`` order.
 
-    Or ValueError naming the problem: missing, unknown or duplicate names; position/velocity
-    lengths that do not match ``name`` (an empty velocity reads as zeros; an empty position is
-    refused); non-finite values.
+    ROS conventions (joint_state_broadcaster, a gripper, Baxter's 17-joint /robot/joint_states):
+    names beyond the controlled joints are ignored; a message that carries none of them is
+    another group's and reads as None (skipped, not an error). ValueError naming the problem
+    for one that carries some but not all of them, duplicate names, position/velocity lengths
+    that do not match ``name`` (an empty velocity reads as zeros; an empty position is
+    refused), and non-finite values of a controlled joint.
 
-    The name -> index map is cached for the last accepted name list, so the steady state costs
-    one tuple comparison and two fancy-index copies.
+    The name -> index map is cached for the last name list, so the steady state costs one tuple
+    comparison and two fancy-index copies.
     """
 
     def __init__(self, names: Sequence[str]) -> None:
         self.names = tuple(names)
         self._known = frozenset(self.names)
         self._key: tuple[str, ...] | None = None
-        self._index = np.zeros(len(self.names), dtype=np.intp)
+        self._index: IndexVector | None = None
 
-    def _index_for(self, msg_names: Sequence[str]) -> IndexVector:
+    def _index_for(self, msg_names: Sequence[str]) -> IndexVector | None:
         key = tuple(msg_names)
         if key == self._key:
             return self._index
         if len(set(key)) != len(key):
             dup = sorted({n for n in key if key.count(n) > 1})
             raise ValueError(f'name: duplicate joint name(s) {dup}')
-        unknown = [n for n in key if n not in self._known]
-        if unknown:
+        present = [n for n in self.names if n in key]
+        if not present:
+            index = None  # another group's joints
+        elif len(present) < len(self.names):
+            missing = [n for n in self.names if n not in key]
             raise ValueError(
-                f'name: unknown joint name(s) {unknown}; expected exactly {list(self.names)}'
+                f'name: missing controlled joint(s) {missing} (it has {len(present)} of '
+                f'{list(self.names)})'
             )
-        missing = [n for n in self.names if n not in key]
-        if missing:
-            raise ValueError(f'name: missing joint(s) {missing}')
-        where = {n: i for i, n in enumerate(key)}
-        self._index = np.array([where[n] for n in self.names], dtype=np.intp)
-        self._key = key
-        return self._index
+        else:
+            where = {n: i for i, n in enumerate(key)}
+            index = np.array([where[n] for n in self.names], dtype=np.intp)
+        self._key, self._index = key, index
+        return index
 
     def read(
         self, names: Sequence[str], position: Sequence[float], velocity: Sequence[float]
-    ) -> tuple[Vector, Vector]:
+    ) -> tuple[Vector, Vector] | None:
+        """Return (q, qdot) of the controlled joints, None for a message about other joints."""
         index = self._index_for(names)
+        if index is None:
+            return None
         n = len(names)
         if len(position) != n:
             raise ValueError(f'position: {len(position)} values for {n} names')

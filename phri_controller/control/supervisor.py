@@ -37,7 +37,7 @@ from phri_controller.control.arrays import Vector
 from phri_controller.control.controller import HybridController
 from phri_controller.control.params import ControllerParams
 from phri_controller.description import topics
-from phri_controller.description.robot import JOINT_NAMES, SENSOR_FRAME, TOOL_FRAME
+from phri_controller.description.robot import SENSOR_FRAME, TOOL_FRAME
 
 ACCEPTED_VELOCITY_FRAMES = (
     TOOL_FRAME,
@@ -80,9 +80,8 @@ class InputSupervisor:
     def __init__(self, ctl: HybridController, on_reject: Reject = _ignore) -> None:
         self.ctl = ctl
         self.on_reject = on_reject
-        self.reader = safety.JointStateValidator(
-            JOINT_NAMES
-        )  # the controller works in the model's order
+        # the controller works in the robot's joint order (base to tip)
+        self.reader = safety.JointStateValidator(ctl.robot.joints)
         params = ctl.params
         self.watchdog = safety.InputWatchdog(params.input_timeout, params.input_wall_timeout)
         self.wrench = np.zeros(6)  # the last accepted wrench
@@ -140,13 +139,17 @@ class InputSupervisor:
         Take a ``/joint_states`` message: one control step with the newest wrench.
 
         Returns the torques in the order of the ``joints`` parameter, or None if the message was
-        rejected (no step: the robot keeps its last command or holds).
+        rejected (no step: the robot keeps its last command or holds) or is about other joints
+        only (another group's message: skipped silently).
         """
         try:
-            q, qdot = self.reader.read(names, position, velocity)
+            state = self.reader.read(names, position, velocity)
         except ValueError as err:
             self._reject('joint_state', f'rejected {topics.JOINT_STATES}: {err}')
             return None
+        if state is None:
+            return None
+        q, qdot = state
         self.watchdog.note_joint_state(stamp, wall)
         stale = self.watchdog.wrench_stale(stamp, wall)
         self.input_problem = stale
