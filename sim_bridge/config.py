@@ -22,7 +22,8 @@ inputs. Pure Python + numpy, no ROS, no physics.
 Schema (defaults in brackets)::
 
     sim_bridge:
-      start_joints: {right_s0: rad, ..., right_w2: rad}   # required, all seven arm joints
+      start_joints: down | {joint: rad, ...}   # required: a posture of the robot profile, or
+                                               # a position for every controlled joint
       surface:
         type: plane | ball | mannequin   # required
         size: {...}         # per type, see PlaneSize/BallSize/MannequinSize
@@ -38,7 +39,7 @@ Schema (defaults in brackets)::
           d_n: [0]          # optional normal damping, N*s/m (not in the paper)
           mu: [0]           # optional Coulomb friction coefficient (smoothed)
           mu_v_eps: [0.001] # Coulomb smoothing velocity, m/s
-      joint_friction:       # eq. (68), Table I defaults
+      joint_friction:       # eq. (68), Table I defaults (Baxter's 7 joints; a profile sets others)
         enabled: [false]
         F_c: [[0.07, 0.07, 0.07, 0.07, 0.014, 0.014, 0.0035]]   # N*m
         F_s: [[0.14, 0.14, 0.14, 0.14, 0.028, 0.028, 0.007]]    # N*m
@@ -51,8 +52,11 @@ Schema (defaults in brackets)::
         noise_sigma: [0.0315]
         bias: [[0, 0, 0, 0, 0, 0]]   # constant offset [N, N, N, N*m, N*m, N*m]
       hold:                 # Baxter-like position hold when no effort command is given
-        kp: [[...]]         # N*m/rad, 7 values
-        kd: [[...]]         # N*m*s/rad, 7 values
+        kp: [[...]]         # N*m/rad, one per joint (the defaults are Baxter's 7)
+        kd: [[...]]         # N*m*s/rad, one per joint
+
+The robot profile's ``sim_bridge`` section gives the robot's own defaults under the scenario's
+values (:func:`phri_controller.description.scenario.merged`).
 """
 
 from __future__ import annotations
@@ -63,7 +67,7 @@ import math
 from typing import Any
 
 import numpy as np
-from phri_controller.description.robot import JOINT_NAMES
+from phri_controller.description.robot import RobotProfile
 
 ROOT = 'sim_bridge'
 SURFACE_TYPES = ('plane', 'ball', 'mannequin')
@@ -299,7 +303,7 @@ class SurfaceConfig:
 
 @dataclass(frozen=True)
 class JointFrictionConfig:
-    """Eq. (68) per joint, JOINT_NAMES order."""
+    """Eq. (68) per joint, in the robot's joint order."""
 
     enabled: bool = False
     F_c: tuple[float, ...] = TABLE_I_F_C
@@ -309,7 +313,7 @@ class JointFrictionConfig:
     sign_eps: float = 0.0
 
     @classmethod
-    def from_dict(cls, d: Any, path: str) -> 'JointFrictionConfig':
+    def from_dict(cls, d: Any, path: str, n: int = 7) -> JointFrictionConfig:
         d = _mapping(d, path, ('enabled', 'F_c', 'F_s', 'F_v', 'v_s', 'sign_eps'))
         kw: dict[str, Any] = {}
         for k, v in d.items():
@@ -318,12 +322,20 @@ class JointFrictionConfig:
             elif k == 'sign_eps':
                 kw[k] = _float(v, f'{path}.{k}', lo=0.0)
             else:
-                kw[k] = _vector(v, f'{path}.{k}', len(JOINT_NAMES), lo=0.0)
+                kw[k] = _vector(v, f'{path}.{k}', n, lo=0.0)
         if 'v_s' in kw:
             for i, v in enumerate(kw['v_s']):
                 if v <= 0.0:
                     raise ValueError(f'{path}.v_s[{i}]: must be > 0, got {v}')
-        return cls(**kw)
+        out = cls(**kw)
+        if out.enabled:
+            for k in ('F_c', 'F_s', 'F_v', 'v_s'):
+                if len(getattr(out, k)) != n:
+                    raise ValueError(
+                        f"{path}.{k}: Table I gives Baxter's 7 values; a {n}-joint robot needs "
+                        "its own (its profile's sim_bridge.joint_friction)"
+                    )
+        return out
 
 
 @dataclass(frozen=True)
@@ -354,40 +366,56 @@ class HoldConfig:
     kd: tuple[float, ...] = DEFAULT_HOLD_KD
 
     @classmethod
-    def from_dict(cls, d: Any, path: str) -> 'HoldConfig':
+    def from_dict(cls, d: Any, path: str, n: int = 7) -> HoldConfig:
         d = _mapping(d, path, ('kp', 'kd'))
-        return cls(
-            **{k: _vector(v, f'{path}.{k}', len(JOINT_NAMES), lo=0.0) for k, v in d.items()}
-        )
+        out = cls(**{k: _vector(v, f'{path}.{k}', n, lo=0.0) for k, v in d.items()})
+        for k in ('kp', 'kd'):
+            if len(getattr(out, k)) != n:
+                raise ValueError(
+                    f"{path}.{k}: the default gains are Baxter's 7; a {n}-joint robot needs its "
+                    "own (its profile's sim_bridge.hold)"
+                )
+        return out
 
 
 @dataclass(frozen=True)
 class SimConfig:
     """Everything in a scenario's ``sim_bridge`` section, validated (see the module doc)."""
 
-    start_joints: tuple[float, ...]  # JOINT_NAMES order, rad
+    start_joints: tuple[float, ...]  # the robot's joint order, rad
     surface: SurfaceConfig
     joint_friction: JointFrictionConfig = field(default_factory=JointFrictionConfig)
     sensor: SensorConfig = field(default_factory=SensorConfig)
     hold: HoldConfig = field(default_factory=HoldConfig)
 
     @classmethod
-    def from_dict(cls, d: Mapping[str, Any]) -> 'SimConfig':
+    def from_dict(cls, d: Mapping[str, Any], robot: RobotProfile) -> SimConfig:
+        """Read a scenario's ``sim_bridge`` section (with the profile's defaults merged in)."""
         d = _mapping(
             d,
             ROOT,
             ('start_joints', 'surface', 'joint_friction', 'sensor', 'hold'),
             required=('start_joints', 'surface'),
         )
-        joints = _mapping(
-            d['start_joints'], f'{ROOT}.start_joints', JOINT_NAMES, required=JOINT_NAMES
-        )
+        n = robot.n
         return cls(
-            start_joints=tuple(_float(joints[n], f'{ROOT}.start_joints.{n}') for n in JOINT_NAMES),
+            start_joints=_start_joints(d['start_joints'], robot),
             surface=SurfaceConfig.from_dict(d['surface'], f'{ROOT}.surface'),
             joint_friction=JointFrictionConfig.from_dict(
-                d.get('joint_friction'), f'{ROOT}.joint_friction'
+                d.get('joint_friction'), f'{ROOT}.joint_friction', n
             ),
             sensor=SensorConfig.from_dict(d.get('sensor'), f'{ROOT}.sensor'),
-            hold=HoldConfig.from_dict(d.get('hold'), f'{ROOT}.hold'),
+            hold=HoldConfig.from_dict(d.get('hold'), f'{ROOT}.hold', n),
         )
+
+
+def _start_joints(value: Any, robot: RobotProfile) -> tuple[float, ...]:
+    """Read the start posture: a posture name of the robot profile, or every joint's position."""
+    path = f'{ROOT}.start_joints'
+    if isinstance(value, str):
+        try:
+            return robot.posture(value)
+        except ValueError as err:
+            raise ValueError(f'{path}: {err}') from None
+    joints = _mapping(value, path, robot.joints, required=robot.joints)
+    return tuple(_float(joints[n], f'{path}.{n}') for n in robot.joints)

@@ -53,18 +53,37 @@ from geometry_msgs.msg import Vector3Stamped, WrenchStamped
 import numpy as np
 from phri_controller.description import topics
 from phri_controller.description.parameters import param, Parameters
-from phri_controller.description.robot import JOINT_NAMES, SENSOR_FRAME, TOOL_FRAME
-from phri_controller.description.scenario import load_scenario, scenario_path, tool_geometry
-from phri_controller.ros.messages import fill_stamp, fill_vector3, fill_wrench, JointStateBuffer
-from phri_controller.ros.parameters import declare, on_set, ParameterError, require_parameter_value
+from phri_controller.description.robot import (
+    DEFAULT_ROBOT,
+    load_robot,
+    SENSOR_FRAME,
+    TOOL_FRAME,
+)
+from phri_controller.description.scenario import (
+    load_scenario,
+    scenario_path,
+    sim_section,
+)
+from phri_controller.ros.messages import (
+    fill_stamp,
+    fill_vector3,
+    fill_wrench,
+    JointStateBuffer,
+)
+from phri_controller.ros.parameters import (
+    declare,
+    on_set,
+    ParameterError,
+    require_parameter_value,
+)
 from phri_controller.ros.process import run_node, ThrottledLog
 from rclpy.context import Context
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.utilities import remove_ros_args
 from rosgraph_msgs.msg import Clock
 from sim_bridge.policy import Action, LockstepPolicy, RealtimePolicy, reject_reason
-from std_msgs.msg import Float64MultiArray
+from std_msgs.msg import Float64MultiArray, String
 from std_srvs.srv import Trigger
 
 NODE_NAME = 'sim_bridge'
@@ -82,9 +101,11 @@ def _check_scenario(value: str) -> str | None:
     return None
 
 
-def _check_joints(value: tuple) -> str | None:
-    if sorted(value) != sorted(JOINT_NAMES):
-        return f'must list each of {list(JOINT_NAMES)} once, got {list(value)}'
+def _check_robot(value: str) -> str | None:
+    try:
+        load_robot(value)
+    except (ValueError, OSError) as err:
+        return str(err)
     return None
 
 
@@ -92,20 +113,26 @@ def _check_joints(value: tuple) -> str | None:
 class SimNodeParams(Parameters):
     """Every parameter of sim_bridge_node (docs/sim_node.md, docs/parameters.md)."""
 
+    robot: str = param(
+        DEFAULT_ROBOT,
+        'robot profile: a name (config/robots/NAME.yaml) or the path of a profile YAML file',
+        read_only=True,
+        check=_check_robot,
+    )
     scenario: str = param(
         'plane_friction',
         'scenario name (a file config/scenarios/NAME.yaml) or path to a scenario '
-        'YAML file; the sim reads its sim_bridge and tool sections',
+        'YAML file; the sim reads its sim_bridge section',
         read_only=True,
         check=_check_scenario,
     )
     joints: tuple[str, ...] = param(
-        JOINT_NAMES,
-        "order of the values in /effort_commands (ros2_control's "
-        "JointGroupEffortController convention: the same list as the controller's "
-        '`joints`)',
+        (),
+        "order of the values in /effort_commands ([] = the robot's joints, base to tip; "
+        "ros2_control's JointGroupEffortController convention: the same list as the "
+        "controller's `joints`)",
         read_only=True,
-        check=_check_joints,
+        kind='str[]',
     )
     lockstep: bool = param(
         True,
@@ -195,18 +222,27 @@ class SimBridge:
         )
 
         try:
+            self.robot = load_robot(self.params.robot)
+        except (ValueError, OSError) as err:
+            raise ParameterError('robot', str(err)) from err
+        try:
             scenario = load_scenario(self.params.scenario)
-            tool = tool_geometry(scenario)
-            from sim_bridge.world import (
+            from sim_bridge.world import (  # PyBullet only once parameters are good
                 SimConfig,
                 SimWorld,
-            )  # PyBullet only once parameters are good
+            )
 
-            config = SimConfig.from_dict(scenario['sim_bridge'])
+            config = SimConfig.from_dict(sim_section(scenario, self.robot), self.robot)
         except ValueError as err:
             raise ParameterError('scenario', f'{self.params.scenario!r}: {err}') from err
+        joints = self.robot.joints
+        self.command_joints = tuple(self.params.joints) or joints
+        if sorted(self.command_joints) != sorted(joints):
+            raise ParameterError(
+                'joints', f'must list each of {list(joints)} once, got {list(self.command_joints)}'
+            )
         self.scenario_name = str(scenario['name'])
-        self.world = SimWorld(config, tool, seed=self.params.seed, gui=self.params.gui)
+        self.world = SimWorld(config, self.robot, seed=self.params.seed, gui=self.params.gui)
         self.dt = float(self.world.dt)
         self.dt_ns = round(self.dt * 1e9)
         try:
@@ -214,14 +250,9 @@ class SimBridge:
         except ParameterError:
             self.world.close()
             raise
-        self.n_joints = len(self.world.joint_names)
-        if tuple(self.world.joint_names) != JOINT_NAMES:
-            raise RuntimeError(
-                f'SimWorld joints {self.world.joint_names} differ from JOINT_NAMES {JOINT_NAMES}'
-            )
+        self.n_joints = self.world.n
         self.effort_limits = np.asarray(self.world.effort_limits, dtype=np.float64)
-        self.command_joints = tuple(self.params.joints)
-        self.command_order = np.array([JOINT_NAMES.index(name) for name in self.command_joints])
+        self.command_order = np.array([joints.index(name) for name in self.command_joints])
         self.limits_in_command_order = self.effort_limits[self.command_order]
 
         self.lockstep = bool(self.params.lockstep)
@@ -276,6 +307,15 @@ class SimBridge:
             Float64MultiArray, topics.EFFORT_COMMANDS, self._on_effort, COMMAND_QOS
         )
         self.srv_reset = n.create_service(Trigger, topics.SIM_RESET, self._on_reset)
+        # the URDF in use, latched (robot_state_publisher's convention): a controller or a
+        # recorder that comes later still gets it
+        latched = QoSProfile(
+            depth=1,
+            reliability=ReliabilityPolicy.RELIABLE,
+            durability=DurabilityPolicy.TRANSIENT_LOCAL,
+        )
+        self.pub_description = n.create_publisher(String, topics.ROBOT_DESCRIPTION, latched)
+        self.pub_description.publish(String(data=self.world.urdf_path.read_text()))
 
         # diagnostics bookkeeping
         now = time.monotonic()
@@ -368,7 +408,7 @@ class SimBridge:
         if reason is not None:
             self._reject(reason, values)
             return
-        self.command[self.command_order] = values  # to the world's (JOINT_NAMES) order
+        self.command[self.command_order] = values  # to the world's (the robot's) joint order
         self.have_command = True
         self.counters.commands += 1
         if np.any(np.abs(values) > self.limits_in_command_order):
@@ -393,7 +433,7 @@ class SimBridge:
             )
         else:
             self.counters.rejected_nonfinite += 1
-            bad = [JOINT_NAMES[i] for i in np.flatnonzero(~np.isfinite(values))]
+            bad = [self.command_joints[i] for i in np.flatnonzero(~np.isfinite(values))]
             self.reject_log.warn(
                 'nonfinite',
                 f'rejected effort command with NaN/inf for {bad}; not applied '

@@ -39,7 +39,13 @@ from pathlib import Path
 import tempfile
 
 import numpy as np
-from sim_bridge.config import BallSize, MannequinSize, Placement, PlaneSize, SurfaceConfig
+from sim_bridge.config import (
+    BallSize,
+    MannequinSize,
+    Placement,
+    PlaneSize,
+    SurfaceConfig,
+)
 
 
 def rim_profile(t: np.ndarray, height: float, rim_radius: float, foot_radius: float) -> np.ndarray:

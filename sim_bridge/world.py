@@ -13,7 +13,7 @@
 # limitations under the License.
 
 """
-The simulated Baxter, its wrist F/T sensor and a human-like surface: a pure PyBullet world.
+The simulated arm, its wrist F/T sensor and a human-like surface: a pure PyBullet world.
 
 No ROS here: :class:`SimWorld` is stepped by the ROS node (``sim_bridge.node``), by headless
 loops, benchmarks and tests alike. One world owns one PyBullet client (``BulletClient``), so
@@ -21,9 +21,10 @@ several worlds can live in one process.
 
 Physics (DESIGN.md, issue 2):
 
-* the URDF of :func:`phri_controller.description.robot.write_urdf` with its inertias, fixed
-  base, no link damping, default velocity motors off, torque control of the 7 right-arm
-  joints, gravity -9.81 m/s^2 along base z, 1 kHz fixed step (semi-implicit Euler);
+* the URDF that :func:`phri_controller.description.robot.write_urdf` makes of a robot profile,
+  with its inertias, fixed base, no link damping, default velocity motors off, torque control
+  of the profile's joints, gravity -9.81 m/s^2 along base z, 1 kHz fixed step (semi-implicit
+  Euler);
 * joint friction of eq. (68) (:func:`sim_bridge.models.joint_friction_torque`) opposing motion;
 * contact: the spring-damper of eq. (12) between the tool's sphere and the surface, its
   geometry (deepest point, outward normal, penetration) from PyBullet's ``getClosestPoints``
@@ -36,22 +37,30 @@ Physics (DESIGN.md, issue 2):
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from phri_controller.description.robot import (
-    JOINT_NAMES,
     misalignment_angle_deg,
+    RobotProfile,
     SENSOR_FRAME,
     TOOL_FRAME,
     ToolGeometry,
     write_urdf,
 )
+from phri_controller.description.scenario import sim_section
 import pybullet as p
 from pybullet_utils.bullet_client import BulletClient
 from sim_bridge.config import BallSize, MannequinSize, PlaneSize, SimConfig
 from sim_bridge.models import contact_force, joint_friction_torque, wrench_in_frame
-from sim_bridge.surfaces import MannequinNormals, place_surface, SurfacePose, write_mannequin_obj
+from sim_bridge.surfaces import (
+    MannequinNormals,
+    place_surface,
+    SurfacePose,
+    write_mannequin_obj,
+)
 
 DT = 1e-3
 GRAVITY = (0.0, 0.0, -9.81)
@@ -101,15 +110,27 @@ def quaternion_from_matrix(r: np.ndarray) -> np.ndarray:
 
 
 class SimWorld:
-    """Baxter's right arm under torque control touching one surface; see the module doc."""
+    """A robot profile's arm under torque control touching one surface; see the module doc."""
 
-    def __init__(self, config: SimConfig, tool: ToolGeometry, *, seed: int = 0, gui: bool = False):
+    def __init__(
+        self,
+        config: SimConfig,
+        robot: RobotProfile,
+        tool: ToolGeometry | None = None,
+        *,
+        seed: int = 0,
+        gui: bool = False,
+    ):
         if not isinstance(config, SimConfig):
             raise TypeError(f'config must be a SimConfig, got {type(config).__name__}')
         self.config = config
-        self.tool = tool
+        self.profile = robot
+        self.tool = robot.tool if tool is None else tool
+        tool = self.tool
         self.seed = int(seed)
-        self.joint_names: tuple[str, ...] = JOINT_NAMES
+        self.joint_names: tuple[str, ...] = robot.joints
+        self.n = robot.n
+        self.urdf_path = write_urdf(robot, tool)
         self.dt: float = DT
         self._client = BulletClient(connection_mode=p.GUI if gui else p.DIRECT)
         self._geometry: BulletClient | None = None
@@ -117,7 +138,7 @@ class SimWorld:
         c.setGravity(*GRAVITY)
         c.setPhysicsEngineParameter(fixedTimeStep=DT, numSubSteps=0)
         self.robot = c.loadURDF(
-            str(write_urdf(tool)), useFixedBase=True, flags=p.URDF_USE_INERTIA_FROM_FILE
+            str(self.urdf_path), useFixedBase=True, flags=p.URDF_USE_INERTIA_FROM_FILE
         )
         self._links = {
             c.getJointInfo(self.robot, j)[12].decode(): j
@@ -126,7 +147,7 @@ class SimWorld:
         by_joint = {
             c.getJointInfo(self.robot, j)[1].decode(): j for j in range(c.getNumJoints(self.robot))
         }
-        self._joints = [by_joint[n] for n in JOINT_NAMES]
+        self._joints = [by_joint[n] for n in robot.joints]
         self.effort_limits: np.ndarray = np.array(
             [c.getJointInfo(self.robot, j)[10] for j in self._joints], dtype=float
         )
@@ -159,7 +180,7 @@ class SimWorld:
             contact.mu_v_eps,
         )
 
-        self._set_joints(np.array(config.start_joints), np.zeros(7))
+        self._set_joints(np.array(config.start_joints), np.zeros(self.n))
         centre, rot = self._sphere_centre_and_rotation()
         self.surface_pose: SurfacePose = place_surface(config.surface, centre, rot, tool.r_R)
         self.surface = self._create_surface()
@@ -394,37 +415,37 @@ class SimWorld:
         self._steps = 0
         self._holding = False
         self._hold_q = np.array(self.config.start_joints)
-        self._effort = np.zeros(7)
-        self._friction_torque = np.zeros(7)
-        self._set_joints(np.array(self.config.start_joints), np.zeros(7))
+        self._effort = np.zeros(self.n)
+        self._friction_torque = np.zeros(self.n)
+        self._set_joints(np.array(self.config.start_joints), np.zeros(self.n))
         self._refresh()
 
     def set_joint_state(self, q: np.ndarray, qdot: np.ndarray | None = None) -> None:
         """
-        Teleport the arm (tests, tools): joint positions/velocities in JOINT_NAMES order.
+        Teleport the arm (tests, tools): joint positions/velocities in the robot's joint order.
 
         Time is unchanged; a running position hold re-latches at the next ``step(None)``.
         """
         q = self._validated(q, 'q')
-        qd = np.zeros(7) if qdot is None else self._validated(qdot, 'qdot')
+        qd = np.zeros(self.n) if qdot is None else self._validated(qdot, 'qdot')
         self._set_joints(q, qd)
         self._holding = False
         self._mesh_guess = None
         self._refresh()
 
-    @staticmethod
-    def _validated(value: np.ndarray, name: str) -> np.ndarray:
+    def _validated(self, value: np.ndarray, name: str) -> np.ndarray:
         try:
             arr = np.asarray(value, dtype=float)
         except (TypeError, ValueError) as exc:
             raise ValueError(f'{name}: not numeric ({exc})') from None
-        if arr.shape != (len(JOINT_NAMES),):
+        names = self.joint_names
+        if arr.shape != (len(names),):
             raise ValueError(
-                f'{name}: expected {len(JOINT_NAMES)} values in order {list(JOINT_NAMES)}, got '
+                f'{name}: expected {len(names)} values in order {list(names)}, got '
                 f'shape {arr.shape}'
             )
         if not np.all(np.isfinite(arr)):
-            bad = [JOINT_NAMES[i] for i in np.flatnonzero(~np.isfinite(arr))]
+            bad = [names[i] for i in np.flatnonzero(~np.isfinite(arr))]
             raise ValueError(f'{name}: non-finite value(s) for {bad}')
         return arr
 
@@ -435,7 +456,7 @@ class SimWorld:
         q = self._q if q is None else np.asarray(q, dtype=float)
         return np.array(
             self._client.calculateInverseDynamics(
-                self.robot, list(map(float, q)), [0.0] * 7, [0.0] * 7
+                self.robot, list(map(float, q)), [0.0] * self.n, [0.0] * self.n
             )
         )
 
@@ -447,7 +468,7 @@ class SimWorld:
         """
         Run one 1 ms physics step with joint torques ``effort`` or, for ``None``, a position hold.
 
-        ``effort`` in JOINT_NAMES order, N*m, saturated to the URDF limits.
+        ``effort`` in the robot's joint order, N*m, saturated to the URDF limits.
 
         Bad input raises ValueError and leaves the state untouched.
         """
@@ -463,7 +484,7 @@ class SimWorld:
         if self.config.joint_friction.enabled:
             self._friction_torque = joint_friction_torque(self._qd, *self._friction)
         else:
-            self._friction_torque = np.zeros(7)
+            self._friction_torque = np.zeros(self.n)
         c = self._client
         c.setJointMotorControlArray(
             self.robot,
@@ -585,3 +606,12 @@ class SimWorld:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+def world_for(
+    scenario: Mapping[str, Any], robot: RobotProfile, *, seed: int = 0, gui: bool = False
+) -> SimWorld:
+    """Return the world of a scenario (its ``sim_bridge`` section over the robot's defaults)."""
+    return SimWorld(
+        SimConfig.from_dict(sim_section(scenario, robot), robot), robot, seed=seed, gui=gui
+    )

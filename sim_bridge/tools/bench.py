@@ -25,9 +25,9 @@ from __future__ import annotations
 import argparse
 import time
 
-from phri_controller.description.scenario import load_scenario, scenario_path, tool_geometry
-from sim_bridge.config import SimConfig
-from sim_bridge.world import SimWorld
+from phri_controller.description.robot import DEFAULT_ROBOT, load_robot
+from phri_controller.description.scenario import load_scenario, scenario_path
+from sim_bridge.world import SimWorld, world_for
 
 SCENARIOS = ('plane_frictionless', 'plane_friction', 'ball_move', 'mannequin')
 
@@ -48,13 +48,12 @@ def steps_per_second(world: SimWorld, steps: int, hold: bool) -> tuple[float, fl
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     ap.add_argument('--steps', type=int, default=5000)
+    ap.add_argument('--robot', default=DEFAULT_ROBOT)
     ap.add_argument('scenarios', nargs='*', default=list(SCENARIOS))
     args = ap.parse_args()
     for name in args.scenarios:
         scenario = load_scenario(str(scenario_path(name)))
-        with SimWorld(
-            SimConfig.from_dict(scenario['sim_bridge']), tool_geometry(scenario)
-        ) as world:
+        with world_for(scenario, load_robot(args.robot)) as world:
             held = steps_per_second(world, args.steps, hold=True)
             world.reset()
             commanded = steps_per_second(world, args.steps, hold=False)

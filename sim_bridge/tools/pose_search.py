@@ -13,19 +13,23 @@
 # limitations under the License.
 
 """
-Search for scenario start poses (a developer tool, not used at run time).
+Search for start postures of a robot profile (a developer tool, not used at run time).
 
-``python -m sim_bridge.tools.pose_search plane|ball|mannequin [--tilt DEG] [--axis x|y]
-[--seed N]`` samples right-arm configurations with Pinocchio and keeps those where
+``python -m sim_bridge.tools.pose_search ROBOT plane|ball|mannequin [--tilt DEG] [--axis x|y]
+[--near POSTURE] [--xmin M] [--seed N] [--samples N]`` samples configurations of the profile's
+arm with Pinocchio (uniformly within the joint limits, or around one of its postures with
+``--near``) and keeps those where
 
-* the tool tip is in front of the robot (base x > 0.45 m) and points roughly down at a surface
-  in front of the robot (plane, mannequin) or forward/down (ball),
+* the tool tip is in front of the robot (base x > ``--xmin``) and points roughly down at a
+  surface in front of the robot (plane, mannequin) or forward/down (ball),
 * gravity leaves every joint a margin (max |G_i| / limit_i small),
 * the scenario's motion (plane: +/-22.5 cm along the aligned tool y; ball: +/-15 cm along the
   aligned tool x over the ball; mannequin: +/-4 cm in x and y) is reachable by damped
   least-squares IK with joint-limit margin and no near-singularity (sigma_min of J),
 
-and prints the best as a ``start_joints`` mapping.
+and prints the best as a posture for the profile's ``postures`` section. Baxter's came from
+``baxter plane --xmin 0.45`` and ``baxter ball --tilt 25 --axis y --xmin 0.45``, the Panda's
+and the JACO2's from ``--near home --samples 30000 --xmin 0.35`` (plane: ``--tilt 15``).
 """
 
 from __future__ import annotations
@@ -34,33 +38,33 @@ import argparse
 
 import numpy as np
 from phri_controller.description.robot import (
-    JOINT_NAMES,
-    SENSOR_FRAME,
+    build_urdf,
+    load_robot,
+    RobotProfile,
     TOOL_FRAME,
-    ToolGeometry,
-    write_urdf,
 )
 import pinocchio as pin
 from sim_bridge.surfaces import rotation_about
 
 LIMIT_MARGIN = 0.15  # rad
+NEAR_SIGMA = 0.6  # rad: the spread of the samples around a posture (--near)
 
 
 class Arm:
-    """The right arm with the tool in Pinocchio: poses, gravity ratio, IK and limits."""
+    """A robot profile's arm with its tool in Pinocchio: poses, gravity ratio, IK and limits."""
 
-    def __init__(self, tool: ToolGeometry):
-        self.model = pin.buildModelFromUrdf(str(write_urdf(tool)))
+    def __init__(self, robot: RobotProfile):
+        self.robot = robot
+        self.model = pin.buildModelFromXML(build_urdf(robot))
         self.data = self.model.createData()
         self.fid = self.model.getFrameId(TOOL_FRAME)
-        self.sid = self.model.getFrameId(SENSOR_FRAME)
         self.lo, self.hi = self.model.lowerPositionLimit, self.model.upperPositionLimit
         self.lim = self.model.effortLimit
-        self.tool = tool
+        self.tool = robot.tool
 
-    def pose(self, q: np.ndarray, frame: int | None = None) -> pin.SE3:
+    def pose(self, q: np.ndarray) -> pin.SE3:
         pin.framesForwardKinematics(self.model, self.data, q)
-        return self.data.oMf[self.fid if frame is None else frame].copy()
+        return self.data.oMf[self.fid].copy()
 
     def gravity_ratio(self, q: np.ndarray) -> float:
         return float(
@@ -71,11 +75,10 @@ class Arm:
         j = pin.computeFrameJacobian(self.model, self.data, q, self.fid, pin.LOCAL_WORLD_ALIGNED)
         return float(np.linalg.svd(j, compute_uv=False)[-1])
 
-    def ik(self, q0: np.ndarray, target: pin.SE3, iters: int = 60) -> np.ndarray | None:
+    def ik(self, q0: np.ndarray, target: pin.SE3, iters: int = 80) -> np.ndarray | None:
         q = q0.copy()
         for _ in range(iters):
-            cur = self.pose(q)
-            err = pin.log6(cur.inverse() * target).vector
+            err = pin.log6(self.pose(q).inverse() * target).vector
             if np.linalg.norm(err) < 1e-5:
                 return q
             j = pin.computeFrameJacobian(self.model, self.data, q, self.fid, pin.LOCAL)
@@ -139,27 +142,46 @@ def motion_targets(
     return paths
 
 
-def search(kind: str, tilt: float, axis: np.ndarray, seed: int, samples: int) -> None:
-    arm = Arm(ToolGeometry())
+def search(
+    robot: RobotProfile,
+    kind: str,
+    tilt: float,
+    axis: np.ndarray,
+    *,
+    near: str | None,
+    xmin: float,
+    seed: int,
+    samples: int,
+) -> None:
+    arm = Arm(robot)
     rng = np.random.default_rng(seed)
     want = (
         np.array([0.0, 0.0, -1.0])
         if kind != 'ball'
         else np.array([0.7, 0.0, -0.7]) / np.sqrt(0.98)
     )
+    nominal = None if near is None else np.array(robot.posture(near))
     cands = []
     for _ in range(samples):
-        q = rng.uniform(arm.lo + 0.3, arm.hi - 0.3)
-        z = arm.pose(q).rotation[:, 2]
-        if z @ want < 0.93 or arm.pose(q).translation[0] < 0.45:
+        if nominal is None:
+            q = rng.uniform(arm.lo + 0.3, arm.hi - 0.3)
+        else:
+            q = np.clip(
+                nominal + rng.normal(0.0, NEAR_SIGMA, len(nominal)), arm.lo + 0.2, arm.hi - 0.2
+            )
+        pose = arm.pose(q)
+        if pose.rotation[:, 2] @ want < 0.93 or pose.translation[0] < xmin:
             continue  # in front of the robot, pointing the right way
         g = arm.gravity_ratio(q)
         if g > 0.45:
             continue
-        cands.append((g - 0.5 * arm.sigma_min(q), q))
+        score = g - 0.5 * arm.sigma_min(q)
+        if nominal is not None:
+            score += 0.05 * float(np.linalg.norm(q - nominal))
+        cands.append((score, q))
     cands.sort(key=lambda c: c[0])
     print(f'{len(cands)} candidates pass orientation/gravity')
-    for score, q in cands[:60]:
+    for _score, q in cands[:80]:
         results = [arm.path_ok(q, path) for path in motion_targets(arm, q, kind, tilt, axis)]
         if all(ok for ok, _ in results):
             tip = arm.pose(q).translation
@@ -167,29 +189,31 @@ def search(kind: str, tilt: float, axis: np.ndarray, seed: int, samples: int) ->
                 f'gravity ratio {arm.gravity_ratio(q):.2f}, sigma_min {arm.sigma_min(q):.3f}, '
                 f'worst on path {min(w for _, w in results):.3f}, tip {np.round(tip, 3)}'
             )
-            print(
-                'start_joints: {'
-                + ', '.join(f'{n}: {v:.4f}' for n, v in zip(JOINT_NAMES, q))
-                + '}'
-            )
+            print('posture: [' + ', '.join(f'{v:.4f}' for v in q) + ']')
             return
     print('nothing found; raise --samples')
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
+    ap.add_argument('robot', help='robot profile name or YAML path')
     ap.add_argument('kind', choices=('plane', 'ball', 'mannequin'))
     ap.add_argument('--tilt', type=float, default=15.0)
     ap.add_argument('--axis', choices=('x', 'y'), default='x')
+    ap.add_argument('--near', default=None, help='sample around this posture of the profile')
+    ap.add_argument('--xmin', type=float, default=0.45, help='tool tip at least this far ahead, m')
     ap.add_argument('--seed', type=int, default=0)
     ap.add_argument('--samples', type=int, default=20000)
     a = ap.parse_args()
     search(
+        load_robot(a.robot),
         a.kind,
         a.tilt,
         np.array([1.0, 0, 0]) if a.axis == 'x' else np.array([0, 1.0, 0]),
-        a.seed,
-        a.samples,
+        near=a.near,
+        xmin=a.xmin,
+        seed=a.seed,
+        samples=a.samples,
     )
 
 
