@@ -4,7 +4,9 @@
 # scenario's phri_controller section (-p scenario:=NAME), so pass only what you change.
 phri_controller:
   ros__parameters:
-    # scenario name (config/scenarios/NAME.yaml) or YAML path whose phri_controller and tool sections seed the parameters ('' = package defaults) [read-only (fixed at start)]
+    # robot profile: a name (config/robots/NAME.yaml) or the path of a profile YAML file; its phri_controller section seeds the parameters, and a profile with urdf: topic takes the model from /robot_description [read-only (fixed at start)]
+    robot: baxter
+    # scenario name (config/scenarios/NAME.yaml) or YAML path whose phri_controller section seeds the parameters over the robot's ('' = none) [read-only (fixed at start)]
     scenario: ''
     # publish telemetry every N control steps [>= 1; read-only (fixed at start)]
     telemetry_decimation: 5
@@ -12,8 +14,8 @@ phri_controller:
     diagnostics_period: 1.0
     # attitude law: 'frictionless' (eqs. 25-36), 'frictional' (eqs. 54-61 with the bound r_m, eqs. 69-70) or 'experimental' (eq. 72) [one of frictionless, frictional, experimental]
     attitude_law: frictional
-    # joint names, in the order of /effort_commands [read-only (fixed at start)]
-    joints: [right_s0, right_s1, right_e0, right_e1, right_w0, right_w1, right_w2]
+    # joint names, in the order of /effort_commands ([] = the robot profile's joints, base to tip); a permutation of the robot's joints [read-only (fixed at start)]
+    joints: []
     # desired mass diag(m_xy, m_xy, m_z), kg (eq. 23) [3 values; each > 0]
     M_d: [1.0, 1.0, 10.0]
     # desired damping diag(b_xy, b_xy, b_z), N*s/m (eq. 23) [3 values; each > 0]
@@ -28,10 +30,10 @@ phri_controller:
     P: [4.0, 4.0, 4.0]
     # rotational damping of the experimental law (72), N*m*s/rad [3 values; each > 0]
     B_dw: [0.4, 0.4, 0.4]
-    # sliding-mode gain Q (eqs. 16-17), rad/s^2 [7 values; each > 0]
+    # sliding-mode gain Q (eqs. 16-17), rad/s^2 (Table I: Baxter) [one value per joint, or one for all; each > 0]
     Q: [24.0, 48.0, 48.0, 60.0, 72.0, 72.0, 84.0]
-    # linear sliding-surface gain K of eq. (71), 1/s (0 = simulation law 16) [7 values; each >= 0]
-    K: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+    # linear sliding-surface gain K of eq. (71), 1/s (0 = simulation law 16) [one value per joint, or one for all; each >= 0]
+    K: [0.0]
     # tanh(S / boundary) replaces sign(S) (Sec. V-C), rad/s [> 0]
     smc_boundary: 1.0
     # null-space posture stiffness (the b of eq. 2), 1/s^2 [>= 0]
@@ -62,8 +64,8 @@ phri_controller:
     velocity_timeout: 0.5
     # b_e assumed for the essential dissipation of Theorem 9, N*s/m [>= 0]
     environment_damping: 100.0
-    # joint damping of the passive hold when disengaged, N*m*s/rad [7 values; each >= 0]
-    joint_damping: [4.0, 4.0, 4.0, 4.0, 1.0, 1.0, 1.0]
+    # joint damping of the passive hold when disengaged, N*m*s/rad (a robot profile sets its own) [one value per joint, or one for all; each >= 0]
+    joint_damping: [2.0]
     # /joint_states or /wrist_ft older than this (sim time: the wrench behind the joint state, the joint state behind /clock) is a fault -> passive safe state, s [> 0]
     input_timeout: 0.01
     # no /joint_states or /wrist_ft for this long on the wall clock (a frozen /clock, a stopped sim) is a fault -> passive safe state, s [> 0]

@@ -4,10 +4,12 @@
 # use_sim_time must stay false: this node publishes /clock.
 sim_bridge:
   ros__parameters:
-    # scenario name (a file config/scenarios/NAME.yaml) or path to a scenario YAML file; the sim reads its sim_bridge and tool sections [read-only (fixed at start)]
+    # robot profile: a name (config/robots/NAME.yaml) or the path of a profile YAML file [read-only (fixed at start)]
+    robot: baxter
+    # scenario name (a file config/scenarios/NAME.yaml) or path to a scenario YAML file; the sim reads its sim_bridge section [read-only (fixed at start)]
     scenario: plane_friction
-    # order of the values in /effort_commands (ros2_control's JointGroupEffortController convention: the same list as the controller's `joints`) [read-only (fixed at start)]
-    joints: [right_s0, right_s1, right_e0, right_e1, right_w0, right_w1, right_w2]
+    # order of the values in /effort_commands ([] = the robot's joints, base to tip; ros2_control's JointGroupEffortController convention: the same list as the controller's `joints`) [read-only (fixed at start)]
+    joints: []
     # true: each physics step waits for the effort command answering the latest state; false: step on the wall clock with the latest command [read-only (fixed at start)]
     lockstep: true
     # without a valid effort command for this long the arm holds its position (wall time in lockstep, sim time otherwise), s [> 0]

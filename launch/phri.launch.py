@@ -15,10 +15,11 @@
 """
 The graph `phri demo` starts, for a real ROS 2 Jazzy install.
 
-    ros2 launch phri_controller phri.launch.py scenario:=plane_friction record:=true
+    ros2 launch phri_controller phri.launch.py robot:=panda scenario:=plane_friction record:=true
 
-Starts the simulated Baxter (sim_bridge_node), the controller (controller_node, on sim time)
-and, with record:=true, the recorder (recorder_node, bag in runs/<scenario>_<time>). The
+Starts the simulated robot (sim_bridge_node, a profile of config/robots), the controller
+(controller_node, on sim time) and, with record:=true, the recorder (recorder_node, bag in
+runs/<scenario>_<robot>_<time>). The
 command timeline is then yours to play: see the README (`ros2 topic pub`, `ros2 service call`)
 or run `phri demo`, which also plays the scenario's timeline and writes the report.
 """
@@ -33,13 +34,19 @@ from launch_ros.actions import Node
 
 
 def generate_launch_description() -> LaunchDescription:
+    robot = LaunchConfiguration('robot')
     scenario = LaunchConfiguration('scenario')
     lockstep = LaunchConfiguration('lockstep')
     record = LaunchConfiguration('record')
     stamp = datetime.now().strftime('%Y%m%d_%H%M%S')
-    output = PythonExpression(["'runs/' + '", scenario, f"' + '_{stamp}'"])
+    output = PythonExpression(["'runs/' + '", scenario, "' + '_' + '", robot, f"' + '_{stamp}'"])
     return LaunchDescription(
         [
+            DeclareLaunchArgument(
+                'robot',
+                default_value='baxter',
+                description='robot profile name (config/robots/NAME.yaml) or a YAML path',
+            ),
             DeclareLaunchArgument(
                 'scenario',
                 default_value='plane_friction',
@@ -64,14 +71,14 @@ def generate_launch_description() -> LaunchDescription:
                 executable='controller_node',
                 name='phri_controller',
                 output='screen',
-                parameters=[{'scenario': scenario, 'use_sim_time': True}],
+                parameters=[{'robot': robot, 'scenario': scenario, 'use_sim_time': True}],
             ),
             Node(
                 package='phri_controller',
                 executable='sim_bridge_node',
                 name='sim_bridge',
                 output='screen',
-                parameters=[{'scenario': scenario, 'lockstep': lockstep}],
+                parameters=[{'robot': robot, 'scenario': scenario, 'lockstep': lockstep}],
             ),
         ]
     )

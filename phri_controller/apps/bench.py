@@ -29,29 +29,28 @@ import sys
 import time
 
 import numpy as np
-from phri_controller.control.controller import HybridController
-from phri_controller.control.params import ControllerParams
-from phri_controller.description.scenario import load_scenario, tool_geometry
+from phri_controller.control.controller import controller_for
+from phri_controller.description.robot import DEFAULT_ROBOT, load_robot
+from phri_controller.description.scenario import load_scenario
 from phri_controller.description.timeline import Timeline
-from sim_bridge.config import SimConfig
-from sim_bridge.world import SimWorld
+from sim_bridge.world import world_for
 
 
 def main(argv: list[str] | None = None) -> int:
     args = sys.argv[1:] if argv is None else argv
     scenario = args[0] if args else 'plane_friction'
     seconds = float(args[1]) if len(args) > 1 else 5.0
+    robot = load_robot(args[2] if len(args) > 2 else DEFAULT_ROBOT)
     sc = load_scenario(scenario)
-    tool = tool_geometry(sc)
-    world = SimWorld(SimConfig.from_dict(sc['sim_bridge']), tool)
-    ctl = HybridController(ControllerParams.from_dict(sc['phri_controller']), tool)
+    world = world_for(sc, robot)
+    ctl = controller_for(sc, robot)
     segment = Timeline.from_dict(sc['runner']).at(0.0)
     ctl.set_desired_force(segment.force)
     ctl.engage(True)
     steps = int(seconds / world.dt)
     t_ctl = np.empty(steps)
     t_sim = np.empty(steps)
-    effort = np.empty(7)
+    effort = np.empty(robot.n)
     for k in range(steps):
         q, qdot, _ = world.joint_state()
         wrench = world.measured_wrench()

@@ -37,7 +37,7 @@ import time
 
 from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped
 from phri_controller.description import topics
-from phri_controller.description.robot import JOINT_NAMES
+from phri_controller.description.robot import load_robot
 from phri_controller.recording.bag import read_mcap
 import rclpy
 from rclpy.context import Context
@@ -46,6 +46,8 @@ from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
+
+JOINTS = load_robot().joints
 
 
 def cpu_seconds(pid: int) -> float:
@@ -112,7 +114,10 @@ def main() -> None:
         time.sleep(0.05)
     rng = random.Random(0)
     js = JointState(
-        name=list(JOINT_NAMES), position=[0.0] * 7, velocity=[0.0] * 7, effort=[0.0] * 7
+        name=list(JOINTS),
+        position=[0.0] * len(JOINTS),
+        velocity=[0.0] * len(JOINTS),
+        effort=[0.0] * len(JOINTS),
     )
     js.header.frame_id = 'base'
     ft = WrenchStamped()

@@ -45,9 +45,23 @@ from typing import Any, Sequence
 
 from phri_controller.control.params import ControllerParams
 from phri_controller.description import topics
-from phri_controller.description.robot import TOOL_FRAME, ToolGeometry
-from phri_controller.description.scenario import load_scenario, scenario_names, tool_geometry
-from phri_controller.description.timeline import run_announcement, Timeline, TimelinePlayer
+from phri_controller.description.robot import (
+    DEFAULT_ROBOT,
+    load_robot,
+    robot_names,
+    RobotProfile,
+    TOOL_FRAME,
+)
+from phri_controller.description.scenario import (
+    controller_section,
+    load_scenario,
+    scenario_names,
+)
+from phri_controller.description.timeline import (
+    run_announcement,
+    Timeline,
+    TimelinePlayer,
+)
 
 STARTUP_TIMEOUT = 60.0  # s of wall time for the graph to come up
 STOP_TIMEOUT = 20.0  # s of wall time for a node to finish after SIGINT
@@ -72,6 +86,7 @@ RECORDED_TOPICS = (
     topics.SLIDING_SURFACE,
     topics.PASSIVITY,
     topics.RUN,
+    topics.ROBOT_DESCRIPTION,
 )
 
 
@@ -80,7 +95,9 @@ def node_command(module: str, ros_args: Sequence[str]) -> list[str]:
     return [sys.executable, '-m', module, '--ros-args', *ros_args]
 
 
-def graph_commands(scenario: str, bag: Path, *, realtime: bool = False) -> dict[str, list[str]]:
+def graph_commands(
+    scenario: str, bag: Path, *, robot: str = DEFAULT_ROBOT, realtime: bool = False
+) -> dict[str, list[str]]:
     """Return what `phri demo` (and the launch file) start, in start order."""
     return {
         'recorder': node_command(
@@ -89,11 +106,18 @@ def graph_commands(scenario: str, bag: Path, *, realtime: bool = False) -> dict[
         ),
         'controller': node_command(
             'phri_controller.ros.controller_node',
-            ['-p', f'scenario:={scenario}', '-p', 'use_sim_time:=true'],
+            ['-p', f'robot:={robot}', '-p', f'scenario:={scenario}', '-p', 'use_sim_time:=true'],
         ),
         'sim': node_command(
             'sim_bridge.node',
-            ['-p', f'scenario:={scenario}', '-p', f'lockstep:={"false" if realtime else "true"}'],
+            [
+                '-p',
+                f'robot:={robot}',
+                '-p',
+                f'scenario:={scenario}',
+                '-p',
+                f'lockstep:={"false" if realtime else "true"}',
+            ],
         ),
     }
 
@@ -177,7 +201,7 @@ class Runner:
         scenario: str,
         timeline: Timeline,
         force_ramp_rate: float | None = None,
-        tool: ToolGeometry | None = None,
+        robot: RobotProfile | None = None,
     ) -> None:
         os.environ['ROS_DOMAIN_ID'] = env['ROS_DOMAIN_ID']
         os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = env['ROS_AUTOMATIC_DISCOVERY_RANGE']
@@ -203,10 +227,8 @@ class Runner:
         self.loop = SpinLoop(self.context, max_wait=0.05)
         self.loop.add_node(self.node)
         self.scenario, self.timeline = scenario, timeline
-        self.force_ramp_rate, self.tool = (
-            force_ramp_rate,
-            tool,
-        )  # announced on /phri/run for the report
+        # announced on /phri/run for the report
+        self.force_ramp_rate, self.robot = force_ramp_rate, robot
         self.sim_time: float | None = None
         self.wrench_z: float | None = None
         self.reference_z: float | None = None
@@ -306,7 +328,8 @@ class Runner:
                     self.timeline,
                     t0,
                     force_ramp_rate=self.force_ramp_rate,
-                    tool=self.tool,
+                    tool=None if self.robot is None else self.robot.tool,
+                    robot=None if self.robot is None else self.robot.name,
                 )
             )
         )
@@ -357,21 +380,27 @@ class Runner:
 
 
 def run_ros(
-    scenario: str, out: Path, *, duration: float | None = None, show_progress: bool = True
+    scenario: str,
+    out: Path,
+    *,
+    robot: str = DEFAULT_ROBOT,
+    duration: float | None = None,
+    show_progress: bool = True,
 ) -> Path:
-    """Run ``scenario`` over ROS; returns the bag directory."""
+    """Run ``scenario`` with ``robot`` over ROS; returns the bag directory."""
     sc = load_scenario(scenario)
+    profile = load_robot(robot)
     runner_section = dict(sc['runner'])
     if duration is not None:
         runner_section['duration'] = duration
     timeline = Timeline.from_dict(runner_section)
     log_dir = out.parent / '.logs' / out.name
     env = ros_environment(log_dir)
-    graph = Graph(graph_commands(scenario, out), env, log_dir)
+    graph = Graph(graph_commands(scenario, out, robot=robot), env, log_dir)
     runner = None
     try:
-        ramp_rate = ControllerParams.from_dict(sc['phri_controller']).force_ramp_rate
-        runner = Runner(env, sc['name'], timeline, ramp_rate, tool_geometry(sc))
+        ramp_rate = ControllerParams.from_dict(controller_section(sc, profile)).force_ramp_rate
+        runner = Runner(env, sc['name'], timeline, ramp_rate, profile)
         runner.wait_ready(graph)
         cpu_start, wall_start = graph.cpu_seconds(), time.monotonic()
         runner.play(graph, show_progress)
@@ -396,8 +425,11 @@ def run_ros(
     return out
 
 
-def default_run_dir(scenario: str, root: Path = Path('runs')) -> Path:
-    return root / f'{Path(scenario).stem}_{datetime.now().strftime("%Y%m%d_%H%M%S")}'
+def default_run_dir(scenario: str, robot: str = DEFAULT_ROBOT, root: Path = Path('runs')) -> Path:
+    return (
+        root
+        / f'{Path(scenario).stem}_{Path(robot).stem}_{datetime.now().strftime("%Y%m%d_%H%M%S")}'
+    )
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -409,6 +441,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
             '--scenario',
             default='plane_friction',
             help=f'one of {scenario_names()} or a YAML path',
+        )
+        p.add_argument(
+            '--robot', default=DEFAULT_ROBOT, help=f'one of {robot_names()} or a profile YAML path'
         )
         p.add_argument(
             '--duration', type=float, default=None, help="s of sim time (default: the scenario's)"
@@ -427,9 +462,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    out = args.out or default_run_dir(args.scenario)
+    out = args.out or default_run_dir(args.scenario, args.robot)
     print(
-        f'phri demo: scenario {args.scenario} -> {out} '
+        f'phri demo: scenario {args.scenario}, robot {args.robot} -> {out} '
         f'({"headless" if args.headless else "ROS graph"})',
         flush=True,
     )
@@ -437,10 +472,16 @@ def run(args: argparse.Namespace) -> int:
     if args.headless:
         from phri_controller.apps.headless import run_scenario
 
-        result = run_scenario(args.scenario, duration=args.duration, bag_dir=out)
+        result = run_scenario(args.scenario, robot=args.robot, duration=args.duration, bag_dir=out)
         bag = result.bag
     else:
-        bag = run_ros(args.scenario, out, duration=args.duration, show_progress=not args.quiet)
+        bag = run_ros(
+            args.scenario,
+            out,
+            robot=args.robot,
+            duration=args.duration,
+            show_progress=not args.quiet,
+        )
     print(f'phri demo: bag written in {time.monotonic() - started:.0f} s: {bag}', flush=True)
     if not args.no_report:
         from phri_controller.analysis.report import make_report

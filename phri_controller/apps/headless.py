@@ -40,12 +40,17 @@ from typing import Callable
 
 from geometry_msgs.msg import TwistStamped, Vector3Stamped, WrenchStamped
 import numpy as np
-from phri_controller.control.controller import HybridController
-from phri_controller.control.params import ControllerParams
+from phri_controller.control.controller import controller_for, HybridController
 from phri_controller.control.supervisor import InputSupervisor
 from phri_controller.description import topics
-from phri_controller.description.robot import JOINT_NAMES, SENSOR_FRAME, TOOL_FRAME, ToolGeometry
-from phri_controller.description.scenario import load_scenario, tool_geometry
+from phri_controller.description.robot import (
+    DEFAULT_ROBOT,
+    load_robot,
+    RobotProfile,
+    SENSOR_FRAME,
+    TOOL_FRAME,
+)
+from phri_controller.description.scenario import load_scenario
 from phri_controller.description.timeline import (
     run_announcement,
     Segment,
@@ -53,7 +58,11 @@ from phri_controller.description.timeline import (
     TimelinePlayer,
     tool_record,
 )
-from phri_controller.recording.bag import BagWriter, QosProfileDescription, write_run_metadata
+from phri_controller.recording.bag import (
+    BagWriter,
+    QosProfileDescription,
+    write_run_metadata,
+)
 from phri_controller.ros.messages import (
     fill_float64_array,
     fill_stamp,
@@ -64,8 +73,7 @@ from phri_controller.ros.messages import (
     TelemetryMessages,
 )
 from rosgraph_msgs.msg import Clock
-from sim_bridge.config import SimConfig
-from sim_bridge.world import SimWorld
+from sim_bridge.world import SimWorld, world_for
 from std_msgs.msg import Float64, Float64MultiArray, String
 
 
@@ -187,6 +195,7 @@ class UserSide:
 def run_scenario(
     scenario: str,
     *,
+    robot: str | RobotProfile = DEFAULT_ROBOT,
     duration: float | None = None,
     bag_dir: Path | None = None,
     seed: int = 0,
@@ -196,29 +205,30 @@ def run_scenario(
     inject: Callable[[StepInputs], None] | None = None,
 ) -> HeadlessResult:
     """
-    Run ``scenario`` for its timeline's duration (or ``duration`` s of sim time).
+    Run ``scenario`` with ``robot`` (a profile or its name) for its timeline's duration.
 
-    ``inject``: a fault injector called every step (see :class:`StepInputs`).
+    ``duration`` (s of sim time) shortens or lengthens the timeline; ``inject``: a fault injector
+    called every step (see :class:`StepInputs`).
     """
     sc = load_scenario(scenario)
-    tool = tool_geometry(sc)
-    world = SimWorld(SimConfig.from_dict(sc['sim_bridge']), tool, seed=seed)
-    params = ControllerParams.from_dict({**sc['phri_controller'], **(controller_overrides or {})})
-    ctl = HybridController(params, tool)
+    profile = robot if isinstance(robot, RobotProfile) else load_robot(robot)
+    world = world_for(sc, profile, seed=seed)
+    ctl = controller_for(sc, profile, controller_overrides)
+    params = ctl.params
     sup = InputSupervisor(ctl)
     timeline = Timeline.from_dict(sc['runner'])
     user = UserSide(timeline, sup)
     end = timeline.duration if duration is None else duration
     writer = (
-        _open_bag(bag_dir, sc['name'], timeline, params.force_ramp_rate, tool)
+        _open_bag(bag_dir, sc['name'], timeline, params.force_ramp_rate, profile)
         if bag_dir is not None
         else None
     )
-    recorder = _BagTopics(writer, params.joints) if writer is not None else None
+    recorder = _BagTopics(writer, ctl, world) if writer is not None else None
     if recorder is not None:
-        recorder.write_run(sc['name'], timeline, params.force_ramp_rate, tool)
+        recorder.write_run(sc['name'], timeline, params.force_ramp_rate, profile)
     trace = Trace()
-    effort = np.empty(len(JOINT_NAMES))
+    effort = np.empty(profile.n)
     steps = int(round(end / world.dt))
     started = time.perf_counter()
     try:
@@ -233,7 +243,7 @@ def run_scenario(
                 sup.on_wrench(io.wrench, SENSOR_FRAME, io.wrench_time)
             sup.check_inputs(t, None)  # the controller's main-loop watchdog against /clock
             command = (
-                sup.on_joint_state(JOINT_NAMES, io.q, io.qdot, io.joint_state_time)
+                sup.on_joint_state(profile.joints, io.q, io.qdot, io.joint_state_time)
                 if io.deliver_joint_state
                 else None
             )
@@ -281,7 +291,7 @@ def _sample(trace: Trace, t: float, phase: str, world: SimWorld, ctl: HybridCont
 
 
 def _open_bag(
-    bag_dir: Path, scenario: str, timeline: Timeline, force_ramp_rate: float, tool: ToolGeometry
+    bag_dir: Path, scenario: str, timeline: Timeline, force_ramp_rate: float, robot: RobotProfile
 ) -> BagWriter:
     """
     Return the bag, with the ``phri_run`` record a report reads.
@@ -294,8 +304,9 @@ def _open_bag(
         scenario,
         json.loads(timeline.to_json()),
         mode='headless',
+        robot=robot.name,
         force_ramp_rate=str(float(force_ramp_rate)),
-        tool=json.dumps(tool_record(tool)),
+        tool=json.dumps(tool_record(robot.tool)),
     )
     return writer
 
@@ -303,16 +314,18 @@ def _open_bag(
 class _BagTopics:
     """The topics a ROS run records, filled from the in-process sim and controller."""
 
-    def __init__(self, writer: BagWriter, joints: tuple[str, ...]) -> None:
+    def __init__(self, writer: BagWriter, ctl: HybridController, world: SimWorld) -> None:
         self.writer = writer
         self.clock = Clock()
-        self.joint_state = JointStateBuffer(JOINT_NAMES)
+        self.joint_state = JointStateBuffer(world.joint_names)
         self.wrist_ft, self.contact = WrenchStamped(), WrenchStamped()
         self.wrist_ft.header.frame_id = self.contact.header.frame_id = SENSOR_FRAME
         self.normal = Vector3Stamped()
         self.normal.header.frame_id = TOOL_FRAME
         self.effort = Float64MultiArray()
-        self.telemetry = TelemetryMessages(joints)
+        self.telemetry = TelemetryMessages(
+            ctl.params.command_joints(ctl.robot.joints), ctl.robot.base_frame
+        )
         self.sim_topics = [
             (topics.CLOCK, 'rosgraph_msgs/msg/Clock'),
             (topics.WRIST_FT, 'geometry_msgs/msg/WrenchStamped'),
@@ -330,17 +343,24 @@ class _BagTopics:
         self.desired_velocity.header.frame_id = TOOL_FRAME
         writer.add_topic(topics.DESIRED_FORCE, 'std_msgs/msg/Float64')
         writer.add_topic(topics.DESIRED_VELOCITY, 'geometry_msgs/msg/TwistStamped')
-        writer.add_topic(
-            topics.RUN, 'std_msgs/msg/String', QosProfileDescription(durability='transient_local')
-        )
+        latched = QosProfileDescription(durability='transient_local', depth=1)
+        writer.add_topic(topics.RUN, 'std_msgs/msg/String', latched)
+        # the URDF in use, as the sim latches it on /robot_description in a ROS run
+        writer.add_topic(topics.ROBOT_DESCRIPTION, 'std_msgs/msg/String', latched)
+        writer.write_msg(topics.ROBOT_DESCRIPTION, String(data=world.urdf_path.read_text()), 0)
         self.decimation = 5  # like controller_node's default telemetry_decimation
         self.steps = 0  # control steps recorded (telemetry every `decimation` of them)
 
     def write_run(
-        self, scenario: str, timeline: Timeline, force_ramp_rate: float, tool: ToolGeometry
+        self, scenario: str, timeline: Timeline, force_ramp_rate: float, robot: RobotProfile
     ) -> None:
         announcement = run_announcement(
-            scenario, timeline, 0.0, force_ramp_rate=force_ramp_rate, tool=tool
+            scenario,
+            timeline,
+            0.0,
+            force_ramp_rate=force_ramp_rate,
+            tool=robot.tool,
+            robot=robot.name,
         )
         self.writer.write_msg(topics.RUN, String(data=announcement), 0)
 

@@ -32,7 +32,9 @@ from typing import Any
 from phri_controller.control.params import ControllerParams
 from phri_controller.control.params import PARAMS_FILE_HEADER as CONTROLLER_HEADER
 from phri_controller.description.parameters import Parameters, params_file
-from phri_controller.recording.recorder_node import PARAMS_FILE_HEADER as RECORDER_HEADER
+from phri_controller.recording.recorder_node import (
+    PARAMS_FILE_HEADER as RECORDER_HEADER,
+)
 from phri_controller.recording.recorder_node import RecorderParams
 from phri_controller.ros.controller_node import ControllerNodeParams
 from sim_bridge.node import PARAMS_FILE_HEADER as SIM_HEADER

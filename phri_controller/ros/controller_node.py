@@ -43,10 +43,15 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import TwistStamped, WrenchStamped
 from phri_controller.control.controller import HybridController
 from phri_controller.control.params import ControllerParams
-from phri_controller.control.supervisor import InputSupervisor
+from phri_controller.control.supervisor import InputSupervisor, Level, Status
 from phri_controller.description import topics
 from phri_controller.description.parameters import param, Parameters
-from phri_controller.description.scenario import load_scenario, scenario_path, tool_geometry
+from phri_controller.description.robot import DEFAULT_ROBOT, load_robot, URDF_FROM_TOPIC
+from phri_controller.description.scenario import (
+    controller_section,
+    load_scenario,
+    scenario_path,
+)
 from phri_controller.ros.messages import (
     fill_float64_array,
     stamp_to_sec,
@@ -61,13 +66,21 @@ from rclpy.clock import Clock, ClockType
 from rclpy.context import Context
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64, Float64MultiArray
+from std_msgs.msg import Float64, Float64MultiArray, String
 from std_srvs.srv import SetBool, Trigger
 
 STATE_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 LEVELS = (DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR)
+
+
+def _check_robot(value: str) -> str | None:
+    try:
+        load_robot(value)
+    except (ValueError, OSError) as err:
+        return str(err)
+    return None
 
 
 def _check_scenario(value: str) -> str | None:
@@ -84,10 +97,18 @@ def _check_scenario(value: str) -> str | None:
 class ControllerNodeParams(Parameters):
     """The node's own parameters (the control law's are :class:`ControllerParams`)."""
 
+    robot: str = param(
+        DEFAULT_ROBOT,
+        'robot profile: a name (config/robots/NAME.yaml) or the path of a profile YAML file; its '
+        'phri_controller section seeds the parameters, and a profile with urdf: topic takes the '
+        'model from /robot_description',
+        read_only=True,
+        check=_check_robot,
+    )
     scenario: str = param(
         '',
-        'scenario name (config/scenarios/NAME.yaml) or YAML path whose phri_controller and tool '
-        "sections seed the parameters ('' = package defaults)",
+        'scenario name (config/scenarios/NAME.yaml) or YAML path whose phri_controller section '
+        "seeds the parameters over the robot's ('' = none)",
         read_only=True,
         check=_check_scenario,
     )
@@ -107,23 +128,35 @@ class ControllerApp:
         self.node = node
         self.log = ThrottledLog(node.get_logger(), period=2.0)
         self.node_params = declare(node, ControllerNodeParams)
+        self.robot = load_robot(self.node_params.robot)
         scenario = load_scenario(self.node_params.scenario) if self.node_params.scenario else None
-        self.tool = tool_geometry(scenario) if scenario else tool_geometry({})
-        params = declare(node, ControllerParams, scenario['phri_controller'] if scenario else {})
+        params = declare(node, ControllerParams, controller_section(scenario, self.robot))
         self.decimation = self.node_params.telemetry_decimation
-        self.ctl = HybridController(params, self.tool)
-        self.sup = InputSupervisor(self.ctl, on_reject=self.log.warn)
+        self.ctl: HybridController | None = None
+        self.sup: InputSupervisor | None = None
         self.use_sim_time = bool(node.get_parameter('use_sim_time').value)
         self._faults_published = 0
-        on_set(
-            node, [(lambda: self.ctl.params, self.sup.set_params)], extra=self._on_other_parameter
-        )
+        on_set(node, [(self._current_params, self._set_params)], extra=self._on_other_parameter)
+        self._params = params
+        if self.robot.urdf == URDF_FROM_TOPIC:
+            latched = QoSProfile(
+                depth=1,
+                reliability=ReliabilityPolicy.RELIABLE,
+                durability=DurabilityPolicy.TRANSIENT_LOCAL,
+            )
+            node.create_subscription(
+                String, topics.ROBOT_DESCRIPTION, self._on_robot_description, latched
+            )
+        else:
+            self._build(None)
 
         self.pub_effort = node.create_publisher(
             Float64MultiArray, topics.EFFORT_COMMANDS, STATE_QOS
         )
         self.effort_msg = Float64MultiArray()
-        self.telemetry_msgs = TelemetryMessages(params.joints)
+        self.telemetry_msgs = TelemetryMessages(
+            params.command_joints(self.robot.joints), self.robot.base_frame
+        )
         self.telemetry_pubs = [
             (node.create_publisher(TELEMETRY_TYPES[topic], topic, 10), msg)
             for topic, msg in self.telemetry_msgs.items
@@ -144,12 +177,45 @@ class ControllerApp:
             clock=Clock(clock_type=ClockType.STEADY_TIME),
         )
         node.get_logger().info(
-            f'ready: attitude_law={params.attitude_law}, '
-            f'scenario={self.node_params.scenario or "(defaults)"}; '
+            f'ready: robot={self.robot.name}, attitude_law={params.attitude_law}, '
+            f'scenario={self.node_params.scenario or "(none)"}; '
+            + (
+                f'waiting for {topics.ROBOT_DESCRIPTION}'
+                if self.sup is None
+                else f'call {topics.ENGAGE} to start contact control'
+            )
+        )
+
+    def _build(self, urdf_text: str | None) -> None:
+        """Make the controller (from the profile's URDF file, or the robot description's text)."""
+        self.ctl = HybridController(self._params, self.robot, urdf_text=urdf_text)
+        self.sup = InputSupervisor(self.ctl, on_reject=self.log.warn)
+
+    def _on_robot_description(self, msg: String) -> None:
+        if self.sup is not None:
+            return  # the model is made once; a new description needs a restart
+        try:
+            self._build(msg.data)
+        except ValueError as err:
+            self.log.error(
+                'robot_description', f'cannot control the {topics.ROBOT_DESCRIPTION} robot: {err}'
+            )
+            return
+        self.node.get_logger().info(
+            f'model from {topics.ROBOT_DESCRIPTION}: {self.ctl.model.n} joints; '
             f'call {topics.ENGAGE} to start contact control'
         )
 
     # ------------------------------------------------------------------ parameters
+    def _current_params(self) -> ControllerParams:
+        return self._params
+
+    def _set_params(self, params: ControllerParams) -> None:
+        """Adopt runtime changes (ParamValueError, changing nothing, if they misfit the robot)."""
+        if self.sup is not None:
+            self.sup.set_params(params)
+        self._params = params
+
     def _on_other_parameter(self, p: Parameter) -> str | None:
         if p.name == 'use_sim_time':
             self.use_sim_time = bool(p.value)
@@ -160,6 +226,8 @@ class ControllerApp:
         return self.node.get_clock().now().nanoseconds * 1e-9 if self.use_sim_time else None
 
     def _on_wrench(self, msg: WrenchStamped) -> None:
+        if self.sup is None:
+            return  # no model yet
         self.sup.on_wrench(
             wrench_to_array(msg),
             msg.header.frame_id,
@@ -168,6 +236,8 @@ class ControllerApp:
         )
 
     def _on_joint_state(self, msg: JointState) -> None:
+        if self.sup is None:
+            return  # no model yet: nothing to answer with
         effort = self.sup.on_joint_state(
             msg.name, msg.position, msg.velocity, stamp_to_sec(msg.header.stamp), time.monotonic()
         )
@@ -180,7 +250,7 @@ class ControllerApp:
         self._report_new_fault()
 
     def _report_new_fault(self) -> None:
-        if self.ctl.fault_count == self._faults_published:
+        if self.ctl is None or self.ctl.fault_count == self._faults_published:
             return
         self._faults_published = self.ctl.fault_count
         self.node.get_logger().error(
@@ -189,12 +259,18 @@ class ControllerApp:
         self._publish_diagnostics()
 
     def _on_desired_force(self, msg: Float64) -> None:
-        self.sup.on_desired_force(msg.data)
+        if self.sup is not None:
+            self.sup.on_desired_force(msg.data)
 
     def _on_desired_velocity(self, msg: TwistStamped) -> None:
-        self.sup.on_desired_velocity(twist_to_array(msg), msg.header.frame_id)
+        if self.sup is not None:
+            self.sup.on_desired_velocity(twist_to_array(msg), msg.header.frame_id)
 
     def _on_engage(self, request: SetBool.Request, response: SetBool.Response) -> SetBool.Response:
+        if self.sup is None:
+            response.success = False
+            response.message = f'no robot model yet: waiting for {topics.ROBOT_DESCRIPTION}'
+            return response
         response.success, response.message = self.sup.engage(
             bool(request.data), self._sim_now(), time.monotonic()
         )
@@ -208,6 +284,10 @@ class ControllerApp:
     def _on_zero_ft(
         self, _request: Trigger.Request, response: Trigger.Response
     ) -> Trigger.Response:
+        if self.sup is None:
+            response.success = False
+            response.message = f'no robot model yet: waiting for {topics.ROBOT_DESCRIPTION}'
+            return response
         response.success, response.message = self.sup.zero_ft()
         return response
 
@@ -218,7 +298,12 @@ class ControllerApp:
             publisher.publish(msg)
 
     def _publish_diagnostics(self) -> None:
-        status = self.sup.status()
+        if self.sup is None:
+            status = Status(
+                Level.WARN, f'waiting for {topics.ROBOT_DESCRIPTION} (robot {self.robot.name})', ()
+            )
+        else:
+            status = self.sup.status()
         msg = DiagnosticArray()
         msg.header.stamp = self.node.get_clock().now().to_msg()
         msg.status = [
@@ -238,9 +323,10 @@ class ControllerApp:
 
         Called after every dispatched callback and at least every ~50 ms.
         """
-        self.sup.check_inputs(self._sim_now(), time.monotonic())
-        self._report_new_fault()
-        return min(0.05, 0.25 * self.ctl.params.input_wall_timeout)
+        if self.sup is not None:
+            self.sup.check_inputs(self._sim_now(), time.monotonic())
+            self._report_new_fault()
+        return min(0.05, 0.25 * self._params.input_wall_timeout)
 
     def close(self) -> None:
         self.node.destroy_node()

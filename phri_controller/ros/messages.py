@@ -42,7 +42,7 @@ from geometry_msgs.msg import (
 import numpy as np
 from phri_controller.control.controller import Telemetry
 from phri_controller.description import topics
-from phri_controller.description.robot import BASE_FRAME, SENSOR_FRAME, TOOL_FRAME
+from phri_controller.description.robot import SENSOR_FRAME, TOOL_FRAME
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
@@ -163,11 +163,11 @@ TELEMETRY_TYPES: dict[str, type] = {
 class TelemetryMessages:
     """The controller's telemetry messages, built once and filled in by :meth:`fill`."""
 
-    def __init__(self, joints: Sequence[str]) -> None:
+    def __init__(self, joints: Sequence[str], base_frame: str) -> None:
         self.wrench, self.wrench_ref = WrenchStamped(), WrenchStamped()
         self.wrench.header.frame_id = self.wrench_ref.header.frame_id = SENSOR_FRAME
         self.pose = PoseStamped()
-        self.pose.header.frame_id = BASE_FRAME
+        self.pose.header.frame_id = base_frame
         self.twist, self.twist_ref = TwistStamped(), TwistStamped()
         # v_e, w_e of the paper are the sensor frame's (the end-effector frame): that origin,
         # those axes. The desired velocity is given in the tool frame (the same axes).

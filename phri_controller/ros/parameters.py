@@ -171,7 +171,10 @@ def on_set(
                 if reason:
                     return SetParametersResult(successful=False, reason=reason)
         for apply, new in pending:
-            apply(new)
+            try:
+                apply(new)
+            except ParamValueError as err:  # the values do not fit what they configure
+                return SetParametersResult(successful=False, reason=str(ParameterError.of(err)))
         return SetParametersResult(successful=True)
 
     node.add_on_set_parameters_callback(callback)
