@@ -21,8 +21,7 @@ from typing import Any, Callable
 
 import numpy as np
 from phri_controller.analysis import metrics as mx
-from phri_controller.analysis.signals import effort_limits, Signals, Thresholds
-from phri_controller.description.robot import JOINT_NAMES
+from phri_controller.analysis.signals import Signals, Thresholds
 
 
 def _figure(nrows: int, title: str, height: float = 2.3) -> tuple[Any, list[Any]]:
@@ -288,8 +287,9 @@ def figure_sliding_surface(s: Signals, phases: list[mx.Phase], path: Path) -> Pa
     if sig is None:
         return None
     fig, (a0,) = _figure(1, 'Sliding surface S (eq. 18)', height=3.0)
+    names = s.joints.names
     for i in range(sig[1].shape[1]):
-        label = JOINT_NAMES[i] if sig[1].shape[1] == len(JOINT_NAMES) else f'S_{i + 1}'
+        label = names[i] if sig[1].shape[1] == len(names) else f'S_{i + 1}'
         _plot(a0, sig, label, column=i)
     a0.set_ylabel('S_i [rad/s]')
     _mark_phases([a0], phases)
@@ -321,18 +321,16 @@ def figure_efforts(s: Signals, phases: list[mx.Phase], path: Path) -> Path | Non
     if sig is None:
         return None
     fig, (a0,) = _figure(1, 'Commanded joint efforts vs URDF limits', height=3.0)
-    limits = (
-        effort_limits()
-        if sig[1].shape[1] == len(JOINT_NAMES)
-        else np.full(sig[1].shape[1], np.nan)
-    )
-    for i in range(sig[1].shape[1]):
+    names = s.joints.names
+    width = sig[1].shape[1]
+    limits = s.joints.effort_limits if width == len(names) else np.full(width, np.nan)
+    for i in range(width):
         if np.isfinite(limits[i]):
             a0.plot(
                 sig[0],
                 100.0 * sig[1][:, i] / limits[i],
                 linewidth=0.9,
-                label=f'{JOINT_NAMES[i]} (limit {limits[i]:g} N*m)',
+                label=f'{names[i]} (limit {limits[i]:g} N*m)',
             )
         else:
             a0.plot(sig[0], sig[1][:, i], linewidth=0.9, label=f'joint {i} [N*m]')

@@ -47,6 +47,8 @@ from phri_controller.analysis.signals import (
     USED_TOPICS,
 )
 from phri_controller.description import topics
+from phri_controller.description.robot import DEFAULT_ROBOT
+from phri_controller.recording.bag import RUN_METADATA_NAME as RUN_METADATA
 
 DESCRIPTION = (
     "From a recorded run (bag) alone: metrics.json, PNG figures like the paper's and "
@@ -235,13 +237,16 @@ def compute_metrics(
     metrics: dict[str, Any] = {
         'bag': str(bag.path),
         'scenario': scenario,
+        'robot': (bag.metadata.get(RUN_METADATA) or {}).get('robot'),
+        'joints': list(signals.joints.names),
+        'effort_limits_from': signals.joints.source,
         'paper_scenario': claims.paper_scenario(scenario),
         't0_sim_s': t0,
         'data_end_s': data_end,
         'phases_source': source,
         'thresholds': th.as_dict(),
         'topics': {t: bag.counts.get(t, 0) for t in USED_TOPICS},
-        'missing_topics': [t for t in USED_TOPICS if t not in bag.series],
+        'missing_topics': [t for t in USED_TOPICS if not bag.has(t)],
         'notes': notes + signals.notes + bag.problems,
         'phases': [
             dict(p.as_dict(), **window_metrics(signals, [b], th)) for p, b in zip(phases, bounds)
@@ -457,6 +462,7 @@ def scene_frames(
         return []
     t0 = float(metrics['t0_sim_s'])
     base = str(scenario)
+    robot = str(metrics.get('robot') or DEFAULT_ROBOT)
     try:
         scene.load_scenario(base)
     except ValueError:
@@ -465,7 +471,14 @@ def scene_frames(
     spans = [(p.name, p.start, p.end) for p in phases]
     t_end = float(states['stamp'][-1]) - t0
     moments = [(label, t + t0) for label, t in scene.key_times(spans, t_end)]
-    frames = scene.render_frames(base, states['stamp'], states['position'], moments, out)
+    names = [str(n) for n in states.get('names', [])]
+    try:
+        frames = scene.render_frames(
+            base, robot, names, states['stamp'], states['position'], moments, out
+        )
+    except (ValueError, OSError) as exc:
+        metrics['notes'].append(f'no scene frames: {exc}')
+        return []
     return [{'label': label, 't': t - t0, 'file': path.name} for label, t, path in frames]
 
 

@@ -29,7 +29,8 @@ import sys
 from typing import Iterator
 
 import numpy as np
-from phri_controller.description.scenario import load_scenario, tool_geometry
+from phri_controller.description.robot import load_robot
+from phri_controller.description.scenario import load_scenario
 
 
 def key_times(phases: list[tuple[str, float, float]], t_end: float) -> list[tuple[str, float]]:
@@ -44,6 +45,8 @@ def key_times(phases: list[tuple[str, float, float]], t_end: float) -> list[tupl
 
 def render_frames(
     scenario: str,
+    robot: str,
+    names: list[str],
     stamps: np.ndarray,
     positions: np.ndarray,
     moments: list[tuple[str, float]],
@@ -52,19 +55,28 @@ def render_frames(
     width: int = 480,
     height: int = 360,
 ) -> list[tuple[str, float, Path]]:
-    """Render the joint positions recorded nearest each moment (sim time) to PNG files."""
+    """
+    Render the joint positions recorded nearest each moment (sim time) to PNG files.
+
+    ``positions`` are in the order of ``names`` (the recorded /joint_states'); the robot
+    profile's joints are taken from them by name.
+    """
     import matplotlib.image as mpimg
-    from sim_bridge.config import SimConfig
-    from sim_bridge.world import SimWorld
+    from sim_bridge.world import world_for
 
     sc = load_scenario(scenario)
+    profile = load_robot(robot)
+    missing = [j for j in profile.joints if j not in names]
+    if missing:
+        raise ValueError(f'the recorded joint states lack joint(s) {missing} of robot {robot!r}')
+    columns = [names.index(j) for j in profile.joints]
     frames = []
     with _quiet_stdout():  # PyBullet's C code prints its build time and URDF warnings
-        world = SimWorld(SimConfig.from_dict(sc['sim_bridge']), tool_geometry(sc))
+        world = world_for(sc, profile)
     with world:
         for k, (label, t) in enumerate(moments):
             i = int(np.clip(np.searchsorted(stamps, t), 0, len(stamps) - 1))
-            world.set_joint_state(positions[i])
+            world.set_joint_state(positions[i][columns])
             path = out_dir / f'scene_{k}.png'
             mpimg.imsave(path, world.render(width, height))
             frames.append((label, float(stamps[i]), path))

@@ -40,9 +40,15 @@ import numpy as np
 from phri_controller.analysis import metrics as mx
 from phri_controller.control.model import RobotModel
 from phri_controller.description import topics
-from phri_controller.description.robot import JOINT_NAMES, misalignment_angle_deg, ToolGeometry
+from phri_controller.description.robot import (
+    DEFAULT_ROBOT,
+    load_robot,
+    misalignment_angle_deg,
+    ToolGeometry,
+)
 from phri_controller.recording.bag import BagError, ChannelInfo, RawMessage, read_mcap
 from phri_controller.recording.bag import RUN_METADATA_NAME as RUN_METADATA
+import pinocchio as pin
 
 # topics the report uses, and what is lost without each
 USED_TOPICS: dict[str, str] = {
@@ -60,6 +66,7 @@ USED_TOPICS: dict[str, str] = {
     topics.MISALIGNMENT: 'quaternion figure and ||q|| / ||e|| metrics',
     topics.SLIDING_SURFACE: 'sliding surface figure and metrics',
     topics.PASSIVITY: 'passivity energy figure, final W and W-excess',
+    topics.ROBOT_DESCRIPTION: "joint effort limits (else the run's robot profile)",
 }
 
 
@@ -101,6 +108,13 @@ class Bag:
     schemas: dict[str, str]
     metadata: dict[str, dict[str, str]]
     problems: list[str]
+    robot_description: str | None = None  # the URDF recorded on /robot_description
+
+    def has(self, topic: str) -> bool:
+        """Return whether the bag holds decoded data of ``topic``."""
+        if topic == topics.ROBOT_DESCRIPTION:
+            return self.robot_description is not None
+        return topic in self.series
 
 
 def mcap_files(path: Path) -> list[Path]:
@@ -240,13 +254,6 @@ def _series_of_fixed(schema: str, stamp: np.ndarray, values: np.ndarray) -> dict
     return {'stamp': stamp, 'quaternion': values}
 
 
-def _joint_order(names: list[str]) -> list[int] | None:
-    """Return the indices that put a JointState in JOINT_NAMES order (None if names differ)."""
-    if set(JOINT_NAMES) <= set(names):
-        return [names.index(n) for n in JOINT_NAMES]
-    return None
-
-
 def decode_topic(messages: list[RawMessage]) -> dict[str, np.ndarray]:
     """Numpy arrays of one topic's messages (raises on undecodable data)."""
     channel = messages[0].channel
@@ -268,15 +275,11 @@ def decode_topic(messages: list[RawMessage]) -> dict[str, np.ndarray]:
     msgs = [decode(m.data) for m in messages]
     if schema == 'sensor_msgs/msg/JointState':
         stamp, pos, vel, eff, used = [], [], [], [], []
-        names: list[str] | None = None
+        names = list(msgs[0].name) if msgs else []
+        order = list(range(len(names)))
         for k, m in enumerate(msgs):
-            order = _joint_order(list(m.name))
-            if order is None:
-                if names is None:
-                    names = list(m.name)
-                if list(m.name) != names:
-                    continue  # a message about other joints
-                order = list(range(len(names)))
+            if list(m.name) != names:
+                continue  # a message about other joints (the first message's are kept)
             stamp.append(_stamp(m))
             used.append(k)
             for target, src in ((pos, m.position), (vel, m.velocity), (eff, m.effort)):
@@ -290,6 +293,7 @@ def decode_topic(messages: list[RawMessage]) -> dict[str, np.ndarray]:
             'velocity': np.asarray(vel),
             'effort': np.asarray(eff),
             'log_ns': log_ns[used],
+            'names': np.asarray(names, dtype=str),
         }
     if schema == 'rosgraph_msgs/msg/Clock':
         return {
@@ -322,8 +326,15 @@ def read_bag(path: Path | str) -> Bag:
         else:
             metadata[RUN_METADATA] = record
     series: dict[str, dict[str, np.ndarray]] = {}
+    description = None
+    if by_topic.get(topics.ROBOT_DESCRIPTION):
+        try:
+            message = by_topic[topics.ROBOT_DESCRIPTION][-1]
+            description = str(cdr_decoder(message.channel)(message.data).data)
+        except Exception as exc:  # noqa: BLE001 - a bad topic must not take the report down
+            problems.append(f'{topics.ROBOT_DESCRIPTION}: could not decode ({exc})')
     for topic, messages in by_topic.items():
-        if topic not in USED_TOPICS:
+        if topic not in USED_TOPICS or topic == topics.ROBOT_DESCRIPTION:
             continue
         try:
             decoded = decode_topic(messages)
@@ -345,6 +356,7 @@ def read_bag(path: Path | str) -> Bag:
         {t: m[0].channel.msg_type for t, m in by_topic.items()},
         metadata,
         problems,
+        description,
     )
 
 
@@ -369,6 +381,8 @@ def run_record_from_topic(message: RawMessage) -> dict[str, str] | None:
             record['force_ramp_rate'] = str(float(run['force_ramp_rate']))
         if 'tool' in run:
             record['tool'] = json.dumps(run['tool'])
+        if 'robot' in run:
+            record['robot'] = str(run['robot'])
         return record
     except Exception:  # noqa: BLE001 - a malformed message is reported, not raised
         return None
@@ -428,12 +442,22 @@ def timeline_origin(bag: Bag, runner: dict[str, Any] | None) -> float:
 # ============================================================================ derived signals
 
 
+@dataclass(frozen=True)
+class Joints:
+    """The run's joints: the names of ``/effort_commands`` (in their order) and their limits."""
+
+    names: tuple[str, ...]
+    effort_limits: np.ndarray  # N*m, same order; NaN where unknown
+    source: str  # where the limits came from
+
+
 @dataclass
 class Signals:
     """Derived, time-aligned signals (each ``(t, values)``, t in s since the timeline's 0)."""
 
     data: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)
+    joints: Joints = field(default_factory=lambda: Joints((), np.zeros(0), 'unknown'))
 
     def get(self, name: str) -> tuple[np.ndarray, np.ndarray] | None:
         return self.data.get(name)
@@ -442,13 +466,41 @@ class Signals:
         self.data[name] = (np.asarray(t, dtype=float), np.asarray(v, dtype=float))
 
 
-def effort_limits() -> np.ndarray:
+def command_joints(bag: Bag) -> Joints:
     """
-    Return the URDF effort limits of the arm's joints, as the model reads them.
+    Return the order of ``/effort_commands`` and the effort limits of those joints.
 
-    In N*m, JOINT_NAMES order.
+    The order is that of the controller's sliding-surface telemetry (published in the ``joints``
+    order), else of ``/joint_states``. The limits come from the URDF recorded on
+    /robot_description, else from the run's robot profile (``robot`` in the run record, an
+    installed profile), else they are unknown (NaN).
     """
-    return RobotModel().effort_limits
+    names: tuple[str, ...] = ()
+    for topic in (topics.SLIDING_SURFACE, topics.JOINT_STATES):
+        series = bag.series.get(topic)
+        if series is not None and series.get('names') is not None and len(series['names']):
+            names = tuple(str(n) for n in series['names'])
+            break
+    limits: dict[str, float] = {}
+    source = 'unknown'
+    if bag.robot_description is not None:
+        try:
+            model = pin.buildModelFromXML(bag.robot_description)
+            limits = {
+                model.names[i]: float(model.effortLimit[i - 1]) for i in range(1, model.njoints)
+            }
+            source = topics.ROBOT_DESCRIPTION
+        except (RuntimeError, ValueError):
+            limits = {}
+    robot = (bag.metadata.get(RUN_METADATA) or {}).get('robot')
+    if not limits and robot:
+        try:
+            model = RobotModel(load_robot(robot))
+            limits = dict(zip(model.joint_names, model.effort_limits.tolist()))
+            source = f'the installed robot profile {robot!r}'
+        except (ValueError, OSError):
+            limits = {}
+    return Joints(names, np.array([limits.get(n, np.nan) for n in names]), source)
 
 
 def times_since(series: dict[str, np.ndarray], t0: float) -> np.ndarray:
@@ -530,7 +582,7 @@ def judge_settings(bag: Bag) -> Judge:
     each fallback is noted.
     """
     from phri_controller.control.params import ControllerParams
-    from phri_controller.description.scenario import tool_geometry
+    from phri_controller.description.scenario import controller_section
 
     scenario, runner, _ = run_description(bag)
     record = bag.metadata.get(RUN_METADATA) or {}
@@ -548,17 +600,20 @@ def judge_settings(bag: Bag) -> Judge:
         sc = _installed_scenario(scenario)
         if sc is not None:
             try:
+                profile = load_robot(record.get('robot') or DEFAULT_ROBOT)
                 rate = (
                     rate
                     if rate is not None
-                    else ControllerParams.from_dict(sc['phri_controller']).force_ramp_rate
+                    else ControllerParams.from_dict(
+                        controller_section(sc, profile)
+                    ).force_ramp_rate
                 )
-                tool = tool if tool is not None else tool_geometry(sc)
+                tool = tool if tool is not None else profile.tool
                 notes.append(
                     f'the run record lacks {missing}: taken from '
-                    f'the installed scenario file {scenario!r}'
+                    f'the installed scenario file {scenario!r} and robot {profile.name!r}'
                 )
-            except ValueError as exc:
+            except (ValueError, OSError) as exc:
                 notes.append(
                     f'the run record lacks {missing}, and '
                     f'scenario {scenario!r} is unusable ({exc})'
@@ -605,7 +660,7 @@ def derive_signals(bag: Bag, t0: float, phases: list[mx.Phase], th: Thresholds) 
     the bag has it, on the ground-truth contact wrench; ``*_controller`` signals are the
     controller's view of itself (its own f_d), kept beside them as secondary numbers.
     """
-    s = Signals()
+    s = Signals(joints=command_joints(bag))
     series = bag.series
     judge = judge_settings(bag)
     s.notes.extend(judge.notes)
@@ -766,10 +821,15 @@ def derive_signals(bag: Bag, t0: float, phases: list[mx.Phase], th: Thresholds) 
             order = np.argsort(t[good], kind='stable')
             eff = efforts['data'][good][order]
             s.put('efforts', t[good][order], eff)
-            if eff.shape[1] == len(JOINT_NAMES):
+            joints = s.joints
+            if eff.shape[1] == len(joints.names) and np.all(np.isfinite(joints.effort_limits)):
                 s.put(
                     'effort_ratio',
                     t[good][order],
-                    _rowwise_nanmax(mx.effort_ratio(eff, effort_limits())),
+                    _rowwise_nanmax(mx.effort_ratio(eff, joints.effort_limits)),
+                )
+            else:
+                s.notes.append(
+                    'effort limits unknown for the commanded joints: no effort-to-limit ratio'
                 )
     return s
