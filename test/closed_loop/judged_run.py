@@ -33,7 +33,8 @@ import numpy as np
 from phri_controller.analysis import metrics as mx
 from phri_controller.apps.headless import run_scenario
 from phri_controller.control.params import ControllerParams
-from phri_controller.description.scenario import load_scenario, tool_geometry
+from phri_controller.description.robot import DEFAULT_ROBOT, load_robot
+from phri_controller.description.scenario import controller_section, load_scenario
 from phri_controller.description.timeline import Timeline
 
 
@@ -42,6 +43,7 @@ class JudgedRun:
     """Per-sample (1 kHz) judged signals of one run; masks select windows by timeline phase."""
 
     scenario: str
+    robot: str
     wall_seconds: float
     timeline: Timeline
     t: np.ndarray
@@ -88,17 +90,20 @@ class JudgedRun:
         return self.t >= self.t[-1] - seconds - 1e-9
 
 
-def judge_run(scenario: str, duration: float | None = None) -> JudgedRun:
+def judge_run(
+    scenario: str, duration: float | None = None, robot: str = DEFAULT_ROBOT
+) -> JudgedRun:
     """
-    Run ``scenario`` headless (lockstep, seed 0, every step sampled), and judge it.
+    Run ``scenario`` with ``robot`` headless (lockstep, seed 0, every step sampled), and judge it.
 
     For ``duration`` s of sim time if given (a prefix of the scenario's timeline).
     """
     sc = load_scenario(scenario)
-    tool = tool_geometry(sc)
-    params = ControllerParams.from_dict(sc['phri_controller'])
+    profile = load_robot(robot)
+    tool = profile.tool
+    params = ControllerParams.from_dict(controller_section(sc, profile))
     timeline = Timeline.from_dict(sc['runner'])
-    result = run_scenario(scenario, duration=duration, sample_every=1)
+    result = run_scenario(scenario, robot=profile, duration=duration, sample_every=1)
     a = result.trace.arrays()
     t, wrench = a['t'], a['contact_wrench']
     force, torque = wrench[:, :3], wrench[:, 3:]
@@ -115,6 +120,7 @@ def judge_run(scenario: str, duration: float | None = None) -> JudgedRun:
     )
     return JudgedRun(
         scenario=scenario,
+        robot=profile.name,
         wall_seconds=result.wall_seconds,
         timeline=timeline,
         t=t,

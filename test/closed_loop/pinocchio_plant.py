@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 from phri_controller.control.model import RobotModel
-from phri_controller.description.robot import ToolGeometry
+from phri_controller.description.robot import load_robot, ToolGeometry
 import pinocchio as pin
 
 START_Q = np.array([-0.155, 0.318, 0.466, 1.907, 0.638, -0.799, 1.567])  # tool z pointing down
@@ -48,10 +48,10 @@ class PlanePlant:
         dt: float = 1e-3,
     ) -> None:
         self.tool = tool
-        self.robot = RobotModel(tool)
+        self.robot = RobotModel(load_robot('baxter'), tool)
         self.dt = dt
         self.q = q0.copy()
-        self.qdot = np.zeros(7)
+        self.qdot = np.zeros(self.robot.n)
         self.t = 0.0
         self.k_e, self.b_e = k_e, b_e
         kin = self.robot.evaluate(self.q, self.qdot)
@@ -69,7 +69,7 @@ class PlanePlant:
         c = kin.p_sensor - self.tool.r_off * kin.R[:, 2]
         depth = self.tool.r_R - (c - self.point) @ self.normal
         if depth <= 0.0:
-            return np.zeros(6), np.zeros(7)
+            return np.zeros(6), np.zeros(self.robot.n)
         pc = c - self.tool.r_R * self.normal
         xdot = kin.J @ qdot
         v_c = xdot[:3] + np.cross(xdot[3:], pc - kin.p_sensor)

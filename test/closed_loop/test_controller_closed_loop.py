@@ -17,6 +17,7 @@
 import numpy as np
 from phri_controller.control.controller import HybridController
 from phri_controller.control.params import ControllerParams
+from phri_controller.description.robot import load_robot
 from pinocchio_plant import PlanePlant
 import pytest
 
@@ -120,8 +121,16 @@ def test_sliding_surface_obeys_eq_19_after_a_disturbance():
 
 
 def test_bad_parameters_and_commands_are_refused_with_the_name():
-    with pytest.raises(ValueError, match='Q'):
-        ControllerParams(Q=(1.0, 2.0))
+    with pytest.raises(ValueError, match='Q: 2 values for a robot with 7 joints'):
+        HybridController(ControllerParams(Q=(1.0, 2.0)))  # per joint, or one for all
+    with pytest.raises(ValueError, match='Q: 7 values for a robot with 6 joints'):
+        HybridController(ControllerParams(), load_robot('jaco2'))  # Table I's are Baxter's 7
+    with pytest.raises(ValueError, match=r"joints: must be a permutation of \['right_s0'"):
+        HybridController(ControllerParams(joints=('right_s0', 'left_s0')))
+    assert (
+        HybridController(ControllerParams(Q=(50.0,))).params.per_joint('Q', 7).tolist()
+        == [50.0] * 7
+    )
     with pytest.raises(ValueError, match='M_d'):
         ControllerParams.from_dict({'M_d': [1.0, -1.0, 1.0]})
     with pytest.raises(ValueError, match='attitude_law'):

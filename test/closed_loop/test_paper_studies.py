@@ -26,6 +26,8 @@ from judged_run import judge_run
 import numpy as np
 import pytest
 
+ROBOTS = ('baxter', 'panda', 'jaco2')  # the paper's arm, a 7-joint and a 6-joint assistive one
+
 
 @pytest.mark.slow
 def test_sec_iv_c_frictionless_plane_force_alignment_and_lever_converge():
@@ -55,11 +57,12 @@ def test_sec_iv_c_frictionless_plane_force_alignment_and_lever_converge():
 
 
 @pytest.mark.slow
-def test_sec_v_c_frictional_plane_meets_the_papers_bounds():
-    run = judge_run('plane_friction')
+@pytest.mark.parametrize('robot', ROBOTS)
+def test_sec_v_c_frictional_plane_meets_the_papers_bounds(robot: str):
+    run = judge_run('plane_friction', robot=robot)
     after, mis = run.after_alignment, run.misalignment_deg
     print(
-        '\nplane_friction after 5 s: |force error| max '
+        f'\nplane_friction ({robot}) after 5 s: |force error| max '
         f'{np.abs(run.force_error[after]).max():.4f} N, '
         f'|e| max {run.quaternion_error[after].max():.4f} (ground truth), '
         f'tangential position error max {run.position_error[after].max() * 100:.4f} cm, '

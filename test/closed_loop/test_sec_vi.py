@@ -32,6 +32,7 @@ import pytest
 # path; its return over the blade (y-, t = 57 s) is where the full run peaks: torque error 0.026
 # vs 0.021 N*m, lever 1.7 vs 1.5 mm, both far inside the paper's bounds.
 MANNEQUIN_DURATION = 40.0
+ROBOTS = ('baxter', 'panda', 'jaco2')  # the paper's arm, a 7-joint and a 6-joint assistive one
 
 
 def _max(x: np.ndarray) -> float:
@@ -39,9 +40,10 @@ def _max(x: np.ndarray) -> float:
 
 
 @pytest.mark.slow
-def test_ball_align_meets_the_papers_bounds():
+@pytest.mark.parametrize('robot', ROBOTS)
+def test_ball_align_meets_the_papers_bounds(robot: str):
     """Figs. 15, 16, 18, 19: align with the ball from 25 deg, then hold (the 'hold' phase)."""
-    run = judge_run('ball_align')
+    run = judge_run('ball_align', robot=robot)
     hold = run.phase('hold')
     end = run.last(1.0)
     force, position = _max(run.force_error[hold]), _max(run.position_error[hold])
@@ -50,7 +52,7 @@ def test_ball_align_meets_the_papers_bounds():
         float(np.nanmedian(run.lever[hold])),
     )
     print(
-        f'\nball_align, hold phase: |force error| max {force:.4f} N, position error max '
+        f'\nball_align ({robot}), hold phase: |force error| max {force:.4f} N, position error max '
         f'{position * 100:.4f} cm, '
         f'tilting torque (last 1 s) {torque_end:.5f} N*m, lever median {lever_end * 1e3:.3f} mm; '
         f'wall {run.wall_seconds:.1f} s'

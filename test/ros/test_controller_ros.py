@@ -26,7 +26,7 @@ from pathlib import Path
 from geometry_msgs.msg import TwistStamped, WrenchStamped
 import numpy as np
 from phri_controller.description import topics
-from phri_controller.description.robot import JOINT_NAMES
+from phri_controller.description.robot import load_robot
 import pytest
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
@@ -39,6 +39,8 @@ pytestmark = pytest.mark.ros
 START_TIMEOUT = (
     90.0  # s of wall time: two PyBullet/Pinocchio starts and discovery on 2 loaded cores
 )
+
+JOINT_NAMES = load_robot('baxter').joints  # the robot these tests drive
 QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 
 

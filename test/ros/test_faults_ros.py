@@ -36,7 +36,7 @@ import numpy as np
 from phri_controller.control.model import RobotModel
 from phri_controller.control.params import ControllerParams
 from phri_controller.description import topics
-from phri_controller.description.robot import JOINT_NAMES
+from phri_controller.description.robot import load_robot
 from phri_controller.recording import bag
 import pytest
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -52,11 +52,14 @@ pytestmark = pytest.mark.ros
 START_TIMEOUT = (
     90.0  # s of wall time: process start (Pinocchio, PyBullet) and discovery on 2 loaded cores
 )
+
+ROBOT = load_robot('baxter')  # the robot these tests drive (controller_node's default)
+JOINT_NAMES = ROBOT.joints
 QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 Q0 = np.array([-0.679, -0.9705, 2.043, 2.0352, -0.7084, 1.4468, 0.022])  # plane_friction's start
 QDOT0 = np.full(7, 0.01)  # a small constant speed makes the passive effort G - D qdot recognisable
 DEFAULTS = ControllerParams()
-LIMITS = RobotModel().effort_limits
+LIMITS = RobotModel(ROBOT).effort_limits
 
 
 def stamp(msg_stamp, t: float) -> None:
@@ -243,8 +246,10 @@ def assert_bag_intact(recorder, output: Path, min_efforts: int) -> np.ndarray:
 
 
 def passive_effort() -> np.ndarray:
-    kin = RobotModel().evaluate(Q0, QDOT0)
-    return kin.G - np.array(DEFAULTS.joint_damping) * QDOT0
+    """G - D qdot with Baxter's profile damping (the controller node's default robot)."""
+    damping = ROBOT.controller['joint_damping']
+    kin = RobotModel(ROBOT).evaluate(Q0, QDOT0)
+    return kin.G - np.array(damping) * QDOT0
 
 
 def test_stale_wrench_and_stopped_sim_give_the_passive_state_and_an_error(

@@ -33,7 +33,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import Vector3Stamped, WrenchStamped
 import numpy as np
 from phri_controller.description import topics
-from phri_controller.description.robot import JOINT_NAMES, SENSOR_FRAME, TOOL_FRAME
+from phri_controller.description.robot import load_robot, SENSOR_FRAME, TOOL_FRAME
 from phri_controller.description.scenario import load_scenario
 import pytest
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -41,6 +41,8 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
+
+JOINT_NAMES = load_robot('baxter').joints  # the robot these tests drive
 
 CONFIG = Path(__file__).resolve().parents[2] / 'config'
 
@@ -394,10 +396,10 @@ def test_reset_returns_clock_to_zero_and_arm_to_start(ros_process, ros_client):
     probe.spin_until(
         lambda: ns(probe.seen.joint_states[-1].header.stamp) == 0, what='state 0 after reset'
     )
-    start_joints = load_scenario('plane_friction')['sim_bridge']['start_joints']
+    posture = load_scenario('plane_friction')['sim_bridge']['start_joints']
     np.testing.assert_allclose(
         np.asarray(probe.seen.joint_states[-1].position),
-        [start_joints[j] for j in JOINT_NAMES],
+        load_robot('baxter').posture(posture),
         atol=1e-9,
     )
     np.testing.assert_allclose(np.asarray(probe.seen.joint_states[-1].velocity), 0.0, atol=1e-12)

@@ -25,15 +25,21 @@ from __future__ import annotations
 import json
 import math
 from pathlib import Path
+import re
 import struct
 
 from mcap_ros2.writer import Writer
 import numpy as np
 from phri_controller.analysis import claims, figures, report, signals
 from phri_controller.description import topics
-from phri_controller.description.robot import JOINT_NAMES
+from phri_controller.description.robot import build_urdf, load_robot
 import pytest
 from rosbags.typesys import get_typestore, Stores
+
+JOINT_NAMES = load_robot('baxter').joints  # the robot these tests drive
+# N*m, as baxter_description's URDF gives them (s0-e1, then the wrist)
+BAXTER_EFFORT_LIMITS = np.array([50.0, 50.0, 50.0, 50.0, 15.0, 15.0, 15.0])
+RECORDED_EFFORT_LIMITS = np.array([50.0, 50.0, 50.0, 50.0, 20.0, 20.0, 20.0])  # the bag's URDF
 
 STORE = get_typestore(Stores.ROS2_JAZZY)
 RATE = 200.0  # Hz (the real runs are 1 kHz; the report does not care)
@@ -83,7 +89,7 @@ class Signals:
         self.v = self.v_d + np.stack([0.001 * np.sin(t), np.zeros_like(t)], axis=1)
         self.theta = np.radians(THETA0_DEG) * np.exp(-t / TAU_ALIGN)
         self.S = 0.01 * np.outer(np.exp(-t), np.arange(1, 8))
-        self.limits = signals.effort_limits()
+        self.limits = RECORDED_EFFORT_LIMITS
         self.efforts = np.tile(0.3 * self.limits, (t.size, 1))
         self.spike_index = int(round(SPIKE_T * RATE))
         self.efforts[self.spike_index, 3] = 0.9 * self.limits[3]
@@ -111,6 +117,15 @@ def write_bag(
                     typename, STORE.generate_msgdef(typename, ros_version=2)[0]
                 )
             writer.write_message(topic, schemas[typename], msg, log_time=int(round(log_s * 1e9)))
+
+        # the URDF in use, latched by the sim at its start (a copy with the wrist's effort limits
+        # raised to 20 N*m, to tell where the report takes its limits from)
+        urdf = build_urdf(load_robot('baxter'))
+        for joint in ('right_w0', 'right_w1', 'right_w2'):
+            urdf = re.sub(
+                rf'(<joint name="{joint}".*?<limit effort=")15.0', r'\g<1>20.0', urdf, flags=re.S
+            )
+        put(topics.ROBOT_DESCRIPTION, 'std_msgs/msg/String', {'data': urdf}, 0.0)
 
         for k, t in enumerate(sig.t):
 
@@ -239,6 +254,7 @@ def write_bag(
                     'timeline': json.dumps(TIMELINE),
                     'force_ramp_rate': '0.2',
                     'tool': json.dumps({'r_off': 0.05, 'r_R': 0.08, 'mass': 0.3}),
+                    'robot': 'baxter',
                 },
             )
         writer.finish()
@@ -395,7 +411,10 @@ def test_events_efforts_passivity_contact_force(
         0.5 * sig.t[-1]
     )
     assert ev['min_tank'] == pytest.approx(10.0 - 0.1 * sig.t[-1])
-    # the spike's command is placed at the sim time of the /clock received just before it
+    # the spike's command is placed at the sim time of the /clock received just before it; the
+    # limits are the recorded URDF's (not the installed profile's 15 N*m on the wrist)
+    assert m['effort_limits_from'] == topics.ROBOT_DESCRIPTION
+    assert m['joints'] == list(JOINT_NAMES) and m['robot'] == 'baxter'
     assert ev['effort_ratio_max'] == pytest.approx(0.9)
     assert m['phases'][1]['effort_ratio_max'] == pytest.approx(0.9)
     for i in (0, 2, 3):
@@ -406,6 +425,17 @@ def test_events_efforts_passivity_contact_force(
     assert m['phases'][2]['sliding_surface']['steady_max_abs'] == pytest.approx(
         np.max(sig.S[w][last]), rel=1e-9
     )
+
+
+def test_without_a_recorded_urdf_the_limits_come_from_the_runs_robot_profile(
+    tmp_path: Path, sig: Signals
+) -> None:
+    bag = write_bag(tmp_path / 'no_urdf.mcap', sig, skip=(topics.ROBOT_DESCRIPTION,))
+    report.make_report(bag, tmp_path / 'out')
+    m = json.loads((tmp_path / 'out' / 'metrics.json').read_text())
+    assert m['effort_limits_from'] == "the installed robot profile 'baxter'"
+    # the efforts were 0.3 of the recorded limits: against the profile's 15 N*m wrist, 0.4
+    assert m['phases'][0]['effort_ratio_max'] == pytest.approx(0.3 * 20.0 / 15.0)
 
 
 def test_claims_table_uses_the_papers_numbers(full_report: tuple[Path, dict]) -> None:

@@ -345,5 +345,5 @@ def test_older_bags_take_the_judge_from_the_installed_scenario() -> None:
     )  # config/scenarios/plane_friction.yaml
     assert judge.notes == (
         'the run record lacks force_ramp_rate and tool: taken from the installed scenario '
-        "file 'plane_friction'",
+        "file 'plane_friction' and robot 'baxter'",
     )

@@ -30,12 +30,14 @@ from phri_controller.control import safety
 from phri_controller.control.controller import HybridController
 from phri_controller.control.params import ControllerParams
 from phri_controller.control.tank import EnergyTank, injection_scale, tank_step
-from phri_controller.description.robot import JOINT_NAMES, SENSOR_FRAME, TOOL_FRAME
+from phri_controller.description.robot import load_robot, SENSOR_FRAME, TOOL_FRAME
 import pytest
 
 PROPERTY = settings(
     max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow], derandomize=True
 )
+
+JOINT_NAMES = load_robot('baxter').joints  # the robot these tests drive
 anything = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.floats(-1e3, 1e3))
 names = st.sampled_from(list(JOINT_NAMES) + ['left_s0', 'head_pan', '', 'right_s0 '])
 
@@ -115,25 +117,37 @@ def test_a_desired_velocity_is_accepted_exactly_when_tangential_finite_and_slow(
 def test_a_joint_state_is_read_by_name_or_refused_naming_the_field(
     msg_names, position, velocity, shuffle
 ):
-    if shuffle.random() < 0.5:  # half of the cases: a well-formed message in some joint order
-        msg_names = list(JOINT_NAMES)
+    if shuffle.random() < 0.5:  # half of the cases: the controlled joints and maybe others
+        msg_names = list(JOINT_NAMES) + [
+            n for n in ('left_s0', 'head_pan') if shuffle.random() < 0.5
+        ]
         shuffle.shuffle(msg_names)
-        position = position[:7] + [0.1] * (7 - len(position[:7]))
-        velocity = [] if shuffle.random() < 0.2 else velocity[:7] + [0.0] * (7 - len(velocity[:7]))
+        n = len(msg_names)
+        position = position[:n] + [0.1] * (n - len(position[:n]))
+        velocity = [] if shuffle.random() < 0.2 else velocity[:n] + [0.0] * (n - len(velocity[:n]))
     reader = safety.JointStateValidator(JOINT_NAMES)
+    controlled = [j for j in JOINT_NAMES if j in msg_names]
+    about_others = not controlled and len(set(msg_names)) == len(msg_names)
+    index = [msg_names.index(j) for j in controlled]
     well_formed = (
-        sorted(msg_names) == sorted(JOINT_NAMES)
-        and len(position) == 7
-        and len(velocity) in (0, 7)
-        and all(math.isfinite(v) for v in position + velocity)
+        len(controlled) == len(JOINT_NAMES)
+        and len(set(msg_names)) == len(msg_names)
+        and len(position) == len(msg_names)
+        and len(velocity) in (0, len(msg_names))
+        and all(math.isfinite(position[j]) for j in index)
+        and all(math.isfinite(velocity[j]) for j in index if velocity)
     )
     try:
-        q, qdot = reader.read(msg_names, position, velocity)
+        state = reader.read(msg_names, position, velocity)
     except ValueError as err:
-        assert not well_formed
+        assert not well_formed and not about_others
         assert str(err).split(':')[0] in ('name', 'position', 'velocity')
         return
+    if state is None:  # another group's message: skipped, not an error
+        assert about_others
+        return
     assert well_formed
+    q, qdot = state
     assert np.all(np.isfinite(q)) and np.all(np.isfinite(qdot))
     for i, name in enumerate(JOINT_NAMES):  # matched by name, never by position
         j = msg_names.index(name)
@@ -141,19 +155,36 @@ def test_a_joint_state_is_read_by_name_or_refused_naming_the_field(
         assert qdot[i] == (velocity[j] if velocity else 0.0)
 
 
-def test_joint_state_reader_refuses_duplicates_unknown_and_missing_by_name():
+def test_joint_state_reader_takes_a_superset_skips_others_and_refuses_what_is_missing():
     reader = safety.JointStateValidator(JOINT_NAMES)
     good = list(JOINT_NAMES)
+    # Baxter's own /robot/joint_states: 17 names, the head, both arms, the torso
+    everything = [
+        'head_nod',
+        'head_pan',
+        'left_e0',
+        'left_e1',
+        'left_s0',
+        'left_s1',
+        'left_w0',
+        'left_w1',
+        'left_w2',
+        *good,
+        'torso_t0',
+    ]
+    q, _ = reader.read(everything, [float(i) for i in range(17)], [])
+    np.testing.assert_array_equal(q, [float(everything.index(j)) for j in good])
+    assert reader.read(['left_gripper', 'head_pan'], [0.0, 0.0], []) is None  # another group
     with pytest.raises(ValueError, match='duplicate.*right_s0'):
         reader.read(good[:6] + ['right_s0'], [0.0] * 7, [0.0] * 7)
-    with pytest.raises(ValueError, match='unknown.*left_s0'):
-        reader.read(good + ['left_s0'], [0.0] * 8, [0.0] * 8)
-    with pytest.raises(ValueError, match='missing.*right_w2'):
-        reader.read(good[:6], [0.0] * 6, [0.0] * 6)
+    with pytest.raises(ValueError, match=r"missing controlled joint\(s\) \['right_w2'\]"):
+        reader.read(good[:6] + ['left_s0'], [0.0] * 7, [0.0] * 7)
     with pytest.raises(ValueError, match='velocity: 3 values'):
         reader.read(good, [0.0] * 7, [0.0] * 3)
     with pytest.raises(ValueError, match='position: non-finite.*right_e1'):
         reader.read(good, [0.0, 0.0, 0.0, math.inf, 0.0, 0.0, 0.0], [])
+    # a non-finite value of a joint the controller does not use is not its business
+    assert reader.read(good + ['left_s0'], [0.0] * 7 + [math.nan], []) is not None
 
 
 # --------------------------------------------------------------------------- watchdog

@@ -20,13 +20,23 @@ import copy
 from pathlib import Path
 
 import numpy as np
-from phri_controller.description.robot import JOINT_NAMES, write_urdf
-from phri_controller.description.scenario import load_scenario, tool_geometry
+from phri_controller.description.robot import load_robot, write_urdf
+from phri_controller.description.scenario import load_scenario, sim_section
 import pinocchio as pin
 import pytest
-from sim_bridge.config import SimConfig, TABLE_I_F_C, TABLE_I_F_S, TABLE_I_F_V, TABLE_I_V_S
+from sim_bridge.config import (
+    SimConfig,
+    TABLE_I_F_C,
+    TABLE_I_F_S,
+    TABLE_I_F_V,
+    TABLE_I_V_S,
+)
 from sim_bridge.world import SimWorld
 import yaml
+
+BAXTER = load_robot('baxter')
+JOINT_NAMES = BAXTER.joints
+ROBOTS = ('baxter', 'panda', 'jaco2')
 
 SCENARIOS = Path(__file__).resolve().parents[2] / 'config' / 'scenarios'
 NAMES = ('plane_frictionless', 'plane_friction', 'ball_align', 'ball_move', 'mannequin')
@@ -39,26 +49,32 @@ EXPECTED_TILT = {
 }
 
 
-def section(name: str = 'plane_friction') -> dict:
-    return copy.deepcopy(load_scenario(str(SCENARIOS / f'{name}.yaml'))['sim_bridge'])
+def section(name: str = 'plane_friction', robot=BAXTER) -> dict:
+    """Return a scenario's sim_bridge section over the robot's defaults, start as a mapping."""
+    d = copy.deepcopy(sim_section(load_scenario(str(SCENARIOS / f'{name}.yaml')), robot))
+    d['start_joints'] = dict(zip(robot.joints, robot.posture(d['start_joints'])))
+    return d
 
 
-def test_scenario_files_have_only_the_sim_owned_sections_or_more() -> None:
+def test_scenario_files_name_no_robot_and_start_from_a_posture() -> None:
     for name in NAMES:
         data = yaml.safe_load((SCENARIOS / f'{name}.yaml').read_text())
         assert data['name'] == name
-        assert {'description', 'tool', 'sim_bridge'} <= set(data)
+        assert {'description', 'sim_bridge'} <= set(data) and 'tool' not in data
+        posture = data['sim_bridge']['start_joints']
+        for robot in ROBOTS:  # every shipped robot has the posture every scenario starts from
+            assert posture in load_robot(robot).postures, (name, robot)
 
 
 def test_frictional_and_frictionless_scenarios_differ_as_the_paper_says() -> None:
-    free = SimConfig.from_dict(section('plane_frictionless'))
+    free = SimConfig.from_dict(section('plane_frictionless'), BAXTER)
     assert (
         free.surface.contact.b_e == 0.0
         and not free.joint_friction.enabled
         and not free.sensor.noise
     )
     for name in NAMES[1:]:
-        cfg = SimConfig.from_dict(section(name))
+        cfg = SimConfig.from_dict(section(name), BAXTER)
         assert cfg.surface.contact.k_e == 506.0 and cfg.surface.contact.b_e == 100.0
         assert cfg.joint_friction.enabled and cfg.sensor.noise
         assert (
@@ -112,41 +128,55 @@ def test_bad_or_unknown_keys_are_rejected_by_name(mutate, key: str) -> None:
     d = section()
     mutate(d)
     with pytest.raises(ValueError) as err:
-        SimConfig.from_dict(d)
+        SimConfig.from_dict(d, BAXTER)
     assert key in str(err.value)
+
+
+def test_a_start_posture_the_robot_lacks_is_refused_naming_its_postures() -> None:
+    d = section()
+    d['start_joints'] = 'handstand'
+    with pytest.raises(ValueError, match=r"sim_bridge\.start_joints: .*'handstand'.*'down'"):
+        SimConfig.from_dict(d, BAXTER)
+
+
+def test_a_six_joint_robot_needs_its_own_friction_and_hold_gains() -> None:
+    jaco = load_robot('jaco2')
+    d = section(robot=jaco)
+    config = SimConfig.from_dict(d, jaco)  # the profile's own values
+    assert len(config.joint_friction.F_c) == len(config.hold.kp) == 6
+    del d['joint_friction']['F_c']  # back to Table I's 7 (Baxter's)
+    with pytest.raises(ValueError, match=r'sim_bridge\.joint_friction\.F_c: .*6-joint'):
+        SimConfig.from_dict(d, jaco)
 
 
 def test_ball_has_no_anchor_and_mannequin_anchor_must_be_on_the_back() -> None:
     d = section('ball_align')
     d['surface']['placement']['anchor'] = [0.0, 0.0]
     with pytest.raises(ValueError, match=r'sim_bridge\.surface\.placement\.anchor'):
-        SimConfig.from_dict(d)
+        SimConfig.from_dict(d, BAXTER)
     d = section('mannequin')
     d['surface']['placement']['anchor'] = [5.0, 0.0]
     with pytest.raises(ValueError, match=r'sim_bridge\.surface\.placement\.anchor'):
-        SimWorld(SimConfig.from_dict(d), tool_geometry({'tool': {}}))
+        SimWorld(SimConfig.from_dict(d, BAXTER), BAXTER)
 
 
-@pytest.fixture(scope='module')
-def pin_model():
-    model = pin.buildModelFromUrdf(str(write_urdf(tool_geometry({'tool': {}}))))
-    return model, model.createData()
-
-
+@pytest.mark.parametrize('robot', ROBOTS)
 @pytest.mark.parametrize('name', NAMES)
 def test_each_scenario_starts_in_contact_misaligned_with_gravity_margin_and_steps(
-    name: str, pin_model
+    name: str, robot: str
 ) -> None:
+    profile = load_robot(robot)
     scenario = load_scenario(str(SCENARIOS / f'{name}.yaml'))
-    config = SimConfig.from_dict(scenario['sim_bridge'])
-    model, data = pin_model
+    config = SimConfig.from_dict(sim_section(scenario, profile), profile)
+    model = pin.buildModelFromUrdf(str(write_urdf(profile)))
+    data = model.createData()
     q0 = np.array(config.start_joints)
     assert np.all(q0 > model.lowerPositionLimit + 0.1) and np.all(
         q0 < model.upperPositionLimit - 0.1
     )
     assert np.max(np.abs(pin.computeGeneralizedGravity(model, data, q0)) / model.effortLimit) < 0.5
-    with SimWorld(config, tool_geometry(scenario), seed=1) as w:
-        assert w.joint_names == JOINT_NAMES and w.dt == 0.001
+    with SimWorld(config, profile, seed=1) as w:
+        assert w.joint_names == profile.joints and w.dt == 0.001
         assert 0.0005 < w.contact().penetration < 0.002
         assert abs(w.misalignment_deg() - EXPECTED_TILT[name]) < 0.1
         for _ in range(100):

@@ -22,7 +22,14 @@ import numpy as np
 from phri_controller.ros.parameters import ParameterError
 import pytest
 from sim_bridge.node import publish_decimation
-from sim_bridge.policy import Action, LockstepPolicy, MAX_LAG, Phase, RealtimePolicy, reject_reason
+from sim_bridge.policy import (
+    Action,
+    LockstepPolicy,
+    MAX_LAG,
+    Phase,
+    RealtimePolicy,
+    reject_reason,
+)
 
 DT = 0.001
 

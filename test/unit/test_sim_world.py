@@ -27,7 +27,13 @@ import copy
 from pathlib import Path
 
 import numpy as np
-from phri_controller.description.robot import SENSOR_FRAME, ToolGeometry, write_urdf
+from phri_controller.description.robot import (
+    load_robot,
+    RobotProfile,
+    SENSOR_FRAME,
+    write_urdf,
+)
+from phri_controller.description.scenario import merged
 import pinocchio as pin
 import pytest
 from sim_bridge.config import SimConfig
@@ -36,12 +42,17 @@ from sim_bridge.world import SimWorld
 import yaml
 
 SCENARIOS = Path(__file__).resolve().parents[2] / 'config' / 'scenarios'
-TOOL = ToolGeometry()
+BAXTER = load_robot('baxter')
+TOOL = BAXTER.tool
+ROBOTS = ('baxter', 'panda', 'jaco2')
 
 
-def sim_section(name: str, **changes: dict) -> dict:
-    """Return a scenario's sim_bridge section with some sub-sections updated."""
-    section = copy.deepcopy(yaml.safe_load((SCENARIOS / f'{name}.yaml').read_text())['sim_bridge'])
+def sim_section(name: str, robot: RobotProfile = BAXTER, **changes: dict) -> dict:
+    """Return a scenario's sim_bridge section (over the robot's) with some sub-sections updated."""
+    section = merged(
+        robot.sim,
+        copy.deepcopy(yaml.safe_load((SCENARIOS / f'{name}.yaml').read_text())['sim_bridge']),
+    )
     for key, value in changes.items():
         if key == 'placement':
             section['surface']['placement'].update(value)
@@ -52,15 +63,19 @@ def sim_section(name: str, **changes: dict) -> dict:
     return section
 
 
-def make_world(name: str, seed: int = 0, **changes: dict) -> SimWorld:
-    return SimWorld(SimConfig.from_dict(sim_section(name, **changes)), TOOL, seed=seed)
+def make_world(
+    name: str, seed: int = 0, robot: RobotProfile = BAXTER, **changes: dict
+) -> SimWorld:
+    return SimWorld(
+        SimConfig.from_dict(sim_section(name, robot, **changes), robot), robot, seed=seed
+    )
 
 
 class Pin:
     """Pinocchio model of the same URDF (the independent reference)."""
 
-    def __init__(self) -> None:
-        self.model = pin.buildModelFromUrdf(str(write_urdf(TOOL)))
+    def __init__(self, robot: RobotProfile = BAXTER) -> None:
+        self.model = pin.buildModelFromUrdf(str(write_urdf(robot)))
         self.data = self.model.createData()
         self.sensor = self.model.getFrameId(SENSOR_FRAME)
 
@@ -100,7 +115,7 @@ def random_free_state(
 ) -> tuple[np.ndarray, np.ndarray]:
     lo, hi = ref.model.lowerPositionLimit + 0.2, ref.model.upperPositionLimit - 0.2
     while True:
-        q, qd = rng.uniform(lo, hi), rng.uniform(-1.0, 1.0, 7)
+        q, qd = rng.uniform(lo, hi), rng.uniform(-1.0, 1.0, w.n)
         w.set_joint_state(q, qd)
         if w.contact().penetration < -0.004:
             return q, qd
@@ -109,22 +124,33 @@ def random_free_state(
 # --- dynamics ------------------------------------------------------------------------------
 
 
-def test_one_step_acceleration_matches_pinocchio_aba(free_world: SimWorld, ref: Pin) -> None:
+@pytest.mark.parametrize('robot', ROBOTS)
+def test_one_step_acceleration_matches_pinocchio_aba(robot: str) -> None:
     """
     Semi-implicit Euler: (qd1 - qd0)/dt is the forward dynamics at the step's start.
 
+    The same URDF in PyBullet (inertias from the file) and in Pinocchio, for every shipped robot.
     Tolerance: 1e-6 relative to max(1, |qdd|) (measured agreement is ~1e-10).
     """
+    profile = load_robot(robot)
+    ref = Pin(profile)
     rng = np.random.default_rng(1)
-    for _ in range(20):
-        q, qd = random_free_state(free_world, ref, rng)
-        tau = rng.uniform(-0.8, 0.8, 7) * free_world.effort_limits
-        free_world.step(tau)
-        _, qd1, applied = free_world.joint_state()
-        np.testing.assert_allclose(applied, tau)
-        qdd_sim = (qd1 - qd) / free_world.dt
-        qdd_pin = pin.aba(ref.model, ref.data, q, qd, tau)
-        assert np.max(np.abs(qdd_sim - qdd_pin)) <= 1e-6 * max(1.0, np.max(np.abs(qdd_pin)))
+    with make_world('plane_frictionless', robot=profile, placement={'depth': -0.04}) as world:
+        for _ in range(20):
+            q, qd = random_free_state(world, ref, rng)
+            tau = rng.uniform(-0.8, 0.8, world.n) * world.effort_limits
+            world.step(tau)
+            _, qd1, applied = world.joint_state()
+            np.testing.assert_allclose(applied, tau)
+            qdd_sim = (qd1 - qd) / world.dt
+            qdd_pin = pin.aba(ref.model, ref.data, q, qd, tau)
+            assert np.max(np.abs(qdd_sim - qdd_pin)) <= 1e-6 * max(1.0, np.max(np.abs(qdd_pin)))
+            # and gravity, at the same state
+            np.testing.assert_allclose(
+                world.gravity_torque(q),
+                pin.computeGeneralizedGravity(ref.model, ref.data, q),
+                atol=1e-9,
+            )
 
 
 def test_gravity_torques_match_pinocchio(free_world: SimWorld, ref: Pin) -> None:
@@ -156,7 +182,7 @@ def test_effort_limits_come_from_the_urdf_and_saturate(free_world: SimWorld, ref
         [np.inf] + [0.0] * 6,
         [-np.inf] + [0.0] * 6,
         'seven',
-        [[0.0] * 7],
+        [[0.0] * BAXTER.n],
     ],
     ids=['short', 'long', 'nan', 'inf', '-inf', 'text', '2d'],
 )
@@ -164,7 +190,7 @@ def test_bad_effort_is_rejected_and_leaves_the_state_unchanged(
     free_world: SimWorld, bad: object
 ) -> None:
     free_world.reset()
-    free_world.step(np.full(7, 0.5))
+    free_world.step(np.full(BAXTER.n, 0.5))
     before = free_world.joint_state(), free_world.time, free_world.measured_wrench()
     with pytest.raises(ValueError, match='effort'):
         free_world.step(bad)  # type: ignore[arg-type]
@@ -206,7 +232,7 @@ def test_joint_friction_follows_eq_68_on_spun_up_joints(ref: Pin) -> None:
     with make_world('plane_friction', placement={'depth': -0.04}) as w:
         q = np.array(w.config.start_joints)
         for speed in (2.0, 0.5, 0.1, 0.05, -0.08, -1.0):
-            qd = np.full(7, speed)
+            qd = np.full(BAXTER.n, speed)
             w.set_joint_state(q, qd)
             g = w.gravity_torque()
             w.step(g)
@@ -231,7 +257,7 @@ def pressed_states(w: SimWorld, rng: np.random.Generator, n: int) -> list[np.nda
     """Joint configurations near the start pose with the tool pressed into the surface."""
     q0, out = np.array(w.config.start_joints), []
     while len(out) < n:
-        q = q0 + rng.normal(0.0, 0.015, 7)
+        q = q0 + rng.normal(0.0, 0.015, BAXTER.n)
         w.set_joint_state(q)
         if 0.001 < w.contact().penetration < 0.03:
             out.append(q)
@@ -260,7 +286,7 @@ def test_static_press_on_the_plane_gives_k_e_delta(ref: Pin) -> None:
         p0 = w.surface_pose.position
         for q in pressed_states(w, np.random.default_rng(3), 6):
             w.set_joint_state(q)
-            pos, rot, _, _ = ref.sensor_pose_and_twist(q, np.zeros(7))
+            pos, rot, _, _ = ref.sensor_pose_and_twist(q, np.zeros(BAXTER.n))
             centre = pos - TOOL.r_off * rot[:, 2]
             delta = TOOL.r_R - n @ (centre - p0)
             assert delta > 0.001
@@ -278,7 +304,7 @@ def test_static_press_on_the_ball_gives_k_e_delta(ref: Pin) -> None:
         ball_centre = w.surface_pose.position
         for q in pressed_states(w, np.random.default_rng(4), 6):
             w.set_joint_state(q)
-            pos, rot, _, _ = ref.sensor_pose_and_twist(q, np.zeros(7))
+            pos, rot, _, _ = ref.sensor_pose_and_twist(q, np.zeros(BAXTER.n))
             centre = pos - TOOL.r_off * rot[:, 2]
             gap = centre - ball_centre
             delta = radius + TOOL.r_R - np.linalg.norm(gap)
@@ -302,7 +328,7 @@ def test_static_press_on_the_mannequin_gives_k_e_delta(ref: Pin) -> None:
         rot_s, pos_s = w.surface_pose.rotation, w.surface_pose.position
         for q in pressed_states(w, np.random.default_rng(5), 4):
             w.set_joint_state(q)
-            pos, rot, _, _ = ref.sensor_pose_and_twist(q, np.zeros(7))
+            pos, rot, _, _ = ref.sensor_pose_and_twist(q, np.zeros(BAXTER.n))
             c_l = rot_s.T @ (pos - TOOL.r_off * rot[:, 2] - pos_s)
             xs, ys = np.meshgrid(
                 np.linspace(c_l[0] - 0.05, c_l[0] + 0.05, 401),
@@ -329,7 +355,7 @@ def test_tangential_slide_on_the_frictional_plane_gives_b_e_v(
     n, p0 = w.surface_pose.rotation[:, 2], w.surface_pose.position
     rng = np.random.default_rng(6)
     for q in pressed_states(w, rng, 5):
-        qd = rng.normal(0.0, 0.1, 7)
+        qd = rng.normal(0.0, 0.1, BAXTER.n)
         w.set_joint_state(q, qd)
         pos, rot, v, omega = ref.sensor_pose_and_twist(q, qd)
         centre = pos - TOOL.r_off * rot[:, 2]
@@ -391,7 +417,7 @@ def test_two_worlds_in_one_process_are_independent_and_deterministic() -> None:
     with make_world('ball_move', seed=3) as a, make_world('ball_move', seed=3) as b:
         rng = np.random.default_rng(8)
         for _ in range(50):
-            tau = a.gravity_torque() + rng.normal(0.0, 0.5, 7)
+            tau = a.gravity_torque() + rng.normal(0.0, 0.5, BAXTER.n)
             a.step(tau)
             b.step(tau)
         np.testing.assert_array_equal(a.joint_state()[0], b.joint_state()[0])

@@ -32,8 +32,10 @@ from phri_controller.control.controller import (
 )
 from phri_controller.control.params import ControllerParams
 from phri_controller.control.supervisor import InputSupervisor, Level
-from phri_controller.description.robot import JOINT_NAMES, SENSOR_FRAME
+from phri_controller.description.robot import load_robot, SENSOR_FRAME
 import pytest
+
+JOINT_NAMES = load_robot('baxter').joints  # the robot these tests drive
 
 Q0 = np.array([-0.679, -0.9705, 2.043, 2.0352, -0.7084, 1.4468, 0.022])  # plane_friction's start
 ZERO7 = np.zeros(7)
@@ -104,7 +106,7 @@ def test_bad_inputs_are_rejected_counted_and_reported_and_the_last_good_one_kept
         'desired_velocity_axes': 1,
     }
     assert [k for k, _ in heard] == list(sup.rejected)
-    assert "missing joint(s) ['right_w2']" in heard[2][1]
+    assert "missing controlled joint(s) ['right_w2']" in heard[2][1]
     assert sup.status().level is Level.WARN and 'rejected inputs' in sup.status().message
 
 
