@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 from phri_controller.control.model import RobotModel
-from phri_controller.description.robot import load_robot, ToolGeometry
+from phri_controller.description.robot import load_robot, RobotProfile, ToolGeometry
 import pinocchio as pin
 
 START_Q = np.array([-0.155, 0.318, 0.466, 1.907, 0.638, -0.799, 1.567])  # tool z pointing down
@@ -46,9 +46,10 @@ class PlanePlant:
         depth: float = 0.0,
         q0: np.ndarray = START_Q,
         dt: float = 1e-3,
+        robot: RobotProfile | None = None,
     ) -> None:
         self.tool = tool
-        self.robot = RobotModel(load_robot('baxter'), tool)
+        self.robot = RobotModel(robot or load_robot('baxter'), tool)
         self.dt = dt
         self.q = q0.copy()
         self.qdot = np.zeros(self.robot.n)

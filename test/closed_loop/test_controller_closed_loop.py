@@ -15,7 +15,7 @@
 """The controller core in closed loop with a Pinocchio truth plant (fast, no PyBullet, no ROS)."""
 
 import numpy as np
-from phri_controller.control.controller import HybridController
+from phri_controller.control.controller import controller_for, HybridController, Mode
 from phri_controller.control.params import ControllerParams
 from phri_controller.description.robot import load_robot
 from pinocchio_plant import PlanePlant
@@ -160,3 +160,66 @@ def test_the_params_file_holds_table_i_and_loads_as_the_defaults():
     assert ControllerNodeParams.from_dict(node_values) == ControllerNodeParams()
     assert ControllerParams.from_dict(values) == ControllerParams()
     assert values['Q'] == [24.0, 48.0, 48.0, 60.0, 72.0, 72.0, 84.0]  # Table I
+
+
+def near_singular_jaco(joint: int, offset: float, damping: float) -> dict[str, object]:
+    """
+    Press 5 N and slide 2 cm/s with the 6-joint JACO2 started ``offset`` rad from a singularity.
+
+    Joint 5 at pi aligns the spherical wrist's axes 4 and 6; joint 3 at pi stretches the elbow.
+    The plane is placed at the tool, tilted 10 deg, so the law must also turn the tool.
+    """
+    robot = load_robot('jaco2')
+    q0 = np.array(robot.posture('down'))
+    q0[joint] = np.pi - offset
+    plant = PlanePlant(robot=robot, q0=q0, tilt_deg=10.0, b_e=100.0, depth=0.002)
+    sigma0 = np.linalg.svd(plant.robot.evaluate(plant.q, plant.qdot).J, compute_uv=False).min()
+    ctl = controller_for(
+        None, robot, {'force_ramp_rate': 2.0, 'velocity_timeout': 0.0, 'pinv_damping_max': damping}
+    )
+    ctl.set_desired_force(5.0)
+    ctl.engage(True)
+    speed, force, efforts = [], [], []
+
+    def log(p, c, tau):
+        speed.append(np.abs(p.qdot))
+        force.append(-p.contact_wrench[2])
+        efforts.append(tau.copy())
+        return tau
+
+    run(plant, ctl, 1.5, on_step=log)
+    ctl.set_desired_velocity(0.0, 0.02)
+    run(plant, ctl, 2.5, on_step=log)
+    return {
+        'sigma0': sigma0,
+        'speed': np.max(np.array(speed) / plant.robot.velocity_limits),  # of the rated speed
+        'max_force': max(force),
+        'force': force[-1],
+        'efforts': np.array(efforts),
+        'limits': plant.robot.effort_limits,
+        'misalignment': plant.misalignment_deg(),
+        'mode': ctl.mode,
+        'fault': ctl.telemetry.fault,
+    }
+
+
+@pytest.mark.parametrize('joint', [4, 2], ids=['wrist', 'elbow'])
+def test_a_six_joint_arm_stays_safe_next_to_a_singularity(joint):
+    """The damped J+ (pinv_sigma_min, pinv_damping_max) keeps the joints slow at sigma_min 5e-3."""
+    r = near_singular_jaco(joint, offset=0.03, damping=0.05)
+    assert r['sigma0'] < 0.01  # well inside the damped zone (pinv_sigma_min 0.02)
+    assert r['speed'] < 0.9, r  # below the guard's fraction of every joint's rated speed
+    assert r['max_force'] < 5.5, r  # never pressed harder than commanded (+0.5 N)
+    assert np.all(np.isfinite(r['efforts']))
+    assert np.all(np.abs(r['efforts']) <= r['limits'] + 1e-9)
+    assert r['mode'] is Mode.IN_CONTACT and not r['fault'], r
+    if joint == 4:  # the wrist singularity costs no task: the plane is reached and followed
+        assert r['force'] == pytest.approx(5.0, abs=0.3)
+        assert r['misalignment'] < 1.0
+
+
+def test_without_the_damping_the_wrist_singularity_throws_the_joints():
+    """The same start with an undamped J+: why the damping is there (and the test can fail)."""
+    r = near_singular_jaco(4, offset=0.03, damping=0.0)
+    assert r['speed'] > 1.0  # some joint above its rated speed
+    assert r['mode'] is Mode.FAULTED
