@@ -293,5 +293,6 @@ class InputSupervisor:
             ('energy_tank', f'{tm.tank:.4f}'),
             ('energy_tank_scale', f'{tm.tank_scale:.3f}'),
             ('excess_work', f'{tm.excess_work:.4f}'),
+            ('last_rejection', self.last_rejection),
         ) + tuple((f'rejected_{k}', str(v)) for k, v in self.rejected.items())
         return Status(level, message, values)

@@ -33,6 +33,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 from std_srvs.srv import SetBool, Trigger
+import yaml
 
 pytestmark = pytest.mark.ros
 
@@ -243,3 +244,50 @@ def test_params_file_loads_and_runtime_changes_are_validated(ros_process, ros_cl
     result = ros_client.call(set_, SetParameters.Request(parameters=[order])).results[0]
     assert not result.successful and 'read-only' in result.reason
     assert ctl.alive()
+
+
+def test_panda_controller_takes_its_model_from_robot_description(
+    ros_process, ros_client, tmp_path
+):
+    """
+    A user profile with ``urdf: topic``: the model is the URDF the sim publishes.
+
+    As on a real robot (robot_state_publisher's description). Until it arrives the controller
+    refuses to engage; then it presses and slides the 7-joint Panda (judged on the sim's
+    ground-truth contact force, not on the controller's view).
+    """
+    profile = yaml.safe_load(load_robot('panda').source.read_text())
+    profile.update(name='my_panda', urdf='topic')
+    path = tmp_path / 'my_panda.yaml'
+    path.write_text(yaml.safe_dump(profile))
+    ctl = ros_process(
+        'controller_node',
+        '-p',
+        f'robot:={path}',
+        '-p',
+        'scenario:=plane_friction',
+        '-p',
+        'use_sim_time:=true',
+    )
+    assert ros_client.spin_until(
+        lambda: 'waiting for /robot_description' in ctl.stderr(), START_TIMEOUT
+    ), ctl.failure_report()
+    engage = ros_client.node.create_client(SetBool, topics.ENGAGE)
+    refused = ros_client.call(engage, SetBool.Request(data=True), timeout=START_TIMEOUT)
+    assert not refused.success and 'waiting for /robot_description' in refused.message
+    sim = ros_process('sim_bridge_node', '-p', 'robot:=panda', '-p', 'scenario:=plane_friction')
+    probe = Probe(ros_client)
+    assert ros_client.spin_until(
+        lambda: probe.filtered is not None and probe.contact is not None and probe.t is not None,
+        START_TIMEOUT,
+    ), ctl.failure_report() + sim.failure_report()
+    assert 'model from /robot_description: 7 joints' in ctl.stderr()
+    probe.force.publish(Float64(data=10.0))
+    response = ros_client.call(probe.engage, SetBool.Request(data=True))
+    assert response.success, response.message
+    probe.run_for(3.0)
+    assert -probe.contact == pytest.approx(10.0, abs=0.5)
+    tail = probe.run_for(2.0, velocity=(0.0, 0.015))
+    assert np.mean(tail) == pytest.approx(0.015, abs=0.003)
+    assert -probe.contact == pytest.approx(10.0, abs=0.5)
+    assert sim.alive() and ctl.alive()

@@ -143,3 +143,28 @@ def test_headless_demo_writes_the_same_topics(ros_env, tmp_path):
     metrics = json.loads((out / 'report' / 'metrics.json').read_text())
     assert not [n for n in metrics['notes'] if 'lacks' in n or 'assumed' in n], metrics['notes']
     assert counts['/joint_states'] == 1001  # t = 0 ... 1 s at 1 kHz, deterministic
+
+
+def test_phri_demo_with_the_panda_records_and_judges_the_panda(ros_env, tmp_path):
+    """
+    The whole graph on another robot: the bag carries its description, the report its joints.
+
+    Judged from ground truth after the 5 s alignment with the Sec. V-C bound.
+    """
+    out = tmp_path / 'runs' / 'panda'
+    done = _demo(
+        ['--robot', 'panda', '--scenario', 'plane_friction', '--duration', '7', '--out', str(out)],
+        ros_env,
+    )
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
+    _check_bag_reads_back(out)
+    counts = _bag_topics(out)
+    assert counts['/robot_description'] == 1 and counts['/phri/run'] == 1
+    metrics = json.loads((out / 'report' / 'metrics.json').read_text())
+    assert metrics['robot'] == 'panda'
+    assert metrics['joints'] == [f'panda_joint{i}' for i in range(1, 8)]
+    assert metrics['effort_limits_from'] == '/robot_description'
+    slide = next(p for p in metrics['phases'] if p['name'] == 'slide+')
+    assert slide['force_error_truth']['max_abs'] < 0.5, slide['force_error_truth']
+    pos = slide['position_error_commanded']  # against the user's command (the paper's Fig. 12)
+    assert pos['max_abs'] < 0.002, pos  # <= 0.2 cm

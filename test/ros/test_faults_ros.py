@@ -545,3 +545,65 @@ def test_restart_the_controller_mid_contact_and_reengage(ros_process, ros_client
     sim.stop()
     second.stop()
     assert_bag_intact(recorder, output, min_efforts=3000)  # both controllers' efforts
+
+
+# /robot/joint_states of a real Baxter: both arms, head and torso, in alphabetical order
+BAXTER_17 = (
+    ['head_nod', 'head_pan']
+    + [f'left_{j}' for j in ('e0', 'e1', 's0', 's1', 'w0', 'w1', 'w2')]
+    + [f'right_{j}' for j in ('e0', 'e1', 's0', 's1', 'w0', 'w1', 'w2')]
+    + ['torso_t0']
+)
+GRIPPER = [*JOINT_NAMES, 'right_gripper_l_finger_joint', 'right_gripper_r_finger_joint']
+
+
+def set_joint_state(js: JointState, names: list[str]) -> None:
+    """Ours at Q0/QDOT0 wherever they are in ``names``; any other joint far off (9.9 rad)."""
+    ours = dict(zip(JOINT_NAMES, zip(Q0, QDOT0)))
+    js.name = list(names)
+    js.position = [ours[n][0] if n in ours else 9.9 for n in names]
+    js.velocity = [ours[n][1] if n in ours else -9.9 for n in names]
+    js.effort = [0.0] * len(names)
+
+
+@pytest.mark.parametrize('names', [BAXTER_17, GRIPPER], ids=['baxter_17_joints', 'gripper'])
+def test_joint_states_with_other_joints_are_controlled_and_a_missing_joint_is_named(
+    ros_process, ros_client, names
+):
+    """ROS convention: a superset of the controlled joints is read by name, the rest ignored."""
+    proc = ros_process(
+        'controller_node', '-p', 'use_sim_time:=true', '-p', 'diagnostics_period:=0.1'
+    )
+    ctl = Controller(ros_client)
+    sim = FakeSim(ros_client, ctl)
+    set_joint_state(sim.js, names)
+    assert ros_client.spin_until(
+        lambda: sim.connected() and ctl.engage_client.service_is_ready(), START_TIMEOUT
+    ), proc.failure_report()
+    sim.run(30)
+    # the passive hold of *our* joints at Q0, QDOT0: the right values were picked by name
+    np.testing.assert_allclose(ctl.efforts[-1], passive_effort(), atol=1e-9)
+    response = ctl.engage(True)
+    assert response.success, response.message
+    mark = len(ctl.diagnostics)
+    assert ros_client.spin_until(  # step on until a status reports the engaged state
+        lambda: sim.run(5) is None and len(ctl.diagnostics) > mark, 60.0
+    )
+    assert not np.allclose(ctl.efforts[-1], passive_effort(), atol=1e-6)  # contact control
+    status = ctl.diagnostics[-1]
+    assert status.message.startswith('engaged') and 'rejected' not in status.message, status
+
+    # right_w1 dropped: refused by name, not answered, the arm keeps its last command
+    set_joint_state(sim.js, [n for n in names if n != 'right_w1'])
+    answered = len(ctl.efforts)
+    mark = len(ctl.diagnostics)
+    for _ in range(5):
+        sim.publish()
+    status = ctl.wait_diagnostic(
+        lambda s: {v.key: v.value for v in s.values}.get('rejected_joint_state') == '5',
+        mark,
+    )
+    last = {v.key: v.value for v in status.values}['last_rejection']
+    assert "missing controlled joint(s) ['right_w1']" in last, last
+    assert len(ctl.efforts) == answered
+    assert proc.alive()
