@@ -88,7 +88,8 @@ class ToolGeometry:
 
     ``r_off``: distance from the sphere centre to the sensor origin (the centre lies on the
     tool axis, behind the sensor), m. ``r_R``: sphere radius, m, larger than ``r_off`` so the
-    sphere protrudes ``r_R - r_off`` beyond the sensor. ``mass``: kg (sensor + tool).
+    sphere protrudes ``r_R - r_off`` beyond the sensor. ``mass``: kg (what the sensor carries).
+    ``com``: its centre of mass in the sensor frame, m (None: the sphere centre, (0, 0, -r_off)).
     The paper gives no dimensions; these were chosen so that the F/T noise of Sec. V-C
     (sigma 0.0315 N*m) moves the torque-derived attitude estimate by less than its 0.01 claim.
     """
@@ -96,6 +97,7 @@ class ToolGeometry:
     r_off: float = 0.05
     r_R: float = 0.08
     mass: float = 0.3
+    com: tuple[float, float, float] | None = None
 
     def __post_init__(self) -> None:
         if not (self.r_off > 0.0 and self.r_R > self.r_off):
@@ -104,6 +106,15 @@ class ToolGeometry:
             )
         if not self.mass > 0.0:
             raise ValueError(f'tool mass must be > 0, got {self.mass}')
+        if self.com is not None and (
+            len(self.com) != 3 or not all(np.isfinite(v) for v in self.com)
+        ):
+            raise ValueError(f'tool com must be 3 finite numbers (m), got {self.com}')
+
+    @property
+    def centre_of_mass(self) -> tuple[float, float, float]:
+        """Return the tool's centre of mass in the sensor frame, m."""
+        return (0.0, 0.0, -self.r_off) if self.com is None else self.com
 
     @property
     def tip_offset(self) -> float:
@@ -117,14 +128,17 @@ class ToolGeometry:
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any], where: str = 'tool') -> ToolGeometry:
-        """Return the tool of a mapping {r_off, r_R, mass} (missing keys: the defaults)."""
-        unknown = set(d) - {'r_off', 'r_R', 'mass'}
+        """Return the tool of a mapping {r_off, r_R, mass, com} (missing keys: the defaults)."""
+        unknown = set(d) - {'r_off', 'r_R', 'mass', 'com'}
         if unknown:
             raise ValueError(
-                f'{where}: unknown key(s) {sorted(unknown)}; allowed: mass, r_R, r_off'
+                f'{where}: unknown key(s) {sorted(unknown)}; allowed: com, mass, r_R, r_off'
             )
         try:
-            return cls(**{k: float(v) for k, v in d.items()})
+            kw: dict[str, Any] = {k: float(v) for k, v in d.items() if k != 'com'}
+            if d.get('com') is not None:
+                kw['com'] = _vector3(d['com'], f'{where}.com')
+            return cls(**kw)
         except (TypeError, ValueError) as err:
             raise ValueError(f'{where}: {err}') from None
 
@@ -398,8 +412,8 @@ def _inertial(
 def _tool_link(tool: ToolGeometry) -> ET.Element:
     """Return the tool body, with its origin at the sensor and its sphere centre at -r_off on z."""
     link = ET.Element('link', name=TOOL_BODY)
-    # The mass is lumped at the tool's centroid, taken at the sphere centre (a solid ball).
-    _inertial(link, (0.0, 0.0, -tool.r_off), tool.mass, 0.4 * tool.mass * tool.r_R**2)
+    # The mass is lumped at the tool's centre of mass (default: the sphere centre, a solid ball).
+    _inertial(link, tool.centre_of_mass, tool.mass, 0.4 * tool.mass * tool.r_R**2)
     for tag in ('visual', 'collision'):
         shape = ET.SubElement(link, tag)
         ET.SubElement(shape, 'origin', xyz=f'0 0 {-tool.r_off:.9g}', rpy='0 0 0')
