@@ -25,14 +25,19 @@ Schema (defaults in brackets)::
       start_joints: down | {joint: rad, ...}   # required: a posture of the robot profile, or
                                                # a position for every controlled joint
       surface:
-        type: plane | ball | mannequin   # required
-        size: {...}         # per type, see PlaneSize/BallSize/MannequinSize
+        type: plane | ball | mannequin | human   # required
+        size: {...}         # per type, see PlaneSize/BallSize/MannequinSize/HumanSize
         placement:          # surface pose RELATIVE to the tool at start_joints
           tilt_deg: [0]     # angle between the tool z axis and the inward surface normal, deg
           tilt_axis: [[1, 0, 0]]  # tool-frame axis the inward normal turns about (from +z_tool)
           depth: [0.001]    # start penetration of the tool sphere into the surface, m (< 0: a gap)
           yaw_deg: [0]      # turn of the surface about its normal (its local x vs. the tool's x)
           anchor: [[0, 0]]  # plane/mannequin: local (x, y) of the surface point touched at start
+        # a human's placement instead (the body stays upright, no tilt; Placement._human):
+        #   anchor: {link: left_lowerarm, at: [0.5], side: [[0, 0, 1]]}   # SkinAnchor
+        #   facing: [[1, 0, 0]]   # tool-frame direction the body's forward (x) is turned to
+        #   yaw_deg: [0]          # then turned about the vertical, deg
+        #   depth: [0.001]
         contact:            # eq. (12), spring-damper
           k_e: [506]        # normal stiffness, N/m (Table I)
           b_e: [100]        # tangential viscous damping, N*s/m (Table I)
@@ -70,7 +75,7 @@ import numpy as np
 from phri_controller.description.robot import RobotProfile
 
 ROOT = 'sim_bridge'
-SURFACE_TYPES = ('plane', 'ball', 'mannequin')
+SURFACE_TYPES = ('plane', 'ball', 'mannequin', 'human')
 
 # Table I of the paper (joint friction of eq. 68, environment of eq. 12).
 TABLE_I_F_C = (0.07, 0.07, 0.07, 0.07, 0.014, 0.014, 0.0035)
@@ -92,7 +97,10 @@ DEFAULT_HOLD_KD = (15.0, 15.0, 8.0, 8.0, 1.0, 1.0, 0.2)
 
 
 def _mapping(
-    value: Any, path: str, allowed: set[str] | tuple[str, ...], required: tuple[str, ...] = ()
+    value: Any,
+    path: str,
+    allowed: set[str] | tuple[str, ...] | _AnyKey,
+    required: tuple[str, ...] = (),
 ) -> Mapping[str, Any]:
     if value is None:
         value = {}
@@ -139,6 +147,30 @@ def _vector(value: Any, path: str, n: int, *, lo: float | None = None) -> tuple[
     if len(value) != n:
         raise ValueError(f'{path}: must have {n} elements, got {len(value)}')
     return tuple(_float(v, f'{path}[{i}]', lo=lo) for i, v in enumerate(value))
+
+
+def _direction(value: Any, path: str) -> tuple[float, float, float]:
+    v = np.array(_vector(value, path, 3))
+    norm = float(np.linalg.norm(v))
+    if norm < 1e-9:
+        raise ValueError(f'{path}: must be a non-zero direction, got {value!r}')
+    return tuple(float(x) for x in v / norm)  # type: ignore[return-value]
+
+
+def _names(value: Any, path: str) -> tuple[str, ...]:
+    if isinstance(value, (str, bytes, Mapping)) or not hasattr(value, '__len__') or not value:
+        raise ValueError(f'{path}: must be a non-empty list of names, got {value!r}')
+    for i, v in enumerate(value):
+        if not isinstance(v, str) or not v:
+            raise ValueError(f'{path}[{i}]: must be a name, got {v!r}')
+    return tuple(value)
+
+
+class _AnyKey:
+    """Allows any key in :func:`_mapping` (names checked elsewhere, e.g. against a URDF)."""
+
+    def __contains__(self, key: object) -> bool:
+        return isinstance(key, str)
 
 
 def _get(d: Mapping[str, Any], key: str, default: Any) -> Any:
@@ -224,6 +256,75 @@ class MannequinSize:
 
 
 @dataclass(frozen=True)
+class TableSize:
+    """A table (seen, never touched) whose top is under the lowest point of ``under``'s meshes."""
+
+    under: tuple[str, ...]  # links resting on it (their lowest vertex sets the top's height)
+    length: float = 0.6  # along the body's x (forward), m
+    width: float = 1.0  # along the body's y, m
+    thickness: float = 0.04  # m
+    reach: float = 0.0  # how far the table's near edge is behind ``under``'s rearmost point, m
+
+    @classmethod
+    def from_dict(cls, d: Any, path: str) -> TableSize:
+        d = _mapping(d, path, ('under', 'length', 'width', 'thickness', 'reach'), ('under',))
+        kw: dict[str, Any] = {'under': _names(d['under'], f'{path}.under')}
+        for k in ('length', 'width', 'thickness'):
+            if k in d:
+                kw[k] = _float(d[k], f'{path}.{k}', lo=0.0, lo_open=True)
+        if 'reach' in d:
+            kw['reach'] = _float(d['reach'], f'{path}.reach', lo=0.0)
+        return cls(**kw)
+
+
+@dataclass(frozen=True)
+class HumanSize:
+    """
+    The human body (:mod:`sim_bridge.human`): its posture and the links the tool may touch.
+
+    ``posture`` sets joints of example-robot-data's human.urdf (rad; the rest stay at zero, the
+    body standing with its arms down); the names and ranges are checked against the URDF.
+    """
+
+    posture: tuple[tuple[str, float], ...] = ()
+    touch: tuple[str, ...] = ()
+    table: TableSize | None = None
+
+    @classmethod
+    def from_dict(cls, d: Any, path: str) -> HumanSize:
+        d = _mapping(d, path, ('posture', 'touch', 'table'), required=('touch',))
+        posture = _mapping(d.get('posture'), f'{path}.posture', _AnyKey())
+        return cls(
+            posture=tuple(
+                (str(k), _float(v, f'{path}.posture.{k}')) for k, v in sorted(posture.items())
+            ),
+            touch=_names(d['touch'], f'{path}.touch'),
+            table=None
+            if d.get('table') is None
+            else TableSize.from_dict(d['table'], f'{path}.table'),
+        )
+
+
+@dataclass(frozen=True)
+class SkinAnchor:
+    """The human's skin point touched at the start (:meth:`sim_bridge.human.HumanBody.anchor`)."""
+
+    link: str
+    at: float = 0.5  # fraction along the link's segment (its joint to its child joint)
+    side: tuple[float, float, float] = (0.0, 0.0, 1.0)  # body frame: the tool comes from there
+
+    @classmethod
+    def from_dict(cls, d: Any, path: str) -> SkinAnchor:
+        d = _mapping(d, path, ('link', 'at', 'side'), required=('link',))
+        kw: dict[str, Any] = {'link': _names([d['link']], f'{path}.link')[0]}
+        if 'at' in d:
+            kw['at'] = _float(d['at'], f'{path}.at', lo=0.0, hi=1.0)
+        if 'side' in d:
+            kw['side'] = _direction(d['side'], f'{path}.side')
+        return cls(**kw)
+
+
+@dataclass(frozen=True)
 class Placement:
     """The surface pose relative to the tool at the start configuration (see module doc)."""
 
@@ -232,9 +333,13 @@ class Placement:
     depth: float = 0.001
     yaw_deg: float = 0.0
     anchor: tuple[float, float] = (0.0, 0.0)
+    skin: SkinAnchor | None = None  # human: the skin point touched at the start
+    facing: tuple[float, float, float] = (1.0, 0.0, 0.0)  # human: tool-frame heading of body x
 
     @classmethod
     def from_dict(cls, d: Any, path: str, surface_type: str) -> 'Placement':
+        if surface_type == 'human':
+            return cls._human(d, path)
         d = _mapping(d, path, ('tilt_deg', 'tilt_axis', 'depth', 'yaw_deg', 'anchor'))
         kw: dict[str, Any] = {}
         if 'tilt_deg' in d:
@@ -255,6 +360,25 @@ class Placement:
             if surface_type == 'ball':
                 raise ValueError(f'{path}.anchor: a ball has no anchor (it is symmetric)')
             kw['anchor'] = _vector(d['anchor'], f'{path}.anchor', 2)
+        return cls(**kw)
+
+    @classmethod
+    def _human(cls, d: Any, path: str) -> 'Placement':
+        """
+        Read a human's placement: the body stays upright (:func:`sim_bridge.surfaces.place_human`).
+
+        ``anchor`` is a :class:`SkinAnchor`; ``facing`` the tool-frame direction whose horizontal
+        part the body's x (forward) takes, then turned by ``yaw_deg`` about the vertical. There
+        is no tilt: the start misalignment is the skin's own slope against the tool axis.
+        """
+        d = _mapping(d, path, ('anchor', 'facing', 'yaw_deg', 'depth'), required=('anchor',))
+        kw: dict[str, Any] = {'skin': SkinAnchor.from_dict(d['anchor'], f'{path}.anchor')}
+        if 'facing' in d:
+            kw['facing'] = _direction(d['facing'], f'{path}.facing')
+        if 'depth' in d:
+            kw['depth'] = _float(d['depth'], f'{path}.depth', lo=-0.05, hi=0.04)
+        if 'yaw_deg' in d:
+            kw['yaw_deg'] = _float(d['yaw_deg'], f'{path}.yaw_deg', lo=-360.0, hi=360.0)
         return cls(**kw)
 
 
@@ -281,8 +405,8 @@ class ContactParams:
 
 @dataclass(frozen=True)
 class SurfaceConfig:
-    kind: str  # the YAML key `type`: plane, ball or mannequin
-    size: PlaneSize | BallSize | MannequinSize
+    kind: str  # the YAML key `type`: plane, ball, mannequin or human
+    size: PlaneSize | BallSize | MannequinSize | HumanSize
     placement: Placement
     contact: ContactParams
 
@@ -292,7 +416,14 @@ class SurfaceConfig:
         kind = d['type']
         if kind not in SURFACE_TYPES:
             raise ValueError(f'{path}.type: must be one of {list(SURFACE_TYPES)}, got {kind!r}')
-        size_cls = {'plane': PlaneSize, 'ball': BallSize, 'mannequin': MannequinSize}[kind]
+        size_cls = {
+            'plane': PlaneSize,
+            'ball': BallSize,
+            'mannequin': MannequinSize,
+            'human': HumanSize,
+        }[kind]
+        if kind == 'human' and d.get('size') is None:
+            raise ValueError(f'{path}.size: missing (a human needs at least its touch links)')
         return cls(
             kind=kind,
             size=size_cls.from_dict(d.get('size'), f'{path}.size'),

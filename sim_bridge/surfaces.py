@@ -24,7 +24,9 @@ Local frames: every surface has its outward side towards local +z at its anchor 
 * ball: a sphere of ``radius`` centred at the local origin; its anchor is the top (0, 0, R);
 * mannequin: the height field z = :func:`mannequin_height` (x along the spine towards the head,
   y across the back), meshed as a fine triangle mesh (OBJ in a cache folder) and loaded as a
-  static concave mesh.
+  static concave mesh;
+* human: example-robot-data's human body in a posture (:mod:`sim_bridge.human`); its frame is
+  the body's (x forward, z up), and it is placed upright (:func:`place_human`).
 
 Only the geometry lives here; the contact force is computed from PyBullet's closest-point
 queries in :mod:`sim_bridge.world`. No ROS.
@@ -34,6 +36,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import hashlib
+import math
 import os
 from pathlib import Path
 import tempfile
@@ -46,6 +49,7 @@ from sim_bridge.config import (
     PlaneSize,
     SurfaceConfig,
 )
+from sim_bridge.human import SkinPoint
 
 
 def rim_profile(t: np.ndarray, height: float, rim_radius: float, foot_radius: float) -> np.ndarray:
@@ -266,3 +270,31 @@ class MannequinNormals:
             + (1 - u) * v * n[i, j + 1]
         )
         return m / np.linalg.norm(m)
+
+
+def place_human(
+    placement: Placement,
+    skin: SkinPoint,
+    sphere_centre: np.ndarray,
+    tool_rotation: np.ndarray,
+) -> SurfacePose:
+    """
+    Return where the human body goes so that the tool touches its skin anchor at the start.
+
+    The body stays upright (its z along the world's): it is only turned about the vertical and
+    moved. Its x (forward) takes the horizontal part of the tool-frame direction ``facing``,
+    turned by ``yaw_deg``; then the anchor's sphere centre, moved ``depth`` towards the skin
+    along the normal, is put at the tool sphere's centre. The start misalignment is whatever
+    angle the skin's normal there makes with the tool axis.
+    """
+    heading = tool_rotation @ np.asarray(placement.facing)
+    heading[2] = 0.0
+    if np.linalg.norm(heading) < 0.1:
+        raise ValueError(
+            'sim_bridge.surface.placement.facing: points (nearly) vertically at the start '
+            'posture, so it gives the body no heading'
+        )
+    yaw = math.atan2(heading[1], heading[0]) + math.radians(placement.yaw_deg)
+    rotation = rotation_about(np.array([0.0, 0.0, 1.0]), yaw)
+    centre = skin.centre - placement.depth * skin.normal
+    return SurfacePose(position=np.asarray(sphere_centre) - rotation @ centre, rotation=rotation)

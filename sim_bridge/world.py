@@ -53,10 +53,12 @@ from phri_controller.description.robot import (
 from phri_controller.description.scenario import sim_section
 import pybullet as p
 from pybullet_utils.bullet_client import BulletClient
-from sim_bridge.config import BallSize, MannequinSize, PlaneSize, SimConfig
+from sim_bridge.config import BallSize, HumanSize, MannequinSize, PlaneSize, SimConfig
+from sim_bridge.human import HumanBody
 from sim_bridge.models import contact_force, joint_friction_torque, wrench_in_frame
 from sim_bridge.surfaces import (
     MannequinNormals,
+    place_human,
     place_surface,
     SurfacePose,
     write_mannequin_obj,
@@ -182,7 +184,17 @@ class SimWorld:
 
         self._set_joints(np.array(config.start_joints), np.zeros(self.n))
         centre, rot = self._sphere_centre_and_rotation()
-        self.surface_pose: SurfacePose = place_surface(config.surface, centre, rot, tool.r_R)
+        self.human: HumanBody | None = None
+        placement = config.surface.placement
+        if isinstance(config.surface.size, HumanSize):
+            self.human = HumanBody(config.surface.size)
+            assert placement.skin is not None  # required for a human (Placement._human)
+            skin = self.human.anchor(
+                placement.skin, tool.r_R, 'sim_bridge.surface.placement.anchor'
+            )
+            self.surface_pose: SurfacePose = place_human(placement, skin, centre, rot)
+        else:
+            self.surface_pose = place_surface(config.surface, centre, rot, tool.r_R)
         self.surface = self._create_surface()
         # PyBullet's own solver must not also push the tool: the spring-damper is the contact.
         for link in range(-1, c.getNumJoints(self.robot)):
@@ -227,6 +239,8 @@ class SimWorld:
             return c.createMultiBody(
                 0.0, -1, vis, basePosition=list(self.surface_pose.position), baseOrientation=quat
             )
+        elif isinstance(s, HumanSize):
+            return self._create_human(s)
         else:
             raise TypeError(f'unknown surface size {s!r}')
         quat = quaternion_from_matrix(self.surface_pose.rotation)
@@ -236,6 +250,30 @@ class SimWorld:
             vis,
             basePosition=list(self.surface_pose.position),
             baseOrientation=list(quat),
+        )
+
+    def _create_human(self, size: HumanSize) -> int:
+        """Show the posed body (and its table); the contact is :meth:`HumanBody.nearest`."""
+        c, pose = self._client, self.surface_pose
+        assert self.human is not None
+        quat = list(quaternion_from_matrix(pose.rotation))
+        vis = c.createVisualShape(
+            p.GEOM_MESH, fileName=self.human.write_obj(), rgbaColor=[0.93, 0.78, 0.68, 1]
+        )
+        if size.table is not None:
+            centre, half = self.human.table_box(size.table)
+            table = c.createVisualShape(
+                p.GEOM_BOX, halfExtents=list(half), rgbaColor=[0.6, 0.45, 0.3, 1]
+            )
+            c.createMultiBody(
+                0.0,
+                -1,
+                table,
+                basePosition=list(pose.position + pose.rotation @ centre),
+                baseOrientation=quat,
+            )
+        return c.createMultiBody(
+            0.0, -1, vis, basePosition=list(pose.position), baseOrientation=quat
         )
 
     # -- state --------------------------------------------------------------------------------
@@ -348,8 +386,17 @@ class SimWorld:
         QUERY_MARGIN or off the surface.
 
         Plane and ball: PyBullet's getClosestPoints on the tool link (the sphere must be the
-        tool's, at its current pose); mannequin: ray-cast projection on the mesh.
+        tool's, at its current pose); mannequin: ray-cast projection on the mesh; human: coal
+        distance from the centre to the touchable segment meshes.
         """
+        if self.human is not None:
+            rot, pos = self.surface_pose.rotation, self.surface_pose.position
+            distance, _, normal_b = self.human.nearest(rot.T @ (centre - pos))
+            penetration = self.tool.r_R - distance
+            if penetration < -QUERY_MARGIN:
+                return None
+            normal = rot @ normal_b
+            return penetration, centre - self.tool.r_R * normal, normal
         if self._geometry is not None:
             found = self._mesh_closest_point(centre)
             if found is None:
