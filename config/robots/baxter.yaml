@@ -26,5 +26,13 @@ postures:                # rad; `python -m sim_bridge.tools.pose_search baxter K
     right_w0: 0.9241
     right_w1: 0.9149
     right_w2: -2.4593
+  forward_down_level:    # forward_down with the last joint turned so the tool y axis is level:
+    right_s0: -0.4845    # y slides across a back in front (human_back)
+    right_s1: -1.5635
+    right_e0: 0.4638
+    right_e1: 2.1718
+    right_w0: 0.9241
+    right_w1: 0.9149
+    right_w2: -1.7984
 phri_controller:
   joint_damping: [4.0, 4.0, 4.0, 4.0, 1.0, 1.0, 1.0]   # N*m*s/rad, the passive hold

@@ -14,6 +14,7 @@ postures:                # rad; `python -m sim_bridge.tools.pose_search jaco2 KI
   home: [4.80, 2.92, 1.00, 4.19, 1.44, 1.31]   # Kinova's home (275, 167.5, 57.5, 240, 82.5, 75 deg)
   down: [4.5423, 3.4247, 1.4559, 3.4492, 1.7883, 1.4748]
   forward_down: [3.9652, 3.3791, 1.3894, 3.6771, 2.2619, 1.1544]
+  forward_down_level: [3.9652, 3.3791, 1.3894, 3.6771, 2.2619, 1.9529]  # tool y level
 phri_controller:         # 6 joints: one value per joint; Table I's task-space gains are kept
   # rad/s^2. Eq. (17) wants Q above the disturbance's bound in joint acceleration: the JACO's
   # links are far lighter than Baxter's, so the same joint friction and model errors are a

@@ -13,6 +13,7 @@ postures:                # rad; `python -m sim_bridge.tools.pose_search panda KI
   home: [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]   # franka_ros2's ready pose
   down: [0.1279, -0.7032, -0.0838, -2.3496, 0.0045, 1.8215, 0.9112]
   forward_down: [0.0561, -0.7077, -0.1836, -1.9689, 0.2711, 1.9312, 0.5011]
+  forward_down_level: [0.0561, -0.7077, -0.1836, -1.9689, 0.2711, 1.9312, -0.5606]  # tool y level
 phri_controller:         # Table I's gains fit the Panda as they are (7 joints, like Baxter)
   joint_damping: [4.0, 4.0, 4.0, 4.0, 1.0, 1.0, 1.0]   # N*m*s/rad, the passive hold
 sim_bridge:

@@ -57,7 +57,7 @@ def section(name: str = 'plane_friction', robot=BAXTER) -> dict:
 
 
 def test_scenario_files_name_no_robot_and_start_from_a_posture() -> None:
-    for name in NAMES:
+    for name in (*NAMES, 'human_forearm', 'human_back'):
         data = yaml.safe_load((SCENARIOS / f'{name}.yaml').read_text())
         assert data['name'] == name
         assert {'description', 'sim_bridge'} <= set(data) and 'tool' not in data
