@@ -35,6 +35,13 @@ and ``/joint_states`` (in that order, every step), applies ``/effort_commands``,
 
 Bad commands (wrong length, NaN, inf) are rejected with a throttled log, counted on
 ``/diagnostics`` and never reach the physics.
+
+One commander (docs/safety.md): commands are applied only while exactly one publisher is matched
+on ``/effort_commands`` (DDS's matched count, seen before a new publisher's first message) and
+the graph names it as the node ``expected_commander``. Otherwise the sim applies no command
+from anyone, holds its position as after ``command_timeout`` (the hold steps on the wall clock,
+so no publisher drives the lockstep clock), and says ERROR on ``/diagnostics`` naming the
+publishers' nodes; it resumes, with a resync, once the expected commander alone remains.
 """
 
 from __future__ import annotations
@@ -64,6 +71,7 @@ from phri_controller.description.scenario import (
     scenario_path,
     sim_section,
 )
+from phri_controller.ros.commanders import CommanderGuard, publisher_nodes, UNKNOWN_NODE
 from phri_controller.ros.messages import (
     fill_stamp,
     fill_vector3,
@@ -78,6 +86,7 @@ from phri_controller.ros.parameters import (
 )
 from phri_controller.ros.process import run_node, ThrottledLog
 from rclpy.context import Context
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.utilities import remove_ros_args
@@ -91,6 +100,8 @@ STATE_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 COMMAND_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 REJECT_LOG_PERIOD = 1.0  # s of wall time between two logs of the same rejection reason
 MAX_STEPS_PER_TICK = 20  # catch-up bound of the wall-clock pacing, so callbacks keep being served
+GRAPH_PERIOD = 0.1  # s of wall time between two reads of /effort_commands' publishers
+GRAPH_PERIOD_UNNAMED = 0.01  # s, while a matched publisher's node is not in the graph yet
 
 
 def _check_scenario(value: str) -> str | None:
@@ -133,6 +144,11 @@ class SimNodeParams(Parameters):
         "controller's `joints`)",
         read_only=True,
         kind='str[]',
+    )
+    expected_commander: str = param(
+        topics.CONTROLLER_NODE,
+        'the node whose /effort_commands are applied (a bare name, or /namespace/name); the sim '
+        "applies none while another publisher is matched too ('' = any single publisher)",
     )
     lockstep: bool = param(
         True,
@@ -207,6 +223,7 @@ class Counters:
     saturated: int = 0
     hold_steps: int = 0
     steps_total: int = 0
+    refused_commander: int = 0  # valid commands not applied: not exactly one expected commander
 
 
 class SimBridge:
@@ -303,8 +320,18 @@ class SimBridge:
             type(self.joint_state.msg), topics.JOINT_STATES, STATE_QOS
         )
         self.pub_diagnostics = n.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10)
+        # one commander: DDS's matched count on every (un)match, the graph then and every
+        # GRAPH_PERIOD
+        self.guard = CommanderGuard(topics.EFFORT_COMMANDS, self.params.expected_commander)
+        self.pending: np.ndarray | None = None  # a command that came before its sender's name
+        self.matched = 0
+        self.graph_next = 0.0
         self.sub_effort = n.create_subscription(
-            Float64MultiArray, topics.EFFORT_COMMANDS, self._on_effort, COMMAND_QOS
+            Float64MultiArray,
+            topics.EFFORT_COMMANDS,
+            self._on_effort,
+            COMMAND_QOS,
+            event_callbacks=SubscriptionEventCallbacks(matched=self._on_matched),
         )
         self.srv_reset = n.create_service(Trigger, topics.SIM_RESET, self._on_reset)
         # the URDF in use, latched (robot_state_publisher's convention): a controller or a
@@ -395,12 +422,47 @@ class SimBridge:
         self.holding = holding
         if holding:
             self.hold_since_wall = now
-            self.log.warning(f'no effort command for {self.command_timeout:g} s: holding position')
+            if self.guard.verdict.apply:  # otherwise the commander verdict has said why
+                self.log.warning(
+                    f'no effort command for {self.command_timeout:g} s: holding position'
+                )
         else:
             self.log.info('effort commands resumed: leaving position hold')
         self._publish_diagnostics(now)
 
     # ------------------------------------------------------------------ callbacks
+
+    def _on_matched(self, info: Any) -> None:
+        """Re-judge when a publisher of /effort_commands comes or goes (before its 1st message)."""
+        self.matched = int(info.current_count)
+        self._read_graph()
+
+    def _read_graph(self) -> None:
+        """Re-read the publishers of /effort_commands; act at once if the verdict changed."""
+        names = publisher_nodes(self.node, topics.EFFORT_COMMANDS)
+        changed = self.guard.on_graph(names, self.matched)
+        unnamed = (
+            UNKNOWN_NODE in self.guard.publishers
+        )  # the graph lags the match: look again soon
+        self.graph_next = time.monotonic() + (GRAPH_PERIOD_UNNAMED if unnamed else GRAPH_PERIOD)
+        if changed:
+            self._on_verdict()
+
+    def _on_verdict(self) -> None:
+        """Act on a new commander verdict: stop applying commands at once, or allow them again."""
+        verdict = self.guard.verdict
+        now = time.monotonic()
+        if verdict.error:
+            self.pending = None
+            self.have_command = False
+            self.lockstep_policy.hold(now)
+            self.log.error(verdict.reason)
+        elif verdict.apply:
+            self.log.info(f'{verdict.reason}: applying its commands')
+        self._publish_diagnostics(now)
+        if verdict.apply and self.pending is not None:  # it came while the name was unknown
+            values, self.pending = self.pending, None
+            self._take(values)
 
     def _on_effort(self, msg: Float64MultiArray) -> None:
         values = np.frombuffer(msg.data, dtype=np.float64) if len(msg.data) else np.zeros(0)
@@ -408,9 +470,21 @@ class SimBridge:
         if reason is not None:
             self._reject(reason, values)
             return
+        self.counters.commands += 1
+        if not self.guard.verdict.apply:
+            if self.guard.verdict.error:
+                self.counters.refused_commander += 1
+                return
+            # one publisher the graph does not name yet: keep its newest command until it does
+            self.pending = values.copy()
+            self._read_graph()
+            return
+        self._take(values)
+
+    def _take(self, values: np.ndarray) -> None:
+        """Apply a valid command from the one expected commander (lockstep: step on it)."""
         self.command[self.command_order] = values  # to the world's (the robot's) joint order
         self.have_command = True
-        self.counters.commands += 1
         if np.any(np.abs(values) > self.limits_in_command_order):
             self.counters.saturated += 1
         now = time.monotonic()
@@ -461,6 +535,9 @@ class SimBridge:
         self.realtime_policy.period = self.dt / new.realtime_factor
         self.lockstep_policy.resync_window = new.resync_window
         self.diagnostics_period = 1.0 / new.diagnostics_rate
+        if new.expected_commander != self.guard.expected:
+            self.guard.expected = new.expected_commander
+            self._read_graph()
 
     def _timeout_steps(self, timeout: float) -> int:
         """command_timeout in whole physics steps (real-time mode counts sim time in steps)."""
@@ -471,6 +548,8 @@ class SimBridge:
     def loop_tick(self) -> float:
         """Step what is due now; return how long the loop may block (s)."""
         now = time.monotonic()
+        if now >= self.graph_next:
+            self._read_graph()
         if self.lockstep:
             policy = self.lockstep_policy
             for _ in range(MAX_STEPS_PER_TICK):
@@ -488,7 +567,11 @@ class SimBridge:
             for _ in range(MAX_STEPS_PER_TICK):
                 if not self.realtime_policy.poll(now):
                     break
-                fresh = self.have_command and self.steps - self.command_step < self.timeout_steps
+                fresh = (
+                    self.have_command
+                    and self.guard.verdict.apply
+                    and self.steps - self.command_step < self.timeout_steps
+                )
                 if not fresh:
                     self._set_holding(True, now)
                 self._step(self.command if fresh else None)
@@ -496,12 +579,15 @@ class SimBridge:
             deadline = self.realtime_policy.next_deadline()
         if now >= self.diag_next:
             self._publish_diagnostics(now)
-        return max(0.0, min(deadline, self.diag_next) - now)
+        return max(0.0, min(deadline, self.diag_next, self.graph_next) - now)
 
     # ------------------------------------------------------------------ diagnostics
 
     def command_status(self, now: float) -> tuple[int, str]:
         """(level, message) of the effort command status."""
+        verdict = self.guard.verdict
+        if verdict.error:
+            return DiagnosticStatus.ERROR, verdict.reason
         if self.holding:
             if self.lockstep:
                 age = now - (
@@ -559,6 +645,10 @@ class SimBridge:
                 KeyValue(key='rejected_non_finite', value=str(c.rejected_nonfinite)),
                 KeyValue(key='commands_over_effort_limit', value=str(c.saturated)),
                 KeyValue(key='hold_steps', value=str(c.hold_steps)),
+                KeyValue(key='command_steps', value=str(c.steps_total - c.hold_steps)),
+                KeyValue(key='commanders', value=','.join(self.guard.publishers)),
+                KeyValue(key='expected_commander', value=self.guard.expected),
+                KeyValue(key='commands_refused_commander', value=str(c.refused_commander)),
                 KeyValue(key='command_timeout', value=f'{self.command_timeout:g}'),
             ],
         )

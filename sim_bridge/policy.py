@@ -64,6 +64,13 @@ class LockstepPolicy:
         self.sync_needed = True
         self.wait_since = now
 
+    def hold(self, now: float) -> None:
+        """Hold position from ``now`` on, as after ``command_timeout`` (no commander to trust)."""
+        if self.phase is not Phase.HOLD:
+            self.phase = Phase.HOLD
+            self.next_hold_step = now
+        self.sync_needed = True
+
     def on_command(self, now: float) -> Action:
         """Take a valid command that arrived: STEP_COMMAND to step with it now, else NONE."""
         self.last_command = now

@@ -69,6 +69,8 @@ def main() -> int:
             '-p',
             'command_timeout:=5.0',
             '-p',
+            'expected_commander:=bench_echo',
+            '-p',
             'diagnostics_rate:=1.0',
         ],
         stdout=subprocess.DEVNULL,

@@ -181,7 +181,9 @@ def stamps_after_start(messages) -> list[int]:
 
 def sim_args(**params) -> list[str]:
     out = []
-    for key, value in {'scenario': 'plane_friction', **params}.items():
+    # the test is the controller: the sim applies only the expected commander's efforts
+    defaults = {'scenario': 'plane_friction', 'expected_commander': 'test_client'}
+    for key, value in {**defaults, **params}.items():
         if isinstance(value, bool):
             value = str(value).lower()
         out += ['-p', f'{key}:={value}']
