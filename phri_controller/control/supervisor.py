@@ -90,6 +90,7 @@ class InputSupervisor:
         self.rejected: dict[str, int] = {}
         self.last_rejection = ''  # the message of the latest rejected input
         self.input_problem: str | None = None  # a stale input right now (not latched)
+        self.other_commanders: tuple[str, ...] = ()  # other publishers of our command topic
 
     # ------------------------------------------------------------------ parameters
     def set_params(self, params: ControllerParams) -> None:
@@ -101,7 +102,8 @@ class InputSupervisor:
         )
 
     # ------------------------------------------------------------------ sensor inputs
-    def _reject(self, key: str, message: str) -> None:
+    def reject(self, key: str, message: str) -> None:
+        """Count a rejected input under ``key`` and pass its message on."""
         self.rejected[key] = self.rejected.get(key, 0) + 1
         self.last_rejection = message
         self.on_reject(key, message)
@@ -120,7 +122,7 @@ class InputSupervisor:
         """
         problem = safety.wrench_rejection(values, frame_id, SENSOR_FRAME)
         if problem is not None:
-            self._reject(problem[0], f'rejected {topics.WRIST_FT}: {problem[1]}')
+            self.reject(problem[0], f'rejected {topics.WRIST_FT}: {problem[1]}')
             return False
         self.wrench[:] = values
         self.have_wrench = True
@@ -145,7 +147,7 @@ class InputSupervisor:
         try:
             state = self.reader.read(names, position, velocity)
         except ValueError as err:
-            self._reject('joint_state', f'rejected {topics.JOINT_STATES}: {err}')
+            self.reject('joint_state', f'rejected {topics.JOINT_STATES}: {err}')
             return None
         if state is None:
             return None
@@ -175,12 +177,33 @@ class InputSupervisor:
             self.input_problem = None
         return stale
 
+    # ------------------------------------------------------------------ one commander
+    def sharing(self) -> str:
+        """Say who else publishes the command topic ('' while nobody does)."""
+        if not self.other_commanders:
+            return ''
+        return (
+            f'another publisher on {topics.EFFORT_COMMANDS}: {", ".join(self.other_commanders)} '
+            '(the robot takes torques from one controller only)'
+        )
+
+    def on_command_publishers(self, others: Sequence[str]) -> None:
+        """
+        Take the other publishers of the command topic (from the graph).
+
+        While any exists, an engaged controller faults to the passive safe state and engaging is
+        refused (:meth:`engage`).
+        """
+        self.other_commanders = tuple(others)
+        if self.other_commanders and self.ctl.engaged:
+            self.ctl.fault(self.sharing())
+
     # ------------------------------------------------------------------ user inputs
     def on_desired_force(self, value: float) -> bool:
         try:
             self.ctl.set_desired_force(value)
         except ValueError as err:
-            self._reject('desired_force', f'rejected {topics.DESIRED_FORCE}: {err}')
+            self.reject('desired_force', f'rejected {topics.DESIRED_FORCE}: {err}')
             return False
         return True
 
@@ -190,12 +213,12 @@ class InputSupervisor:
             twist, frame_id, ACCEPTED_VELOCITY_FRAMES, self.ctl.params.max_tangential_speed
         )
         if problem is not None:
-            self._reject(problem[0], f'rejected {topics.DESIRED_VELOCITY}: {problem[1]}')
+            self.reject(problem[0], f'rejected {topics.DESIRED_VELOCITY}: {problem[1]}')
             return False
         try:
             self.ctl.set_desired_velocity(float(twist[0]), float(twist[1]))
         except ValueError as err:
-            self._reject('desired_velocity', f'rejected {topics.DESIRED_VELOCITY}: {err}')
+            self.reject('desired_velocity', f'rejected {topics.DESIRED_VELOCITY}: {err}')
             return False
         return True
 
@@ -205,10 +228,12 @@ class InputSupervisor:
         """
         Start or stop contact control: (accepted, message).
 
-        Engaging is refused without a wrench or a joint state yet, while inputs are stale, and
-        while retracting.
+        Engaging is refused while another node publishes the command topic, without a wrench or
+        a joint state yet, while inputs are stale, and while retracting.
         """
         if on:
+            if self.other_commanders:
+                return False, f'refused: {self.sharing()}'
             if not self.have_wrench:
                 return False, f'no {topics.WRIST_FT} received yet: cannot engage contact control'
             if self.ctl.telemetry.retracting:
@@ -268,6 +293,9 @@ class InputSupervisor:
         if self.input_problem:
             level = Level.ERROR
             message += f'; {self.input_problem}'
+        if self.other_commanders:
+            level = Level.ERROR
+            message += f'; {self.sharing()}'
         elif tm.tank_scale < 1.0 and tm.engaged:
             level = max(level, Level.WARN)
             message += (
@@ -294,5 +322,6 @@ class InputSupervisor:
             ('energy_tank_scale', f'{tm.tank_scale:.3f}'),
             ('excess_work', f'{tm.excess_work:.4f}'),
             ('last_rejection', self.last_rejection),
+            ('other_commanders', ','.join(self.other_commanders)),
         ) + tuple((f'rejected_{k}', str(v)) for k, v in self.rejected.items())
         return Status(level, message, values)

@@ -29,6 +29,12 @@ the wall clock, fault latching, engage refusals, the diagnostic status) is the
 and the fault-injection suite use; this node only converts messages and calls it. The joint-state
 watchdog runs in the main loop, so a frozen ``/clock`` is seen too; ``/diagnostics`` runs on the
 steady wall clock and is also published at once when a fault is latched (docs/safety.md).
+
+One commander: every ``graph_period`` s (and before engaging) the node reads the graph. Another
+publisher on ``/effort_commands`` faults the controller to the passive safe state and refuses
+``engage`` while it exists, naming it. Two publishers of the desired force or velocity sending
+different values within 0.5 s is a WARN naming both; with ``command_sources`` set, messages on a
+user topic are refused while a node not in the list publishes it.
 """
 
 from __future__ import annotations
@@ -51,6 +57,11 @@ from phri_controller.description.scenario import (
     controller_section,
     load_scenario,
     scenario_path,
+)
+from phri_controller.ros.commanders import (
+    other_publishers,
+    publisher_nodes,
+    SourceWatch,
 )
 from phri_controller.ros.messages import (
     fill_float64_array,
@@ -118,6 +129,21 @@ class ControllerNodeParams(Parameters):
     diagnostics_period: float = param(
         1.0, 'period of /diagnostics on the steady wall clock, s', positive=True, read_only=True
     )
+    graph_period: float = param(
+        0.1,
+        'period of the check for other publishers of /effort_commands and of the user command '
+        'topics, on the steady wall clock, s',
+        positive=True,
+        maximum=1.0,
+        read_only=True,
+    )
+    command_sources: tuple[str, ...] = param(
+        (),
+        'nodes whose desired force and velocity are taken (bare names or /namespace/name; '
+        '[] = any); while another node publishes one of those topics, its messages are refused',
+        read_only=True,
+        kind='str[]',
+    )
 
 
 class ControllerApp:
@@ -163,6 +189,11 @@ class ControllerApp:
         ]
         node.create_subscription(WrenchStamped, topics.WRIST_FT, self._on_wrench, STATE_QOS)
         node.create_subscription(JointState, topics.JOINT_STATES, self._on_joint_state, STATE_QOS)
+        sources = self.node_params.command_sources
+        self.user_watch = {
+            topics.DESIRED_FORCE: SourceWatch(topics.DESIRED_FORCE, sources),
+            topics.DESIRED_VELOCITY: SourceWatch(topics.DESIRED_VELOCITY, sources),
+        }
         node.create_subscription(Float64, topics.DESIRED_FORCE, self._on_desired_force, 10)
         node.create_subscription(
             TwistStamped, topics.DESIRED_VELOCITY, self._on_desired_velocity, 10
@@ -170,6 +201,11 @@ class ControllerApp:
         node.create_service(SetBool, topics.ENGAGE, self._on_engage)
         node.create_service(Trigger, topics.ZERO_FT, self._on_zero_ft)
         self.pub_diag = node.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10)
+        node.create_timer(
+            self.node_params.graph_period,
+            self._check_graph,
+            clock=Clock(clock_type=ClockType.STEADY_TIME),
+        )
         # on the steady wall clock: a frozen /clock must not silence the diagnostics
         node.create_timer(
             self.node_params.diagnostics_period,
@@ -258,19 +294,59 @@ class ControllerApp:
         )
         self._publish_diagnostics()
 
-    def _on_desired_force(self, msg: Float64) -> None:
+    # ------------------------------------------------------------------ one commander
+    def _check_graph(self) -> None:
+        """Read who else publishes our command topic and the user topics (every graph_period)."""
+        for topic, watch in self.user_watch.items():
+            watch.on_graph(publisher_nodes(self.node, topic))
+        if self.sup is None:
+            return
+        was = self.sup.other_commanders
+        self.sup.on_command_publishers(other_publishers(self.node, topics.EFFORT_COMMANDS))
+        if self.sup.other_commanders != was:
+            if self.sup.other_commanders:
+                self.node.get_logger().error(self.sup.sharing())
+            else:
+                self.node.get_logger().info(
+                    f'{topics.EFFORT_COMMANDS} has no other publisher any more; call '
+                    f'{topics.ENGAGE} true to resume contact control'
+                )
+            self._report_new_fault()
+            self._publish_diagnostics()
+
+    def _user_input_refused(self, topic: str) -> bool:
+        refusal = self.user_watch[topic].refusal()
+        if refusal is None:
+            return False
         if self.sup is not None:
-            self.sup.on_desired_force(msg.data)
+            self.sup.reject(topic.rsplit('/', 1)[-1], f'rejected {topic}: {refusal}')
+        return True
+
+    def _note_user_value(self, topic: str, value: Sequence[float]) -> None:
+        warning = self.user_watch[topic].on_value(value, time.monotonic())
+        if warning:
+            self.log.warn('ambiguous' + topic, warning)
+
+    def _on_desired_force(self, msg: Float64) -> None:
+        if self.sup is None or self._user_input_refused(topics.DESIRED_FORCE):
+            return
+        if self.sup.on_desired_force(msg.data):
+            self._note_user_value(topics.DESIRED_FORCE, (msg.data,))
 
     def _on_desired_velocity(self, msg: TwistStamped) -> None:
-        if self.sup is not None:
-            self.sup.on_desired_velocity(twist_to_array(msg), msg.header.frame_id)
+        if self.sup is None or self._user_input_refused(topics.DESIRED_VELOCITY):
+            return
+        twist = twist_to_array(msg)
+        if self.sup.on_desired_velocity(twist, msg.header.frame_id):
+            self._note_user_value(topics.DESIRED_VELOCITY, twist[:2])
 
     def _on_engage(self, request: SetBool.Request, response: SetBool.Response) -> SetBool.Response:
         if self.sup is None:
             response.success = False
             response.message = f'no robot model yet: waiting for {topics.ROBOT_DESCRIPTION}'
             return response
+        if request.data:
+            self._check_graph()  # now, not at the next graph_period
         response.success, response.message = self.sup.engage(
             bool(request.data), self._sim_now(), time.monotonic()
         )
@@ -304,6 +380,13 @@ class ControllerApp:
             )
         else:
             status = self.sup.status()
+        ambiguous = [w.warning for w in self.user_watch.values() if w.warning]
+        if ambiguous:
+            status = Status(
+                max(status.level, Level.WARN),
+                '; '.join([status.message, *ambiguous]),
+                status.values + (('ambiguous_commands', '; '.join(ambiguous)),),
+            )
         msg = DiagnosticArray()
         msg.header.stamp = self.node.get_clock().now().to_msg()
         msg.status = [
