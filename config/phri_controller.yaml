@@ -12,6 +12,10 @@ phri_controller:
     telemetry_decimation: 5
     # period of /diagnostics on the steady wall clock, s [> 0; read-only (fixed at start)]
     diagnostics_period: 1.0
+    # period of the check for other publishers of /effort_commands and of the user command topics, on the steady wall clock, s [> 0 and <= 1; read-only (fixed at start)]
+    graph_period: 0.1
+    # nodes whose desired force and velocity are taken (bare names or /namespace/name; [] = any); while another node publishes one of those topics, its messages are refused [read-only (fixed at start)]
+    command_sources: []
     # attitude law: 'frictionless' (eqs. 25-36), 'frictional' (eqs. 54-61 with the bound r_m, eqs. 69-70) or 'experimental' (eq. 72) [one of frictionless, frictional, experimental]
     attitude_law: frictional
     # joint names, in the order of /effort_commands ([] = the robot profile's joints, base to tip); a permutation of the robot's joints [read-only (fixed at start)]
@@ -76,6 +80,8 @@ phri_controller:
     retract_speed: 0.05
     # distance of that retract along the tool axis before the passive safe state, m [> 0]
     retract_distance: 0.02
+    # spring of the passive back-off: a contact force above max_contact_force while passive or faulted pulls the tool back along its axis at retract_speed, while the force stays above contact_force_min and for at least retract_distance, then holds it there, N/m [> 0]
+    backoff_stiffness: 1000.0
     # the tool never approaches along its axis faster than this, m/s [> 0]
     max_approach_speed: 0.05
     # travel along the tool axis without contact after which the controller gives up (contact lost, surface removed) -> passive safe state, m [> 0]

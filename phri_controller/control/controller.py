@@ -65,6 +65,7 @@ from phri_controller.description.scenario import controller_section
 import pinocchio as pin  # type: ignore[import-untyped]  # no stubs, no py.typed
 
 NOMINAL_DT = 1e-3  # the sim's and Baxter's 1 kHz
+MAX_BACKOFF = 0.1  # m: the passive back-off never goes further along the tool axis than this
 MAX_DT = 0.02  # a longer gap between samples is not integrated over (stale input is a fault)
 
 
@@ -158,6 +159,7 @@ class Telemetry:
     tank: float = 0.0  # energy-tank level, J (tank.py)
     tank_scale: float = 1.0  # scale on the injected force and velocity commands, [0, 1]
     fault: str = ''  # latched reason of the last fault ("" = none); cleared by engage
+    backoff: str = ''  # why the passive state is backing off ("" = it is not); cleared by engage
     effort: Vector = field(default_factory=lambda: np.zeros(0))  # (n,) model order, as commanded
 
     @property
@@ -189,6 +191,9 @@ class ControlState:
     approach_travel: float = 0.0  # m along the tool axis without contact
     retract_left: float = 0.0  # m still to back off
     retract_time_left: float = 0.0  # s before the retract gives up
+    backoff_origin: Vector | None = None  # sensor position (base) where a passive back-off began
+    backoff_axis: Vector = field(default_factory=lambda: np.zeros(3))  # out of the surface, base
+    backoff_distance: float = 0.0  # m: the back-off spring's rest point along the axis
     effort: Vector | None = None  # last commanded effort (model order): the torque-rate limiter
 
 
@@ -227,6 +232,7 @@ class HybridController:
         self._check(params)
         self.mode = Mode.PASSIVE
         self.fault_count = 0  # faults latched since construction (a cheap change detector)
+        self.backoff_count = 0  # passive back-offs begun since construction
         self.telemetry = Telemetry(S=np.zeros(n), effort=np.zeros(n))
         self.state = ControlState(q_last=np.zeros(n), s_integral=np.zeros(n), q_rest=np.zeros(n))
         self._filter = MovingAverage(params.ft_filter_window, 6)
@@ -335,6 +341,8 @@ class HybridController:
             return
         if self.mode in (Mode.PASSIVE, Mode.FAULTED):
             self.telemetry.fault = ''
+            self.telemetry.backoff = ''
+            self.state.backoff_origin = None
             self._on(Event.ENGAGE)
 
     def fault(self, reason: str) -> None:
@@ -430,12 +438,14 @@ class HybridController:
         if self.mode is Mode.ENGAGING:
             self._restart(q, qdot, max(0.0, -float(f[2])))
             self._on(Event.START)
+        raw_norm = math.sqrt(float(raw_force @ raw_force))
         if self.engaged:
-            self._watch(dt, q, qdot, math.sqrt(float(raw_force @ raw_force)))
+            self._watch(dt, q, qdot, raw_norm)
         if self.engaged:
             effort = self._contact_control(dt, q, qdot, kin, v_b, w_b, f, tau, wrench)
         else:
             effort = self._passive_effort(kin, qdot)
+            self._passive_backoff(dt, kin, v_b, raw_norm, effort)
         if not np.isfinite(effort).all():  # the last line: never a NaN/inf torque
             if self.engaged:
                 self.fault('non-finite effort from the control law')
@@ -453,6 +463,46 @@ class HybridController:
 
     def _passive_effort(self, kin: Kinematics, qdot: Vector) -> Vector:
         return safety.passive_effort(kin.G, qdot, self._joint_damping, self._model.velocity_limits)
+
+    def _passive_backoff(
+        self, dt: float, kin: Kinematics, v_b: Vector, raw_force: float, effort: Vector
+    ) -> None:
+        """
+        Answer an excessive contact force in the passive safe state: back off along the tool axis.
+
+        Above ``max_contact_force`` (the arm pushed, sinking, or falling onto the person) a
+        bounded spring-damper (:func:`safety.backoff_force`) pulls the tool back out of the
+        surface; its rest point recedes at ``retract_speed`` while the force stays above
+        ``contact_force_min`` (and for at least ``retract_distance``, at most
+        :data:`MAX_BACKOFF`), then the tool is held there until the next engage. Adds the joint
+        torques to ``effort`` in place.
+        """
+        p, s, tm = self.params, self.state, self.telemetry
+        if s.backoff_origin is None:
+            if not raw_force > p.max_contact_force:
+                return
+            s.backoff_origin = kin.p_sensor.copy()
+            s.backoff_axis = -kin.R[:, 2]  # the tool presses along +z
+            s.backoff_distance = p.retract_distance  # pull at once, K * retract_distance
+            tm.backoff = (
+                f'contact force {raw_force:.1f} N above max_contact_force '
+                f'{p.max_contact_force:g} N while {self.mode.value}: backing off along the tool '
+                'axis, then holding'
+            )
+            self.backoff_count += 1
+            self.fault(tm.backoff)
+        if s.backoff_distance < MAX_BACKOFF and raw_force > p.contact_force_min:
+            s.backoff_distance = min(MAX_BACKOFF, s.backoff_distance + p.retract_speed * dt)
+        force = safety.backoff_force(
+            kin.p_sensor - s.backoff_origin,
+            v_b,
+            s.backoff_axis,
+            s.backoff_distance,
+            p.backoff_stiffness,
+            float(self._B_d[2]),
+            p.max_contact_force,
+        )
+        effort += kin.J[:3].T @ force
 
     def _watch(self, dt: float, q: Vector, qdot: Vector, raw_force: float) -> None:
         """

@@ -195,6 +195,13 @@ class ControllerParams(Parameters):
         'distance of that retract along the tool axis before the passive safe state, m',
         positive=True,
     )
+    backoff_stiffness: float = param(
+        1000.0,
+        'spring of the passive back-off: a contact force above max_contact_force while passive or '
+        'faulted pulls the tool back along its axis at retract_speed, while the force stays above '
+        'contact_force_min and for at least retract_distance, then holds it there, N/m',
+        positive=True,
+    )
     max_approach_speed: float = param(
         0.05, 'the tool never approaches along its axis faster than this, m/s', positive=True
     )

@@ -297,6 +297,29 @@ def passive_effort(G: Vector, qdot: Vector, damping: Vector, velocity_limits: Ve
     return G - damping * np.clip(qdot, -velocity_limits, velocity_limits)
 
 
+def backoff_force(
+    position: Vector,
+    velocity: Vector,
+    axis: Vector,
+    distance: float,
+    stiffness: float,
+    damping: float,
+    max_force: float,
+) -> Vector:
+    """
+    Return the base-frame force of the passive back-off: a spring-damper along ``axis`` only.
+
+    ``position``/``velocity``: the sensor frame's, base; ``axis``: unit vector out of the surface;
+    ``distance``: where the spring's rest point is, measured along ``axis`` from where the back-off
+    began (``position`` is relative to that point too). The force only ever pulls out of the
+    surface (never back towards it, even when the arm is pushed past the rest point), and at most
+    ``max_force``.
+    """
+    along = float(position @ axis)
+    force = stiffness * (distance - along) - damping * float(velocity @ axis)
+    return float(np.clip(force, 0.0, max_force)) * axis
+
+
 def rate_limited_effort(effort: Vector, previous: Vector, max_rate: float, dt: float) -> Vector:
     """Each joint torque moves from ``previous`` by at most ``max_rate * dt`` (N*m); in place."""
     step = max_rate * dt

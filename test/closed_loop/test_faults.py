@@ -355,3 +355,55 @@ def test_reengaging_after_a_fault_resumes_contact_control():
     late = a['t'] > FAULT_AT + 0.6
     assert a['engaged'][late].all() and not a['faulted'][late].any()
     assert -a['contact_wrench'][-1, 2] == pytest.approx(10.0, abs=1.0)
+
+
+def test_an_arm_pressed_onto_the_surface_while_passive_backs_off():
+    """
+    Someone leans on the passive arm: 30 N along the tool axis from FAULT_AT + 0.5 s on.
+
+    Gravity compensation alone lets the arm sink into the surface until the surface carries the
+    lean; above max_contact_force (20 N here) the passive state backs the tool off along its axis
+    with a bounded spring and says so. Judged from the ground-truth contact force against the
+    same run with the limit out of reach (no back-off).
+    """
+    import pybullet as pb
+
+    lean, limit = 30.0, 20.0
+    seen: dict = {}
+
+    def inject(io: StepInputs) -> None:
+        w = io.world
+        client = (
+            w._client
+        )  # the test pushes the PyBullet body directly (the sim has no API for it)
+        if abs(io.t - FAULT_AT) < DT / 2:
+            assert io.supervisor.engage(False, io.t)[0]
+        if io.t >= FAULT_AT + 0.5:
+            pos, orn = client.getLinkState(w.robot, w._tool_link)[4:6]
+            axis = np.array(client.getMatrixFromQuaternion(orn)).reshape(3, 3)[:, 2]
+            client.applyExternalForce(
+                w.robot, w._tool_link, list(lean * axis), list(pos), pb.WORLD_FRAME
+            )
+        seen['backoff'] = io.supervisor.ctl.telemetry.backoff
+
+    runs = {}
+    for name, max_contact in (('back-off', limit), ('no back-off', 1000.0)):
+        seen.clear()
+        a = run(inject, duration=5.0, max_contact_force=max_contact, max_desired_force=limit - 1)
+        f = contact_force(a)
+        runs[name] = (a, f, seen.get('backoff', ''))
+    a, f, said = runs['back-off']
+    _, f_off, said_off = runs['no back-off']
+    late = a['t'] > 4.0
+    print(
+        f'\npassive, leaned on with {lean:g} N: peak {f.max():.2f} N and {f[late].max():.2f} N in '
+        f'the last second with the back-off (limit {limit:g} N); {f_off.max():.2f} N and '
+        f'{f_off[late].max():.2f} N without'
+    )
+    assert f_off[late].max() > 0.9 * lean  # the lean does press the surface without a back-off
+    assert 'backing off' in said and not said_off
+    assert a['faulted'][a['t'] > FAULT_AT + 0.7].all()
+    assert f.max() < f_off.max() - 5.0  # the peak is cut
+    assert f.max() < limit + 0.3 * limit  # the overshoot while the spring takes the lean
+    assert f[late].max() < 0.5 * f_off[late].max()  # and the lean is carried away from the skin
+    assert not a['engaged'][a['t'] > FAULT_AT].any()  # it never re-engages by itself
