@@ -1,0 +1,162 @@
+<?xml version="1.0" encoding="UTF-8"?>
+<!--
+  SROS2 access-control policy for phri_controller's topic contract (DESIGN.md, topics.py).
+  Each node gets exactly the topics and services it uses; only the controller may publish
+  /effort_commands. Names without a leading slash resolve in the profile's namespace (/).
+  Every enclave also has what any rclpy node needs: /rosout, /parameter_events and its own
+  parameter services. Use it on a real ROS 2 Jazzy install with Fast DDS built with security
+  (README "Secure deployment"); the PyPI wheels used by `make test` cannot enforce it.
+  test/packaging/test_sros2_policy.py holds it equal to the contract.
+-->
+<policy version="0.2.0">
+  <enclaves>
+    <enclave path="/phri/sim_bridge">
+      <profiles>
+        <profile ns="/" node="sim_bridge">
+          <topics publish="ALLOW">
+            <topic>clock</topic>
+            <topic>joint_states</topic>
+            <topic>wrist_ft</topic>
+            <topic>sim/contact_wrench</topic>
+            <topic>sim/surface_normal</topic>
+            <topic>robot_description</topic>
+            <topic>diagnostics</topic>
+            <topic>rosout</topic>
+          </topics>
+          <topics subscribe="ALLOW">
+            <topic>effort_commands</topic>
+          </topics>
+          <topics publish="ALLOW" subscribe="ALLOW">
+            <topic>parameter_events</topic>
+          </topics>
+          <services reply="ALLOW">
+            <service>sim/reset</service>
+            <service>~describe_parameters</service>
+            <service>~get_parameter_types</service>
+            <service>~get_parameters</service>
+            <service>~list_parameters</service>
+            <service>~set_parameters</service>
+            <service>~set_parameters_atomically</service>
+          </services>
+        </profile>
+      </profiles>
+    </enclave>
+    <enclave path="/phri/controller">
+      <profiles>
+        <profile ns="/" node="phri_controller">
+          <topics publish="ALLOW">
+            <topic>effort_commands</topic>
+            <topic>phri_controller/wrench_filtered</topic>
+            <topic>phri_controller/wrench_reference</topic>
+            <topic>phri_controller/tool_pose</topic>
+            <topic>phri_controller/tool_twist</topic>
+            <topic>phri_controller/twist_reference</topic>
+            <topic>phri_controller/misalignment</topic>
+            <topic>phri_controller/sliding_surface</topic>
+            <topic>phri_controller/passivity</topic>
+            <topic>diagnostics</topic>
+            <topic>rosout</topic>
+          </topics>
+          <topics subscribe="ALLOW">
+            <topic>clock</topic>
+            <topic>joint_states</topic>
+            <topic>wrist_ft</topic>
+            <topic>robot_description</topic>
+            <topic>phri_controller/desired_force</topic>
+            <topic>phri_controller/desired_velocity</topic>
+          </topics>
+          <topics publish="ALLOW" subscribe="ALLOW">
+            <topic>parameter_events</topic>
+          </topics>
+          <services reply="ALLOW">
+            <service>phri_controller/engage</service>
+            <service>phri_controller/zero_ft</service>
+            <service>~describe_parameters</service>
+            <service>~get_parameter_types</service>
+            <service>~get_parameters</service>
+            <service>~list_parameters</service>
+            <service>~set_parameters</service>
+            <service>~set_parameters_atomically</service>
+          </services>
+        </profile>
+      </profiles>
+    </enclave>
+    <enclave path="/phri/recorder">
+      <profiles>
+        <profile ns="/" node="recorder">
+          <topics subscribe="ALLOW">
+            <topic>clock</topic>
+            <topic>joint_states</topic>
+            <topic>wrist_ft</topic>
+            <topic>sim/contact_wrench</topic>
+            <topic>sim/surface_normal</topic>
+            <topic>robot_description</topic>
+            <topic>diagnostics</topic>
+            <topic>effort_commands</topic>
+            <topic>phri/run</topic>
+            <topic>phri_controller/desired_force</topic>
+            <topic>phri_controller/desired_velocity</topic>
+            <topic>phri_controller/wrench_filtered</topic>
+            <topic>phri_controller/wrench_reference</topic>
+            <topic>phri_controller/tool_pose</topic>
+            <topic>phri_controller/tool_twist</topic>
+            <topic>phri_controller/twist_reference</topic>
+            <topic>phri_controller/misalignment</topic>
+            <topic>phri_controller/sliding_surface</topic>
+            <topic>phri_controller/passivity</topic>
+          </topics>
+          <topics publish="ALLOW">
+            <topic>rosout</topic>
+          </topics>
+          <topics publish="ALLOW" subscribe="ALLOW">
+            <topic>parameter_events</topic>
+          </topics>
+          <services reply="ALLOW">
+            <service>~describe_parameters</service>
+            <service>~get_parameter_types</service>
+            <service>~get_parameters</service>
+            <service>~list_parameters</service>
+            <service>~set_parameters</service>
+            <service>~set_parameters_atomically</service>
+          </services>
+        </profile>
+      </profiles>
+    </enclave>
+    <!-- the user side: `phri force|velocity|engage|zero-ft|reset` and `phri demo`'s runner;
+         a DDS enclave grants per participant, so the CLI's per-process node names share it -->
+    <enclave path="/phri/user">
+      <profiles>
+        <profile ns="/" node="phri_runner">
+          <topics publish="ALLOW">
+            <topic>phri_controller/desired_force</topic>
+            <topic>phri_controller/desired_velocity</topic>
+            <topic>phri/run</topic>
+            <topic>rosout</topic>
+          </topics>
+          <topics subscribe="ALLOW">
+            <topic>clock</topic>
+            <topic>diagnostics</topic>
+            <topic>phri_controller/wrench_filtered</topic>
+            <topic>phri_controller/wrench_reference</topic>
+          </topics>
+          <topics publish="ALLOW" subscribe="ALLOW">
+            <topic>parameter_events</topic>
+          </topics>
+          <services request="ALLOW">
+            <service>phri_controller/engage</service>
+            <service>phri_controller/zero_ft</service>
+            <service>sim/reset</service>
+          </services>
+          <services reply="ALLOW">
+            <service>~describe_parameters</service>
+            <service>~get_parameter_types</service>
+            <service>~get_parameters</service>
+            <service>~list_parameters</service>
+            <service>~set_parameters</service>
+            <service>~set_parameters_atomically</service>
+          </services>
+        </profile>
+      </profiles>
+    </enclave>
+  </enclaves>
+</policy>
