@@ -27,6 +27,8 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>pinocchio</exec_depend>
+  <exec_depend>python3-numba</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
   <!-- not in rosdep's base keys: installed with pip (requirements.txt) -->
   <!-- pybullet, example-robot-data, mcap, mcap-ros2-support -->
 

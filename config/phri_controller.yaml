@@ -48,6 +48,8 @@ phri_controller:
     pinv_sigma_min: 0.02
     # damping of J+ at a singularity [>= 0]
     pinv_damping_max: 0.05
+    # run the engaged step compiled with numba (control/fast.py, equal to the readable reference control/step.py to 1e-12); false runs the reference
+    compiled_step: true
     # G^ = gravity_scale * G (0.97 = the paper's 3 % error) [>= 0.1 and <= 10]
     gravity_scale: 1.0
     # inertia of the last three links scaled (1.2 = the paper's 20 %) [>= 0.1 and <= 10]

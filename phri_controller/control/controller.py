@@ -43,14 +43,14 @@ W - int v_d^T B_e v_d stays below ``tank_initial`` (Theorem 9, :mod:`.tank`).
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from enum import Enum
 import math
 from typing import Any
 
 import numpy as np
-from phri_controller.control import law, safety
+from phri_controller.control import law, safety, step
 from phri_controller.control.arrays import IndexVector, Vector
 from phri_controller.control.filters import (
     first_order_step,
@@ -293,6 +293,38 @@ class HybridController:
             p.joint_velocity_fraction,
         )
         self._retract_offset = safety.retract_force_offset(self._B_d[2], p.retract_speed)
+        # the engaged step's arguments, packed once (step.contact_torque's layout)
+        self._attitude_code = {
+            'frictionless': step.FRICTIONLESS,
+            'frictional': step.FRICTIONAL,
+            'experimental': step.EXPERIMENTAL,
+        }[p.attitude_law]
+        self._gains3 = np.array([p.vec(name) for name in step.GAINS3])
+        self._gains_n = np.array([self._Q, self._K])
+        self._scalars = np.array(
+            [
+                p.smc_boundary,
+                self.tool.r_off,
+                self.tool.lever_bound,
+                self.tool.tip_offset,
+                p.contact_force_min,
+                p.pinv_sigma_min,
+                p.pinv_damping_max,
+                p.nullspace_stiffness,
+                p.nullspace_damping,
+                p.max_approach_speed,
+                self._retract_offset,
+            ]
+        )
+        self._contact_torque: Callable[..., float] = step.contact_torque
+        if p.compiled_step:
+            from phri_controller.control import fast  # numba only when it is used
+
+            fast.warm_up(m.n)  # compile or load the cache now, not in the first control step
+            self._contact_torque = fast.contact_torque
+        self._motion = np.zeros((6, 3))
+        self._effort = np.zeros(m.n)
+        self._attitude = np.zeros(7)
 
     @property
     def model(self) -> RobotModel:
@@ -432,7 +464,7 @@ class HybridController:
         tm.w_e[:] = R.T @ w_b
         tm.tool_position[:] = kin.p_tool
         tm.tool_orientation[:] = pin.Quaternion(R).coeffs()
-        f, tau = wrench[:3], wrench[3:]
+        f = wrench[:3]
         tm.in_contact = float(np.linalg.norm(f)) >= p.contact_force_min
 
         if self.mode is Mode.ENGAGING:
@@ -442,7 +474,7 @@ class HybridController:
         if self.engaged:
             self._watch(dt, q, qdot, raw_norm)
         if self.engaged:
-            effort = self._contact_control(dt, q, qdot, kin, v_b, w_b, f, tau, wrench)
+            effort = self._contact_control(dt, q, qdot, kin, v_b, w_b, wrench)
         else:
             effort = self._passive_effort(kin, qdot)
             self._passive_backoff(dt, kin, v_b, raw_norm, effort)
@@ -550,12 +582,9 @@ class HybridController:
         kin: Kinematics,
         v_b: Vector,
         w_b: Vector,
-        f: Vector,
-        tau: Vector,
         wrench: Vector,
     ) -> Vector:
         p, s, tm = self.params, self.state, self.telemetry
-        R = kin.R
         retracting = self.mode is Mode.RETRACTING
         # commands: ramped force (Sec. VI), rate-limited velocity with a deadman, both scaled
         # by the energy tank (tank.py) when it runs low
@@ -574,64 +603,40 @@ class HybridController:
         s.v_d[:] = v_d_new
         tm.v_d[:] = v_d_new
 
-        # translational target dynamics, eqs. (23)-(24)
-        e_v = tm.v_e - s.v_d
-        s.e_v_integral += e_v * dt
-        e_f = law.force_error(float(f[2]), f_d)
-        if retracting:
-            e_f[2] += self._retract_offset
-        a_v = law.translational_acceleration(
-            e_v, s.e_v_integral, e_f, self._M_d, self._B_d, self._K_d
+        # eqs. (14)-(36), (54)-(61), (71)-(72): step.contact_torque, or its compiled twin
+        motion = self._motion
+        motion[0], motion[1], motion[2] = tm.v_e, tm.w_e, v_b
+        motion[3], motion[4], motion[5] = w_b, s.v_d, vd_dot
+        power = self._contact_torque(
+            self._attitude_code,
+            (tm.in_contact, retracting, self._redundant),
+            kin.M,
+            kin.nle,
+            kin.J,
+            kin.Jdot_qdot,
+            kin.R,
+            q,
+            qdot,
+            motion,
+            wrench,
+            f_d,
+            dt,
+            s.e_v_integral,
+            s.s_integral,
+            s.q_rest,
+            self._gains3,
+            self._gains_n,
+            self._scalars,
+            self._effort,
+            tm.S,
+            self._attitude,
         )
-        a_v[2] = safety.approach_limited_acceleration(
-            float(a_v[2]), float(tm.v_e[2]), p.max_approach_speed, self._B_d[2], self._M_d[2]
-        )
-
-        # attitude
-        f_min = p.contact_force_min
-        tip = self.tool.tip_offset
-        lever_bound = self.tool.lever_bound
-        tau_d = law.desired_torque(f, tip) if tm.in_contact else np.zeros(3)
-        if p.attitude_law == 'frictionless':
-            q0, qv = law.misalignment_quaternion(f, tau, self.tool.r_off, f_min)
-            a_w = law.rotational_acceleration(q0, qv, tm.w_e, self._I_d, self._K1, self._P)
-        else:
-            qc0, qc = law.misalignment_quaternion(f, tau, lever_bound, f_min)
-            qd0, qd = law.desired_quaternion(f, tip, lever_bound, f_min)
-            q0, qv = law.quaternion_error(qd0, qd, qc0, qc)
-            if p.attitude_law == 'frictional':
-                a_w = law.rotational_acceleration(q0, qv, tm.w_e, self._I_d, self._K1, self._P)
-            else:
-                tau_e = tau if tm.in_contact else np.zeros(3)
-                a_w = law.rotational_acceleration_experimental(
-                    tau_e, tau_d, tm.w_e, self._I_d, self._B_dw
-                )
-        tm.misalignment[0] = q0
-        tm.misalignment[1:] = qv
+        tm.misalignment[:] = self._attitude[:4]
         tm.wrench_reference[:3] = (0.0, 0.0, -f_d)
-        tm.wrench_reference[3:] = tau_d
-
-        # inner loop: sliding surface (18)-(19), SMC (16)/(71), computed torque (14)
-        a_x = np.concatenate((R @ a_v, R @ a_w))
-        J = kin.J
-        J_pinv = law.right_pseudoinverse(
-            J, law.singularity_damping(J, p.pinv_sigma_min, p.pinv_damping_max)
-        )
-        qdd_ref = law.joint_acceleration_reference(
-            J_pinv, a_x, R @ vd_dot, v_b, w_b, kin.Jdot_qdot
-        )
-        if self._redundant:  # a 6-joint arm's J is square: no null space to use
-            qdd_ref += law.nullspace_acceleration(
-                J, J_pinv, q, qdot, s.q_rest, p.nullspace_stiffness, p.nullspace_damping
-            )
-        S = qdot - s.s_integral
-        tm.S[:] = S
-        a_j = law.smc_acceleration(qdd_ref, S, self._Q, self._K, p.smc_boundary)
-        effort = law.computed_torque(kin.M, a_j, kin.nle, J, law.wrench_to_base(R, wrench))
-        s.s_integral += qdd_ref * dt
+        tm.wrench_reference[3:] = self._attitude[4:]
+        effort = self._effort.copy()  # kept as the torque-rate limiter's memory
 
         # passivity bookkeeping (Theorems 5 and 9), from measured quantities
-        power = law.interaction_power(wrench, tm.v_e, tm.w_e)
         excess = power - law.essential_dissipation_power(s.v_d, p.environment_damping)
         tm.work += power * dt
         tm.excess_work += excess * dt

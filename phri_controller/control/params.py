@@ -116,6 +116,11 @@ class ControllerParams(Parameters):
         0.02, 'smallest singular value of J below which J+ is damped', positive=True
     )
     pinv_damping_max: float = param(0.05, 'damping of J+ at a singularity', nonnegative=True)
+    compiled_step: bool = param(
+        True,
+        'run the engaged step compiled with numba (control/fast.py, equal to the readable '
+        'reference control/step.py to 1e-12); false runs the reference',
+    )
     # --- model errors (Sec. V-C) -------------------------------------------------------------
     gravity_scale: float = param(
         1.0, "G^ = gravity_scale * G (0.97 = the paper's 3 % error)", minimum=0.1, maximum=10.0

@@ -29,7 +29,7 @@ import math
 
 import numpy as np
 from phri_controller.apps.headless import run_scenario, StepInputs
-from phri_controller.control import law
+from phri_controller.control import fast, step
 from phri_controller.control.model import RobotModel
 from phri_controller.control.params import ControllerParams
 import pytest
@@ -162,20 +162,24 @@ def test_joint_near_its_position_limit_faults_in_one_period():
     assert_safe(run(inject), 'position-limit margin', max_delay=1)
 
 
-def test_a_non_finite_effort_from_the_law_is_replaced_by_the_passive_state(monkeypatch):
-    real = law.computed_torque
+@pytest.mark.parametrize('compiled', [True, False], ids=['compiled', 'reference'])
+def test_a_non_finite_effort_from_the_law_is_replaced_by_the_passive_state(monkeypatch, compiled):
+    module = fast if compiled else step
+    real = module.contact_torque
     clock = {'t': 0.0}
 
     def broken(*args):
-        tau = real(*args)
-        return tau * np.nan if clock['t'] >= FAULT_AT else tau
+        power = real(*args)
+        if clock['t'] >= FAULT_AT:
+            args[-3][:] = np.nan  # the effort the law wrote
+        return power
 
-    monkeypatch.setattr(law, 'computed_torque', broken)
+    monkeypatch.setattr(module, 'contact_torque', broken)
 
     def inject(io: StepInputs) -> None:
         clock['t'] = io.t
 
-    assert_safe(run(inject), 'NaN from the law', max_delay=1)
+    assert_safe(run(inject, compiled_step=compiled), 'NaN from the law', max_delay=1)
 
 
 def test_excessive_contact_force_retracts_and_drops_the_desired_force():

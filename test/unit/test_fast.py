@@ -1,0 +1,128 @@
+# Copyright 2026 phri_controller developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The compiled step (control/fast.py) equals the readable reference (control/step.py)."""
+
+from __future__ import annotations
+
+import numpy as np
+from phri_controller.control import fast, step
+from phri_controller.control.model import RobotModel
+from phri_controller.description.robot import load_robot
+import pytest
+
+TOL = 1e-12
+
+
+def random_case(rng: np.random.Generator, model: RobotModel, attitude_law: int) -> tuple:
+    n = model.n
+    q = rng.uniform(model.position_lower, model.position_upper)
+    qdot = rng.normal(0.0, 0.3, n)
+    kin = model.evaluate(q, qdot)
+    J = kin.J.copy()
+    if rng.random() < 0.3:  # near a singularity: the damped inverse is used
+        J[5] = J[4] * (1.0 + 1e-4 * rng.normal())
+    wrench = rng.normal(0.0, 5.0, 6) * (0.01 if rng.random() < 0.2 else 1.0)  # some below f_min
+    motion = rng.normal(0.0, 0.05, (6, 3))
+    gains3 = rng.uniform(0.2, 20.0, (7, 3))
+    gains_n = rng.uniform(0.0, 5.0, (2, n))
+    scalars = np.array(
+        [0.05, 0.05, 0.08, 0.03, 0.5, 0.05, 0.05, 2.0, 1.0, 0.05, -3.5]
+    ) * rng.uniform(0.5, 1.5, 11)
+    flags = (bool(rng.random() < 0.8), bool(rng.random() < 0.2), n > 6)
+    return (
+        attitude_law,
+        flags,
+        kin.M.copy(),
+        kin.nle.copy(),
+        J,
+        kin.Jdot_qdot.copy(),
+        kin.R.copy(),
+        q,
+        qdot,
+        motion,
+        wrench,
+        float(rng.uniform(0.0, 20.0)),
+        1e-3,
+        rng.normal(0.0, 0.01, 3),
+        rng.normal(0.0, 0.1, n),
+        rng.uniform(model.position_lower, model.position_upper),
+        gains3,
+        gains_n,
+        scalars,
+    )
+
+
+def run(fn, case: tuple, n: int) -> dict[str, np.ndarray]:
+    args = [a.copy() if isinstance(a, np.ndarray) else a for a in case]
+    effort, S, attitude = np.full(n, np.nan), np.full(n, np.nan), np.full(7, np.nan)
+    power = fn(*args, effort, S, attitude)
+    return {
+        'effort': effort,
+        'S': S,
+        'attitude': attitude,
+        'e_v_integral': args[13],
+        's_integral': args[14],
+        'power': np.array([power]),
+    }
+
+
+@pytest.mark.parametrize('robot', ['baxter', 'jaco2'])
+@pytest.mark.parametrize(
+    'attitude_law', [0, 1, 2], ids=['frictionless', 'frictional', 'experimental']
+)
+def test_the_compiled_step_equals_the_reference_on_random_states(robot, attitude_law):
+    model = RobotModel(load_robot(robot))
+    rng = np.random.default_rng(7 + attitude_law)
+    damped = 0
+    for _ in range(200):
+        case = random_case(rng, model, attitude_law)
+        reference = run(step.contact_torque, case, model.n)
+        compiled = run(fast.contact_torque, case, model.n)
+        for key, value in reference.items():
+            assert np.all(np.isfinite(value)), key
+            scale = max(1.0, float(np.max(np.abs(value))))
+            np.testing.assert_allclose(
+                compiled[key], value, rtol=0.0, atol=TOL * scale, err_msg=key
+            )
+        s = np.linalg.svd(case[4], compute_uv=False)[-1]
+        damped += int(s < case[18][5])
+    assert damped > 20  # the damped pseudoinverse branch was exercised too
+
+
+def test_warm_up_compiles_for_six_and_seven_joints():
+    fast.warm_up(6)
+    fast.warm_up(7)
+    assert fast.contact_torque.signatures  # compiled (or loaded from the cache)
+
+
+def test_a_closed_loop_run_is_the_same_with_the_compiled_and_the_reference_step():
+    """One second of plane_friction (engage, force ramp, contact): the same torques either way."""
+    from phri_controller.apps.headless import run_scenario
+
+    runs = [
+        run_scenario(
+            'plane_friction',
+            duration=1.0,
+            sample_every=1,
+            controller_overrides={'compiled_step': compiled},
+        ).trace.arrays()
+        for compiled in (True, False)
+    ]
+    compiled, reference = runs
+    assert reference['engaged'][1:].all()
+    np.testing.assert_allclose(compiled['effort'], reference['effort'], rtol=0.0, atol=1e-9)
+    np.testing.assert_allclose(
+        compiled['contact_wrench'], reference['contact_wrench'], rtol=0.0, atol=1e-9
+    )
