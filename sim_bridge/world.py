@@ -77,6 +77,22 @@ MESH_TOLERANCE = 1e-7
 MESH_RESEED_STEPS = 10
 
 
+class _BoundClient(BulletClient):  # type: ignore[misc]  # pybullet_utils has no type hints
+    """
+    A BulletClient that binds each PyBullet function to its server once.
+
+    BulletClient builds a new ``functools.partial`` (after an ``inspect`` check) on every
+    attribute access, a few microseconds per call and a dozen calls per 1 ms step; this keeps the
+    first one.
+    """
+
+    def __getattr__(self, name: str) -> Any:
+        attribute = super().__getattr__(name)
+        if name != 'disconnect':
+            self.__dict__[name] = attribute
+        return attribute
+
+
 @dataclass(frozen=True)
 class ContactState:
     """Ground truth of the tool/surface contact at the current state (all in the base frame)."""
@@ -134,8 +150,8 @@ class SimWorld:
         self.n = robot.n
         self.urdf_path = write_urdf(robot, tool)
         self.dt: float = DT
-        self._client = BulletClient(connection_mode=p.GUI if gui else p.DIRECT)
-        self._geometry: BulletClient | None = None
+        self._client = _BoundClient(connection_mode=p.GUI if gui else p.DIRECT)
+        self._geometry: _BoundClient | None = None
         c = self._client
         c.setGravity(*GRAVITY)
         c.setPhysicsEngineParameter(fixedTimeStep=DT, numSubSteps=0)
@@ -227,7 +243,7 @@ class SimWorld:
             # to hit); the main client shows it (visual only, the tool never collides with it).
             obj = str(write_mannequin_obj(s))
             quat = list(quaternion_from_matrix(self.surface_pose.rotation))
-            self._geometry = BulletClient(connection_mode=p.DIRECT)
+            self._geometry = _BoundClient(connection_mode=p.DIRECT)
             mesh = self._geometry.createCollisionShape(
                 p.GEOM_MESH, fileName=obj, flags=p.GEOM_FORCE_CONCAVE_TRIMESH
             )
