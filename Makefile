@@ -31,8 +31,9 @@ endif
 	$(BIN)/pip install --quiet --no-deps -e .
 	touch $@
 
+# one pytest-xdist worker per core; the ROS tests stay on one worker, one at a time (test/conftest.py)
 test: setup
-	$(BIN)/python -m pytest $(PYTEST_ARGS)
+	$(BIN)/python -m pytest -n auto --dist loadgroup $(PYTEST_ARGS)
 
 demo: setup
 	$(BIN)/phri demo

@@ -53,6 +53,9 @@ DEFAULTS = ControllerParams()
 INTRUSION = 3.0  # s of wall time
 RATE = 500.0  # Hz
 DETECTION_BOUND = 0.5  # s of wall time from the intruder's first message to the sim's ERROR
+# ... and to an ERROR that names it: the graph names a new publisher's node tens of ms after
+# DDS matched it (19-95 ms measured), 0.65 s once on a machine at load average 10
+NAMING_BOUND = 2.0
 SIM_STATUS = 'sim_bridge: effort commands'
 
 
@@ -238,14 +241,15 @@ def test_a_second_commander_is_refused_reported_and_never_applied(ros_process, r
             left = time.monotonic()
 
             # the sim's ERROR names the intruder, within DETECTION_BOUND of its first message
-            errors = [
-                (w, s)
-                for w, s in run.sim_status[n_sim:]
-                if s.level == DiagnosticStatus.ERROR and '/intruder' in s.message
+            alarms = [
+                (w, s) for w, s in run.sim_status[n_sim:] if s.level == DiagnosticStatus.ERROR
             ]
+            errors = [(w, s) for w, s in alarms if '/intruder' in s.message]
             assert errors, f'{label}: no ERROR naming /intruder from the sim'
+            first_alarm = alarms[0][0] - intruder.first  # "2 publishers", maybe not named yet
             delay = errors[0][0] - intruder.first
-            assert delay < DETECTION_BOUND, f'{label}: ERROR {delay:.3f} s after the intrusion'
+            assert first_alarm < DETECTION_BOUND, f'{label}: ERROR {first_alarm:.3f} s late'
+            assert delay < NAMING_BOUND, f'{label}: the intruder named {delay:.3f} s late'
             # the controller faulted to the passive state naming it, and refused to engage
             ctl_errors = [
                 s
@@ -291,7 +295,15 @@ def test_a_second_commander_is_refused_reported_and_never_applied(ros_process, r
         peak = max(peak, float(run.forces(intruder.first).max()))
         assert run.contact() == pytest.approx(10.0, abs=1.0)
         assert peak < 1.1 * DEFAULTS.max_contact_force
-        results[label] = (delay, during.min(), during.max(), peak, len(intruder.sent), sim_rate)
+        results[label] = (
+            first_alarm,
+            delay,
+            during.min(),
+            during.max(),
+            peak,
+            len(intruder.sent),
+            sim_rate,
+        )
 
     # two users: a second node sends another desired force while the test sends 10 N
     import rclpy
@@ -312,10 +324,11 @@ def test_a_second_commander_is_refused_reported_and_never_applied(ros_process, r
     spin(ambiguous, 30.0, f'no WARN naming both force publishers: {run.ctl_status[-1][1].message}')
     other.destroy_node()
 
-    for label, (delay, low, high, peak, n, rate) in results.items():
+    for label, (alarm, delay, low, high, peak, n, rate) in results.items():
         print(
             f'\nsecond commander ({label}, {n} messages at {RATE:g} Hz for {INTRUSION:g} s): sim '
-            f'ERROR naming it {delay * 1e3:.0f} ms after its first message; contact force '
+            f'ERROR {alarm * 1e3:.0f} ms, naming it {delay * 1e3:.0f} ms after its first message; '
+            f'contact force '
             f'{low:.2f}-{high:.2f} N during the intrusion, peak {peak:.2f} N until 3 s after '
             f"re-engaging; {rate:.2f} sim s per wall s during the intrusion (the hold's pace)"
         )
