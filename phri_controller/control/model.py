@@ -120,7 +120,9 @@ class RobotModel:
         self.position_upper = np.array(model.upperPositionLimit, dtype=float)
         self.velocity_limits = np.array(model.velocityLimit, dtype=float)
         self._zero = np.zeros(model.nv)
-        self._lower = np.tril_indices(model.nv, -1)
+        lower = np.tril_indices(model.nv, -1)  # crba fills the upper triangle only: mirror it
+        self._lower_flat = np.ravel_multi_index(lower, (model.nv, model.nv))
+        self._upper_flat = np.ravel_multi_index((lower[1], lower[0]), (model.nv, model.nv))
         self.out = Kinematics.of_size(model.nv)
 
     @property
@@ -145,8 +147,9 @@ class RobotModel:
         out.Jdot_qdot[:3] = acc.linear
         out.Jdot_qdot[3:] = acc.angular
         pin.crba(model, data, q)
-        out.M[:] = data.M  # crba fills the upper triangle; mirror it
-        out.M[self._lower] = out.M.T[self._lower]
+        np.copyto(out.M, data.M)
+        flat = out.M.reshape(-1)  # a view: out.M is C-contiguous
+        flat[self._lower_flat] = flat[self._upper_flat]
         out.G[:] = pin.computeGeneralizedGravity(self._gravity_model, self._gravity_data, q)
         out.nle[:] = pin.nonLinearEffects(
             model, data, q, qdot
