@@ -1,6 +1,7 @@
 # phri_controller: everything a bare machine needs, in .venv.
 #   make demo   set up, then a full ROS run of the default paper scenario, recorded, with its report
 #   make test   set up, then the test suite
+#   make bench  set up, then the measurement harness (bench.json; docs/bench.md); not in make test
 # ROS=system uses ROS 2 Jazzy from apt (source /opt/ros/jazzy/setup.bash first) instead of PyPI wheels.
 PY ?= python3
 VENV ?= .venv
@@ -9,7 +10,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-$(ROS)
 PYTEST_ARGS ?=
 
-.PHONY: setup test demo clean
+.PHONY: setup test demo bench clean
 
 setup: $(STAMP)
 
@@ -36,6 +37,9 @@ test: setup
 
 demo: setup
 	$(BIN)/phri demo
+
+bench: setup
+	$(BIN)/phri bench --output bench.json
 
 clean:
 	rm -rf $(VENV) build install log

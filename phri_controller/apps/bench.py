@@ -56,7 +56,12 @@ from typing import Any, Callable
 import numpy as np
 from phri_controller.control.controller import controller_for, HybridController
 from phri_controller.control.supervisor import InputSupervisor
-from phri_controller.description.robot import load_robot, robot_names, RobotProfile, SENSOR_FRAME
+from phri_controller.description.robot import (
+    load_robot,
+    robot_names,
+    RobotProfile,
+    SENSOR_FRAME,
+)
 from phri_controller.description.scenario import load_scenario
 from phri_controller.description.timeline import Timeline
 import pinocchio as pin  # type: ignore[import-untyped]
@@ -80,7 +85,7 @@ class Sizes:
 
 
 FULL = Sizes(20000, 6.0, 10.0, 10.0, 4.0, 200)
-QUICK = Sizes(3000, 2.0, 2.0, 3.0, 2.0, 40)
+QUICK = Sizes(3000, 1.5, 1.5, 1.5, 1.0, 40)
 
 
 def stats(samples_s: np.ndarray) -> dict[str, float]:
@@ -112,7 +117,7 @@ def time_calls(fn: Callable[[int], Any], n: int, warmup: int = WARMUP) -> np.nda
 
 
 def _python_workload() -> int:
-    """Fixed pure-Python work: integer arithmetic, a dict, a list, attribute-free calls."""
+    """Run a fixed pure-Python workload: integer arithmetic, a dict, a list comprehension."""
     acc = 0
     table: dict[int, int] = {}
     for i in range(2000):
@@ -122,7 +127,7 @@ def _python_workload() -> int:
 
 
 def _numpy_workload(a: np.ndarray, b: np.ndarray, v: np.ndarray) -> float:
-    """Fixed small-array numpy work like a control step's: 7x7 and 6x7 products, a solve."""
+    """Run a fixed small-array numpy workload like a control step: 7x7 products, a solve."""
     total = 0.0
     for _ in range(20):
         m = a @ a.T + np.eye(7)
@@ -202,9 +207,7 @@ def record_closed_loop(scenario: str, robot: RobotProfile, seconds: float) -> Re
         if step.k > 0:  # the answer to the previous step's inputs
             answers.append(step.ctl.telemetry.effort.copy())
         in_contact = step.world.contact().in_contact
-        rows.append(
-            (step.t, step.q.copy(), step.qdot.copy(), step.wrench.copy(), in_contact)
-        )
+        rows.append((step.t, step.q.copy(), step.qdot.copy(), step.wrench.copy(), in_contact))
 
     result = run_scenario(scenario, robot=robot, duration=seconds, inject=inject, sample_every=100)
     rows = rows[: len(answers)]
@@ -400,7 +403,10 @@ def add_ratios(robot: dict, reference: dict) -> None:
     py, npy = reference['python']['median_us'], reference['numpy']['median_us']
     robot['per_ref'] = {
         name: {'python': us / py, 'numpy': us / npy}
-        for name, us in {**med, **{f'{k}_wall_per_step': v for k, v in wall_per_step.items()}}.items()
+        for name, us in {
+            **med,
+            **{f'{k}_wall_per_step': v for k, v in wall_per_step.items()},
+        }.items()
     }
 
 
@@ -446,9 +452,13 @@ def table(results: dict) -> str:
             rr = r['ros_realtime']
             lat = rr['latency']
             lines.append(
-                f'  ROS real time 1 kHz: {rr["answered_fraction"]:.1%} of /joint_states answered '
-                f'({rr["states_published"]} published, {rr["state_rate_hz"]:.0f} Hz); '
-                f'latency median {lat["median_us"]:.0f} us, p99 {lat["p99_us"]:.0f} us, '
+                f'  ROS real time: sim {rr["state_rate_hz"]:.0f} Hz of /joint_states, '
+                f'{rr["controller_answered_fraction"]:.1%} answered by the controller, '
+                f'{rr["answered_fraction"]:.1%} of the states got a command at the sim'
+            )
+            lines.append(
+                f'  controller receive-to-publish: median {lat["median_us"]:.0f} us, '
+                f'p99 {lat["p99_us"]:.0f} us (worst {lat["window_seconds"]:g} s window), '
                 f'max {lat["max_us"]:.0f} us'
             )
     return '\n'.join(lines)

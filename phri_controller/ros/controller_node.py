@@ -63,6 +63,7 @@ from phri_controller.ros.commanders import (
     publisher_nodes,
     SourceWatch,
 )
+from phri_controller.ros.loop_stats import LoopStats
 from phri_controller.ros.messages import (
     fill_float64_array,
     stamp_to_sec,
@@ -162,6 +163,7 @@ class ControllerApp:
         self.sup: InputSupervisor | None = None
         self.use_sim_time = bool(node.get_parameter('use_sim_time').value)
         self._faults_published = 0
+        self.loop_stats = LoopStats()  # answered states and latency, on /diagnostics (bench)
         on_set(node, [(self._current_params, self._set_params)], extra=self._on_other_parameter)
         self._params = params
         if self.robot.urdf == URDF_FROM_TOPIC:
@@ -272,15 +274,19 @@ class ControllerApp:
         )
 
     def _on_joint_state(self, msg: JointState) -> None:
+        received = time.perf_counter()
         if self.sup is None:
+            self.loop_stats.note(False, 0.0)
             return  # no model yet: nothing to answer with
         effort = self.sup.on_joint_state(
             msg.name, msg.position, msg.velocity, stamp_to_sec(msg.header.stamp), time.monotonic()
         )
         if effort is None:
+            self.loop_stats.note(False, 0.0)
             return
         fill_float64_array(self.effort_msg, effort)
         self.pub_effort.publish(self.effort_msg)
+        self.loop_stats.note(True, time.perf_counter() - received)
         if self.sup.steps % self.decimation == 0:
             self._publish_telemetry(msg.header.stamp)
         self._report_new_fault()
@@ -395,7 +401,10 @@ class ControllerApp:
                 name=topics.CONTROLLER_NODE,
                 hardware_id=topics.CONTROLLER_NODE,
                 message=status.message,
-                values=[KeyValue(key=k, value=v) for k, v in status.values],
+                values=[
+                    KeyValue(key=k, value=v)
+                    for k, v in (*status.values, *self.loop_stats.values())
+                ],
             )
         ]
         self.pub_diag.publish(msg)

@@ -1,0 +1,303 @@
+# Copyright 2026 phri_controller developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The ROS parts of ``phri bench`` (5, 6 and the node's profile of 8; docs/bench.md).
+
+Each run starts the nodes of ``phri demo`` as separate processes (``demo.graph_commands``, the
+same command lines; a private ROS_DOMAIN_ID unless one is set, discovery on localhost only) and
+plays the scenario's timeline with ``demo.Runner`` (engage, desired force, velocity), so the
+controller is engaged and in contact as in a demo:
+
+* lockstep, with and without ``recorder_node``: real-time factor = sim seconds (from /clock, as
+  the runner receives it) per wall second over the played timeline;
+* real time (``lockstep:=false``), no recorder: from the sim's /diagnostics the states it
+  published and the commands it received (answered fraction) and its state rate; from the
+  controller's /diagnostics (ros/loop_stats.py) the receive-to-publish latency per 1 s window;
+* lockstep under ``python -m cProfile`` (controller only): where the node's time goes.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+import pstats
+import random
+import shutil
+import sys
+import tempfile
+import time
+from typing import Any
+
+import numpy as np
+from phri_controller.apps.bench import profile_text, Sizes
+from phri_controller.apps.demo import (
+    Graph,
+    graph_commands,
+    ros_environment,
+    Runner,
+    STARTUP_TIMEOUT,
+)
+from phri_controller.control.params import ControllerParams
+from phri_controller.description import topics
+from phri_controller.description.robot import load_robot
+from phri_controller.description.scenario import controller_section, load_scenario
+from phri_controller.description.timeline import Timeline
+
+CONTROLLER_MODULE = 'phri_controller.ros.controller_node'
+SETTLE = 1.0  # s of the real-time run before the measured window (engage, first contact)
+DIAGNOSTICS_PERIOD = 0.5  # s, the controller's /diagnostics in the real-time run: one window
+MIN_REALTIME_SECONDS = 2.0  # wall seconds measured in real time: enough latency windows
+
+
+def _environment(log_dir: Path) -> dict[str, str]:
+    """Return demo's node environment, on a private domain (a random one unless set)."""
+    if 'ROS_DOMAIN_ID' not in os.environ:
+        os.environ['ROS_DOMAIN_ID'] = str(random.SystemRandom().randint(120, 199))
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    return ros_environment(log_dir)
+
+
+class _Run:
+    """One graph of nodes and the runner that plays the timeline on it."""
+
+    def __init__(
+        self,
+        robot: str,
+        scenario: str,
+        seconds: float,
+        *,
+        recorder: bool,
+        realtime: bool,
+        profile_path: Path | None = None,
+        controller_args: tuple[str, ...] = (),
+    ) -> None:
+        self.tmp = Path(tempfile.mkdtemp(prefix='phri_bench_'))
+        commands = graph_commands(scenario, self.tmp / 'bag', robot=robot, realtime=realtime)
+        commands['controller'] += controller_args
+        if not recorder:
+            del commands['recorder']
+        if profile_path is not None:
+            ros_args = commands['controller'][3:]  # [python, -m, module, --ros-args, ...]
+            commands['controller'] = [
+                sys.executable,
+                '-m',
+                'cProfile',
+                '-o',
+                str(profile_path),
+                '-m',
+                CONTROLLER_MODULE,
+                *ros_args,
+            ]
+        self.recorder = recorder
+        sc = load_scenario(scenario)
+        profile = load_robot(robot)
+        section = dict(sc['runner'])
+        section['duration'] = seconds
+        self.timeline = Timeline.from_dict(section)
+        env = _environment(self.tmp / 'log')
+        self.graph = Graph(commands, env, self.tmp / 'log')
+        self.runner: Runner | None = None
+        try:
+            ramp = ControllerParams.from_dict(controller_section(sc, profile)).force_ramp_rate
+            self.runner = Runner(env, sc['name'], self.timeline, ramp, profile)
+        except BaseException:
+            self.close()
+            raise
+
+    def wait_ready(self) -> None:
+        runner = self.runner
+        assert runner is not None
+        if self.recorder:
+            runner.wait_ready(self.graph)
+            return
+        runner.wait(
+            runner.engage_client.service_is_ready, STARTUP_TIMEOUT, topics.ENGAGE, self.graph
+        )
+        runner.wait(
+            lambda: runner.sim_time is not None and runner.wrench_z is not None,
+            STARTUP_TIMEOUT,
+            "the sim's /clock and the controller's telemetry",
+            self.graph,
+        )
+
+    def play(self) -> dict[str, Any]:
+        """Play the timeline; return sim and wall seconds, the RTF and each node's CPU share."""
+        runner = self.runner
+        assert runner is not None
+        self.wait_ready()
+        cpu0, wall0, sim0 = self.graph.cpu_seconds(), time.monotonic(), float(runner.sim_time)
+        runner.play(self.graph, show_progress=False)
+        wall, sim = time.monotonic() - wall0, float(runner.sim_time) - sim0
+        cpu = self.graph.cpu_seconds()
+        return {
+            'sim_seconds': sim,
+            'wall_seconds': wall,
+            'rtf': sim / wall,
+            'cpu_share': {k: (cpu[k] - cpu0.get(k, 0.0)) / wall for k in cpu},
+        }
+
+    def close(self) -> dict[str, int]:
+        try:
+            if self.runner is not None:
+                self.runner.close()
+        finally:
+            codes = self.graph.stop()
+            shutil.rmtree(self.tmp, ignore_errors=True)
+        return codes
+
+
+def lockstep(robot: str, scenario: str, seconds: float, *, recorder: bool) -> dict[str, Any]:
+    """Return the real-time factor of the lockstep graph (with or without the recorder)."""
+    run = _Run(robot, scenario, seconds, recorder=recorder, realtime=False)
+    try:
+        return run.play()
+    finally:
+        run.close()
+
+
+def _values(msg: Any, name: str) -> dict[str, str] | None:
+    for status in msg.status:
+        if status.name == name:
+            return {kv.key: kv.value for kv in status.values}
+    return None
+
+
+def realtime(robot: str, scenario: str, seconds: float) -> dict[str, Any]:
+    """
+    Run the sim on the wall clock at 1 kHz; return the answered fraction and the latency.
+
+    The window starts ``SETTLE`` s into the played timeline and ends with it. The answered
+    fraction is the commands the sim received over the states it published: differences between
+    the first and last of the sim's diagnostics in the window (one message, one instant). The
+    controller's own counts (its diagnostics) give its receive and publish rates; their ratio to
+    the sim's state rate is the fraction the controller answered, before DDS and the sim's
+    queue could drop any. The latency is per window of the controller's diagnostics
+    (DIAGNOSTICS_PERIOD): the median of the window medians, the largest window p99, the max.
+    """
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    seconds = max(seconds, MIN_REALTIME_SECONDS)
+    run = _Run(
+        robot,
+        scenario,
+        seconds + SETTLE,
+        recorder=False,
+        realtime=True,
+        controller_args=('-p', f'diagnostics_period:={DIAGNOSTICS_PERIOD}'),
+    )
+    got: list[tuple[float, Any]] = []
+    try:
+        assert run.runner is not None
+        run.runner.node.create_subscription(
+            DiagnosticArray, topics.DIAGNOSTICS, lambda m: got.append((time.monotonic(), m)), 50
+        )
+        run.wait_ready()
+        start = time.monotonic() + SETTLE
+        played = run.play()
+        end = time.monotonic()
+    finally:
+        run.close()
+    sim = [
+        (t, _values(m, 'sim_bridge: simulation'), _values(m, 'sim_bridge: effort commands'))
+        for t, m in got
+        if start <= t <= end and _values(m, 'sim_bridge: simulation') is not None
+    ]
+    ctl = [
+        (t, v)
+        for t, m in got
+        if start <= t <= end
+        and (v := _values(m, topics.CONTROLLER_NODE)) is not None
+        and int(v.get('step_latency_window_count', '0')) > 0
+    ]
+    if len(sim) < 2 or not ctl:
+        raise RuntimeError(
+            f'real-time run: {len(sim)} sim and {len(ctl)} controller diagnostics in the window'
+        )
+    (t0, s0, c0), (t1, s1, c1) = sim[0], sim[-1]
+    published = int(s1['steps']) - int(s0['steps'])
+    answered = int(c1['commands_received']) - int(c0['commands_received'])
+    held = int(c1['hold_steps']) - int(c0['hold_steps'])
+    if len(ctl) < 2:
+        raise RuntimeError(f'real-time run: {len(ctl)} controller diagnostics in the window')
+    ctl_wall = ctl[-1][0] - ctl[0][0]
+    received, published_ctl = (
+        int(ctl[-1][1][key]) - int(ctl[0][1][key])
+        for key in ('joint_states_received', 'effort_commands_published')
+    )
+    windows = [v for _, v in ctl[1:]]  # the first window began before the measured one
+    medians = [float(v['step_latency_median_us']) for v in windows]
+    return {
+        'window_seconds': t1 - t0,
+        'states_published': published,
+        'state_rate_hz': published / (t1 - t0),
+        'commands_received_by_sim': answered,
+        'answered_fraction': answered / published,
+        'hold_steps': held,
+        # the controller's counts are from its own messages, timed on arrival here: rates
+        'controller_receive_rate_hz': received / ctl_wall,
+        'controller_publish_rate_hz': published_ctl / ctl_wall,
+        'controller_answered_fraction': (published_ctl / ctl_wall) / (published / (t1 - t0)),
+        'latency': {
+            'median_us': float(np.median(medians)),
+            'p99_us': max(float(v['step_latency_p99_us']) for v in windows),
+            'max_us': max(float(v['step_latency_max_us']) for v in windows),
+            'windows': len(windows),
+            'window_seconds': DIAGNOSTICS_PERIOD,
+            'samples': sum(int(v['step_latency_window_count']) for v in windows),
+        },
+        'rtf': played['rtf'],
+        'cpu_share': played['cpu_share'],
+    }
+
+
+def profile_node(robot: str, scenario: str, seconds: float, out: Path) -> str:
+    """Run the lockstep graph with controller_node under cProfile; write its top functions."""
+    raw = out.with_suffix('.prof')
+    run = _Run(robot, scenario, seconds, recorder=False, realtime=False, profile_path=raw)
+    try:
+        run.play()
+    finally:
+        run.close()
+    st = pstats.Stats(str(raw))
+    entries = st.stats.items()  # type: ignore[attr-defined]  # pstats keeps them untyped
+    calls = max((v[1] for k, v in entries if k[2] == '_on_joint_state'), default=0)
+    text = profile_text(
+        st,
+        f'controller_node under cProfile (whole process: executor, callbacks, DDS), {robot}, '
+        f'{scenario}, lockstep; /joint_states callbacks',
+        calls,
+    )
+    out.write_text(text)
+    raw.unlink(missing_ok=True)
+    return str(out)
+
+
+def ros_bench(
+    robot: str, scenario: str, sizes: Sizes, out_dir: Path, *, profile: bool
+) -> dict[str, Any]:
+    """Return parts 5 and 6 for ``robot`` (and write the node's profile when asked)."""
+    result: dict[str, Any] = {}
+    print(f'phri bench: {robot}: ROS lockstep {sizes.ros_seconds:g} s ...', flush=True)
+    result['ros_lockstep'] = lockstep(robot, scenario, sizes.ros_seconds, recorder=False)
+    print(f'phri bench: {robot}: ROS lockstep + recorder ...', flush=True)
+    result['ros_lockstep_recorder'] = lockstep(robot, scenario, sizes.ros_seconds, recorder=True)
+    print(f'phri bench: {robot}: ROS real time {sizes.ros_seconds:g} s ...', flush=True)
+    result['ros_realtime'] = realtime(robot, scenario, sizes.ros_seconds)
+    if profile:
+        print(f'phri bench: {robot}: profiling controller_node ...', flush=True)
+        result['profile_ros'] = profile_node(
+            robot, scenario, sizes.profile_seconds, out_dir / f'bench_profile_ros_{robot}.txt'
+        )
+    return result
