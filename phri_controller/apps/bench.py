@@ -396,7 +396,7 @@ def add_ratios(robot: dict, reference: dict) -> None:
     }
     wall_per_step = {'headless': 1e3 / robot['headless']['rtf']}  # us of wall time per 1 ms step
     for key in ('ros_lockstep', 'ros_lockstep_recorder'):
-        if key in robot:
+        if 'rtf' in robot.get(key, {}):
             ratios[f'{key}_rtf_over_headless'] = robot[key]['rtf'] / robot['headless']['rtf']
             wall_per_step[key] = 1e3 / robot[key]['rtf']
     robot['ratios'] = ratios
@@ -443,12 +443,16 @@ def table(results: dict) -> str:
             ('ros_lockstep', 'ROS lockstep RTF (no recorder)'),
             ('ros_lockstep_recorder', 'ROS lockstep RTF (recorder)'),
         ):
-            if key in r:
+            if 'error' in r.get(key, {}):
+                lines.append(f'  {label:34s} failed: {r[key]["error"]}')
+            elif key in r:
                 lines.append(
                     f'  {label:34s} {r[key]["rtf"]:.3f} '
                     f'({rt[key + "_rtf_over_headless"]:.2f} of headless)'
                 )
-        if 'ros_realtime' in r:
+        if 'error' in r.get('ros_realtime', {}):
+            lines.append(f'  ROS real time failed: {r["ros_realtime"]["error"]}')
+        elif 'ros_realtime' in r:
             rr = r['ros_realtime']
             lat = rr['latency']
             lines.append(
@@ -495,6 +499,8 @@ def run_bench(
 
             r.update(ros_bench(name, scenario, sizes, out_dir, profile=(i == 0)))
         results['robots'][name] = r
+        # what is measured so far, in case a later part dies (the final write replaces it)
+        output.write_text(json.dumps({**results, 'partial': True}, indent=1) + '\n')
     # the reference again at the end: a drift between the two says the load changed meanwhile
     results['reference_end'] = machine_reference(sizes.reference_repeats)
     for r in results['robots'].values():

@@ -38,7 +38,7 @@ import shutil
 import sys
 import tempfile
 import time
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 from phri_controller.apps.bench import profile_text, Sizes
@@ -289,15 +289,36 @@ def ros_bench(
 ) -> dict[str, Any]:
     """Return parts 5 and 6 for ``robot`` (and write the node's profile when asked)."""
     result: dict[str, Any] = {}
-    print(f'phri bench: {robot}: ROS lockstep {sizes.ros_seconds:g} s ...', flush=True)
-    result['ros_lockstep'] = lockstep(robot, scenario, sizes.ros_seconds, recorder=False)
-    print(f'phri bench: {robot}: ROS lockstep + recorder ...', flush=True)
-    result['ros_lockstep_recorder'] = lockstep(robot, scenario, sizes.ros_seconds, recorder=True)
-    print(f'phri bench: {robot}: ROS real time {sizes.ros_seconds:g} s ...', flush=True)
-    result['ros_realtime'] = realtime(robot, scenario, sizes.ros_seconds)
+    seconds = sizes.ros_seconds
+    parts: list[tuple[str, str, Callable[[], Any]]] = [
+        (
+            'ros_lockstep',
+            'ROS lockstep',
+            lambda: lockstep(robot, scenario, seconds, recorder=False),
+        ),
+        (
+            'ros_lockstep_recorder',
+            'ROS lockstep + recorder',
+            lambda: lockstep(robot, scenario, seconds, recorder=True),
+        ),
+        ('ros_realtime', 'ROS real time', lambda: realtime(robot, scenario, seconds)),
+    ]
     if profile:
-        print(f'phri bench: {robot}: profiling controller_node ...', flush=True)
-        result['profile_ros'] = profile_node(
-            robot, scenario, sizes.profile_seconds, out_dir / f'bench_profile_ros_{robot}.txt'
+        out = out_dir / f'bench_profile_ros_{robot}.txt'
+        parts.append(
+            (
+                'profile_ros',
+                'controller_node under cProfile',
+                lambda: profile_node(robot, scenario, sizes.profile_seconds, out),
+            )
         )
+    for key, label, measure in parts:
+        print(f'phri bench: {robot}: {label} ({seconds:g} s) ...', flush=True)
+        try:
+            result[key] = measure()
+        except (RuntimeError, TimeoutError) as err:
+            # a run that cannot be measured here (e.g. engage refused in real time on a loaded
+            # machine) is a result too: recorded with its reason, the others still run
+            print(f'phri bench: {robot}: {label} failed: {err}', flush=True)
+            result[key] = {'error': str(err)}
     return result
