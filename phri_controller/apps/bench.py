@@ -339,12 +339,14 @@ def sim_step(scenario: str, robot: RobotProfile, seconds: float) -> dict:
 
 
 def profile_text(profile: cProfile.Profile | pstats.Stats, title: str, calls: int) -> str:
-    """Return the top functions by tottime, with a header saying per how many steps."""
+    """Return the top functions by tottime and by cumulative time, per how many steps."""
     out = io.StringIO()
     st = profile if isinstance(profile, pstats.Stats) else pstats.Stats(profile, stream=out)
     st.stream = out  # type: ignore[attr-defined]
     out.write(f'{title}\n{calls} steps profiled; times are totals (divide by {calls} per step)\n')
     st.sort_stats('tottime').print_stats(PROFILE_TOP)
+    out.write('\nthe same, by cumulative time (what each call costs with its callees)\n')
+    st.sort_stats('cumulative').print_stats(PROFILE_TOP)
     return out.getvalue()
 
 

@@ -25,11 +25,13 @@ controller is engaged and in contact as in a demo:
 * real time (``lockstep:=false``), no recorder: from the sim's /diagnostics the states it
   published and the commands it received (answered fraction) and its state rate; from the
   controller's /diagnostics (ros/loop_stats.py) the receive-to-publish latency per 1 s window;
-* lockstep under ``python -m cProfile`` (controller only): where the node's time goes.
+* lockstep with controller_node under cProfile on its main thread's CPU clock: where the
+  node's loop spends its CPU.
 """
 
 from __future__ import annotations
 
+import cProfile
 import os
 from pathlib import Path
 import pstats
@@ -93,11 +95,8 @@ class _Run:
             commands['controller'] = [
                 sys.executable,
                 '-m',
-                'cProfile',
-                '-o',
+                __name__,
                 str(profile_path),
-                '-m',
-                CONTROLLER_MODULE,
                 *ros_args,
             ]
         self.recorder = recorder
@@ -262,6 +261,26 @@ def realtime(robot: str, scenario: str, seconds: float) -> dict[str, Any]:
     }
 
 
+def profiled_controller_node(argv: list[str]) -> int:
+    """
+    Run controller_node under cProfile on the main thread's CPU clock; dump to ``argv[0]``.
+
+    ``time.thread_time`` leaves out the time the executor blocks waiting for a message and the
+    DDS threads, so the profile says where the node's own loop spends its CPU. The node stops
+    on SIGINT as usual (``run_node``), then the profile is written.
+    """
+    from phri_controller.ros.controller_node import main
+
+    out, ros_args = argv[0], argv[1:]
+    profile = cProfile.Profile(time.thread_time)
+    profile.enable()
+    try:
+        return main(['controller_node', *ros_args])
+    finally:
+        profile.disable()
+        profile.dump_stats(out)
+
+
 def profile_node(robot: str, scenario: str, seconds: float, out: Path) -> str:
     """Run the lockstep graph with controller_node under cProfile; write its top functions."""
     raw = out.with_suffix('.prof')
@@ -275,8 +294,9 @@ def profile_node(robot: str, scenario: str, seconds: float, out: Path) -> str:
     calls = max((v[1] for k, v in entries if k[2] == '_on_joint_state'), default=0)
     text = profile_text(
         st,
-        f'controller_node under cProfile (whole process: executor, callbacks, DDS), {robot}, '
-        f'{scenario}, lockstep; /joint_states callbacks',
+        f'controller_node under cProfile, CPU time of its main thread (executor and callbacks; '
+        f'not the idle wait, not the DDS threads), {robot}, {scenario}, lockstep, '
+        f'{seconds:g} s of sim time; /joint_states callbacks',
         calls,
     )
     out.write_text(text)
@@ -313,7 +333,7 @@ def ros_bench(
             )
         )
     for key, label, measure in parts:
-        print(f'phri bench: {robot}: {label} ({seconds:g} s) ...', flush=True)
+        print(f'phri bench: {robot}: {label} ...', flush=True)
         try:
             result[key] = measure()
         except (RuntimeError, TimeoutError) as err:
@@ -322,3 +342,7 @@ def ros_bench(
             print(f'phri bench: {robot}: {label} failed: {err}', flush=True)
             result[key] = {'error': str(err)}
     return result
+
+
+if __name__ == '__main__':
+    sys.exit(profiled_controller_node(sys.argv[1:]))
