@@ -51,11 +51,15 @@ Schema (defaults in brackets)::
         F_v: [[0.13, 0.13, 0.13, 0.13, 0.026, 0.026, 0.013]]    # N*m*s/rad
         v_s: [[0.01, 0.01, 0.01, 0.01, 0.01, 0.005, 0.005]]     # (rad/s)^2
         sign_eps: [0]       # 0: exact sgn() of eq. (68); > 0: tanh(qd/sign_eps), rad/s
-      sensor:
+      sensor:               # the reading model, see docs/sim.md "Sensor" for the sources
         noise: [false]      # add N(noise_mean, noise_sigma) per axis to the measured wrench
         noise_mean: [-0.0001]
         noise_sigma: [0.0315]
-        bias: [[0, 0, 0, 0, 0, 0]]   # constant offset [N, N, N, N*m, N*m, N*m]
+        bias: [[0.06, -0.04, 0.08, 0.003, -0.002, 0.0015]]  # offset after a tare [N.., N*m..]
+        drift: [[0.002, 0.0001]]  # random walk on the bias: [N, N*m] per sqrt(s), seeded
+        tool_load: [true]   # the tool's gravity + inertial wrench is in the reading
+        delay: [0.002]      # transport delay, s (whole 1 ms steps)
+        bandwidth: [150]    # first-order low-pass cut-off, Hz (0 = none)
       hold:                 # Baxter-like position hold when no effort command is given
         kp: [[...]]         # N*m/rad, one per joint (the defaults are Baxter's 7)
         kd: [[...]]         # N*m*s/rad, one per joint
@@ -87,6 +91,14 @@ TABLE_I_B_E = 100.0
 # Sec. V-C: F/T measurement noise.
 PAPER_NOISE_MEAN = -0.0001
 PAPER_NOISE_SIGMA = 0.0315
+# F/T sensor realism (docs/sim.md, "Sensor", gives the reasoning behind each default).
+SENSOR_DT = 1e-3  # the sim's step (sim_bridge.world.DT)
+# Offset left after a tare, [N, N, N, N*m, N*m, N*m]: about twice an ATI Mini45's resolution.
+DEFAULT_FT_BIAS = (0.06, -0.04, 0.08, 0.003, -0.002, 0.0015)
+# Random-walk drift, force N/sqrt(s) and torque N*m/sqrt(s): ~0.02 N, 1 mN*m in 100 s.
+DEFAULT_FT_DRIFT = (0.002, 0.0001)
+DEFAULT_FT_DELAY = 0.002  # s: one bus cycle plus the sensor's own sample (EtherCAT/Net F/T)
+DEFAULT_FT_BANDWIDTH = 150.0  # Hz, first order: a typical selectable low-pass of a DAQ box
 # Position-hold PD gains (stable at 1 kHz with the arm's inertia, see docs/sim.md).
 DEFAULT_HOLD_KP = (300.0, 300.0, 200.0, 200.0, 40.0, 40.0, 10.0)
 DEFAULT_HOLD_KD = (15.0, 15.0, 8.0, 8.0, 1.0, 1.0, 0.2)
@@ -471,24 +483,69 @@ class JointFrictionConfig:
 
 @dataclass(frozen=True)
 class SensorConfig:
+    """
+    The wrist F/T sensor's reading model (docs/sim.md, "Sensor"); realistic defaults.
+
+    ``tool_load``: the reading includes the tool's gravity and inertial wrench (the sensor sits
+    between wrist and tool). ``bias``: constant offset left after the user's tare, ``drift``:
+    random-walk intensity of the slow drift on top of it (per axis, [N, N*m] per sqrt(s)),
+    ``delay``: transport delay, s (a whole number of 1 ms steps), ``bandwidth``: cut-off of the
+    sensor's first-order low-pass, Hz (0 = none). Noise is white, added at the output.
+    """
+
     noise: bool = False
     noise_mean: float = PAPER_NOISE_MEAN
     noise_sigma: float = PAPER_NOISE_SIGMA
-    bias: tuple[float, ...] = (0.0,) * 6
+    bias: tuple[float, ...] = DEFAULT_FT_BIAS
+    drift: tuple[float, float] = DEFAULT_FT_DRIFT
+    tool_load: bool = True
+    delay: float = DEFAULT_FT_DELAY
+    bandwidth: float = DEFAULT_FT_BANDWIDTH
 
     @classmethod
     def from_dict(cls, d: Any, path: str) -> 'SensorConfig':
-        d = _mapping(d, path, ('noise', 'noise_mean', 'noise_sigma', 'bias'))
+        d = _mapping(
+            d,
+            path,
+            (
+                'noise',
+                'noise_mean',
+                'noise_sigma',
+                'bias',
+                'drift',
+                'tool_load',
+                'delay',
+                'bandwidth',
+            ),
+        )
         kw: dict[str, Any] = {}
-        if 'noise' in d:
-            kw['noise'] = _bool(d['noise'], f'{path}.noise')
+        for k in ('noise', 'tool_load'):
+            if k in d:
+                kw[k] = _bool(d[k], f'{path}.{k}')
         if 'noise_mean' in d:
             kw['noise_mean'] = _float(d['noise_mean'], f'{path}.noise_mean')
         if 'noise_sigma' in d:
             kw['noise_sigma'] = _float(d['noise_sigma'], f'{path}.noise_sigma', lo=0.0)
         if 'bias' in d:
             kw['bias'] = _vector(d['bias'], f'{path}.bias', 6)
+        if 'drift' in d:
+            kw['drift'] = _vector(d['drift'], f'{path}.drift', 2, lo=0.0)
+        if 'delay' in d:
+            delay = _float(d['delay'], f'{path}.delay', lo=0.0, hi=0.1)
+            steps = delay / SENSOR_DT
+            if abs(steps - round(steps)) > 1e-6:
+                raise ValueError(
+                    f'{path}.delay: must be a whole number of {SENSOR_DT:g} s steps, got {delay}'
+                )
+            kw['delay'] = delay
+        if 'bandwidth' in d:
+            kw['bandwidth'] = _float(d['bandwidth'], f'{path}.bandwidth', lo=0.0)
         return cls(**kw)
+
+    @property
+    def delay_steps(self) -> int:
+        """Return the transport delay in whole sim steps."""
+        return int(round(self.delay / SENSOR_DT))
 
 
 @dataclass(frozen=True)

@@ -19,6 +19,8 @@ The simulator's force models as small pure functions (numpy only, no PyBullet, n
 * :func:`contact_force`: eq. (12), the environment's spring-damper, plus optional normal damping
   and smoothed Coulomb friction.
 * :func:`wrench_in_frame`: a force at a point, moved to a frame's origin and axes (eq. 13).
+* :func:`tool_load_wrench`: what the tool's own weight and inertia add to the F/T reading.
+* :func:`first_order_alpha`: the discrete gain of the sensor's first-order low-pass.
 """
 
 from __future__ import annotations
@@ -98,3 +100,43 @@ def wrench_in_frame(
     tau_w = np.cross(np.asarray(point, dtype=float) - np.asarray(origin, dtype=float), f_w)
     rt = np.asarray(rotation, dtype=float).T
     return np.concatenate([rt @ f_w, rt @ tau_w])
+
+
+def tool_load_wrench(
+    rotation: np.ndarray,
+    gravity: np.ndarray,
+    mass: float,
+    com: np.ndarray,
+    inertia: float,
+    com_acceleration: np.ndarray,
+    angular_acceleration: np.ndarray,
+) -> np.ndarray:
+    """
+    Return the tool's own contribution to the F/T reading, [f; tau] in the sensor frame.
+
+    The sensor sits between wrist and tool and reads the wrench the tool puts on it, in the
+    convention of the contact wrench (what acts on the tool from outside it). Newton-Euler for
+    the tool body (mass ``mass``, centre of mass ``com`` in the sensor frame, isotropic rotational
+    inertia ``inertia`` about it, so w x I w = 0): the sensor carries what contact does not,
+    i.e. it reads contact + m (g - a_c) for the force and, about its origin, contact + c x m (g -
+    a_c) - I alpha for the torque. ``rotation`` is world_R_sensor; ``gravity``, the centre of
+    mass acceleration ``com_acceleration`` and ``angular_acceleration`` are in the world frame.
+    """
+    rt = np.asarray(rotation, dtype=float).T
+    f = mass * (rt @ (np.asarray(gravity, dtype=float) - np.asarray(com_acceleration)))
+    tau = np.cross(np.asarray(com, dtype=float), f) - inertia * (
+        rt @ np.asarray(angular_acceleration, dtype=float)
+    )
+    return np.concatenate([f, tau])
+
+
+def first_order_alpha(bandwidth: float, dt: float) -> float:
+    """
+    Return the gain a of y += a (x - y), a first-order low-pass of cut-off ``bandwidth`` Hz.
+
+    Exact for a signal held over each step of ``dt`` s (zero-order hold): a = 1 - exp(-2 pi f_c
+    dt). ``bandwidth`` 0 means no filter (a = 1).
+    """
+    if bandwidth <= 0.0:
+        return 1.0
+    return float(1.0 - np.exp(-2.0 * np.pi * bandwidth * dt))

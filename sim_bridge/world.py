@@ -30,13 +30,16 @@ Physics (DESIGN.md, issue 2):
   geometry (deepest point, outward normal, penetration) from PyBullet's ``getClosestPoints``
   while PyBullet's own contact solver is switched off for the pair; the force is applied to
   the tool link at the contact point every step;
-* the F/T sensor reads that contact wrench in the ``ft_sensor`` frame about its origin, plus a
-  constant bias and seeded Gaussian noise. It does not see the tool's own weight (like a real
-  sensor whose tool load is compensated).
+* the F/T sensor reads that contact wrench in the ``ft_sensor`` frame about its origin, plus
+  the tool's own gravity and inertial wrench (:func:`sim_bridge.models.tool_load_wrench`), a
+  bias with a seeded random-walk drift, through a first-order low-pass and a transport delay,
+  plus seeded white Gaussian noise (docs/sim.md, "Sensor"; each part switchable in the
+  scenario's ``sim_bridge.sensor``).
 """
 
 from __future__ import annotations
 
+from collections import deque
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -55,7 +58,13 @@ import pybullet as p
 from pybullet_utils.bullet_client import BulletClient
 from sim_bridge.config import BallSize, HumanSize, MannequinSize, PlaneSize, SimConfig
 from sim_bridge.human import HumanBody
-from sim_bridge.models import contact_force, joint_friction_torque, wrench_in_frame
+from sim_bridge.models import (
+    contact_force,
+    first_order_alpha,
+    joint_friction_torque,
+    tool_load_wrench,
+    wrench_in_frame,
+)
 from sim_bridge.surfaces import (
     MannequinNormals,
     place_human,
@@ -173,6 +182,9 @@ class SimWorld:
         self._kp = np.array(config.hold.kp)
         self._kd = np.array(config.hold.kd)
         self._bias = np.array(config.sensor.bias, dtype=float)
+        self._ft_alpha = first_order_alpha(config.sensor.bandwidth, DT)
+        self._tool_inertia = 0.4 * tool.mass * tool.r_R**2  # the URDF's (write_urdf)
+        self._tool_com = np.array(tool.centre_of_mass, dtype=float)
         contact = config.surface.contact
         self._contact_params = (
             contact.k_e,
@@ -433,8 +445,12 @@ class SimWorld:
         force = contact_force(penetration, normal, velocity, *self._contact_params)
         return ContactState(penetration > 0.0, penetration, point, normal, velocity, force)
 
-    def _refresh(self) -> None:
-        """Everything derived from the current physics state (after each step or reset)."""
+    def _refresh(self, advance: bool = False) -> None:
+        """
+        Everything derived from the current physics state (after each step or reset).
+
+        ``advance``: a physics step happened (the sensor's filter, delay and drift move on).
+        """
         self._q, self._qd = self._read_joints()
         self._sensor_pos, self._sensor_rot = self._link_frame(self._links[SENSOR_FRAME])
         self._contact = self._compute_contact()
@@ -444,12 +460,63 @@ class SimWorld:
             )
         else:
             self._contact_wrench = np.zeros(6)
+        self._update_sensor(advance)
+
+    def _tool_velocity(self) -> tuple[np.ndarray, np.ndarray]:
+        """Return the tool body's centre-of-mass and angular velocity, world frame."""
+        ls = self._client.getLinkState(
+            self.robot, self._tool_link, computeLinkVelocity=1, computeForwardKinematics=1
+        )
+        return np.array(ls[6]), np.array(ls[7])
+
+    def _restart_sensor(self) -> None:
+        """Start the sensor at rest on the present state: no filter or delay transient."""
+        self._tool_vel = self._tool_velocity()
+        self._drift = np.zeros(6)
+        self._ft_filtered: np.ndarray | None = None
+        self._ft_line: deque[np.ndarray] = deque(maxlen=self.config.sensor.delay_steps + 1)
+
+    def _update_sensor(self, advance: bool) -> None:
+        """
+        Take this step's sensor sample (docs/sim.md, "Sensor").
+
+        What the sensor body feels (contact + the tool's load + bias + drift), through the
+        first-order low-pass, then the transport delay, then white noise. ``advance`` False (a
+        teleport, no time passes): the low-pass and the delay line keep their state, so the
+        jump reaches the reading at the next steps like a step input; no acceleration is felt.
+        """
         sensor = self.config.sensor
+        felt = self._contact_wrench + self._bias + self._drift
+        if sensor.tool_load:
+            v, w = self._tool_velocity()
+            (v0, w0), self._tool_vel = self._tool_vel, (v, w)
+            if not advance:
+                v0, w0 = v, w
+            felt = felt + tool_load_wrench(
+                self._sensor_rot,
+                np.array(GRAVITY),
+                self.tool.mass,
+                self._tool_com,
+                self._tool_inertia,
+                (v - v0) / DT,
+                (w - w0) / DT,
+            )
+        self._load_free_space = felt - self._contact_wrench
+        line = self._ft_line
+        if self._ft_filtered is None:  # after reset: start at rest on the present reading
+            self._ft_filtered = felt.copy()
+            line.extend([felt.copy()] * (line.maxlen or 1))
+        elif advance:
+            self._ft_filtered += self._ft_alpha * (felt - self._ft_filtered)
+            line.append(self._ft_filtered.copy())
         self._noise = (
             self._rng.normal(sensor.noise_mean, sensor.noise_sigma, 6)
             if sensor.noise
             else np.zeros(6)
         )
+        if advance:
+            # the drift's random walk for the next step, from its own stream (noise's unchanged)
+            self._drift += self._drift_step * self._drift_rng.standard_normal(6)
 
     def reset(self) -> None:
         """
@@ -458,6 +525,9 @@ class SimWorld:
         Start joints at rest, time 0, no hold, noise stream restarted.
         """
         self._rng = np.random.default_rng(self.seed)
+        self._drift_rng = np.random.default_rng([self.seed, 1])
+        drift = self.config.sensor.drift
+        self._drift_step = np.repeat(np.array(drift, dtype=float), 3) * np.sqrt(DT)
         self._mesh_guess: tuple[float, float] | None = None
         self._steps = 0
         self._holding = False
@@ -465,20 +535,30 @@ class SimWorld:
         self._effort = np.zeros(self.n)
         self._friction_torque = np.zeros(self.n)
         self._set_joints(np.array(self.config.start_joints), np.zeros(self.n))
+        self._restart_sensor()
         self._refresh()
 
-    def set_joint_state(self, q: np.ndarray, qdot: np.ndarray | None = None) -> None:
+    def set_joint_state(
+        self, q: np.ndarray, qdot: np.ndarray | None = None, *, settle_sensor: bool = True
+    ) -> None:
         """
         Teleport the arm (tests, tools): joint positions/velocities in the robot's joint order.
 
         Time is unchanged; a running position hold re-latches at the next ``step(None)``.
+        ``settle_sensor``: the F/T reading restarts at rest on the new state (as if the arm had
+        been there for long); False keeps the sensor's low-pass and delay line, so the jump of
+        the wrench arrives at the next steps as a step input (how the tests measure them).
         """
         q = self._validated(q, 'q')
         qd = np.zeros(self.n) if qdot is None else self._validated(qdot, 'qdot')
         self._set_joints(q, qd)
         self._holding = False
         self._mesh_guess = None
-        self._refresh()
+        if settle_sensor:
+            drift = self._drift
+            self._restart_sensor()
+            self._drift = drift
+        self._refresh(advance=False)
 
     def _validated(self, value: np.ndarray, name: str) -> np.ndarray:
         try:
@@ -549,7 +629,7 @@ class SimWorld:
             )
         c.stepSimulation()
         self._steps += 1
-        self._refresh()
+        self._refresh(advance=True)
 
     # -- readings -----------------------------------------------------------------------------
 
@@ -590,9 +670,19 @@ class SimWorld:
         """
         Return what the F/T sensor reads.
 
-        That is the contact wrench + bias + this step's N(mean, sigma) noise.
+        The contact wrench + the tool's gravity and inertial wrench + bias + drift, low-passed
+        and delayed, + this step's N(mean, sigma) noise (docs/sim.md, "Sensor").
         """
-        return self._contact_wrench + self._bias + self._noise
+        return self._ft_line[0] + self._noise
+
+    def sensor_load(self) -> np.ndarray:
+        """
+        Return the ground truth of what the sensor adds to the contact wrench this step.
+
+        The tool's gravity and inertial wrench + bias + drift (before low-pass and delay),
+        [f; tau] in the ``ft_sensor`` frame; the reading tends to contact wrench + this.
+        """
+        return self._load_free_space.copy()
 
     def surface_normal(self) -> np.ndarray | None:
         """

@@ -16,7 +16,6 @@ sim_bridge:
     enabled: true
   sensor:
     noise: true                # N(-0.0001, 0.0315) per axis (Sec. V-C)
-    bias: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
 phri_controller:              # Sec. VI: the experimental laws (71)/(72), 45-sample F/T average
   attitude_law: experimental
   K: [5.0]                    # 1/s, every joint (eq. 71)

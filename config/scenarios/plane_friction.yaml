@@ -16,7 +16,6 @@ sim_bridge:
     enabled: true
   sensor:
     noise: true                # N(-0.0001, 0.0315) per axis (Sec. V-C)
-    bias: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
 phri_controller:              # Sec. V-C: the frictional law (eqs. 54-61, 69-70), Table I gains
   attitude_law: frictional
   force_ramp_rate: 2.0

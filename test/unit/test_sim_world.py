@@ -45,6 +45,16 @@ SCENARIOS = Path(__file__).resolve().parents[2] / 'config' / 'scenarios'
 BAXTER = load_robot('baxter')
 TOOL = BAXTER.tool
 ROBOTS = ('baxter', 'panda', 'jaco2')
+# A sensor that reads the contact wrench only (no tool load, bias, drift, delay or low-pass):
+# for the tests of the contact model and the frame change; the realistic one has its own tests.
+IDEAL_SENSOR = {
+    'noise': False,
+    'tool_load': False,
+    'bias': [0.0] * 6,
+    'drift': [0.0, 0.0],
+    'delay': 0.0,
+    'bandwidth': 0.0,
+}
 
 
 def sim_section(name: str, robot: RobotProfile = BAXTER, **changes: dict) -> dict:
@@ -105,7 +115,8 @@ def free_world():
 def friction_plane():
     """Frictional plane, noise off, a known bias on the sensor."""
     with make_world(
-        'plane_friction', sensor={'noise': False, 'bias': [0.1, -0.2, 0.3, -0.01, 0.02, -0.03]}
+        'plane_friction',
+        sensor={**IDEAL_SENSOR, 'bias': [0.1, -0.2, 0.3, -0.01, 0.02, -0.03]},
     ) as w:
         yield w
 
@@ -299,7 +310,7 @@ def test_static_press_on_the_plane_gives_k_e_delta(ref: Pin) -> None:
 
 
 def test_static_press_on_the_ball_gives_k_e_delta(ref: Pin) -> None:
-    with make_world('ball_align', sensor={'noise': False}) as w:
+    with make_world('ball_align', sensor=IDEAL_SENSOR) as w:
         k_e, radius = w.config.surface.contact.k_e, w.config.surface.size.radius
         ball_centre = w.surface_pose.position
         for q in pressed_states(w, np.random.default_rng(4), 6):
@@ -323,7 +334,7 @@ def test_static_press_on_the_mannequin_gives_k_e_delta(ref: Pin) -> None:
 
     The mesh (2.5 mm) differs from the analytic surface by < 0.1 mm, its normals by < 1 deg.
     """
-    with make_world('mannequin', sensor={'noise': False}) as w:
+    with make_world('mannequin', sensor=IDEAL_SENSOR) as w:
         size, k_e = w.config.surface.size, w.config.surface.contact.k_e
         rot_s, pos_s = w.surface_pose.rotation, w.surface_pose.position
         for q in pressed_states(w, np.random.default_rng(5), 4):
@@ -392,7 +403,9 @@ def test_contact_force_pushes_the_tool_out_of_the_surface(ref: Pin) -> None:
 
 def test_noise_statistics_bias_and_seeded_repeatability() -> None:
     bias = np.array([0.5, -0.25, 1.0, 0.01, -0.02, 0.03])
-    with make_world('plane_friction', seed=7, sensor={'noise': True, 'bias': bias.tolist()}) as w:
+    with make_world(
+        'plane_friction', seed=7, sensor={**IDEAL_SENSOR, 'noise': True, 'bias': bias.tolist()}
+    ) as w:
         n = 20000
         samples = np.empty((n, 6))
         for k in range(n):
@@ -453,7 +466,7 @@ def test_mannequin_contact_is_continuous_across_spine_and_shoulder_blade_rims() 
     The penetration matches the analytic back and the contact normal never jumps (< 1.5 deg per 0.2
     mm of travel, also on the sharp rims).
     """
-    with make_world('mannequin', sensor={'noise': False}) as w:
+    with make_world('mannequin', sensor=IDEAL_SENSOR) as w:
         size, r_R = w.config.surface.size, w.tool.r_R
         rot, pos = w.surface_pose.rotation, w.surface_pose.position
         previous, worst_jump, worst_pen = None, 0.0, 0.0
