@@ -54,6 +54,12 @@ phri_controller:
     inertia_scale_last3: 1.0
     # moving-average window of the F/T signal, samples (Sec. VI: 45 at 1 kHz) [>= 1 and <= 10000]
     ft_filter_window: 45
+    # remove the tool's weight (payload_mass at payload_com, eq. in control/payload.py) from each F/T sample, using the measured orientation, before the moving average
+    payload_compensation: true
+    # mass the F/T sensor carries (the tool), kg; < 0 = the robot profile's tool.mass [<= 100]
+    payload_mass: -1.0
+    # the tool's centre of mass in the ft_sensor frame, m ([] = the robot profile's tool.com)
+    payload_com: []
     # |f| below this is no contact: no rotation command, N [> 0]
     contact_force_min: 0.5
     # desired force follows commands as f_d (1 - exp(-rate t)), 1/s (Sec. VI: 0.2) [> 0]

@@ -71,6 +71,8 @@
           <services reply="ALLOW">
             <service>phri_controller/engage</service>
             <service>phri_controller/zero_ft</service>
+            <service>phri_controller/payload_sample</service>
+            <service>phri_controller/payload_identify</service>
             <service>~describe_parameters</service>
             <service>~get_parameter_types</service>
             <service>~get_parameters</service>
@@ -145,6 +147,8 @@
           <services request="ALLOW">
             <service>phri_controller/engage</service>
             <service>phri_controller/zero_ft</service>
+            <service>phri_controller/payload_sample</service>
+            <service>phri_controller/payload_identify</service>
             <service>sim/reset</service>
           </services>
           <services reply="ALLOW">

@@ -20,6 +20,8 @@ What a user does by hand without the ``ros2`` CLI: small rclpy clients behind ``
                                 (linear.x/.y in the tool frame, m/s; frame_id "tool")
     phri engage [--off]         std_srvs/SetBool on /phri_controller/engage
     phri zero-ft                std_srvs/Trigger on /phri_controller/zero_ft
+    phri payload-sample         std_srvs/Trigger on /phri_controller/payload_sample
+    phri payload-identify       std_srvs/Trigger on /phri_controller/payload_identify
     phri reset                  std_srvs/Trigger on /sim/reset
 
 A ``pub`` waits until the topic has a subscriber, publishes one message (reliable) and waits until
@@ -31,7 +33,7 @@ service command waits for the service, calls it once and prints its answer. Exit
 the environment's ROS_DOMAIN_ID like every node.
 
 Registration with the ``phri`` dispatcher (``phri_controller.apps.cli``):
-``add_parser(subparsers)`` adds the five subcommands, ``run(args)`` runs the chosen one. ``python
+``add_parser(subparsers)`` adds the seven subcommands, ``run(args)`` runs the chosen one. ``python
 -m phri_controller.apps.user_commands ...`` works on its own too.
 """
 
@@ -148,6 +150,23 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         description=f'Call std_srvs/Trigger {topics.ZERO_FT} (do it out of contact).',
     )
     zero.set_defaults(_run=run, _command='zero_ft')
+    sample = subparsers.add_parser(
+        'payload-sample',
+        parents=[common],
+        help=f'take one static free-space sample of the tool ({topics.PAYLOAD_SAMPLE})',
+        description=f'Call std_srvs/Trigger {topics.PAYLOAD_SAMPLE} (disengaged, tool still, '
+        'touching nothing; turn the tool between samples, 4-6 poses).',
+    )
+    sample.set_defaults(_run=run, _command='payload_sample')
+    identify = subparsers.add_parser(
+        'payload-identify',
+        parents=[common],
+        help=f"identify and adopt the tool's mass, centre of mass and bias "
+        f'({topics.PAYLOAD_IDENTIFY})',
+        description=f'Call std_srvs/Trigger {topics.PAYLOAD_IDENTIFY}: a least-squares fit to '
+        'the samples taken by payload-sample.',
+    )
+    identify.set_defaults(_run=run, _command='payload_identify')
     reset = subparsers.add_parser(
         'reset',
         parents=[common],
@@ -155,6 +174,14 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         description=f'Call std_srvs/Trigger {topics.SIM_RESET}: sim time goes back to 0.',
     )
     reset.set_defaults(_run=run, _command='reset')
+
+
+TRIGGERS = {  # the std_srvs/Trigger commands and their services
+    'zero_ft': topics.ZERO_FT,
+    'payload_sample': topics.PAYLOAD_SAMPLE,
+    'payload_identify': topics.PAYLOAD_IDENTIFY,
+    'reset': topics.SIM_RESET,
+}
 
 
 class _Client:
@@ -292,10 +319,10 @@ def run(args: argparse.Namespace) -> int:
                 SetBool, topics.ENGAGE, SetBool.Request(data=not args.off), args.timeout
             )
             return _answer(topics.ENGAGE, code, response)
-        if command in ('zero_ft', 'reset'):
+        if command in TRIGGERS:
             from std_srvs.srv import Trigger
 
-            name = topics.ZERO_FT if command == 'zero_ft' else topics.SIM_RESET
+            name = TRIGGERS[command]
             code, response = client.call(Trigger, name, Trigger.Request(), args.timeout)
             return _answer(name, code, response)
         raise ValueError(f'unknown user command {command!r}')

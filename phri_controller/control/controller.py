@@ -50,7 +50,7 @@ import math
 from typing import Any
 
 import numpy as np
-from phri_controller.control import law, safety
+from phri_controller.control import law, payload, safety
 from phri_controller.control.arrays import IndexVector, Vector
 from phri_controller.control.filters import (
     first_order_step,
@@ -67,6 +67,11 @@ import pinocchio as pin  # type: ignore[import-untyped]  # no stubs, no py.typed
 NOMINAL_DT = 1e-3  # the sim's and Baxter's 1 kHz
 MAX_BACKOFF = 0.1  # m: the passive back-off never goes further along the tool axis than this
 MAX_DT = 0.02  # a longer gap between samples is not integrated over (stale input is a fault)
+# payload identification: a sample is static below these sensor speeds (m/s, rad/s), and a fit
+# with a larger RMS misfit (N, N*m) means a sample touched something (or moved)
+PAYLOAD_STILL_SPEED = 0.002
+PAYLOAD_STILL_TURN = 0.02
+PAYLOAD_MAX_RESIDUAL = (0.3, 0.03)
 
 
 class Mode(Enum):
@@ -240,6 +245,7 @@ class HybridController:
         self.params = params
         self._apply(params)
         self.telemetry.tank = self._tank.level
+        self._payload_samples: list[tuple[Vector, Vector]] = []
 
     # ---------------------------------------------------------------- configuration
     def _check(self, params: ControllerParams) -> None:
@@ -293,6 +299,15 @@ class HybridController:
             p.joint_velocity_fraction,
         )
         self._retract_offset = safety.retract_force_offset(self._B_d[2], p.retract_speed)
+        self._payload = self._payload_of(p)
+
+    def _payload_of(self, p: ControllerParams) -> tuple[float, Vector, Vector] | None:
+        """Return (mass, com, gravity) compensated (the profile's where a parameter says so)."""
+        if not p.payload_compensation:
+            return None
+        mass = self.tool.mass if p.payload_mass < 0.0 else p.payload_mass
+        com = np.array(p.payload_com if p.payload_com else self.tool.centre_of_mass, dtype=float)
+        return mass, com, self._model.gravity
 
     @property
     def model(self) -> RobotModel:
@@ -377,6 +392,70 @@ class HybridController:
         """
         self.state.bias = self._filter.value.copy()
 
+    # ---------------------------------------------------------------- payload (control/payload.py)
+    def payload_sample(self) -> int:
+        """
+        Take the averaged wrench and the sensor's orientation now as one identification sample.
+
+        The reading is the raw average (the compensation in use added back). Return the number
+        of samples held; ValueError (the reason) while engaged or while the sensor moves (a
+        sample must be static). Whether a sample touched something shows in the fit's residual.
+        """
+        tm = self.telemetry
+        if self.mode not in (Mode.PASSIVE, Mode.FAULTED):
+            raise ValueError(
+                f'refused while {self.mode.value}: disengage and hold the tool in free space'
+            )
+        speed, turn = float(np.linalg.norm(tm.v_e)), float(np.linalg.norm(tm.w_e))
+        if speed > PAYLOAD_STILL_SPEED or turn > PAYLOAD_STILL_TURN:
+            raise ValueError(
+                f'refused: the sensor moves ({speed:.4f} m/s, {turn:.4f} rad/s); hold the pose'
+            )
+        R = self._model.out.R.copy()
+        wrench = self._filter.value.copy()
+        if self._payload is not None:
+            wrench += payload.gravity_wrench(R, *self._payload)
+        self._payload_samples.append((R, wrench))
+        return len(self._payload_samples)
+
+    def identify_payload(self) -> payload.PayloadEstimate:
+        """
+        Solve for the tool's mass, centre of mass and the sensor bias from the samples; adopt them.
+
+        :func:`payload.identify_payload` on the samples of :meth:`payload_sample`; on success the
+        estimate becomes ``payload_mass``/``payload_com`` (compensation on) and the bias, and
+        the samples are cleared. ValueError (the reason) with too few or too similar poses
+        (samples kept: add another pose), or a misfit above PAYLOAD_MAX_RESIDUAL (samples
+        cleared: one was in contact or moving).
+        """
+        if self.mode not in (Mode.PASSIVE, Mode.FAULTED):
+            raise ValueError(f'refused while {self.mode.value}: disengage first')
+        rotations = [r for r, _ in self._payload_samples]
+        wrenches = [w for _, w in self._payload_samples]
+        estimate = payload.identify_payload(rotations, wrenches, self._model.gravity)
+        f_res, t_res = (float(v) for v in estimate.residual)
+        if f_res > PAYLOAD_MAX_RESIDUAL[0] or t_res > PAYLOAD_MAX_RESIDUAL[1]:
+            self._payload_samples.clear()
+            raise ValueError(
+                f'the samples do not fit one rigid tool (residual {f_res:.3f} N, '
+                f'{t_res:.4f} N*m): one was taken in contact or moving; samples cleared'
+            )
+        self.set_params(
+            self.params.replace(
+                payload_compensation=True,
+                payload_mass=estimate.mass,
+                payload_com=tuple(float(c) for c in estimate.com),
+            )
+        )
+        self.state.bias = estimate.bias.copy()
+        self._filter = MovingAverage(self.params.ft_filter_window, 6)  # old compensation out
+        self._payload_samples.clear()
+        return estimate
+
+    @property
+    def payload_sample_count(self) -> int:
+        return len(self._payload_samples)
+
     def set_desired_force(self, force: float) -> None:
         reason = safety.desired_force_rejection(force, self.params.max_desired_force)
         if reason:
@@ -415,7 +494,11 @@ class HybridController:
             q, qdot = s.q_last, np.zeros(self._model.n)
         else:
             s.q_last[:] = q
+        kin = self._model.evaluate(q, qdot)
+        R = kin.R
         if np.isfinite(wrench_raw).all():
+            if self._payload is not None:  # the tool's weight out, before the average
+                wrench_raw = wrench_raw - payload.gravity_wrench(R, *self._payload)
             self._filter.update(wrench_raw)
             raw_force = wrench_raw[:3] - s.bias[:3]
         else:
@@ -424,8 +507,6 @@ class HybridController:
             raw_force = tm.wrench[:3]
         wrench = self._filter.value - s.bias
         tm.wrench[:] = wrench
-        kin = self._model.evaluate(q, qdot)
-        R = kin.R
         xdot = kin.J @ qdot
         v_b, w_b = xdot[:3], xdot[3:]
         tm.v_e[:] = R.T @ v_b

@@ -106,6 +106,7 @@ class RobotModel:
         model = pin.buildModelFromXML(build_urdf(self.robot, self.tool, urdf_text=urdf_text))
         check_model(self.robot, model)
         self.model = model
+        self.gravity: Vector = np.array(model.gravity.linear, dtype=float)  # base frame, m/s^2
         # gravity G^ from the true masses (scaled); M^ and C^ from the inertia-scaled copy
         self._gravity_model = pin.Model(model)
         self._gravity_model.gravity.linear = model.gravity.linear * errors.gravity_scale

@@ -133,6 +133,22 @@ class ControllerParams(Parameters):
         minimum=1,
         maximum=10000,
     )
+    payload_compensation: bool = param(
+        True,
+        "remove the tool's weight (payload_mass at payload_com, eq. in control/payload.py) from "
+        'each F/T sample, using the measured orientation, before the moving average',
+    )
+    payload_mass: float = param(
+        -1.0,
+        "mass the F/T sensor carries (the tool), kg; < 0 = the robot profile's tool.mass",
+        maximum=100.0,
+    )
+    payload_com: tuple[float, ...] = param(
+        (),
+        "the tool's centre of mass in the ft_sensor frame, m ([] = the robot profile's tool.com)",
+        kind='float[]',
+        check=lambda v: None if len(v) in (0, 3) else 'must hold 0 or 3 values',
+    )
     contact_force_min: float = param(
         0.5, '|f| below this is no contact: no rotation command, N', positive=True
     )

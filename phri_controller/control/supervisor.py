@@ -264,6 +264,32 @@ class InputSupervisor:
         self.ctl.zero_ft()
         return True, 'F/T bias taken'
 
+    def payload_sample(self) -> tuple[bool, str]:
+        """Take one payload-identification sample: (accepted, message)."""
+        if not self.have_wrench or self.steps == 0:
+            return False, f'refused: no {topics.WRIST_FT} and {topics.JOINT_STATES} yet'
+        try:
+            count = self.ctl.payload_sample()
+        except ValueError as err:
+            return False, str(err)
+        more = 'call payload_identify' if count >= 4 else 'turn the tool and sample again'
+        return True, f'payload sample {count} taken ({more}; 4-6 poses recommended)'
+
+    def payload_identify(self) -> tuple[bool, str]:
+        """Identify and adopt the tool's mass, centre of mass and bias: (adopted, message)."""
+        try:
+            e = self.ctl.identify_payload()
+        except ValueError as err:
+            return False, f'refused: {err}'
+        com = ', '.join(f'{c:.4f}' for c in e.com)
+        bias = ', '.join(f'{b:.3f}' for b in e.bias)
+        return (
+            True,
+            f'payload adopted: mass {e.mass:.4f} kg, com [{com}] m (ft_sensor), bias [{bias}], '
+            f'residual {e.residual[0]:.3f} N / {e.residual[1]:.4f} N*m, excitation '
+            f'{e.excitation:.2f}',
+        )
+
     # ------------------------------------------------------------------ state
     def status(self) -> Status:
         """

@@ -37,6 +37,10 @@ DESIRED_FORCE = '/phri_controller/desired_force'  # std_msgs/Float64, N, >= 0
 DESIRED_VELOCITY = '/phri_controller/desired_velocity'  # geometry_msgs/TwistStamped, tool frame
 ENGAGE = '/phri_controller/engage'  # std_srvs/SetBool
 ZERO_FT = '/phri_controller/zero_ft'  # std_srvs/Trigger
+# std_srvs/Trigger: one static free-space sample (averaged wrench + orientation) of the tool
+PAYLOAD_SAMPLE = '/phri_controller/payload_sample'
+# std_srvs/Trigger: fit mass, centre of mass and bias to the samples, adopt them (control/payload)
+PAYLOAD_IDENTIFY = '/phri_controller/payload_identify'
 
 # the run itself: std_msgs/String (JSON {scenario, time_offset, timeline}), transient local;
 # published by `phri demo` when its timeline starts, so a bag says what was commanded when

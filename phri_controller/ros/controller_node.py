@@ -200,6 +200,8 @@ class ControllerApp:
         )
         node.create_service(SetBool, topics.ENGAGE, self._on_engage)
         node.create_service(Trigger, topics.ZERO_FT, self._on_zero_ft)
+        node.create_service(Trigger, topics.PAYLOAD_SAMPLE, self._on_payload_sample)
+        node.create_service(Trigger, topics.PAYLOAD_IDENTIFY, self._on_payload_identify)
         self.pub_diag = node.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10)
         node.create_timer(
             self.node_params.graph_period,
@@ -365,6 +367,41 @@ class ControllerApp:
             response.message = f'no robot model yet: waiting for {topics.ROBOT_DESCRIPTION}'
             return response
         response.success, response.message = self.sup.zero_ft()
+        return response
+
+    def _on_payload_sample(
+        self, _request: Trigger.Request, response: Trigger.Response
+    ) -> Trigger.Response:
+        if self.sup is None:
+            response.success = False
+            response.message = f'no robot model yet: waiting for {topics.ROBOT_DESCRIPTION}'
+            return response
+        response.success, response.message = self.sup.payload_sample()
+        return response
+
+    def _on_payload_identify(
+        self, _request: Trigger.Request, response: Trigger.Response
+    ) -> Trigger.Response:
+        if self.sup is None:
+            response.success = False
+            response.message = f'no robot model yet: waiting for {topics.ROBOT_DESCRIPTION}'
+            return response
+        response.success, response.message = self.sup.payload_identify()
+        if response.success:  # the adopted values become the node's parameters too
+            adopted = self.ctl.params
+            results = self.node.set_parameters(
+                [
+                    Parameter('payload_compensation', value=True),
+                    Parameter('payload_mass', value=float(adopted.payload_mass)),
+                    Parameter('payload_com', value=[float(c) for c in adopted.payload_com]),
+                ]
+            )
+            failed = [r.reason for r in results if not r.successful]
+            if failed:
+                response.message += f' (parameters not updated: {"; ".join(failed)})'
+            self.node.get_logger().info(response.message)
+        else:
+            self.node.get_logger().warning(response.message)
         return response
 
     # ------------------------------------------------------------------ outputs

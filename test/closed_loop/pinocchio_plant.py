@@ -19,14 +19,22 @@ The same URDF in Pinocchio (forward dynamics by ABA, semi-implicit Euler at 1 kH
 analytic spring-damper plane (eq. 12).
 
 Used where a test needs a closed loop in milliseconds.
+
+Its F/T sensor is the sim's realistic one without drift and the inertial part (docs/sim.md,
+"Sensor"): contact + the tool's weight + the default bias, through the default first-order
+low-pass and transport delay. ``realistic_sensor=False`` reads the contact wrench only.
 """
 
 from __future__ import annotations
+
+from collections import deque
 
 import numpy as np
 from phri_controller.control.model import RobotModel
 from phri_controller.description.robot import load_robot, RobotProfile, ToolGeometry
 import pinocchio as pin
+from sim_bridge.config import DEFAULT_FT_BANDWIDTH, DEFAULT_FT_BIAS, DEFAULT_FT_DELAY
+from sim_bridge.models import first_order_alpha, tool_load_wrench
 
 START_Q = np.array([-0.155, 0.318, 0.466, 1.907, 0.638, -0.799, 1.567])  # tool z pointing down
 
@@ -47,8 +55,13 @@ class PlanePlant:
         q0: np.ndarray = START_Q,
         dt: float = 1e-3,
         robot: RobotProfile | None = None,
+        realistic_sensor: bool = True,
     ) -> None:
         self.tool = tool
+        self.realistic_sensor = realistic_sensor
+        self._alpha = first_order_alpha(DEFAULT_FT_BANDWIDTH, dt)
+        self._line: deque[np.ndarray] = deque(maxlen=int(round(DEFAULT_FT_DELAY / dt)) + 1)
+        self._filtered: np.ndarray | None = None
         self.robot = RobotModel(robot or load_robot('baxter'), tool)
         self.dt = dt
         self.q = q0.copy()
@@ -84,7 +97,25 @@ class PlanePlant:
     def sense(self) -> np.ndarray:
         kin = self.robot.evaluate(self.q, self.qdot)
         self.contact_wrench, self._tau_env = self._contact(kin, self.qdot)
-        return self.contact_wrench.copy()
+        if not self.realistic_sensor:
+            return self.contact_wrench.copy()
+        felt = self.contact_wrench + np.array(DEFAULT_FT_BIAS)
+        felt += tool_load_wrench(
+            kin.R,
+            np.array([0.0, 0.0, -9.81]),
+            self.tool.mass,
+            np.array(self.tool.centre_of_mass),
+            0.0,
+            np.zeros(3),
+            np.zeros(3),
+        )
+        if self._filtered is None:
+            self._filtered = felt
+            self._line.extend([felt] * (self._line.maxlen or 1))
+        else:
+            self._filtered = self._filtered + self._alpha * (felt - self._filtered)
+            self._line.append(self._filtered)
+        return self._line[0].copy()
 
     def step(self, tau: np.ndarray) -> None:
         qdd = self.robot.forward_dynamics(self.q, self.qdot, tau + self._tau_env)
