@@ -93,7 +93,8 @@ PAPER_NOISE_MEAN = -0.0001
 PAPER_NOISE_SIGMA = 0.0315
 # F/T sensor realism (docs/sim.md, "Sensor", gives the reasoning behind each default).
 SENSOR_DT = 1e-3  # the sim's step (sim_bridge.world.DT)
-# Offset left after a tare, [N, N, N, N*m, N*m, N*m]: about twice an ATI Mini45's resolution.
+# Offset left after a tare, [N, N, N, N*m, N*m, N*m]: about twice an ATI Mini45's resolution
+# (1/16 N, ~1/750 N*m); the scenarios start in contact, so no tare happens in them.
 DEFAULT_FT_BIAS = (0.06, -0.04, 0.08, 0.003, -0.002, 0.0015)
 # Random-walk drift, force N/sqrt(s) and torque N*m/sqrt(s): ~0.02 N, 1 mN*m in 100 s.
 DEFAULT_FT_DRIFT = (0.002, 0.0001)

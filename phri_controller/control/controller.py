@@ -51,7 +51,7 @@ from typing import Any
 
 import numpy as np
 from phri_controller.control import law, payload, safety
-from phri_controller.control.arrays import IndexVector, Vector
+from phri_controller.control.arrays import IndexVector, Matrix, Vector
 from phri_controller.control.filters import (
     first_order_step,
     MovingAverage,
@@ -245,7 +245,7 @@ class HybridController:
         self.params = params
         self._apply(params)
         self.telemetry.tank = self._tank.level
-        self._payload_samples: list[tuple[Vector, Vector]] = []
+        self._payload_samples: list[tuple[Matrix, Vector]] = []
 
     # ---------------------------------------------------------------- configuration
     def _check(self, params: ControllerParams) -> None:

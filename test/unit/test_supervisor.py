@@ -137,7 +137,12 @@ def test_every_fault_ends_passive_and_only_engage_leaves_faulted(mode):
 
 
 def test_the_controller_follows_the_table_through_a_press_an_over_force_and_a_retract():
-    ctl = HybridController(ControllerParams(max_contact_force=45.0, max_desired_force=40.0))
+    # the wrenches below are contact-only (an ideal sensor): no tool weight to compensate
+    ctl = HybridController(
+        ControllerParams(
+            max_contact_force=45.0, max_desired_force=40.0, payload_compensation=False
+        )
+    )
     seen = [ctl.mode]
 
     def update(t: float, fz: float) -> None:
