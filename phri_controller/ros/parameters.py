@@ -103,6 +103,12 @@ def _ros_value(value: Any) -> Any:
     return list(value) if isinstance(value, tuple) else value
 
 
+EMPTY_ARRAY_TYPES = {
+    'str[]': Parameter.Type.STRING_ARRAY,
+    'float[]': Parameter.Type.DOUBLE_ARRAY,
+}
+
+
 def declare(node: Node, cls: type[P], defaults: Mapping[str, Any] | None = None) -> P:
     """
     Declare every parameter of ``cls`` on ``node`` and return the validated values.
@@ -117,10 +123,10 @@ def declare(node: Node, cls: type[P], defaults: Mapping[str, Any] | None = None)
     for spec in cls.specs():
         default = getattr(start, spec.name)
         try:
-            if spec.kind == 'str[]' and not default:  # rclpy cannot type an empty list by itself
+            if spec.kind in EMPTY_ARRAY_TYPES and not default:  # rclpy cannot type an empty list
                 d = descriptor(spec)
                 d.dynamic_typing = False
-                node.declare_parameter(spec.name, Parameter.Type.STRING_ARRAY, d)
+                node.declare_parameter(spec.name, EMPTY_ARRAY_TYPES[spec.kind], d)
                 try:
                     values[spec.name] = node.get_parameter(spec.name).value
                 except ParameterUninitializedException:
