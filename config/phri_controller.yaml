@@ -56,6 +56,8 @@ phri_controller:
     ft_filter_window: 45
     # remove the tool's weight (payload_mass at payload_com, eq. in control/payload.py) from each F/T sample, using the measured orientation, before the moving average
     payload_compensation: true
+    # with payload_compensation: also remove the tool's inertial force m a_c (a_c from the model, the joint accelerations by differencing the joint velocities)
+    payload_inertial: true
     # mass the F/T sensor carries (the tool), kg; < 0 = the robot profile's tool.mass [<= 100]
     payload_mass: -1.0
     # the tool's centre of mass in the ft_sensor frame, m ([] = the robot profile's tool.com)

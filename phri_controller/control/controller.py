@@ -246,6 +246,7 @@ class HybridController:
         self._apply(params)
         self.telemetry.tank = self._tank.level
         self._payload_samples: list[tuple[Matrix, Vector]] = []
+        self._qdot_prev: Vector | None = None
 
     # ---------------------------------------------------------------- configuration
     def _check(self, params: ControllerParams) -> None:
@@ -497,8 +498,10 @@ class HybridController:
         kin = self._model.evaluate(q, qdot)
         R = kin.R
         if np.isfinite(wrench_raw).all():
-            if self._payload is not None:  # the tool's weight out, before the average
-                wrench_raw = wrench_raw - payload.gravity_wrench(R, *self._payload)
+            if (
+                self._payload is not None
+            ):  # the tool's weight (and inertia) out, before the average
+                wrench_raw = wrench_raw - self._payload_wrench(kin, qdot, dt)
             self._filter.update(wrench_raw)
             raw_force = wrench_raw[:3] - s.bias[:3]
         else:
@@ -541,6 +544,22 @@ class HybridController:
         tm.effort[:] = effort
         commanded: Vector = effort[self._command_order]
         return commanded
+
+    def _payload_wrench(self, kin: Kinematics, qdot: Vector, dt: float) -> Vector:
+        """
+        Return the tool's load on the sensor now: weight, and inertial force if configured.
+
+        :mod:`.payload`: m R^T (g - a_c) and c x that, a_c from the model (J qddot + Jdot qdot,
+        qddot by differencing the joint velocities of consecutive updates).
+        """
+        assert self._payload is not None
+        mass, com, g = self._payload
+        prev, self._qdot_prev = self._qdot_prev, qdot.copy()
+        if self.params.payload_inertial and prev is not None and dt > 0.0:
+            acc = kin.J @ ((qdot - prev) / dt) + kin.Jdot_qdot
+            omega = kin.J[3:] @ qdot
+            g = g - payload.com_acceleration(kin.R, com, acc[:3], acc[3:], omega)
+        return payload.gravity_wrench(kin.R, mass, com, g)
 
     def _passive_effort(self, kin: Kinematics, qdot: Vector) -> Vector:
         return safety.passive_effort(kin.G, qdot, self._joint_damping, self._model.velocity_limits)

@@ -138,6 +138,11 @@ class ControllerParams(Parameters):
         "remove the tool's weight (payload_mass at payload_com, eq. in control/payload.py) from "
         'each F/T sample, using the measured orientation, before the moving average',
     )
+    payload_inertial: bool = param(
+        True,
+        "with payload_compensation: also remove the tool's inertial force m a_c (a_c from the "
+        'model, the joint accelerations by differencing the joint velocities)',
+    )
     payload_mass: float = param(
         -1.0,
         "mass the F/T sensor carries (the tool), kg; < 0 = the robot profile's tool.mass",

@@ -22,9 +22,11 @@ gravity g (base frame, m/s^2), the tool's weight adds, in the sensor frame about
 
     f_g = m R^T g,    tau_g = c x f_g.
 
-(The inertial part, -m a_c and -I alpha - w x I w, is left out: at the paper's speeds the
-sensor frame accelerates by well under 0.1 m/s^2 in contact, i.e. under 0.03 N for this tool,
-the size of the sensor noise; docs/controller.md gives the measured numbers.)
+Moving, the tool's centre of mass accelerates by a_c (:func:`com_acceleration`) and the sensor
+carries m (g - a_c) instead: the same formula with the apparent gravity g - a_c. That matters
+at velocity steps: the 2 m/s^2 rate limit on the desired velocity gives 0.6 N and, 5 cm behind
+the sensor, 0.03 N*m, read as misalignment otherwise (docs/controller.md has the numbers). The
+rotational part I alpha + w x I w (I ~ 0.8 g*m^2 for this tool) is left out.
 
 Both are linear in (m, m c) for known R, and so is a constant sensor bias b: a few static
 poses in free space give (m, c, b) by least squares (:func:`identify_payload`).
@@ -61,6 +63,21 @@ def gravity_wrench(
     """
     f = mass * (R.T @ gravity)
     out: Vector = np.concatenate((f, np.cross(com, f)))
+    return out
+
+
+def com_acceleration(
+    R: Matrix, com: Vector, a_sensor: Vector, alpha: Vector, omega: Vector
+) -> Vector:
+    """
+    Return the tool's centre-of-mass acceleration, base frame (rigid-body kinematics).
+
+    a_c = a_o + alpha x r + w x (w x r), r = R c: ``a_sensor`` the classical acceleration of the
+    sensor origin, ``alpha`` and ``omega`` the angular acceleration and velocity (base frame),
+    ``com`` in the sensor frame, ``R`` base_R_sensor.
+    """
+    r = R @ com
+    out: Vector = a_sensor + np.cross(alpha, r) + np.cross(omega, np.cross(omega, r))
     return out
 
 
