@@ -586,6 +586,21 @@ class SimWorld:
         """Ground truth [f; tau], environment on tool, ft_sensor frame, about its origin."""
         return self._contact_wrench.copy()
 
+    def contact_power(self) -> float:
+        """
+        Return the power the robot puts into the environment at the contact point, W.
+
+        Ground truth: the tool pushes on the surface with -f (f: the eq. 12 force of the
+        environment on the tool) while its contact point moves at v (relative to the surface),
+        so the power is -f . v. Positive while pressing in, negative while the surface's spring
+        pushes the tool back; 0 out of contact. Its integral over a run is the energy the
+        environment received, the ground-truth side of the passivity the paper claims.
+        """
+        c = self._contact
+        if not c.in_contact or c.velocity is None:
+            return 0.0
+        return -float(c.force @ c.velocity)
+
     def measured_wrench(self) -> np.ndarray:
         """
         Return what the F/T sensor reads.

@@ -36,7 +36,7 @@ from dataclasses import dataclass, field
 import json
 from pathlib import Path
 import time
-from typing import Callable
+from typing import Any, Callable, Mapping
 
 from geometry_msgs.msg import TwistStamped, Vector3Stamped, WrenchStamped
 import numpy as np
@@ -50,7 +50,7 @@ from phri_controller.description.robot import (
     SENSOR_FRAME,
     TOOL_FRAME,
 )
-from phri_controller.description.scenario import load_scenario
+from phri_controller.description.scenario import load_scenario, merged
 from phri_controller.description.timeline import (
     run_announcement,
     Segment,
@@ -101,6 +101,7 @@ class Trace:
     retracting: list[bool] = field(default_factory=list)
     tank: list[float] = field(default_factory=list)  # J
     excess_work: list[float] = field(default_factory=list)  # W - int v_d^T B_e v_d, J
+    contact_power: list[float] = field(default_factory=list)  # SimWorld.contact_power(), W
     holding: list[bool] = field(
         default_factory=list
     )  # the sim's position hold (no command this step)
@@ -147,6 +148,8 @@ class HeadlessResult:
     wall_seconds: float
     trace: Trace
     bag: Path | None
+    fault: str = ''  # the controller's latched fault reason at the end ('' = none)
+    contact_energy: float = 0.0  # J: int of SimWorld.contact_power() over the run (1 ms steps)
 
 
 class UserSide:
@@ -201,6 +204,8 @@ def run_scenario(
     seed: int = 0,
     sample_every: int = 10,
     controller_overrides: dict | None = None,
+    sim_overrides: Mapping[str, Any] | None = None,
+    runner_overrides: Mapping[str, Any] | None = None,
     progress: Callable[[float, HybridController, SimWorld], None] | None = None,
     inject: Callable[[StepInputs], None] | None = None,
 ) -> HeadlessResult:
@@ -208,9 +213,15 @@ def run_scenario(
     Run ``scenario`` with ``robot`` (a profile or its name) for its timeline's duration.
 
     ``duration`` (s of sim time) shortens or lengthens the timeline; ``inject``: a fault injector
-    called every step (see :class:`StepInputs`).
+    called every step (see :class:`StepInputs`). ``sim_overrides`` is laid over the scenario's
+    ``sim_bridge`` section, mapping by mapping (``{'surface': {'contact': {'k_e': 2000.0}}}``);
+    ``runner_overrides`` replaces keys of its ``runner`` section (``timeline``, ``duration``).
     """
     sc = load_scenario(scenario)
+    if sim_overrides:
+        sc['sim_bridge'] = merged(sc['sim_bridge'], sim_overrides)
+    if runner_overrides:
+        sc['runner'] = {**sc['runner'], **runner_overrides}
     profile = robot if isinstance(robot, RobotProfile) else load_robot(robot)
     world = world_for(sc, profile, seed=seed)
     ctl = controller_for(sc, profile, controller_overrides)
@@ -230,6 +241,7 @@ def run_scenario(
     trace = Trace()
     effort = np.empty(profile.n)
     steps = int(round(end / world.dt))
+    energy = 0.0
     started = time.perf_counter()
     try:
         for k in range(steps + 1):
@@ -259,13 +271,20 @@ def run_scenario(
             if progress is not None and k % 1000 == 0:
                 progress(t, ctl, world)
             if k < steps:
+                energy += world.contact_power() * world.dt  # over the step about to be taken
                 world.step(None if command is None else effort)
     finally:
         if writer is not None:
             writer.close()
         world.close()
     return HeadlessResult(
-        sc['name'], end, time.perf_counter() - started, trace, writer.directory if writer else None
+        sc['name'],
+        end,
+        time.perf_counter() - started,
+        trace,
+        writer.directory if writer else None,
+        fault=ctl.telemetry.fault,
+        contact_energy=energy,
     )
 
 
@@ -288,6 +307,7 @@ def _sample(trace: Trace, t: float, phase: str, world: SimWorld, ctl: HybridCont
     trace.retracting.append(tm.retracting)
     trace.tank.append(tm.tank)
     trace.excess_work.append(tm.excess_work)
+    trace.contact_power.append(world.contact_power())
 
 
 def _open_bag(
