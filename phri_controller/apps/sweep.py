@@ -192,7 +192,9 @@ class CellPlan:
     force: float = 10.0  # N, unless the cell's 'force' axis sets it
     speed: float = 0.015  # m/s, unless the cell's 'speed' axis sets it (Sec. IV-C's 1.5 cm/s)
     window: float = 1.0  # s: steady values are means over the last `window` of the run
-    settle: float = 0.5  # s: the slide's first `settle` s are not counted in the tracking error
+    settle: float = (
+        0.5  # s: the slide's first `settle` s (at most half) are not in the tracking error
+    )
 
     @property
     def duration(self) -> float:
@@ -349,7 +351,7 @@ def judge(result: Any, plan: CellPlan, force: float, speed: float, robot: str) -
     force_error = float(np.mean(np.abs(pressing[steady] - reference[steady])))
     mis = a['misalignment_deg'][steady]
     alignment = float(np.mean(mis)) if np.all(np.isfinite(mis)) else math.inf
-    slide = (t >= plan.align + plan.settle) & (t < plan.align + plan.slide)
+    slide = (t >= plan.align + min(plan.settle, 0.5 * plan.slide)) & (t < plan.align + plan.slide)
     v_error = a['v_e'][slide, :2] - np.array([0.0, speed])
     tracking = 100.0 * float(np.sqrt(np.mean(np.sum(v_error**2, axis=1))))
     faulted = np.flatnonzero(a['faulted'])
@@ -469,7 +471,7 @@ class CsvSink:
 
     def __init__(self, path: Path, axes: Sequence[str]) -> None:
         self.path = path
-        self.fields = [*COLUMNS[:4], *axes, *COLUMNS[4:]]
+        self.fields = [*COLUMNS[:4], *(a for a in axes if a not in COLUMNS), *COLUMNS[4:]]
         exists = path.is_file() and path.stat().st_size > 0
         if exists:
             with path.open(newline='') as f:
@@ -692,7 +694,8 @@ def write_maps(rows: Sequence[Mapping[str, str]], axes: Sequence[str], out: Path
 
     Left: the fraction of cells that pass (over the other axes' values); right: the median
     steady force error, N (log colour scale). A grid gives cells; a Monte-Carlo sweep (more than
-    12 distinct values on an axis) gives scatter plots, colour = pass/fail and force error.
+    12 distinct values on an axis, or fewer cells than pairs of values) gives scatter plots,
+    colour = pass/fail and force error.
     """
     import matplotlib
 
@@ -707,7 +710,7 @@ def write_maps(rows: Sequence[Mapping[str, str]], axes: Sequence[str], out: Path
     for xa, ya in itertools.combinations(swept, 2) if len(set(swept)) > 1 else [tuple(swept)]:
         fig, (left, right) = plt.subplots(1, 2, figsize=(11, 4.4), constrained_layout=True)
         xs, ys = _axis_values(rows, xa), _axis_values(rows, ya)
-        scatter = len(xs) > 12 or len(ys) > 12
+        scatter = len(xs) > 12 or len(ys) > 12 or len(xs) * len(ys) > len(rows)  # Monte-Carlo
         errors = np.array([_float(r['force_error']) for r in rows])
         floor = 1e-3
         norm = LogNorm(vmin=floor, vmax=max(floor * 10, float(np.nanmax(errors, initial=floor))))
