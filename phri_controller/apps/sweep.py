@@ -756,7 +756,7 @@ def write_maps(rows: Sequence[Mapping[str, str]], axes: Sequence[str], out: Path
             for i in range(len(ys)):
                 for j in range(len(xs)):
                     if label[i, j]:
-                        left.text(j, i, label[i, j], ha='center', va='center', fontsize=7)
+                        left.text(j, i, label[i, j], ha='center', va='center', fontsize=9)
             im2 = right.imshow(
                 np.clip(med, floor, None), origin='lower', cmap='viridis', norm=norm, aspect='auto'
             )
@@ -810,7 +810,7 @@ def _cell_label(rows: Sequence[Mapping[str, str]]) -> str:
 
 def fault_kind(reason: str) -> str:
     """Return a fault reason with its numbers taken out, to group cells by how they faulted."""
-    return re.sub(r'[-+]?\d[\d.]*(e[-+]?\d+)?', '#', reason).strip()
+    return re.sub(r'(?<![\w.])[-+]?\d[\d.]*(e[-+]?\d+)?', '#', reason).strip()
 
 
 def _ranges(rows: Sequence[Mapping[str, str]], axes: Sequence[str]) -> str:
@@ -827,6 +827,32 @@ def _ranges(rows: Sequence[Mapping[str, str]], axes: Sequence[str]) -> str:
     return ', '.join(parts)
 
 
+def passing_box(rows: Sequence[Mapping[str, str]], axes: Sequence[str]) -> list[Mapping[str, str]]:
+    """
+    Return the cells of a box of axis ranges in which every cell passes ([] if none).
+
+    Greedy: from the whole sweep, drop the end value (lowest or highest, or any value of a
+    categorical axis) whose cells pass least, until every remaining cell passes.
+    """
+    box = list(rows)
+    while box and not all(_truthy(r['passed']) for r in box):
+        worst: tuple[float, str, Value] | None = None
+        for a in axes:
+            vs = _axis_values(box, a)
+            if len(vs) < 2:
+                continue
+            for v in vs if AXES[a].choices else {vs[0], vs[-1]}:
+                sel = [r for r in box if _value(r, a) == v]
+                frac = float(np.mean([_truthy(r['passed']) for r in sel]))
+                if worst is None or frac < worst[0]:
+                    worst = (frac, a, v)
+        if worst is None:
+            return []
+        _, a, v = worst
+        box = [r for r in box if _value(r, a) != v]
+    return box
+
+
 def _energy_words(
     passed: Sequence[Mapping[str, str]], failed: Sequence[Mapping[str, str]], plan: CellPlan
 ) -> str:
@@ -835,7 +861,7 @@ def _energy_words(
     def span(rows: Sequence[Mapping[str, str]], column: str) -> str:
         x = np.array([_float(r[column]) for r in rows])
         x = x[np.isfinite(x)]
-        return f'{x.min():.3g} to {x.max():.3g} J' if x.size else 'n/a'
+        return f'{x.min() + 0.0:.3g} to {x.max() + 0.0:.3g} J' if x.size else 'n/a'
 
     words = (
         'Passivity at the contact, measured by the plant (the integral of -f.v at the contact '
@@ -909,6 +935,13 @@ def summary_markdown(
             else 'no value where every cell passes'
         )
         lines.append(f'- {_axis_title(a)}: {words} (pass/cells per value: {"; ".join(cells)}).')
+    box = passing_box(rows, axes)
+    if box:
+        lines += [
+            '',
+            f"**Every one of the {len(box)} cells with {_ranges(box, axes)} passes**: the paper's "
+            'numbers hold there.',
+        ]
     if passed:
         lines += ['', f'The passing cells span {_ranges(passed, axes)}.']
         worst = {m: max(_float(r[m]) for r in passed) for m in METRICS}
