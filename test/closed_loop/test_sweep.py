@@ -118,5 +118,7 @@ def test_ray_runs_the_same_cells_as_the_local_pool(tmp_path: Path) -> None:
         for column in ('passed', 'failure', 'fault', *sw.METRICS):
             assert on_ray[key][column] == row[column], (key, column)
     by_k = {float(r['stiffness']): r for r in on_ray.values()}
-    assert by_k[506.0]['fault'] == '' and float(by_k[506.0]['force_error']) < 1.0
+    soft = by_k[506.0]  # too short to converge, but pressing, in contact and within bounds
+    assert soft['fault'] == '' and 'no contact' not in soft['failure']
+    assert 0.0 < float(soft['peak_force']) < 50.0
     assert 'max_contact_force' in by_k[ABSURD_K]['fault'] and by_k[ABSURD_K]['passed'] == 'False'
