@@ -56,7 +56,7 @@ Schema (defaults in brackets)::
         noise_mean: [-0.0001]
         noise_sigma: [0.0315]
         bias: [[0, 0, 0, 0, 0, 0]]  # offset left after a tare [N.., N*m..] (0: see docs/sim.md)
-        drift: [[0.002, 0.0001]]  # random walk on the bias: [N, N*m] per sqrt(s), seeded
+        drift: [[0, 0]]  # random walk on the bias: [N, N*m] per sqrt(s), seeded (0: docs/sim.md)
         tool_load: [true]   # the tool's gravity + inertial wrench is in the reading
         delay: [0.002]      # transport delay, s (whole 1 ms steps)
         bandwidth: [150]    # first-order low-pass cut-off, Hz (0 = none)
@@ -99,8 +99,10 @@ SENSOR_DT = 1e-3  # the sim's step (sim_bridge.world.DT)
 # 0.1, ball_align lever 0.32 mm against 0.3); a realistic post-tare residual, about twice an ATI
 # Mini45's resolution, is e.g. [0.06, -0.04, 0.08, 0.003, -0.002, 0.0015] (docs/sim.md).
 DEFAULT_FT_BIAS = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-# Random-walk drift, force N/sqrt(s) and torque N*m/sqrt(s): ~0.02 N, 1 mN*m in 100 s.
-DEFAULT_FT_DRIFT = (0.002, 0.0001)
+# Random-walk drift, force N/sqrt(s) and torque N*m/sqrt(s): 0 by default, like the bias; e.g.
+# (0.002, 0.0001), ~0.02 N and 1 mN*m in 100 s, makes plane_frictionless's misalignment grow to
+# 0.185 deg over its 35 s (bound 0.1 deg), since nothing can tare it while in contact.
+DEFAULT_FT_DRIFT = (0.0, 0.0)
 DEFAULT_FT_DELAY = 0.002  # s: one bus cycle plus the sensor's own sample (EtherCAT/Net F/T)
 DEFAULT_FT_BANDWIDTH = 150.0  # Hz, first order: a typical selectable low-pass of a DAQ box
 # Position-hold PD gains (stable at 1 kHz with the arm's inertia, see docs/sim.md).

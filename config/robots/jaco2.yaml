@@ -27,6 +27,11 @@ phri_controller:         # 6 joints: one value per joint; Table I's task-space g
   # the URDF's rated speed (0.838 rad/s, Kinova's 48 deg/s): the default guard (0.5) would trip
   # on every approach, so this arm's is 0.9 of the rating.
   joint_velocity_fraction: 0.9
+  # The tool's inertial force is estimated from differenced joint velocities; 0.03 rad from the
+  # spherical wrist's singularity that estimate feeds back through the wrist (measured: 3.2x the
+  # rated joint speed and a fault, against 0.70x without it), so this arm compensates the tool's
+  # weight only until the estimate is filtered.
+  payload_inertial: false
 sim_bridge:
   joint_friction:        # eq. (68): Table I's Baxter shoulder/elbow values on joints 1-3, wrist on 4-6
     F_c: [0.07, 0.07, 0.07, 0.014, 0.014, 0.0035]

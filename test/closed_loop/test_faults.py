@@ -198,6 +198,7 @@ def test_excessive_contact_force_retracts_and_drops_the_desired_force():
         if 'p0' not in state:
             pos, orn = client.getBasePositionAndOrientation(w.surface)
             state.update(p0=np.array(pos), orn=orn, n=w.surface_pose.rotation[:, 2])
+            state['sensor_delay'] = w.config.sensor.delay
         if io.t >= FAULT_AT:
             d = speed * min(io.t - FAULT_AT, push)
             client.resetBasePositionAndOrientation(
@@ -216,7 +217,9 @@ def test_excessive_contact_force_retracts_and_drops_the_desired_force():
         f'  |f| crossed {limit} N after {crossed} periods, retract began after {tripped} periods '
         f'(detection delay {tripped - crossed} periods)'
     )
-    assert tripped - crossed <= 2  # the raw force is watched, not the 100-sample average
+    # the raw force is watched, not the 100-sample average: within 2 periods of the moment the
+    # sensor can show the crossing (its transport delay; its 150 Hz low-pass lags < 1 ms more)
+    assert tripped - crossed <= 2 + round(state['sensor_delay'] / DT)
     after = np.flatnonzero(a['retracting'])[0]
     assert np.all(a['desired_force'][after:] == 0.0)
     assert f[-1] < 1.0  # clear of the surface at the end
