@@ -586,12 +586,16 @@ def test_joint_states_with_other_joints_are_controlled_and_a_missing_joint_is_na
     response = ctl.engage(True)
     assert response.success, response.message
     mark = len(ctl.diagnostics)
+
+    def engaged_status():  # a status published before the engage may still arrive after it
+        return next((s for s in ctl.diagnostics[mark:] if s.message.startswith('engaged')), None)
+
     assert ros_client.spin_until(  # step on until a status reports the engaged state
-        lambda: sim.run(5) is None and len(ctl.diagnostics) > mark, 60.0
-    )
+        lambda: sim.run(5) is None and engaged_status() is not None, 60.0
+    ), ctl.last_diagnostic()
     assert not np.allclose(ctl.efforts[-1], passive_effort(), atol=1e-6)  # contact control
-    status = ctl.diagnostics[-1]
-    assert status.message.startswith('engaged') and 'rejected' not in status.message, status
+    status = engaged_status()
+    assert 'rejected' not in status.message, status
 
     # right_w1 dropped: refused by name, not answered, the arm keeps its last command
     set_joint_state(sim.js, [n for n in names if n != 'right_w1'])
