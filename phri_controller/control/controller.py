@@ -333,6 +333,7 @@ class HybridController:
         self._effort = np.zeros(m.n)
         self._attitude = np.zeros(7)
         self._payload = self._payload_of(p)
+        self._max_gap = 2.5 * NOMINAL_DT  # consecutive 1 kHz samples, with jitter
 
     def _payload_of(self, p: ControllerParams) -> tuple[float, Vector, Vector] | None:
         """Return (mass, com, gravity) compensated (the profile's where a parameter says so)."""
@@ -516,7 +517,8 @@ class HybridController:
     def update(self, t: float, q: Vector, qdot: Vector, wrench_raw: Vector) -> Vector:
         """One control step at time ``t`` (s): joint torques in the order of ``params.joints``."""
         s, tm, p = self.state, self.telemetry, self.params
-        dt = NOMINAL_DT if s.t_prev is None else min(max(t - s.t_prev, 0.0), MAX_DT)
+        gap = NOMINAL_DT if s.t_prev is None else t - s.t_prev
+        dt = min(max(gap, 0.0), MAX_DT)
         s.t_prev = t
         tm.t = t
         if not (np.isfinite(q).all() and np.isfinite(qdot).all()):
@@ -533,7 +535,7 @@ class HybridController:
             if (
                 self._payload is not None
             ):  # the tool's weight (and inertia) out, before the average
-                wrench_raw = wrench_raw - self._payload_wrench(kin, qdot, dt)
+                wrench_raw = wrench_raw - self._payload_wrench(kin, qdot, dt, gap)
             self._filter.update(wrench_raw)
             raw_force = wrench_raw[:3] - s.bias[:3]
         else:
@@ -577,7 +579,7 @@ class HybridController:
         commanded: Vector = effort[self._command_order]
         return commanded
 
-    def _payload_wrench(self, kin: Kinematics, qdot: Vector, dt: float) -> Vector:
+    def _payload_wrench(self, kin: Kinematics, qdot: Vector, dt: float, gap: float) -> Vector:
         """
         Return the tool's load on the sensor now: weight, and inertial force if configured.
 
@@ -587,7 +589,9 @@ class HybridController:
         assert self._payload is not None
         mass, com, g = self._payload
         prev, self._qdot_prev = self._qdot_prev, qdot.copy()
-        if self.params.payload_inertial and prev is not None and dt > 0.0:
+        # difference only consecutive samples: across a gap (a hold, a restart, a backlog) the
+        # velocity change is not an acceleration, and a spike here would read as a contact force
+        if self.params.payload_inertial and prev is not None and 0.0 < gap <= self._max_gap:
             acc = kin.J @ ((qdot - prev) / dt) + kin.Jdot_qdot
             omega = kin.J[3:] @ qdot
             g = g - payload.com_acceleration(kin.R, com, acc[:3], acc[3:], omega)

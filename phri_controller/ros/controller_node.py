@@ -365,32 +365,32 @@ class ControllerApp:
             self.node.get_logger().warning(response.message)
         return response
 
+    def _no_model(self, response: Trigger.Response) -> bool:
+        """Refuse a Trigger service while there is no robot model yet (True if refused)."""
+        if self.sup is not None:
+            return False
+        response.success = False
+        response.message = f'no robot model yet: waiting for {topics.ROBOT_DESCRIPTION}'
+        return True
+
     def _on_zero_ft(
         self, _request: Trigger.Request, response: Trigger.Response
     ) -> Trigger.Response:
-        if self.sup is None:
-            response.success = False
-            response.message = f'no robot model yet: waiting for {topics.ROBOT_DESCRIPTION}'
-            return response
-        response.success, response.message = self.sup.zero_ft()
+        if not self._no_model(response):
+            response.success, response.message = self.sup.zero_ft()
         return response
 
     def _on_payload_sample(
         self, _request: Trigger.Request, response: Trigger.Response
     ) -> Trigger.Response:
-        if self.sup is None:
-            response.success = False
-            response.message = f'no robot model yet: waiting for {topics.ROBOT_DESCRIPTION}'
-            return response
-        response.success, response.message = self.sup.payload_sample()
+        if not self._no_model(response):
+            response.success, response.message = self.sup.payload_sample()
         return response
 
     def _on_payload_identify(
         self, _request: Trigger.Request, response: Trigger.Response
     ) -> Trigger.Response:
-        if self.sup is None:
-            response.success = False
-            response.message = f'no robot model yet: waiting for {topics.ROBOT_DESCRIPTION}'
+        if self._no_model(response):
             return response
         response.success, response.message = self.sup.payload_identify()
         if response.success:  # the adopted values become the node's parameters too

@@ -449,7 +449,14 @@ def test_restart_the_controller_mid_contact_and_reengage(ros_process, ros_client
     )
     first = ros_process('controller_node', *ctl_args)
     node = ros_client.node
-    state = {'t': None, 'contact': None, 'holding': None, 'max_contact': 0.0, 'ctl_diag': 0}
+    state = {
+        't': None,
+        'contact': None,
+        'holding': None,
+        'commanders': None,
+        'max_contact': 0.0,
+        'ctl_diag': 0,
+    }
     node.create_subscription(
         Clock,
         topics.CLOCK,
@@ -467,9 +474,9 @@ def test_restart_the_controller_mid_contact_and_reengage(ros_process, ros_client
     def on_diag(m: DiagnosticArray) -> None:
         for s in m.status:
             if s.name == 'sim_bridge: effort commands':
-                state['holding'] = any(
-                    kv.key == 'holding' and kv.value == 'true' for kv in s.values
-                )
+                values = {kv.key: kv.value for kv in s.values}
+                state['holding'] = values.get('holding') == 'true'
+                state['commanders'] = values.get('commanders')
             if s.name == 'phri_controller':
                 state['ctl_diag'] += 1
 
@@ -530,6 +537,12 @@ def test_restart_the_controller_mid_contact_and_reengage(ros_process, ros_client
         f'(peak so far {max(hold_start_max, state["max_contact"]):.2f} N)'
     )
 
+    # a SIGKILLed node leaves no DDS goodbye: the sim applies no new controller while the dead
+    # one's publisher is still matched (until its lease expires; docs/safety.md), so start the
+    # second one once the sim lists no commander, as a user reading /diagnostics would
+    assert ros_client.spin_until(
+        lambda: run_for(0.05) is None and state['commanders'] == '', 90.0
+    ), f'the dead controller is still a commander: {state["commanders"]!r}'
     state['ctl_diag'] = 0
     second = ros_process('controller_node', *ctl_args)
     engage_when_ready()
