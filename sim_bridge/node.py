@@ -63,6 +63,7 @@ from phri_controller.description.parameters import param, Parameters
 from phri_controller.description.robot import (
     DEFAULT_ROBOT,
     load_robot,
+    robot_problem,
     SENSOR_FRAME,
     TOOL_FRAME,
 )
@@ -112,14 +113,6 @@ def _check_scenario(value: str) -> str | None:
     return None
 
 
-def _check_robot(value: str) -> str | None:
-    try:
-        load_robot(value)
-    except (ValueError, OSError) as err:
-        return str(err)
-    return None
-
-
 @dataclass(frozen=True)
 class SimNodeParams(Parameters):
     """Every parameter of sim_bridge_node (docs/sim_node.md, docs/parameters.md)."""
@@ -128,7 +121,7 @@ class SimNodeParams(Parameters):
         DEFAULT_ROBOT,
         'robot profile: a name (config/robots/NAME.yaml) or the path of a profile YAML file',
         read_only=True,
-        check=_check_robot,
+        check=robot_problem,
     )
     scenario: str = param(
         'plane_friction',

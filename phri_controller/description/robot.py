@@ -250,6 +250,15 @@ def load_robot(name_or_path: str = DEFAULT_ROBOT) -> RobotProfile:
         raise ValueError(f'robot profile {path}: {err}') from None
 
 
+def robot_problem(value: str) -> str | None:
+    """Return why ``value`` names no loadable robot profile, or None (a parameter check)."""
+    try:
+        load_robot(value)
+    except (ValueError, OSError) as err:
+        return str(err)
+    return None
+
+
 def profile_from_dict(data: Mapping[str, Any], source: Path | None = None) -> RobotProfile:
     """Return the profile a mapping describes (the YAML's content), checked."""
     if not isinstance(data, Mapping):

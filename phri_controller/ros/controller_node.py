@@ -52,7 +52,12 @@ from phri_controller.control.params import ControllerParams
 from phri_controller.control.supervisor import InputSupervisor, Level, Status
 from phri_controller.description import topics
 from phri_controller.description.parameters import param, Parameters
-from phri_controller.description.robot import DEFAULT_ROBOT, load_robot, URDF_FROM_TOPIC
+from phri_controller.description.robot import (
+    DEFAULT_ROBOT,
+    load_robot,
+    robot_problem,
+    URDF_FROM_TOPIC,
+)
 from phri_controller.description.scenario import (
     controller_section,
     load_scenario,
@@ -87,14 +92,6 @@ STATE_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 LEVELS = (DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR)
 
 
-def _check_robot(value: str) -> str | None:
-    try:
-        load_robot(value)
-    except (ValueError, OSError) as err:
-        return str(err)
-    return None
-
-
 def _check_scenario(value: str) -> str | None:
     if not value:
         return None
@@ -115,7 +112,7 @@ class ControllerNodeParams(Parameters):
         'phri_controller section seeds the parameters, and a profile with urdf: topic takes the '
         'model from /robot_description',
         read_only=True,
-        check=_check_robot,
+        check=robot_problem,
     )
     scenario: str = param(
         '',
