@@ -74,21 +74,21 @@ from phri_controller.description.scenario import (
     scenario_path,
     sim_section,
 )
-from phri_controller.ros.commanders import CommanderGuard, publisher_nodes, UNKNOWN_NODE
-from phri_controller.ros.messages import (
+from phri_controller.ros_common.commanders import CommanderGuard, publisher_nodes, UNKNOWN_NODE
+from phri_controller.ros_common.messages import (
     fill_stamp,
     fill_twist,
     fill_vector3,
     fill_wrench,
     JointStateBuffer,
 )
-from phri_controller.ros.parameters import (
+from phri_controller.ros_common.parameters import (
     declare,
     on_set,
     ParameterError,
     require_parameter_value,
 )
-from phri_controller.ros.process import run_node, ThrottledLog
+from phri_controller.ros_common.process import run_node, ThrottledLog
 from rclpy.context import Context
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node

@@ -35,7 +35,6 @@ import cProfile
 import os
 from pathlib import Path
 import pstats
-import random
 import shutil
 import sys
 import tempfile
@@ -47,7 +46,6 @@ from phri_controller.apps.bench import profile_text, Sizes
 from phri_controller.apps.demo import (
     Graph,
     graph_commands,
-    ros_environment,
     Runner,
     STARTUP_TIMEOUT,
 )
@@ -56,6 +54,7 @@ from phri_controller.description import topics
 from phri_controller.description.robot import load_robot
 from phri_controller.description.scenario import controller_section, load_scenario
 from phri_controller.description.timeline import Timeline
+from phri_controller.ros_common.environment import ros_environment
 
 CONTROLLER_MODULE = 'phri_controller.ros.controller_node'
 SETTLE = 1.0  # s of the real-time run before the measured window (engage, first contact)
@@ -64,11 +63,11 @@ MIN_REALTIME_SECONDS = 2.0  # wall seconds measured in real time: enough latency
 
 
 def _environment(log_dir: Path) -> dict[str, str]:
-    """Return demo's node environment, on a private domain (a random one unless set)."""
-    if 'ROS_DOMAIN_ID' not in os.environ:
-        os.environ['ROS_DOMAIN_ID'] = str(random.SystemRandom().randint(120, 199))
-    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    return ros_environment(log_dir)
+    """Return the graph's environment and adopt its domain in this process (the runner's node)."""
+    env = ros_environment(log_dir)
+    for key in ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE'):
+        os.environ[key] = env[key]
+    return env
 
 
 class _Run:
@@ -276,7 +275,7 @@ def profiled_controller_node(argv: list[str]) -> int:
     loop). The node stops on SIGINT as usual (``run_node``), then the profile is written.
     """
     from phri_controller.ros.controller_node import ControllerApp
-    from phri_controller.ros.process import run_node
+    from phri_controller.ros_common.process import run_node
 
     out, ros_args = argv[0], argv[1:]
     profile = cProfile.Profile(time.thread_time)

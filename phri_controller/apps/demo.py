@@ -36,7 +36,6 @@ import json
 import math
 import os
 from pathlib import Path
-import random
 import signal
 import subprocess
 import sys
@@ -62,6 +61,7 @@ from phri_controller.description.timeline import (
     Timeline,
     TimelinePlayer,
 )
+from phri_controller.ros_common.environment import ros_environment
 
 STARTUP_TIMEOUT = 60.0  # s of wall time for the graph to come up
 STOP_TIMEOUT = 20.0  # s of wall time for a node to finish after SIGINT
@@ -124,20 +124,6 @@ def graph_commands(
             ],
         ),
     }
-
-
-def ros_environment(log_dir: Path) -> dict[str, str]:
-    """
-    Return the nodes' environment: a private DDS domain unless the user chose one.
-
-    Logs go in the run.
-    """
-    env = dict(os.environ)
-    env.setdefault('ROS_DOMAIN_ID', str(random.SystemRandom().randint(1, 101)))
-    env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    env['ROS_LOG_DIR'] = str(log_dir)
-    env.setdefault('RCUTILS_COLORIZED_OUTPUT', '0')
-    return env
 
 
 class Graph:
@@ -210,8 +196,8 @@ class Runner:
         os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = env['ROS_AUTOMATIC_DISCOVERY_RANGE']
         os.environ.setdefault('ROS_LOG_DIR', env['ROS_LOG_DIR'])
         from geometry_msgs.msg import TwistStamped, WrenchStamped
-        from phri_controller.ros.messages import stamp_to_sec
-        from phri_controller.ros.process import init_context, SpinLoop
+        from phri_controller.ros_common.messages import stamp_to_sec
+        from phri_controller.ros_common.process import init_context, SpinLoop
         import rclpy
         from rclpy.parameter import Parameter
         from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy

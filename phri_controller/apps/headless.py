@@ -64,15 +64,14 @@ from phri_controller.recording.bag import (
     QosProfileDescription,
     write_run_metadata,
 )
-from phri_controller.ros.messages import (
+from phri_controller.ros.telemetry import TELEMETRY_TYPES, TelemetryMessages
+from phri_controller.ros_common.messages import (
     fill_float64_array,
     fill_stamp,
     fill_twist,
     fill_vector3,
     fill_wrench,
     JointStateBuffer,
-    TELEMETRY_TYPES,
-    TelemetryMessages,
 )
 from rosgraph_msgs.msg import Clock
 from sim_bridge.world import SimWorld, world_for

@@ -188,7 +188,7 @@ class _Client:
     """One short-lived node on its own context; sim time from /clock for the stamps."""
 
     def __init__(self) -> None:
-        from phri_controller.ros.process import init_context, SpinLoop
+        from phri_controller.ros_common.process import init_context, SpinLoop
         import rclpy
         from rclpy.parameter import Parameter
 

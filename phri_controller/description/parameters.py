@@ -23,7 +23,7 @@ declaration come
 
 * validation (:meth:`Parameters.from_dict`, :meth:`Parameters.replace`), raising
   :class:`ParamValueError` that names the parameter;
-* the ROS descriptors (``phri_controller.ros.parameters``: type, description, ranges,
+* the ROS descriptors (``phri_controller.ros_common.parameters``: type, description, ranges,
   read-only, constraints text), so ``ros2 param describe`` shows the rules the code enforces;
 * the generated ``config/<node>.yaml`` params files (:func:`params_file`) and the parameter
   tables of ``docs/parameters.md`` (:meth:`Parameters.markdown_table`), written by

@@ -47,8 +47,8 @@ from phri_controller.recording.bag import (
     normalize_type,
     QosProfileDescription,
 )
-from phri_controller.ros.parameters import declare, ParameterError
-from phri_controller.ros.process import StopSignals
+from phri_controller.ros_common.parameters import declare, ParameterError
+from phri_controller.ros_common.process import StopSignals
 import rclpy
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node

@@ -40,7 +40,7 @@ from phri_controller.recording.bag import (
     read_mcap,
 )
 from phri_controller.recording.recorder_node import message_class
-from phri_controller.ros.process import StopSignals
+from phri_controller.ros_common.process import StopSignals
 import rclpy
 from rclpy.duration import Duration
 from rclpy.node import Node

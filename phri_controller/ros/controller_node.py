@@ -69,22 +69,21 @@ from phri_controller.description.scenario import (
     load_scenario,
     scenario_path,
 )
-from phri_controller.ros.commanders import (
+from phri_controller.ros.loop_stats import LoopStats
+from phri_controller.ros.telemetry import TELEMETRY_TYPES, TelemetryMessages
+from phri_controller.ros_common.commanders import (
     other_publishers,
     publisher_nodes,
     SourceWatch,
 )
-from phri_controller.ros.loop_stats import LoopStats
-from phri_controller.ros.messages import (
+from phri_controller.ros_common.messages import (
     fill_float64_array,
     stamp_to_sec,
-    TELEMETRY_TYPES,
-    TelemetryMessages,
     twist_to_array,
     wrench_to_array,
 )
-from phri_controller.ros.parameters import declare, on_set
-from phri_controller.ros.process import run_node, take_queued, ThrottledLog
+from phri_controller.ros_common.parameters import declare, on_set
+from phri_controller.ros_common.process import run_node, take_queued, ThrottledLog
 from rclpy.clock import Clock, ClockType
 from rclpy.context import Context
 from rclpy.node import Node

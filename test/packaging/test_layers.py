@@ -13,10 +13,11 @@
 # limitations under the License.
 
 """
-The layers import one way (DESIGN.md).
+The layers import one way (docs/architecture.md), and no modules import each other in a cycle.
 
-description <- control <- ros / recording <- analysis / apps; sim_bridge imports only the
-description and the ROS helpers; the math imports no ROS.
+description <- control <- ros / recording <- analysis / apps; ros_common (the ROS plumbing) sits
+on the description only; sim_bridge imports only the description and ros_common; the math imports
+no ROS.
 """
 
 from __future__ import annotations
@@ -32,8 +33,13 @@ REPO = Path(__file__).resolve().parents[2]
 ALLOWED: dict[str, set[str]] = {
     'phri_controller.description': set(),
     'phri_controller.control': {'phri_controller.description'},
-    'phri_controller.ros': {'phri_controller.description', 'phri_controller.control'},
-    'phri_controller.recording': {'phri_controller.description', 'phri_controller.ros'},
+    'phri_controller.ros_common': {'phri_controller.description'},
+    'phri_controller.ros': {
+        'phri_controller.description',
+        'phri_controller.control',
+        'phri_controller.ros_common',
+    },
+    'phri_controller.recording': {'phri_controller.description', 'phri_controller.ros_common'},
     'phri_controller.analysis': {
         'phri_controller.description',
         'phri_controller.control',
@@ -44,11 +50,12 @@ ALLOWED: dict[str, set[str]] = {
         'phri_controller.description',
         'phri_controller.control',
         'phri_controller.ros',
+        'phri_controller.ros_common',
         'phri_controller.recording',
         'phri_controller.analysis',
         'sim_bridge',
     },
-    'sim_bridge': {'phri_controller.description', 'phri_controller.ros'},
+    'sim_bridge': {'phri_controller.description', 'phri_controller.ros_common'},
 }
 # modules that must not import ROS at all (math, physics, facts)
 NO_ROS = (
@@ -115,3 +122,68 @@ def test_imports_point_down_the_layers(module, path):
     if module.startswith(NO_ROS):
         ros = sorted(n for n in imported(path) if n.split('.')[0] in ROS_MODULES)
         assert not ros, f'{module} must not import ROS, imports {ros}'
+
+
+def project_imports() -> dict[str, set[str]]:
+    """Return module -> the project modules it imports (anywhere in it, lazily or not)."""
+    known = {name for name, _ in modules()}
+    graph = {}
+    for name, path in modules():
+        targets = set()
+        for imp in imported(path):
+            while imp and imp not in known:
+                imp = imp.rpartition('.')[0]
+            if imp and imp != name:
+                targets.add(imp)
+        graph[name] = targets
+    return graph
+
+
+def import_cycles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """Return the strongly connected components of more than one module (Tarjan's algorithm)."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    on_stack: set[str] = set()
+    cycles = []
+
+    def visit(v: str) -> None:
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on_stack.add(v)
+        for w in graph.get(v, ()):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on_stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            component = []
+            while True:
+                w = stack.pop()
+                on_stack.discard(w)
+                component.append(w)
+                if w == v:
+                    break
+            if len(component) > 1:
+                cycles.append(sorted(component))
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    return cycles
+
+
+def test_the_cycle_finder_finds_a_cycle():
+    assert import_cycles({'a': {'b'}, 'b': {'c'}, 'c': {'a'}, 'd': {'a'}}) == [['a', 'b', 'c']]
+    assert import_cycles({'a': {'b'}, 'b': set()}) == []
+
+
+def test_no_modules_import_each_other_in_a_cycle():
+    cycles = import_cycles(project_imports())
+    assert not cycles, f'import cycles: {cycles}'
+
+
+def test_sim_bridge_is_covered():
+    covered = [name for name, _ in modules() if layer_of(name) == 'sim_bridge']
+    assert 'sim_bridge.node' in covered and 'sim_bridge.world' in covered

@@ -50,6 +50,7 @@ import sys
 import time
 from typing import Any
 
+from phri_controller.ros_common.environment import ros_environment
 import pytest
 
 REPO = Path(__file__).resolve().parents[2]
@@ -113,14 +114,17 @@ def ros_env(
 ) -> dict[str, str]:
     log_dir = tmp_path / 'ros_log'
     log_dir.mkdir()
-    settings = {
-        'ROS_DOMAIN_ID': str(domain_id_for(request.node.nodeid, os.getpid())),
-        'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST',
-        'ROS_LOG_DIR': str(log_dir),
-        'PHRI_CONFIG_DIR': str(REPO / 'config'),
-        'PYTHONUNBUFFERED': '1',
-        'RCUTILS_COLORIZED_OUTPUT': '0',
-    }
+    base = {k: v for k, v in os.environ.items() if k != 'ROS_AUTOMATIC_DISCOVERY_RANGE'}
+    settings = ros_environment(
+        log_dir, domain_id=domain_id_for(request.node.nodeid, os.getpid()), base=base
+    )
+    settings.update(
+        {
+            'PHRI_CONFIG_DIR': str(REPO / 'config'),
+            'PYTHONUNBUFFERED': '1',
+            'RCUTILS_COLORIZED_OUTPUT': '0',
+        }
+    )
     for key, value in settings.items():
         monkeypatch.setenv(key, value)
     monkeypatch.delenv('ROS_LOCALHOST_ONLY', raising=False)

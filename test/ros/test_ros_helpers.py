@@ -27,9 +27,9 @@ from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PoseStamped, TwistStamped, Vector3Stamped, WrenchStamped
 import numpy as np
 from phri_controller.description.parameters import param, Parameters
-from phri_controller.ros import messages as rm
-from phri_controller.ros import parameters as rp
-from phri_controller.ros import process as rpr
+from phri_controller.ros_common import messages as rm
+from phri_controller.ros_common import parameters as rp
+from phri_controller.ros_common import process as rpr
 import pytest
 from rcl_interfaces.msg import ParameterType
 from rclpy.parameter import Parameter

@@ -16,7 +16,7 @@
 
 from __future__ import annotations
 
-from phri_controller.ros.commanders import (
+from phri_controller.ros_common.commanders import (
     CommanderGuard,
     qualified,
     SourceWatch,

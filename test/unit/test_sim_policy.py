@@ -19,7 +19,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from phri_controller.ros.parameters import ParameterError
+from phri_controller.ros_common.parameters import ParameterError
 import pytest
 from sim_bridge.node import publish_decimation
 from sim_bridge.policy import (

@@ -13,36 +13,26 @@
 # limitations under the License.
 
 """
-Message conversion for the package's nodes (message types only; no rclpy node, no math).
+Message conversion shared by the package's nodes (message types only; no rclpy node, no math).
 
 * Stamps: :func:`stamp_to_sec`, :func:`fill_stamp`.
 * numpy <-> message: the ``fill_*`` functions write into an existing message, so a 1 kHz loop
   allocates nothing; :class:`JointStateBuffer` keeps numpy views on a JointState's arrays.
-* :class:`TelemetryMessages` turns the controller's
-  :class:`~phri_controller.control.controller.Telemetry` into the stamped messages of
-  :mod:`phri_controller.description.topics`, filling the same message objects every time.
-  ``controller_node`` publishes them; headless runs write them to the bag, so both produce the
-  same topics with the same contents.
 """
 
 from __future__ import annotations
 
 import array
 from collections.abc import Iterable, Sequence
-from typing import Any
 
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import (
     PoseStamped,
-    QuaternionStamped,
     TwistStamped,
     Vector3Stamped,
     WrenchStamped,
 )
 import numpy as np
-from phri_controller.control.controller import Telemetry
-from phri_controller.description import topics
-from phri_controller.description.robot import SENSOR_FRAME, TOOL_FRAME
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
@@ -144,72 +134,3 @@ def fill_pose(msg: PoseStamped, position: np.ndarray, quat_xyzw: np.ndarray) -> 
         float(quat_xyzw[3]),
     )
     return msg
-
-
-# --------------------------------------------------------------------------- telemetry
-
-TELEMETRY_TYPES: dict[str, type] = {
-    topics.WRENCH_FILTERED: WrenchStamped,
-    topics.WRENCH_REFERENCE: WrenchStamped,
-    topics.TOOL_POSE: PoseStamped,
-    topics.TOOL_TWIST: TwistStamped,
-    topics.TWIST_REFERENCE: TwistStamped,
-    topics.MISALIGNMENT: QuaternionStamped,
-    topics.SLIDING_SURFACE: JointState,
-    topics.PASSIVITY: Vector3Stamped,
-}
-
-
-class TelemetryMessages:
-    """The controller's telemetry messages, built once and filled in by :meth:`fill`."""
-
-    def __init__(self, joints: Sequence[str], base_frame: str) -> None:
-        self.wrench, self.wrench_ref = WrenchStamped(), WrenchStamped()
-        self.wrench.header.frame_id = self.wrench_ref.header.frame_id = SENSOR_FRAME
-        self.pose = PoseStamped()
-        self.pose.header.frame_id = base_frame
-        self.twist, self.twist_ref = TwistStamped(), TwistStamped()
-        # v_e, w_e of the paper are the sensor frame's (the end-effector frame): that origin,
-        # those axes. The desired velocity is given in the tool frame (the same axes).
-        self.twist.header.frame_id = SENSOR_FRAME
-        self.twist_ref.header.frame_id = TOOL_FRAME
-        self.misalignment = QuaternionStamped()
-        self.misalignment.header.frame_id = TOOL_FRAME
-        self.sliding = JointStateBuffer(joints)
-        self.energy = Vector3Stamped()
-        self._twist6 = np.zeros(6)
-        self._order = np.arange(len(joints))
-        self.items: list[tuple[str, Any]] = [
-            (topics.WRENCH_FILTERED, self.wrench),
-            (topics.WRENCH_REFERENCE, self.wrench_ref),
-            (topics.TOOL_POSE, self.pose),
-            (topics.TOOL_TWIST, self.twist),
-            (topics.TWIST_REFERENCE, self.twist_ref),
-            (topics.MISALIGNMENT, self.misalignment),
-            (topics.SLIDING_SURFACE, self.sliding.msg),
-            (topics.PASSIVITY, self.energy),
-        ]
-
-    def fill(
-        self, tm: Telemetry, stamp: Time, joint_order: np.ndarray | None = None
-    ) -> list[tuple[str, Any]]:
-        """
-        Fill every message from ``tm`` with ``stamp``; returns (topic, message) pairs.
-
-        ``joint_order`` maps the model's joint order to the published one (the ``joints``
-        parameter).
-        """
-        for _, msg in self.items:
-            msg.header.stamp = stamp
-        fill_wrench(self.wrench, tm.wrench)
-        fill_wrench(self.wrench_ref, tm.wrench_reference)
-        fill_pose(self.pose, tm.tool_position, tm.tool_orientation)
-        self._twist6[:3], self._twist6[3:] = tm.v_e, tm.w_e
-        fill_twist(self.twist, self._twist6)
-        self._twist6[:3], self._twist6[3:] = tm.v_d, 0.0
-        fill_twist(self.twist_ref, self._twist6)
-        o = self.misalignment.quaternion
-        o.w, o.x, o.y, o.z = (float(v) for v in tm.misalignment)
-        self.sliding.velocity[:] = tm.S if joint_order is None else tm.S[joint_order]
-        fill_vector3(self.energy, (tm.work, tm.excess_work, tm.tank))
-        return self.items

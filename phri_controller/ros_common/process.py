@@ -34,7 +34,7 @@ import time
 from types import FrameType
 from typing import Any
 
-from phri_controller.ros.parameters import ParameterError
+from phri_controller.ros_common.parameters import ParameterError
 import rclpy
 from rclpy.context import Context
 from rclpy.experimental import EventsExecutor
