@@ -1,6 +1,7 @@
 <?xml version="1.0" encoding="UTF-8"?>
 <!--
-  SROS2 access-control policy for phri_controller's topic contract (DESIGN.md, topics.py).
+  SROS2 access-control policy for phri_controller's topic contract (docs/architecture.md,
+  topics.py).
   Each node gets exactly the topics and services it uses; only the controller may publish
   /effort_commands. Names without a leading slash resolve in the profile's namespace (/).
   Every enclave also has what any rclpy node needs: /rosout, /parameter_events and its own

@@ -11,3 +11,9 @@
 # WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
 # See the License for the specific language governing permissions and
 # limitations under the License.
+
+"""
+A passivity-based hybrid force/velocity/attitude controller for physical human-robot interaction.
+
+The package's layers, and which may import which, are described in docs/architecture.md.
+"""

@@ -11,3 +11,9 @@
 # WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
 # See the License for the specific language governing permissions and
 # limitations under the License.
+
+"""
+The simulated robot: a PyBullet arm, its wrist F/T sensor, the surfaces it touches, its node.
+
+It imports only ``phri_controller.description`` and ``phri_controller.ros_common`` of the package.
+"""

@@ -18,9 +18,8 @@ postures:                # rad; `python -m sim_bridge.tools.pose_search jaco2 KI
 phri_controller:         # 6 joints: one value per joint; Table I's task-space gains are kept
   # rad/s^2. Eq. (17) wants Q above the disturbance's bound in joint acceleration: the JACO's
   # links are far lighter than Baxter's, so the same joint friction and model errors are a
-  # larger acceleration. Twice Table I's values (with Table I's own, measured in one run:
-  # plane_friction force error 0.43 N, tracking 0.14 cm; ball_align lever 0.34 mm; with
-  # these: 0.23 N, 0.09 cm, 0.24 mm).
+  # larger acceleration. Twice Table I's values: with Table I's own the force error and
+  # tracking on plane_friction are about twice as large and ball_align's lever misses Fig. 19.
   Q: [48.0, 96.0, 96.0, 144.0, 144.0, 168.0]
   joint_damping: [2.0, 2.0, 2.0, 0.5, 0.5, 0.5]  # N*m*s/rad, the passive hold of a 5 kg arm
   # The paper's alignment from a 15 deg tilt within a second turns the wrist at up to 0.77 of
@@ -28,9 +27,9 @@ phri_controller:         # 6 joints: one value per joint; Table I's task-space g
   # on every approach, so this arm's is 0.9 of the rating.
   joint_velocity_fraction: 0.9
   # The tool's inertial force is estimated from differenced joint velocities; 0.03 rad from the
-  # spherical wrist's singularity that estimate feeds back through the wrist (measured: 3.2x the
-  # rated joint speed and a fault, against 0.70x without it), so this arm compensates the tool's
-  # weight only until the estimate is filtered.
+  # spherical wrist's singularity that estimate feeds back through the wrist (past the rated
+  # joint speed, to a fault), so this arm compensates the tool's weight only until the
+  # estimate is filtered.
   payload_inertial: false
 sim_bridge:
   joint_friction:        # eq. (68): Table I's Baxter shoulder/elbow values on joints 1-3, wrist on 4-6

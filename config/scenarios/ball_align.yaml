@@ -14,17 +14,16 @@ sim_bridge:
     contact:               # eq. (12) + lubricated skin friction (docs/sim.md)
       k_e: 506.0
       b_e: 100.0
-      mu: 0.0              # no Coulomb friction here: with the lubricated skin's mu 0.1 /
-      mu_s: 0.0            # mu_s 0.15 the stuck contact keeps ~1.1 N tangential at rest and
-                           # Fig. 16's torque ends at 0.032 N*m against 0.005 (docs/sim.md)
+      mu: 0.0              # no Coulomb friction here: with the lubricated skin's stiction the
+      mu_s: 0.0            # stuck contact keeps a tangential force at rest and Fig. 16's
+                           # torque ends above its 0.005 N*m (docs/sim.md)
   joint_friction:            # eq. (68), Table I coefficients (the defaults)
     enabled: true
   model_mismatch:            # none here (docs/sim.md "Which realism each scenario has"): with
-    com_offset: 0.0          # 3 mm / 2 mm the hold's lever median is 0.306 mm on Baxter and
-    tool_r_off: 0.0          # 0.310 mm on the JACO2 against Fig. 19's 0.3 mm
-  actuator:                  # nor the profile's torque lag (Baxter 8 ms): without the mismatch
-    time_constant: 0.0       # but with the lag Baxter's lever median is 0.313 mm; with neither
-                             # 0.290 (Baxter) and 0.271 mm (JACO2)
+    com_offset: 0.0          # 3 mm / 2 mm the hold's lever median misses Fig. 19's 0.3 mm
+    tool_r_off: 0.0
+  actuator:                  # nor the profile's torque lag (Baxter 8 ms): with it, even without
+    time_constant: 0.0       # the mismatch, Baxter's lever median misses 0.3 mm too
   sensor:
     noise: true                # N(-0.0001, 0.0315) per axis (Sec. V-C)
 phri_controller:              # Sec. VI: the experimental laws (71)/(72), 45-sample F/T average

@@ -20,7 +20,7 @@ sim_bridge:
     enabled: true
   model_mismatch:            # none here (docs/sim.md "Which realism each scenario has"): with
     com_offset: 0.0          # 3 mm / 2 mm the tilting-torque error between the velocity steps
-    tool_r_off: 0.0          # peaks at 0.0278 N*m against the 0.015 bound (0.0103 without)
+    tool_r_off: 0.0          # exceeds Fig. 22's 0.015 N*m
   sensor:
     noise: true                # N(-0.0001, 0.0315) per axis (Sec. V-C)
 phri_controller:

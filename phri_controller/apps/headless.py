@@ -370,7 +370,7 @@ class _BagTopics:
             writer.add_topic(topic, msg_type)
         for topic, cls in TELEMETRY_TYPES.items():
             writer.add_topic(topic, _type_name(cls))
-        # what the user's side publishes in a ROS run (bringup.Runner)
+        # what the user's side publishes in a ROS run (demo.Runner)
         self.desired_force, self.desired_velocity = Float64(), TwistStamped()
         self.desired_velocity.header.frame_id = TOOL_FRAME
         writer.add_topic(topics.DESIRED_FORCE, 'std_msgs/msg/Float64')

@@ -12,15 +12,14 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Topic and service names of the DESIGN.md contract, stated once (all remappable in the nodes)."""
+"""Topic and service names of the contract in docs/architecture.md, stated once (remappable)."""
 
 from __future__ import annotations
 
 # History depth of every publisher a recorder is meant to capture (the sim's streams, the
-# controller's commands and telemetry): with reliable delivery a stalled reader can only be
-# repaired from what the publisher still holds. At 1 kHz 3000 messages carry a reader through a
-# stall of about 2.5 s (test_recorder's stall test: with depth 100 a 1.5 s stall lost 0.9-1.4 s of
-# /joint_states, with 1000 a few states; a recorder on a loaded machine is such a reader).
+# controller's commands and telemetry): with reliable delivery a stalled reader (a recorder on a
+# loaded machine) can only be repaired from what the publisher still holds; at 1 kHz 3000
+# messages carry it through a stall of a few seconds (test_recorder's stall test).
 RECORDED_HISTORY = 3000
 
 # sim -> all

@@ -13,7 +13,7 @@
 # limitations under the License.
 
 """
-The engage flow of a real session, closed loop from a free-space start (issue 10).
+The engage flow of a real session, closed loop from a free-space start.
 
 Engaged 2 cm in front of a surface, the tool approaches along its axis at ``approach_speed``,
 touches, and the force ramp starts there (from the approach force B_d[z] * approach_speed).
@@ -108,7 +108,7 @@ def test_an_over_force_at_the_impact_retracts_at_full_speed_the_impact_damper_is
         f'\nover-force at the impact: retract mean {-v_z.mean() * 100:.2f} cm/s, '
         f'peak {-v_z.min() * 100:.2f} cm/s (retract_speed {p.retract_speed * 100:g} cm/s)'
     )
-    # with the damper acting the mean was 1.74 cm/s; without it 3.72 (it accelerates and stops)
+    # a damper acting against the retract would hold its mean speed well below retract_speed
     assert -v_z.mean() >= 0.6 * p.retract_speed
     assert -v_z.min() <= 1.05 * p.retract_speed
 
@@ -121,10 +121,9 @@ def test_engaging_a_drifted_tilted_tool_corrects_it_without_throwing_the_arm():
     The passive state compensates gravity with the controller's (mismatched) model and only
     damps, so on Baxter the arm sags onto plane_friction's surface and the tool rolls
     (ground truth: well over 10 deg off the normal by the engage). Eqs. (33)-(36) alone would
-    swing it back at ~7.5 rad/s per unit quaternion error: right_s1 reached -0.76 rad/s within
-    60 ms and the joint-speed guard faulted (0.75 rad/s), as it did over ROS after a start-up
-    hold. With max_alignment_speed the tool turns back at that rate; judged from the plant's
-    joint velocities and contact force against the user's 10 N.
+    swing it back at ~7.5 rad/s per unit quaternion error, past the joint-speed guard (0.75 rad/s
+    on right_s1). With max_alignment_speed the tool turns back at that rate; judged from the
+    plant's joint velocities and contact force against the user's 10 N.
     """
     from phri_controller.apps.headless import run_scenario
 
@@ -152,6 +151,6 @@ def test_engaging_a_drifted_tilted_tool_corrects_it_without_throwing_the_arm():
     )
     assert tilt_at_engage > 10.0  # the state that threw the arm: tilted, resting on the surface
     assert result.fault == ''
-    assert peak[after].max() < 0.4  # rad/s: the guard is 0.75 on right_s1; 0.82 without the cap
+    assert peak[after].max() < 0.4  # rad/s: the guard is 0.75 on right_s1
     assert contact[-1] == pytest.approx(FORCE, abs=OVERSHOOT)
     assert a['misalignment_deg'][-1] < 2.0  # and the tool is aligned by the end

@@ -19,10 +19,9 @@ Headless lockstep, plane_friction's start (1 cm above the plane), never engaged:
 commands its passive hold G - D qdot the whole time, the plant with its realism (the robot's
 actuator lag among it) but without its joint friction (eq. 68 damps the plant too, and with it
 the hold also stays still at 50 ms), its joint states delayed by LATENCY. Judged from the
-plant's true joint speeds and contact force. Before ``passive_time_constant`` capped the damping
-of light joints, Baxter's wrist roll (0.0013 kg*m^2 under 1 N*m*s/rad) oscillated from 8 ms of
-latency on and pressed the tool into the plane at 30 N; this was seen over ROS, when a lagging
-controller answered stale states (docs/safety.md).
+plant's true joint speeds and contact force. ``passive_time_constant`` caps the damping of light
+joints: uncapped, Baxter's wrist roll (0.0013 kg*m^2 under 1 N*m*s/rad) oscillates behind this
+latency, which the last test shows (docs/safety.md).
 """
 
 from __future__ import annotations

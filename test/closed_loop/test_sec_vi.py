@@ -29,8 +29,8 @@ import numpy as np
 import pytest
 
 # s of the 100 s timeline: align, y+ (up a shoulder blade) and 10 s of x+. The rest retraces the
-# path; its return over the blade (y-, t = 57 s) is where the full run peaks: torque error 0.026
-# vs 0.021 N*m, lever 1.7 vs 1.5 mm, both far inside the paper's bounds.
+# path; the full run peaks on its return over the blade (y-, t = 57 s), still far inside the
+# paper's bounds.
 MANNEQUIN_DURATION = 40.0
 ROBOTS = ('baxter', 'panda', 'jaco2')  # the paper's arm, a 7-joint and a 6-joint assistive one
 

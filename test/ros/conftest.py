@@ -267,8 +267,8 @@ class RosClient:
         Whether an engage refusal is for inputs the controller is still catching up on.
 
         Stale or not yet received (InputSupervisor.engage): just after start-up on a loaded machine
-        the newest /wrist_ft can lag the joint state by a few hundred ms of sim time (a CI run was
-        refused so: 0.276 s), which the supervisor rightly refuses and which passes by itself.
+        the newest /wrist_ft can lag the joint state by a few hundred ms of sim time, which the
+        supervisor rightly refuses and which passes by itself.
         """
         return refusal.startswith('cannot engage contact control')
 

@@ -13,7 +13,7 @@
 # limitations under the License.
 
 """
-phri_controller.ros helpers in process (no DDS peers).
+phri_controller.ros_common helpers in process (no DDS peers).
 
 Parameter declaration, the throttled log, message conversion.
 """

@@ -158,7 +158,7 @@ def test_engage_off_and_zero_ft_call_the_services(ros_env, ros_client):
 def test_reset_puts_the_sim_clock_back_to_zero(ros_env, ros_process, ros_client):
     clock: list[int] = []
     # The free-running sim publishes /clock at 1 kHz: a deep queue keeps the reset's 0 even when
-    # this process is descheduled for a while (depth 100 lost it on a loaded machine).
+    # this process is descheduled for a while (a shallow one loses it on a loaded machine).
     ros_client.node.create_subscription(
         Clock, topics.CLOCK, lambda m: clock.append(m.clock.sec * 10**9 + m.clock.nanosec), 100_000
     )
