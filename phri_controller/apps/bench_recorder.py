@@ -38,7 +38,7 @@ import time
 from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped
 from phri_controller.description import topics
 from phri_controller.description.robot import load_robot
-from phri_controller.recording.bag import read_mcap
+from phri_controller.recording.reader import read_mcap
 import rclpy
 from rclpy.context import Context
 from rclpy.qos import QoSProfile

@@ -29,7 +29,7 @@ import sys
 COMMAND_MODULES = (
     'phri_controller.recording.recorder_node',  # record
     'phri_controller.recording.replay',  # replay
-    'phri_controller.recording.bag',  # bag info | bag repair
+    'phri_controller.recording.repair',  # bag info | bag repair
     'phri_controller.analysis.report',  # report
     'phri_controller.apps.demo',  # demo
     'phri_controller.apps.user_commands',  # pub, engage, zero-ft, reset

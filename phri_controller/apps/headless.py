@@ -59,11 +59,8 @@ from phri_controller.description.timeline import (
     TimelinePlayer,
     tool_record,
 )
-from phri_controller.recording.bag import (
-    BagWriter,
-    QosProfileDescription,
-    write_run_metadata,
-)
+from phri_controller.recording.msgdefs import QosProfileDescription
+from phri_controller.recording.writer import BagWriter, write_run_metadata
 from phri_controller.ros.telemetry import TELEMETRY_TYPES, TelemetryMessages
 from phri_controller.ros_common.messages import (
     fill_float64_array,

@@ -40,13 +40,8 @@ import time
 from typing import Any
 
 from phri_controller.description.parameters import param, Parameters
-from phri_controller.recording.bag import (
-    BagError,
-    BagWriter,
-    check_writable,
-    normalize_type,
-    QosProfileDescription,
-)
+from phri_controller.recording.msgdefs import BagError, normalize_type, QosProfileDescription
+from phri_controller.recording.writer import BagWriter, check_writable
 from phri_controller.ros_common.parameters import declare, ParameterError
 from phri_controller.ros_common.process import StopSignals
 import rclpy

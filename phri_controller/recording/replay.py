@@ -32,13 +32,12 @@ import sys
 import time
 from typing import Any
 
-from phri_controller.recording.bag import (
+from phri_controller.recording.msgdefs import (
     BagError,
     INFINITE_DURATION,
     QosProfileDescription,
-    RawMessage,
-    read_mcap,
 )
+from phri_controller.recording.reader import RawMessage, read_mcap
 from phri_controller.recording.recorder_node import message_class
 from phri_controller.ros_common.process import StopSignals
 import rclpy

@@ -38,7 +38,7 @@ from phri_controller.control.model import RobotModel
 from phri_controller.control.params import ControllerParams
 from phri_controller.description import topics
 from phri_controller.description.robot import load_robot
-from phri_controller.recording import bag
+from phri_controller.recording.reader import read_mcap
 import pytest
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
@@ -234,7 +234,7 @@ def assert_bag_intact(recorder, output: Path, min_efforts: int) -> np.ndarray:
     from rosbags.rosbag2 import Reader
 
     assert recorder.stop() == 0, recorder.failure_report()
-    contents = bag.read_mcap(output, [topics.EFFORT_COMMANDS])
+    contents = read_mcap(output, [topics.EFFORT_COMMANDS])
     assert contents.finalized and contents.complete, contents.problems
     with Reader(output) as reader:  # opens as ROS tooling would
         assert reader.message_count > 0

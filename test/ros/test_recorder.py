@@ -27,7 +27,10 @@ import time
 
 from geometry_msgs.msg import WrenchStamped
 import numpy as np
-from phri_controller.recording import bag, msgdefs
+from phri_controller.recording import msgdefs
+from phri_controller.recording.reader import mcap_file, read_mcap
+from phri_controller.recording.repair import repair_bag
+from phri_controller.recording.writer import BagWriter
 import pytest
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
@@ -196,16 +199,16 @@ def test_recorded_bytes_equal_published(ros_process, ros_client, tmp_path):
     # leaves uninitialised): same length, same message
     from rclpy.serialization import deserialize_message
 
-    with bag.BagWriter(tmp_path / 'headless', min_free_bytes=0) as writer:
+    with BagWriter(tmp_path / 'headless', min_free_bytes=0) as writer:
         writer.add_topic('/rt/joint_states', 'sensor_msgs/msg/JointState')
         for i in range(n):
             writer.write_msg('/rt/joint_states', joint_state(i), i + 1)
-    encoded = [m.data for m in bag.read_mcap(tmp_path / 'headless').messages]
+    encoded = [m.data for m in read_mcap(tmp_path / 'headless').messages]
     assert [len(b) for b in encoded] == [len(b) for b in pubs.wire['/rt/joint_states']]
     assert [deserialize_message(b, JointState) for b in encoded] == [
         deserialize_message(b, JointState) for b in pubs.wire['/rt/joint_states']
     ]
-    contents = bag.read_mcap(output, with_data=False)
+    contents = read_mcap(output, with_data=False)
     assert contents.finalized and contents.complete
     for topic in pubs.pubs:  # log time = receive time: monotonic per topic
         times = [m.log_time_ns for m in contents.messages if m.topic == topic]
@@ -272,12 +275,12 @@ def test_sigkill_loses_at_most_the_last_chunk(ros_process, ros_client, tmp_path)
         )  # an exact prefix of what was sent
     # a chunk is written at the first message 0.2 s after it was opened: every message but its last
     # is within 0.2 s (+ scheduling slack) of its first, so the chunk lost in memory held no more
-    chunks = chunk_log_times(bag.mcap_file(output))
+    chunks = chunk_log_times(mcap_file(output))
     assert len(chunks) >= 2 and sum(map(len, chunks)) == sum(map(len, got.values()))
     assert max(c[-2] - c[0] for c in chunks if len(c) > 1) < 0.2e9 + 0.1e9
-    result = bag.repair_bag(output)
+    result = repair_bag(output)
     assert result.messages == sum(len(v) for v in got.values()) and not result.was_finalized
-    contents = bag.read_mcap(output)
+    contents = read_mcap(output)
     assert contents.finalized and contents.complete
     assert sorted(m.data for m in contents.messages) == sorted(b for v in got.values() for b in v)
     assert metadata_counts(output) == {t: len(v) for t, v in got.items()}
@@ -313,7 +316,7 @@ def test_records_every_topic_and_new_ones_on_the_fly(ros_process, ros_client, tm
     ), (metadata_counts(output), recorder.failure_report())
     recorder.proc.send_signal(signal.SIGTERM)  # SIGTERM finalizes like SIGINT
     assert recorder.wait_exit(20) == 0, recorder.failure_report()
-    assert bag.read_mcap(output, with_data=False).finalized
+    assert read_mcap(output, with_data=False).finalized
     assert {'/rt/joint_states', '/rt/late', '/rosout'} <= set(metadata_counts(output))
 
 
@@ -392,7 +395,7 @@ def test_a_stalled_recorder_loses_no_sim_state(ros_process, ros_client, tmp_path
         if time.monotonic() - polled[0] < 0.1:
             return False
         polled[0] = time.monotonic()
-        contents = bag.read_mcap(output, ['/joint_states'])
+        contents = read_mcap(output, ['/joint_states'])
         return any(msgdefs.header_stamp_ns(m.data) > resumed for m in contents.messages)
 
     assert ros_client.spin_until(recorded_past_the_stall, 60.0), recorder.failure_report()

@@ -20,9 +20,11 @@ from pathlib import Path
 import random
 
 from geometry_msgs.msg import WrenchStamped
-from phri_controller.recording import bag, msgdefs
-from phri_controller.recording.bag import BagWriter, QosProfileDescription
+from phri_controller.recording import msgdefs
+from phri_controller.recording.msgdefs import QosProfileDescription
+from phri_controller.recording.reader import read_mcap
 from phri_controller.recording.replay import clock_message_bytes, playback_schedule
+from phri_controller.recording.writer import BagWriter
 import pytest
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
@@ -69,7 +71,7 @@ def _time(i: int):
 
 def test_schedule_puts_clock_ticks_before_the_messages_they_precede(tmp_path):
     write_bag(tmp_path / 'b', with_clock=False)
-    messages = bag.read_mcap(tmp_path / 'b').messages
+    messages = read_mcap(tmp_path / 'b').messages
     schedule = playback_schedule(messages, generate_clock=True, clock_period_ns=10_000_000)
     times = [t for t, _ in schedule]
     assert times == sorted(times)
@@ -95,7 +97,7 @@ def test_replay_republishes_same_bytes_in_order(ros_process, ros_client, tmp_pat
     directory = tmp_path / 'bag'
     write_bag(directory, with_clock)
     recorded = {
-        t: [m.data for m in bag.read_mcap(directory, [t]).messages]
+        t: [m.data for m in read_mcap(directory, [t]).messages]
         for t in ('/rp/joint_states', '/rp/wrist_ft', '/clock')
     }
     got: dict[str, list[bytes]] = {t: [] for t in recorded}

@@ -24,8 +24,11 @@ import shutil
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import TwistStamped, WrenchStamped
-from phri_controller.recording import bag, msgdefs
-from phri_controller.recording.bag import BagError, BagWriter, QosProfileDescription
+from phri_controller.recording import msgdefs
+from phri_controller.recording.msgdefs import BagError, QosProfileDescription
+from phri_controller.recording.reader import read_mcap
+from phri_controller.recording.repair import bag_info, repair_bag
+from phri_controller.recording.writer import BagWriter, PROVISIONAL_TRAILER, write_run_metadata
 import pytest
 from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
@@ -106,7 +109,7 @@ def written(tmp_path: Path) -> tuple[Path, dict[str, list], dict[str, list[int]]
     with BagWriter(directory, chunk_size=16 * 1024, compression='zstd') as writer:
         for topic, cls in TYPES.items():
             writer.add_topic(topic, type_name(cls), qos if topic == '/wrist_ft' else None)
-        bag.write_run_metadata(writer, 'plane_friction', {'phases': [{'t': 0.0, 'force': 10.0}]})
+        write_run_metadata(writer, 'plane_friction', {'phases': [{'t': 0.0, 'force': 10.0}]})
         for i in range(N):
             for topic in TYPES:
                 if topic == '/diagnostics' and i % 20:
@@ -243,12 +246,12 @@ def test_every_mcap_record_comes_from_the_library(written):
             channel.topic for _, channel, _ in reader.iter_messages(topics=['/clock'])
         ]
         assert topics_in_order == ['/clock'] * N
-    assert bag.read_mcap(directory).library == library
+    assert read_mcap(directory).library == library
 
 
 def test_schema_text_is_rosbag2_full_definition(written):
     directory, _, _ = written
-    contents = bag.read_mcap(directory / 'headless_0.mcap', with_data=False)
+    contents = read_mcap(directory / 'headless_0.mcap', with_data=False)
     schemas = {c.msg_type: c.schema_text for c in contents.channels.values()}
     assert set(schemas) == {type_name(c) for c in TYPES.values()}
     js = schemas['sensor_msgs/msg/JointState']
@@ -274,7 +277,7 @@ def test_one_reader_returns_what_rosbags_reads(written):
     from rosbags.rosbag2 import Reader
 
     directory, msgs, log_times = written
-    contents = bag.read_mcap(directory)
+    contents = read_mcap(directory)
     assert contents.finalized and contents.complete and contents.problems == []
     run = contents.metadata_record('phri_run')
     assert run is not None and run['scenario'] == 'plane_friction'
@@ -283,10 +286,10 @@ def test_one_reader_returns_what_rosbags_reads(written):
         expected = [(c.topic, t, bytes(raw)) for c, t, raw in reader.messages()]
     assert [(m.topic, m.log_time_ns, m.data) for m in contents.messages] == expected
     assert [m.sequence for m in contents.messages if m.topic == '/clock'] == list(range(N))
-    only = bag.read_mcap(directory, ['/joint_states'], with_data=False)
+    only = read_mcap(directory, ['/joint_states'], with_data=False)
     assert [m.log_time_ns for m in only.messages] == log_times['/joint_states']
     assert {m.data for m in only.messages} == {b''} and len(only.channels) == len(TYPES)
-    text = bag.bag_info(directory)
+    text = bag_info(directory)
     assert 'State:             finalized' in text
     assert '/joint_states | Type: sensor_msgs/msg/JointState | Count: 400' in text
 
@@ -420,11 +423,11 @@ def test_killed_writer_leaves_an_openable_bag(tmp_path):
             assert len(list(reader.messages())) == count
     with Reader(directory) as reader:
         assert reader.message_count == counts[-1]
-    killed = bag.read_mcap(directory)
+    killed = read_mcap(directory)
     assert not killed.finalized and killed.complete and len(killed.messages) == counts[-1]
-    result = bag.repair_bag(directory)
+    result = repair_bag(directory)
     assert result.messages == counts[-1] and not result.was_finalized
-    repaired = bag.read_mcap(path)
+    repaired = read_mcap(path)
     assert repaired.finalized and repaired.complete
     assert [m.data for m in repaired.messages] == [m.data for m in killed.messages]
     assert repaired.metadata_record('phri_run') == {'scenario': 'x', 'timeline': '{}'}
@@ -441,7 +444,7 @@ def test_repair_recovers_a_write_cut_in_the_middle(tmp_path):
     from rosbags.rosbag2 import Reader
 
     snapshots, counts, path = snapshot_writes(tmp_path)
-    previous_end = len(snapshots[-2]) - len(bag.PROVISIONAL_TRAILER)
+    previous_end = len(snapshots[-2]) - len(PROVISIONAL_TRAILER)
     chunk_end = [end for kind, end in record_ends(snapshots[-1]) if kind == 'Chunk'][-1]
     rng = random.Random(7)
     cuts = rng.sample(range(previous_end + 1, chunk_end), 3) + rng.sample(
@@ -453,7 +456,7 @@ def test_repair_recovers_a_write_cut_in_the_middle(tmp_path):
         (directory / path.name).write_bytes(snapshots[-1][:cut])
         with pytest.raises(Exception):
             Reader(directory / path.name).open()  # no footer: only repair can open it
-        result = bag.repair_bag(directory)
+        result = repair_bag(directory)
         assert not result.was_complete and result.problems
         expected = (
             counts[-2] if cut < chunk_end else counts[-1]
@@ -467,11 +470,11 @@ def test_repair_recovers_a_write_cut_in_the_middle(tmp_path):
 def test_damaged_chunk_is_skipped_not_fatal(tmp_path):
     snapshots, counts, path = snapshot_writes(tmp_path)
     data = bytearray(snapshots[-1])
-    start = len(snapshots[0]) - len(bag.PROVISIONAL_TRAILER)  # the second chunk record starts here
+    start = len(snapshots[0]) - len(PROVISIONAL_TRAILER)  # the second chunk record starts here
     assert data[start] == 0x06
     data[start + 200] ^= 0xFF  # flip a byte inside its compressed data
     path.write_bytes(bytes(data))
-    result = bag.repair_bag(path.parent)
+    result = repair_bag(path.parent)
     assert not result.was_complete and result.messages == counts[-1] - 50
 
 
@@ -579,5 +582,5 @@ def test_garbage_header_stamp_falls_back_to_log_time(tmp_path):
         writer.write_msg('/ft', ft, 1234)
         writer.write('/ft', b'\x00\x01\x00\x00', 1235)  # too short for a header: still recorded
     assert [
-        (m.log_time_ns, m.publish_time_ns) for m in bag.read_mcap(tmp_path / 'g').messages
+        (m.log_time_ns, m.publish_time_ns) for m in read_mcap(tmp_path / 'g').messages
     ] == [(1234, 1234), (1235, 1235)]

@@ -13,7 +13,7 @@
 # limitations under the License.
 
 """
-rosbag2-layout MCAP bags on the ``mcap`` library: writer, the one reader, repair, ``phri bag``.
+Write rosbag2-layout MCAP bags on the ``mcap`` library, so that a crash leaves a readable file.
 
 A bag is a directory ``<dir>/metadata.yaml`` + ``<dir>/<name>_0.mcap`` laid out as rosbag2 (Jazzy,
 metadata version 9, storage ``mcap``) writes it: MCAP profile ``ros2``, one schema per message type
@@ -27,76 +27,40 @@ of the file in one ``pwrite`` together with a provisional trailer (DataEnd + Foo
 summary + magic), so between writes the file on disk is always a complete, valid (unindexed) MCAP
 file; ``metadata.yaml`` is rewritten (atomically) at every chunk boundary. A SIGKILL therefore
 loses at most the chunk being built in memory (at most ``chunk_size`` bytes or
-``max_chunk_interval_s`` of data). :func:`repair_bag` rewrites a bag with a full summary (index)
-and a correct ``metadata.yaml``; it also recovers a file whose last write was cut in the middle.
-
-Reading: :func:`read_mcap`, on ``mcap.stream_reader.StreamReader``, serves repair, ``phri bag
-info``, replay and the report; it reads finalized, unfinalized and truncated or damaged files
-(everything before the damage is returned, with a list of problems).
+``max_chunk_interval_s`` of data). :func:`~phri_controller.recording.repair.repair_bag` rewrites
+a bag with a full summary (index) and a correct ``metadata.yaml``.
 """
 
 from __future__ import annotations
 
-import argparse
 from collections.abc import Callable, Iterable
 import dataclasses
-import importlib
-import io
 import json
 import os
 from pathlib import Path
-import re
 import shutil
-import struct
-import sys
 import time
 from typing import Any
 
 from mcap.data_stream import RecordBuilder
-from mcap.exceptions import McapError
-from mcap.records import (
-    Channel,
-    Chunk,
-    DataEnd,
-    Footer,
-    Header,
-    Message,
-    Metadata,
-    Schema,
-)
-from mcap.stream_reader import breakup_chunk, StreamReader
+from mcap.records import DataEnd, Footer
 from mcap.writer import CompressionType, LIBRARY_IDENTIFIER, MCAP0_MAGIC, Writer
 from phri_controller.recording.msgdefs import (
     BagError,
     definition_has_leading_header,
     header_stamp_ns,
-    INFINITE_DURATION,
     message_definition_text,
     normalize_type,
     offered_qos_yaml,
-    parse_offered_qos,
     QosProfileDescription,
     type_description_hash,
 )
+from phri_controller.recording.serialization_guard import (
+    empty_wide_sequence,
+    SequencePlan,
+    wide_sequence_plan,
+)
 import yaml
-import zstandard
-
-__all__ = [
-    'INFINITE_DURATION',
-    'BagError',
-    'BagWriter',
-    'ChannelInfo',
-    'McapContents',
-    'QosProfileDescription',
-    'RawMessage',
-    'bag_info',
-    'check_writable',
-    'mcap_file',
-    'normalize_type',
-    'read_mcap',
-    'repair_bag',
-    'write_run_metadata',
-]
 
 PROFILE = 'ros2'
 SCHEMA_ENCODING = 'ros2msg'
@@ -123,72 +87,6 @@ def _provisional_trailer() -> bytes:
 
 
 PROVISIONAL_TRAILER = _provisional_trailer()  # DataEnd + Footer without summary + magic
-# what breakup_chunk raises for a damaged chunk: CRC mismatch (a ValueError), zstd's and lz4's
-# errors
-_CHUNK_ERRORS = (McapError, ValueError, RuntimeError, zstandard.ZstdError)
-
-
-# ---------------------------------------------------------------------------------------------
-# The serialize_message trap (see BagWriter.write_msg)
-# ---------------------------------------------------------------------------------------------
-
-# rclpy's names of the float64/int64/uint64 sequences (which serialize_message pads wrongly when
-# empty)
-_WIDE_SEQUENCE_TYPE = re.compile(r'sequence<(?:double|u?int64)(?:, ?\d+)?>')
-_NESTED_TYPE = re.compile(r'(?:sequence<)?([A-Za-z0-9_]+)/([A-Za-z0-9_]+)(?:, ?\d+>|>|\[\d+\])?')
-
-# where empty float64/int64/uint64 sequences can be in a message class: (field, None) for such a
-# sequence, (field, plan of the nested message) for a nested message, (field + "[]", plan) for a
-# sequence or array of messages
-SequencePlan = list[tuple[str, 'SequencePlan | None']]
-
-
-def wide_sequence_plan(cls: type) -> SequencePlan:
-    """
-    Return the fields of an rclpy message class that reach a float64/int64/uint64 sequence.
-
-    Those through which an empty such sequence can be reached (empty for most types).
-    """
-    plan: SequencePlan = []
-    for name, kind in cls.get_fields_and_field_types().items():
-        if _WIDE_SEQUENCE_TYPE.fullmatch(kind):
-            plan.append((name, None))
-            continue
-        nested = _NESTED_TYPE.fullmatch(kind)
-        if nested is None:
-            continue  # a primitive, string or primitive array
-        inner = wide_sequence_plan(getattr(importlib.import_module(f'{nested[1]}.msg'), nested[2]))
-        if inner:
-            plan.append((name + ('' if kind == f'{nested[1]}/{nested[2]}' else '[]'), inner))
-    return plan
-
-
-def empty_wide_sequence(msg: Any, plan: SequencePlan) -> str | None:
-    """
-    Return the path of the first empty float64/int64/uint64 sequence of a message, or None.
-
-    A path such as ``"effort"``, ``"new_parameters[0].value.integer_array_value"``, in an rclpy
-    message, along ``plan`` (:func:`wide_sequence_plan`).
-    """
-    for field, inner in plan:
-        if inner is None:
-            if len(getattr(msg, field)) == 0:
-                return field
-        elif field.endswith('[]'):
-            for i, item in enumerate(getattr(msg, field[:-2])):
-                found = empty_wide_sequence(item, inner)
-                if found is not None:
-                    return f'{field[:-2]}[{i}].{found}'
-        else:
-            found = empty_wide_sequence(getattr(msg, field), inner)
-            if found is not None:
-                return f'{field}.{found}'
-    return None
-
-
-# ---------------------------------------------------------------------------------------------
-# Writer
-# ---------------------------------------------------------------------------------------------
 
 
 class _TrailerFile:
@@ -624,335 +522,3 @@ def write_run_metadata(writer: BagWriter, scenario: str, timeline: Any, **extra:
     writer.add_metadata(
         RUN_METADATA_NAME, {'scenario': scenario, 'timeline': json.dumps(timeline), **extra}
     )
-
-
-# ---------------------------------------------------------------------------------------------
-# The one reader (finalized, provisional-trailer and truncated files alike)
-# ---------------------------------------------------------------------------------------------
-
-
-@dataclasses.dataclass(frozen=True)
-class ChannelInfo:
-    channel_id: int
-    topic: str
-    message_encoding: str
-    metadata: dict[str, str]
-    schema: (
-        Schema | None
-    )  # mcap's record: name pkg/msg/Type, encoding ros2msg, data = definition text
-
-    @property
-    def msg_type(self) -> str:
-        return self.schema.name if self.schema is not None else ''
-
-    @property
-    def schema_text(self) -> str:
-        return self.schema.data.decode() if self.schema is not None else ''
-
-    @property
-    def qos(self) -> list[QosProfileDescription]:
-        return parse_offered_qos(self.metadata.get('offered_qos_profiles', ''))
-
-
-@dataclasses.dataclass(slots=True)
-class RawMessage:
-    topic: str
-    log_time_ns: int
-    publish_time_ns: int
-    sequence: int
-    data: bytes
-    channel: ChannelInfo
-
-
-@dataclasses.dataclass
-class McapContents:
-    """What :func:`read_mcap` found in an MCAP file."""
-
-    path: Path
-    profile: str
-    library: str
-    channels: dict[int, ChannelInfo]
-    metadata: list[tuple[str, dict[str, str]]]
-    messages: list[RawMessage]  # in file order
-    finalized: bool  # the file ends with a summary (closed cleanly)
-    complete: bool  # no damaged or truncated record was found
-    problems: list[str]
-
-    def metadata_record(self, name: str) -> dict[str, str] | None:
-        """Return the last metadata record called ``name``, or None."""
-        found = [data for n, data in self.metadata if n == name]
-        return found[-1] if found else None
-
-
-def mcap_file(bag: Path | str) -> Path:
-    """
-    Return the ``.mcap`` file of a bag directory, or the file itself.
-
-    For a directory, from metadata.yaml, else the lone ``*.mcap``.
-    """
-    bag = Path(bag)
-    if bag.is_file():
-        return bag
-    if not bag.is_dir():
-        raise BagError(f'bag {str(bag)!r} does not exist')
-    meta = bag / 'metadata.yaml'
-    if meta.is_file():
-        try:
-            info = yaml.safe_load(meta.read_text())['rosbag2_bagfile_information']
-            for rel in info.get('relative_file_paths', []):
-                if (bag / Path(rel).name).is_file():
-                    return bag / Path(rel).name
-        except (yaml.YAMLError, KeyError, TypeError):
-            pass
-    files = sorted(bag.glob('*.mcap'))
-    if len(files) != 1:
-        raise BagError(
-            f'bag {str(bag)!r}: expected one .mcap file, found {[f.name for f in files]}'
-        )
-    return files[0]
-
-
-def read_mcap(
-    bag: Path | str, topics: Iterable[str] | None = None, *, with_data: bool = True
-) -> McapContents:
-    """
-    Return every record of a bag's MCAP file (a bag directory or the file) in file order.
-
-    Read through ``StreamReader``: tolerates a missing summary, skips a damaged chunk (CRC or
-    decompression error) and stops at a truncated or damaged record, returning everything before
-    it; what went wrong is in ``problems``.
-
-    ``topics`` selects messages; ``with_data=False`` drops their bytes.
-    """
-    path = mcap_file(bag)
-    size = path.stat().st_size
-    wanted = set(topics) if topics is not None else None
-    schemas: dict[int, Schema] = {}
-    channels: dict[int, ChannelInfo] = {}
-    metadata: list[tuple[str, dict[str, str]]] = []
-    messages: list[RawMessage] = []
-    problems: list[str] = []
-    header: Header | None = None
-    finalized, complete = False, True
-
-    def take(record: Any) -> None:
-        if isinstance(record, Message):
-            channel = channels.get(record.channel_id)
-            if channel is None:
-                raise BagError(f'message on unknown channel {record.channel_id}')
-            if wanted is None or channel.topic in wanted:
-                messages.append(
-                    RawMessage(
-                        channel.topic,
-                        record.log_time,
-                        record.publish_time,
-                        record.sequence,
-                        record.data if with_data else b'',
-                        channel,
-                    )
-                )
-        elif isinstance(record, Schema):
-            schemas.setdefault(record.id, record)
-        elif isinstance(record, Channel):
-            if record.id not in channels:
-                channels[record.id] = ChannelInfo(
-                    record.id,
-                    record.topic,
-                    record.message_encoding,
-                    dict(record.metadata),
-                    schemas.get(record.schema_id),
-                )
-
-    # in memory: a garbage length inside a damaged record cannot make a read allocate it. A record
-    # cut by the end of the file raises (EndOfFile, struct.error) before StreamReader yields it.
-    source = io.BytesIO(path.read_bytes())
-    start = 0  # where the record being read starts
-    try:
-        for record in StreamReader(source, emit_chunks=True, record_size_limit=size).records:
-            if isinstance(record, Header):
-                header = record
-            elif isinstance(record, Chunk):
-                try:
-                    inner = breakup_chunk(record, validate_crc=True)
-                except _CHUNK_ERRORS as exc:
-                    complete = False
-                    problems.append(f'chunk at byte {start} is damaged ({exc}); skipped')
-                    inner = []
-                for item in inner:
-                    take(item)
-            elif isinstance(record, Metadata):
-                metadata.append((record.name, dict(record.metadata)))
-            elif isinstance(record, Footer):
-                finalized = record.summary_start != 0
-            else:
-                take(record)
-            start = source.tell()
-    except (McapError, BagError, ValueError, struct.error) as exc:
-        if header is None:
-            raise BagError(f'{path} is not an MCAP file ({type(exc).__name__}: {exc})') from None
-        complete = False
-        what = (
-            'is cut by the end of the file'
-            if source.tell() >= size
-            else f'is damaged ({type(exc).__name__}: {exc})'
-        )
-        problems.append(f'the record at byte {start} {what}')
-    if header is None:
-        raise BagError(f'{path} is not an MCAP file')
-    if header.profile != PROFILE:
-        problems.append(f'profile is {header.profile!r}, not {PROFILE!r}')
-    return McapContents(
-        path,
-        header.profile,
-        header.library,
-        channels,
-        metadata,
-        messages,
-        finalized,
-        complete,
-        problems,
-    )
-
-
-# ---------------------------------------------------------------------------------------------
-# Repair and info
-# ---------------------------------------------------------------------------------------------
-
-
-@dataclasses.dataclass
-class RepairResult:
-    path: Path
-    messages: int
-    was_finalized: bool
-    was_complete: bool
-    problems: list[str]
-
-
-def repair_bag(bag: Path | str, *, compression: str = 'zstd') -> RepairResult:
-    """
-    Rewrite a bag's MCAP file with everything readable in it.
-
-    With a full summary and a correct metadata.yaml (the original file is replaced atomically).
-    """
-    contents = read_mcap(bag)
-    source = contents.path
-    directory = source.parent
-    tmp_dir = directory / '.repair'
-    if tmp_dir.exists():
-        shutil.rmtree(tmp_dir)
-    name = source.name[: -len('_0.mcap')] if source.name.endswith('_0.mcap') else source.stem
-    custom = {}
-    meta_path = directory / 'metadata.yaml'
-    if meta_path.is_file():
-        try:
-            custom = (
-                yaml.safe_load(meta_path.read_text())['rosbag2_bagfile_information'].get(
-                    'custom_data'
-                )
-                or {}
-            )
-        except (yaml.YAMLError, KeyError, TypeError):
-            custom = {}
-    writer = BagWriter(
-        tmp_dir,
-        name=name,
-        compression=compression,
-        min_free_bytes=0,
-        fsync=True,
-        custom_data=custom,
-        max_chunk_interval_s=float('inf'),
-    )
-    try:
-        for channel in sorted(contents.channels.values(), key=lambda c: c.channel_id):
-            writer.add_topic(
-                channel.topic,
-                channel.msg_type,
-                channel.qos or None,
-                definition=channel.schema_text,
-                type_hash=channel.metadata.get('topic_type_hash', ''),
-            )
-        for mname, data in contents.metadata:
-            writer.add_metadata(mname, data)
-        for msg in contents.messages:
-            writer.write(msg.topic, msg.data, msg.log_time_ns, msg.publish_time_ns)
-    finally:
-        writer.close()
-    target = directory / bag_file_name(name)
-    os.replace(writer.path, target)
-    if source != target:
-        source.unlink()
-    os.replace(tmp_dir / 'metadata.yaml', directory / 'metadata.yaml')
-    shutil.rmtree(tmp_dir)
-    return RepairResult(
-        target, len(contents.messages), contents.finalized, contents.complete, contents.problems
-    )
-
-
-def bag_info(bag: Path | str) -> str:
-    """Return a ``ros2 bag info``-like text of a bag."""
-    contents = read_mcap(bag, with_data=False)
-    path = contents.path
-    counts: dict[int, int] = {}
-    for m in contents.messages:
-        counts[m.channel.channel_id] = counts.get(m.channel.channel_id, 0) + 1
-    times = [m.log_time_ns for m in contents.messages]
-    start, end = (min(times), max(times)) if times else (0, 0)
-    lines = [
-        f'Files:             {path}',
-        f'Bag size:          {path.stat().st_size / 1e6:.2f} MB',
-        f'Storage id:        {STORAGE_IDENTIFIER}',
-        f'Written by:        {contents.library}',
-        'State:             '
-        f'{"finalized" if contents.finalized else "not finalized (run `phri bag repair`)"}'
-        + ('' if contents.complete else f'; damaged: {"; ".join(contents.problems)}'),
-        f'Duration:          {(end - start) / 1e9:.3f}s',
-        f'Start:             {start / 1e9:.9f}',
-        f'End:               {end / 1e9:.9f}',
-        f'Messages:          {len(contents.messages)}',
-        'Topic information:',
-    ]
-    for ch in sorted(contents.channels.values(), key=lambda c: c.topic):
-        qos = ch.qos
-        q = f'{qos[0].reliability}/{qos[0].durability}/depth {qos[0].depth}' if qos else '?'
-        lines.append(
-            f'  Topic: {ch.topic} | Type: {ch.msg_type} | Count: {counts.get(ch.channel_id, 0)} | '
-            f'Serialization Format: {ch.message_encoding} | QoS: {q}'
-        )
-    for name, data in contents.metadata:
-        lines.append(f'Metadata {name}: {", ".join(sorted(data))}')
-    return '\n'.join(lines)
-
-
-# ---------------------------------------------------------------------------------------------
-# `phri bag info|repair`
-# ---------------------------------------------------------------------------------------------
-
-
-def add_parser(subparsers: argparse._SubParsersAction) -> None:
-    parser = subparsers.add_parser('bag', help='inspect or repair a recorded bag')
-    sub = parser.add_subparsers(dest='bag_command', required=True)
-    info = sub.add_parser('info', help='print topics, counts, duration of a bag')
-    info.add_argument('bag', type=Path, help='bag directory or .mcap file')
-    repair = sub.add_parser(
-        'repair', help='rewrite a bag (e.g. after a crash) with a summary and metadata.yaml'
-    )
-    repair.add_argument('bag', type=Path, help='bag directory or .mcap file')
-    parser.set_defaults(_run=run)
-
-
-def run(args: argparse.Namespace) -> int:
-    try:
-        if args.bag_command == 'info':
-            print(bag_info(args.bag))
-            return 0
-        result = repair_bag(args.bag)
-        state = 'was finalized' if result.was_finalized else 'was not finalized'
-        print(
-            f'repaired {result.path}: {result.messages} messages ({state}'
-            + ('' if result.was_complete else '; ' + '; '.join(result.problems))
-            + ')'
-        )
-        return 0
-    except (BagError, OSError) as exc:
-        print(f'phri bag {args.bag_command}: {exc}', file=sys.stderr)
-        return 2
