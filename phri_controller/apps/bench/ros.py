@@ -13,12 +13,12 @@
 # limitations under the License.
 
 """
-The ROS parts of ``phri bench`` (5, 6 and the node's profile of 8; docs/bench.md).
+The ROS graph parts of ``phri bench``: lockstep, real time, the profiled controller node.
 
 Each run starts the nodes of ``phri demo`` as separate processes (``demo.graph_commands``, the
-same command lines; a private ROS_DOMAIN_ID unless one is set, discovery on localhost only) and
-plays the scenario's timeline with ``demo.Runner`` (engage, desired force, velocity), so the
-controller is engaged and in contact as in a demo:
+same command lines; the environment of :func:`.common.graph_environment`) and plays the
+scenario's timeline with ``demo.Runner`` (engage, desired force, velocity), so the controller is
+engaged and in contact as in a demo:
 
 * lockstep, with and without ``recorder_node``: real-time factor = sim seconds (from /clock, as
   the runner receives it) per wall second over the played timeline;
@@ -27,12 +27,13 @@ controller is engaged and in contact as in a demo:
   controller's /diagnostics (ros/loop_stats.py) the receive-to-publish latency per 1 s window;
 * lockstep with controller_node under cProfile on its main thread's CPU clock: where the
   node's loop spends its CPU.
+
+:func:`ros_bench` also runs the single-node parts of :mod:`.ros_nodes`.
 """
 
 from __future__ import annotations
 
 import cProfile
-import os
 from pathlib import Path
 import pstats
 import shutil
@@ -42,7 +43,8 @@ import time
 from typing import Any, Callable
 
 import numpy as np
-from phri_controller.apps.bench import profile_text, Sizes
+from phri_controller.apps.bench.common import graph_environment, profile_text, Sizes
+from phri_controller.apps.bench.ros_nodes import recorder_throughput, sim_lockstep_floor
 from phri_controller.apps.demo import (
     Graph,
     graph_commands,
@@ -54,20 +56,11 @@ from phri_controller.description import topics
 from phri_controller.description.robot import load_robot
 from phri_controller.description.scenario import controller_section, load_scenario
 from phri_controller.description.timeline import Timeline
-from phri_controller.ros_common.environment import ros_environment
 
 CONTROLLER_MODULE = 'phri_controller.ros.controller_node'
 SETTLE = 1.0  # s of the real-time run before the measured window (engage, first contact)
 DIAGNOSTICS_PERIOD = 0.5  # s, the controller's /diagnostics in the real-time run: one window
 MIN_REALTIME_SECONDS = 2.0  # wall seconds measured in real time: enough latency windows
-
-
-def _environment(log_dir: Path) -> dict[str, str]:
-    """Return the graph's environment and adopt its domain in this process (the runner's node)."""
-    env = ros_environment(log_dir)
-    for key in ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE'):
-        os.environ[key] = env[key]
-    return env
 
 
 class _Run:
@@ -104,7 +97,7 @@ class _Run:
         section = dict(sc['runner'])
         section['duration'] = seconds
         self.timeline = Timeline.from_dict(section)
-        env = _environment(self.tmp / 'log')
+        env = graph_environment(self.tmp / 'log')
         self.graph = Graph(commands, env, self.tmp / 'log')
         self.runner: Runner | None = None
         try:
@@ -319,9 +312,20 @@ def profile_node(robot: str, scenario: str, seconds: float, out: Path) -> str:
 
 
 def ros_bench(
-    robot: str, scenario: str, sizes: Sizes, out_dir: Path, *, profile: bool
+    robot: str,
+    scenario: str,
+    sizes: Sizes,
+    out_dir: Path,
+    *,
+    first: bool,
+    recorder_executor: str | None = None,
 ) -> dict[str, Any]:
-    """Return parts 5 and 6 for ``robot`` (and write the node's profile when asked)."""
+    """
+    Return the ROS parts for ``robot``.
+
+    The ``first`` robot's run also profiles the controller node and measures the recorder alone
+    (the recorder's load does not depend on the robot).
+    """
     result: dict[str, Any] = {}
     seconds = sizes.ros_seconds
     parts: list[tuple[str, str, Callable[[], Any]]] = [
@@ -337,13 +341,28 @@ def ros_bench(
         ),
         ('ros_realtime', 'ROS real time', lambda: realtime(robot, scenario, seconds)),
     ]
-    if profile:
+    if first:
         out = out_dir / f'bench_profile_ros_{robot}.txt'
         parts.append(
             (
                 'profile_ros',
                 'controller_node under cProfile',
                 lambda: profile_node(robot, scenario, sizes.profile_seconds, out),
+            )
+        )
+    parts.append(
+        (
+            'ros_lockstep_sim_only',
+            'ROS lockstep, sim node alone',
+            lambda: sim_lockstep_floor(robot, scenario, seconds),
+        )
+    )
+    if first:
+        parts.append(
+            (
+                'ros_recorder',
+                'recorder alone at 1 kHz',
+                lambda: recorder_throughput(robot, seconds, recorder_executor),
             )
         )
     for key, label, measure in parts:
