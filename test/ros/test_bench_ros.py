@@ -37,7 +37,7 @@ pytestmark = pytest.mark.ros
 
 # The two clocks compared are two subscriptions in one process to the same /clock, timed on
 # arrival; their difference is scheduling jitter, a few per cent of a window of seconds.
-RTF_AGREEMENT = 0.2
+RTF_AGREEMENT = 0.1
 
 
 def _spin_in_background(ros_client: Any, stop: threading.Event) -> threading.Thread:
