@@ -24,7 +24,7 @@ engaged and in contact as in a demo:
   the runner receives it) per wall second over the played timeline;
 * real time (``lockstep:=false``), no recorder: from the sim's /diagnostics the states it
   published and the commands it received (answered fraction) and its state rate; from the
-  controller's /diagnostics (ros/loop_stats.py) the receive-to-publish latency per 1 s window;
+  controller's /diagnostics (ros/loop_stats.py) the receive-to-publish latency per window;
 * lockstep with controller_node under cProfile on its main thread's CPU clock: where the
   node's loop spends its CPU.
 

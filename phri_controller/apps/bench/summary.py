@@ -124,29 +124,36 @@ def table(results: dict) -> str:
     return '\n'.join(lines)
 
 
+def _sim_only_line(part: dict) -> str:
+    step = part.get('sim_step_mean_ms')
+    return (
+        f'  ROS lockstep, sim node alone with an echo client: RTF {part["rtf"]:.3f} '
+        f'({part["round_trip_hz"]:.0f} round trips/s)'
+        + ('' if step is None else f', sim physics step {step:.3f} ms mean')
+    )
+
+
+def _recorder_line(part: dict) -> str:
+    return (
+        f'  recorder, {part["topics"]} topics at 1 kHz: {part["recorded_fraction"]:.1%} '
+        f'recorded, CPU {part["cpu_share"]:.1%} of a core, '
+        f'{part["bag_bytes_per_sim_second"] / 1e3:.1f} kB per sim second'
+    )
+
+
+NODE_PARTS = (
+    ('ros_lockstep_sim_only', 'ROS lockstep, sim node alone', _sim_only_line),
+    ('ros_recorder', 'recorder at 1 kHz', _recorder_line),
+)
+
+
 def _node_lines(r: dict) -> list[str]:
     """Return the lines of the single-node parts and of ``--surfaces`` for one robot."""
     lines = []
-    for key, label in (
-        ('ros_lockstep_sim_only', 'ROS lockstep, sim node alone'),
-        ('ros_recorder', 'recorder at 1 kHz'),
-    ):
-        if 'error' in r.get(key, {}):
-            lines.append(f'  {label} failed: {r[key]["error"]}')
-    sim_only = r.get('ros_lockstep_sim_only', {})
-    if 'rtf' in sim_only:
-        lines.append(
-            f'  ROS lockstep, sim node alone with an echo client: RTF {sim_only["rtf"]:.3f} '
-            f'({sim_only["round_trip_hz"]:.0f} round trips/s), sim physics step '
-            f'{sim_only["sim_step_mean_ms"]:.3f} ms mean'
-        )
-    recorder = r.get('ros_recorder', {})
-    if 'recorded_fraction' in recorder:
-        lines.append(
-            f'  recorder, {recorder["topics"]} topics at 1 kHz: '
-            f'{recorder["recorded_fraction"]:.1%} recorded, CPU {recorder["cpu_share"]:.1%} '
-            f'of a core, {recorder["bag_bytes_per_sim_second"] / 1e3:.1f} kB per sim second'
-        )
+    for key, label, line in NODE_PARTS:
+        if key in r:
+            part = r[key]
+            lines.append(f'  {label} failed: {part["error"]}' if 'error' in part else line(part))
     for name, s in r.get('sim_surfaces', {}).items():
         lines.append(
             f'  {name:20s} {s["surface"]:10s} SimWorld.step hold '
