@@ -115,8 +115,8 @@ DEFAULT_STICK_STIFFNESS = 5000.0
 # Sec. V-C: F/T measurement noise.
 PAPER_NOISE_MEAN = -0.0001
 PAPER_NOISE_SIGMA = 0.0315
+DT = 1e-3  # s: the sim's fixed physics step; every delay is a whole number of them
 # F/T sensor realism (docs/sim.md, "Sensor", gives the reasoning behind each default).
-SENSOR_DT = 1e-3  # the sim's step (sim_bridge.world.DT)
 # Offset left after a tare, [N, N, N, N*m, N*m, N*m]: 0 by default. The paper's scenarios start
 # in contact, where no tare is possible, and a residual the controller cannot tare makes the
 # "converges to 0" claims impossible (measured: plane_frictionless misalignment 0.44 deg against
@@ -217,9 +217,9 @@ def _direction(value: Any, path: str) -> tuple[float, float, float]:
 def _delay(value: Any, path: str) -> float:
     """Read a transport delay: s, at most 0.1, a whole number of the sim's steps."""
     delay = _float(value, path, lo=0.0, hi=0.1)
-    steps = delay / SENSOR_DT
+    steps = delay / DT
     if abs(steps - round(steps)) > 1e-6:
-        raise ValueError(f'{path}: must be a whole number of {SENSOR_DT:g} s steps, got {delay}')
+        raise ValueError(f'{path}: must be a whole number of {DT:g} s steps, got {delay}')
     return delay
 
 
@@ -451,7 +451,7 @@ class Placement:
 @dataclass(frozen=True)
 class ContactParams:
     """
-    Eq. (12) plus Coulomb friction with stiction (:func:`sim_bridge.models.stick_slip_friction`).
+    Eq. (12) plus Coulomb friction with stiction (:func:`sim_bridge.contact.stick_slip_friction`).
 
     f = k_e * penetration * n - d_n * v_n * n - b_e * v_t + f_c, f_c the elastic anchor's force:
     at most ``mu_s`` f_n while the contact sticks (tangential stiffness ``k_t``), ``mu`` f_n
@@ -607,7 +607,7 @@ class SensorConfig:
     @property
     def delay_steps(self) -> int:
         """Return the transport delay in whole sim steps."""
-        return int(round(self.delay / SENSOR_DT))
+        return int(round(self.delay / DT))
 
 
 @dataclass(frozen=True)
@@ -715,7 +715,7 @@ class JointSensingConfig:
     @property
     def delay_steps(self) -> int:
         """Return the transport delay in whole sim steps."""
-        return int(round(self.delay / SENSOR_DT))
+        return int(round(self.delay / DT))
 
 
 @dataclass(frozen=True)

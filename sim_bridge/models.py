@@ -13,12 +13,9 @@
 # limitations under the License.
 
 """
-The simulator's force models as small pure functions (numpy, Pinocchio's skew; no PyBullet).
+The world's and the sensors' force and signal models as small pure functions (no PyBullet).
 
 * :func:`joint_friction_torque`: eq. (68), the joint friction of Sec. V-C.
-* :func:`contact_force`: eq. (12), the environment's spring-damper, plus optional normal damping.
-* :func:`stick_slip_friction`: Coulomb friction with stiction beside eq. (12)'s viscous term, an
-  elastic anchor (bristle) whose deflection state the world keeps.
 * :func:`wrench_in_frame`: a force at a point, moved to a frame's origin and axes (eq. 13).
 * :func:`tool_load_wrench`: what the tool's own weight and inertia add to the F/T reading.
 * :func:`first_order_alpha`: the discrete gain of the sensor's first-order low-pass.
@@ -57,87 +54,13 @@ def joint_friction_torque(
     )
 
 
-def contact_force(
-    penetration: float,
-    normal: np.ndarray,
-    velocity: np.ndarray,
-    k_e: float,
-    b_e: float,
-    d_n: float = 0.0,
-) -> np.ndarray:
-    """
-    Return the force of the environment on the tool, eq. (12), in the frame of ``normal``.
-
-    ``penetration`` > 0 m inside the surface, ``normal`` the unit outward surface normal,
-    ``velocity`` the tool's contact-point velocity relative to the surface. The normal part is
-    the spring ``k_e * penetration`` (minus optional damping ``d_n * v_n``, never pulling);
-    the tangential part is the viscous ``-b_e * v_t`` of Table I's B_e = diag(b_e, b_e, 0)
-    (written ``+B_e v_o`` in eq. 12 with the opposite sign convention for v_o; here it opposes
-    the sliding, i.e. it dissipates as Theorem 9 assumes). Coulomb friction with stiction is
-    :func:`stick_slip_friction`, added by the world. No penetration gives zero force.
-    """
-    if penetration <= 0.0:
-        return np.zeros(3)
-    n = np.asarray(normal, dtype=float)
-    v = np.asarray(velocity, dtype=float)
-    v_n = float(n @ v)
-    v_t = v - v_n * n
-    f_n = max(0.0, k_e * penetration - d_n * v_n)
-    return f_n * n - b_e * v_t
-
-
-def stick_slip_friction(
-    deflection: np.ndarray,
-    normal: np.ndarray,
-    velocity: np.ndarray,
-    dt: float,
-    f_n: float,
-    mu: float,
-    mu_s: float,
-    k_t: float,
-    slipping: bool,
-) -> tuple[np.ndarray, np.ndarray, bool]:
-    """
-    Return (force on the tool, new deflection, slipping) of Coulomb friction with stiction.
-
-    An elastic anchor: the tool's contact point is tied to the spot of the surface where it
-    stuck (the anchor) by a stiff tangential spring ``k_t``; ``deflection`` is the contact point
-    minus the anchor (world axes, m). Each step it grows by the tangential contact-point
-    velocity times ``dt`` (so a tool that rolls without sliding does not stretch it) and is
-    projected on the tangent plane of ``normal``. While the spring force ``k_t |s|`` stays
-    within the limit the contact sticks and the force is ``-k_t s``; beyond it the contact
-    slips: the anchor is dragged behind the contact point at the distance ``mu f_n / k_t``, so
-    the force is ``mu f_n`` against the deflection. The limit is ``mu_s f_n`` while stuck and
-    ``mu f_n`` while slipping (``mu <= mu_s``: breaking away takes more than keeping sliding).
-
-    At constant or rising ``f_n`` a slip step's force never does positive work on the tool
-    (``|s_prev + v dt| > |s_prev|`` implies ``s . v > 0``); the spring gives back at most the
-    energy it stored, ``(mu_s f_n)^2 / (2 k_t)``. No friction without pressing (``f_n <= 0``).
-    """
-    n = np.asarray(normal, dtype=float)
-    v = np.asarray(velocity, dtype=float)
-    v_t = v - float(n @ v) * n
-    s = np.asarray(deflection, dtype=float) + v_t * dt
-    s = s - float(n @ s) * n
-    if f_n <= 0.0 or mu_s <= 0.0:
-        return np.zeros(3), np.zeros(3), False
-    limit = (mu if slipping else mu_s) * f_n
-    spring = k_t * float(np.linalg.norm(s))
-    if spring <= limit:
-        return -k_t * s, s, False
-    u = s / (spring / k_t)
-    s = (mu * f_n / k_t) * u
-    return -k_t * s, s, True
-
-
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """
     Return a x b of two 3-vectors, as Pinocchio's [a]x b.
 
-    np.cross handles any shape and costs 15-25 us a call on 3-vectors (measured on this machine)
-    against ~1.5 us for this; three of them a step were a third of a world step. (The
-    controller has its own in control/law.py: the plant shares no code with the controller it
-    is the ground truth for.)
+    np.cross handles any shape, which costs about ten times this on 3-vectors, and the world
+    calls it several times a step. (The controller has its own in control/law.py: the plant
+    shares no code with the controller it is the ground truth for.)
     """
     out: np.ndarray = pin.skew(a) @ b
     return out

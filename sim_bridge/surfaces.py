@@ -13,10 +13,10 @@
 # limitations under the License.
 
 """
-The surfaces the tool touches.
+The geometry of the surfaces the tool touches: their shape in a local frame and their placement.
 
-Their shape in a local frame, their PyBullet body, and where they are put relative to the tool at
-the scenario start (the ``placement`` of a scenario).
+Where each surface is put relative to the tool at the scenario start (the ``placement`` of a
+scenario); its PyBullet body and the contact force are :mod:`sim_bridge.contact`'s.
 
 Local frames: every surface has its outward side towards local +z at its anchor point.
 
@@ -28,8 +28,7 @@ Local frames: every surface has its outward side towards local +z at its anchor 
 * human: example-robot-data's human body in a posture (:mod:`sim_bridge.human`); its frame is
   the body's (x forward, z up), and it is placed upright (:func:`place_human`).
 
-Only the geometry lives here; the contact force is computed from PyBullet's closest-point
-queries in :mod:`sim_bridge.world`. No ROS.
+No PyBullet, no ROS.
 """
 
 from __future__ import annotations
@@ -180,6 +179,28 @@ def rotation_about(axis: np.ndarray, angle: float) -> np.ndarray:
     a = np.asarray(axis, dtype=float) / np.linalg.norm(axis)
     k = np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
     return np.eye(3) + np.sin(angle) * k + (1.0 - np.cos(angle)) * (k @ k)
+
+
+def quaternion_from_matrix(r: np.ndarray) -> np.ndarray:
+    """Return the unit quaternion [x, y, z, w] of a rotation matrix (Shepperd's method), w >= 0."""
+    m = np.asarray(r, dtype=float)
+    tr = np.trace(m)
+    if tr > 0.0:
+        s = 2.0 * np.sqrt(tr + 1.0)
+        q = np.array(
+            [(m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s, 0.25 * s]
+        )
+    else:
+        i = int(np.argmax(np.diag(m)))
+        j, k = (i + 1) % 3, (i + 2) % 3
+        s = 2.0 * np.sqrt(1.0 + m[i, i] - m[j, j] - m[k, k])
+        q = np.zeros(4)
+        q[i] = 0.25 * s
+        q[j] = (m[j, i] + m[i, j]) / s
+        q[k] = (m[k, i] + m[i, k]) / s
+        q[3] = (m[k, j] - m[j, k]) / s
+    q = q / np.linalg.norm(q)
+    return q if q[3] >= 0.0 else -q
 
 
 def _tangent_frame(normal: np.ndarray, hint: np.ndarray) -> np.ndarray:

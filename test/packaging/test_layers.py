@@ -63,8 +63,12 @@ NO_ROS = (
     'phri_controller.control',
     'phri_controller.analysis',
     'sim_bridge.world',
+    'sim_bridge.contact',
+    'sim_bridge.sensing',
+    'sim_bridge.plant',
     'sim_bridge.models',
     'sim_bridge.surfaces',
+    'sim_bridge.human',
     'sim_bridge.config',
     'sim_bridge.policy',
 )

@@ -26,13 +26,13 @@ import copy
 from pathlib import Path
 
 import numpy as np
-from phri_controller.description.robot import load_robot, TOOL_FRAME, write_urdf
+from phri_controller.description.robot import load_robot, TOOL_BODY, TOOL_FRAME, write_urdf
 from phri_controller.description.scenario import merged
 import pinocchio as pin
 import pytest
 from sim_bridge.config import SimConfig
-from sim_bridge.models import stick_slip_friction
-from sim_bridge.world import SimWorld, TOOL_BODY_LINK
+from sim_bridge.contact import stick_slip_friction
+from sim_bridge.world import SimWorld
 import yaml
 
 SCENARIOS = Path(__file__).resolve().parents[2] / 'config' / 'scenarios'
@@ -282,7 +282,7 @@ def test_the_plant_has_the_mismatch_it_was_given_and_publishes_the_nominal_robot
         np.testing.assert_allclose(offsets['right_lower_forearm'], [0.0, 0.002, -0.001])
         drawn = [np.linalg.norm(v) for k, v in offsets.items() if k != 'right_lower_forearm']
         np.testing.assert_allclose(drawn, 0.004, rtol=1e-12)
-        assert TOOL_BODY_LINK not in offsets
+        assert TOOL_BODY not in offsets
         # the dynamics changed with them: gravity torques differ at the start posture
         assert np.abs(plant.gravity_torque() - nominal.gravity_torque()).max() > 1e-3
         # the tool: the tip sits (r_R - r_off) beyond the sensor, the plant's, not the profile's
