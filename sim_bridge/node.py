@@ -13,13 +13,14 @@
 # limitations under the License.
 
 """
-``sim_bridge_node``: the ROS face of the simulated Baxter (node name ``sim_bridge``).
+``sim_bridge_node``: the ROS face of the simulated robot (node name ``sim_bridge``).
 
-A thin adapter around :class:`sim_bridge.world.SimWorld`: it steps the world at 1 kHz, publishes
-``/clock``, ``/wrist_ft`` (+ the ground truth ``/sim/contact_wrench``, ``/sim/surface_normal``),
-``/joint_states`` and the ground truth ``/sim/tool_twist`` (in that order, every step), applies
-``/effort_commands``, serves ``/sim/reset`` and reports on ``/diagnostics``. The full behaviour
-is documented in ``docs/sim_node.md``; in short:
+A thin adapter around :class:`sim_bridge.world.SimWorld` that decides when the world steps and
+with which command. It steps the world at 1 kHz, publishes its state
+(:mod:`sim_bridge.publishing`: ``/clock``, ``/wrist_ft`` + ground truth, ``/joint_states``,
+``/sim/tool_twist``), applies ``/effort_commands``, serves ``/sim/reset`` and reports on
+``/diagnostics`` (:mod:`sim_bridge.diagnostics`); its parameters are declared in
+:mod:`sim_bridge.parameters`. The full behaviour is documented in ``docs/sim_node.md``; in short:
 
 * ``lockstep:=true`` (default): after publishing state k the sim waits for the effort command
   that answers it and then steps with it, so time only moves with the controller. If no valid
@@ -50,38 +51,17 @@ from __future__ import annotations
 
 import argparse
 from collections.abc import Sequence
-from dataclasses import dataclass
 import math
 import sys
 import time
 from typing import Any
 
-from builtin_interfaces.msg import Time
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import TwistStamped, Vector3Stamped, WrenchStamped
+from diagnostic_msgs.msg import DiagnosticStatus
 import numpy as np
 from phri_controller.description import topics
-from phri_controller.description.parameters import param, Parameters
-from phri_controller.description.robot import (
-    DEFAULT_ROBOT,
-    load_robot,
-    robot_problem,
-    SENSOR_FRAME,
-    TOOL_FRAME,
-)
-from phri_controller.description.scenario import (
-    load_scenario,
-    scenario_path,
-    sim_section,
-)
+from phri_controller.description.robot import load_robot
+from phri_controller.description.scenario import load_scenario, sim_section
 from phri_controller.ros_common.commanders import CommanderGuard, publisher_nodes, UNKNOWN_NODE
-from phri_controller.ros_common.messages import (
-    fill_stamp,
-    fill_twist,
-    fill_vector3,
-    fill_wrench,
-    JointStateBuffer,
-)
 from phri_controller.ros_common.parameters import (
     declare,
     on_set,
@@ -92,137 +72,22 @@ from phri_controller.ros_common.process import run_node, ThrottledLog
 from rclpy.context import Context
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.utilities import remove_ros_args
-from rosgraph_msgs.msg import Clock
+from sim_bridge.diagnostics import Counters, Diagnostics
+from sim_bridge.parameters import help_text, publish_decimation, SimNodeParams
 from sim_bridge.policy import Action, LockstepPolicy, RealtimePolicy, reject_reason
-from std_msgs.msg import Float64MultiArray, String
+from sim_bridge.publishing import StatePublisher
+from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
 NODE_NAME = 'sim_bridge'
-STATE_QOS = QoSProfile(depth=topics.RECORDED_HISTORY, reliability=ReliabilityPolicy.RELIABLE)
 COMMAND_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 REJECT_LOG_PERIOD = 1.0  # s of wall time between two logs of the same rejection reason
 MAX_STEPS_PER_TICK = 20  # catch-up bound of the wall-clock pacing, so callbacks keep being served
 MAX_DISPATCH_BETWEEN_STEPS = 100  # = COMMAND_QOS depth: a real-time drain ends even in a flood
 GRAPH_PERIOD = 0.1  # s of wall time between two reads of /effort_commands' publishers
 GRAPH_PERIOD_UNNAMED = 0.01  # s, while a matched publisher's node is not in the graph yet
-
-
-def _check_scenario(value: str) -> str | None:
-    try:
-        scenario_path(value)
-    except ValueError as err:
-        return str(err)
-    return None
-
-
-@dataclass(frozen=True)
-class SimNodeParams(Parameters):
-    """Every parameter of sim_bridge_node (docs/sim_node.md, docs/parameters.md)."""
-
-    robot: str = param(
-        DEFAULT_ROBOT,
-        'robot profile: a name (config/robots/NAME.yaml) or the path of a profile YAML file',
-        read_only=True,
-        check=robot_problem,
-    )
-    scenario: str = param(
-        'plane_friction',
-        'scenario name (a file config/scenarios/NAME.yaml) or path to a scenario '
-        'YAML file; the sim reads its sim_bridge section',
-        read_only=True,
-        check=_check_scenario,
-    )
-    joints: tuple[str, ...] = param(
-        (),
-        "order of the values in /effort_commands ([] = the robot's joints, base to tip; "
-        "ros2_control's JointGroupEffortController convention: the same list as the "
-        "controller's `joints`)",
-        read_only=True,
-        kind='str[]',
-    )
-    expected_commander: str = param(
-        topics.CONTROLLER_NODE,
-        'the node whose /effort_commands are applied (a bare name, or /namespace/name); the sim '
-        "applies none while another publisher is matched too ('' = any single publisher)",
-    )
-    lockstep: bool = param(
-        True,
-        'true: each physics step waits for the effort command answering the latest state; '
-        'false: step on the wall clock with the latest command',
-        read_only=True,
-    )
-    command_timeout: float = param(
-        0.2,
-        'without a valid effort command for this long the arm holds its position '
-        '(wall time in lockstep, sim time otherwise), s',
-        positive=True,
-    )
-    publish_rate: float = param(
-        1000.0,
-        'rate of /joint_states, /wrist_ft and the ground truth, Hz; must divide the '
-        'physics rate (1/dt); /clock is published every physics step',
-        positive=True,
-        read_only=True,
-    )
-    seed: int = param(0, 'seed of the sensor noise generator', minimum=0, read_only=True)
-    gui: bool = param(False, 'open the PyBullet GUI (needs a display)', read_only=True)
-    publish_ground_truth: bool = param(
-        True, 'publish /sim/contact_wrench, /sim/surface_normal and /sim/tool_twist'
-    )
-    realtime_factor: float = param(
-        1.0,
-        'target sim seconds per wall second when stepping on the wall clock '
-        "(lockstep:=false, and lockstep's position-hold fallback)",
-        positive=True,
-        maximum=100.0,
-    )
-    resync_window: float = param(
-        0.02,
-        'wall time the command stream must be quiet before lockstep resumes after a '
-        'hold, start or reset (drops commands that answered older states), s',
-        minimum=0.0,
-        maximum=1.0,
-    )
-    diagnostics_rate: float = param(
-        2.0, 'rate of /diagnostics on the wall clock, Hz', positive=True, maximum=100.0
-    )
-
-
-PARAMS_FILE_HEADER = (
-    'Defaults of sim_bridge_node (node name sim_bridge), in ros__parameters form:\n'
-    '  sim_bridge_node --ros-args --params-file config/sim_bridge.yaml -p scenario:=ball_align\n'
-    'Generated from the declarations (`phri params --write`); see docs/sim_node.md for the '
-    'semantics.\nuse_sim_time must stay false: this node publishes /clock.'
-)
-
-
-def publish_decimation(publish_rate: float, dt: float) -> int:
-    """Physics steps per published state; ParameterError unless ``publish_rate`` divides 1/dt."""
-    steps = 1.0 / (publish_rate * dt)
-    n = round(steps)
-    if n < 1 or abs(steps - n) > 1e-6 * steps:
-        raise ParameterError(
-            'publish_rate',
-            f'must divide the physics rate {1.0 / dt:g} Hz '
-            f'(e.g. {1.0 / dt:g}, {0.5 / dt:g}, {0.1 / dt:g}), got {publish_rate:g}',
-        )
-    return n
-
-
-# --------------------------------------------------------------------------- the node
-
-
-@dataclass
-class Counters:
-    commands: int = 0
-    rejected_length: int = 0
-    rejected_nonfinite: int = 0
-    saturated: int = 0
-    hold_steps: int = 0
-    steps_total: int = 0
-    refused_commander: int = 0  # valid commands not applied: not exactly one expected commander
 
 
 class SimBridge:
@@ -279,7 +144,6 @@ class SimBridge:
             self.command_timeout, self.params.resync_window, self.dt / self.params.realtime_factor
         )
         self.realtime_policy = RealtimePolicy(self.dt / self.params.realtime_factor)
-        self.diagnostics_period = 1.0 / self.params.diagnostics_rate
 
         # state, preallocated
         self.steps = 0  # physics steps since start/reset; sim time = steps * dt
@@ -294,36 +158,8 @@ class SimBridge:
         self.efforts_at_tick = 0  # _efforts_seen() when the previous loop_tick ended
         self.reject_log = ThrottledLog(self.log, REJECT_LOG_PERIOD)
 
-        # messages, reused every step; every header shares one stamp object
-        self.stamp = Time()
-        self.clock_msg = Clock()
-        self.clock_msg.clock = self.stamp
-        self.joint_state = JointStateBuffer(self.world.joint_names)
-        self.joint_state.msg.header.stamp = self.stamp
-        self.wrist_ft = WrenchStamped()
-        self.wrist_ft.header.frame_id = SENSOR_FRAME
-        self.wrist_ft.header.stamp = self.stamp
-        self.contact_wrench = WrenchStamped()
-        self.contact_wrench.header.frame_id = SENSOR_FRAME
-        self.contact_wrench.header.stamp = self.stamp
-        self.surface_normal = Vector3Stamped()
-        self.surface_normal.header.frame_id = TOOL_FRAME
-        self.surface_normal.header.stamp = self.stamp
-        self.tool_twist = TwistStamped()
-        self.tool_twist.header.frame_id = SENSOR_FRAME  # the frame whose twist the law tracks
-        self.tool_twist.header.stamp = self.stamp
-        self.zero3 = np.zeros(3)
-
+        self.state = StatePublisher(self.node, self.world, self.dt_ns)
         n = self.node
-        self.pub_clock = n.create_publisher(Clock, topics.CLOCK, STATE_QOS)
-        self.pub_wrist_ft = n.create_publisher(WrenchStamped, topics.WRIST_FT, STATE_QOS)
-        self.pub_contact = n.create_publisher(WrenchStamped, topics.CONTACT_WRENCH, STATE_QOS)
-        self.pub_normal = n.create_publisher(Vector3Stamped, topics.SURFACE_NORMAL, STATE_QOS)
-        self.pub_tool_twist = n.create_publisher(TwistStamped, topics.TOOL_TWIST_TRUTH, STATE_QOS)
-        self.pub_joint_states = n.create_publisher(
-            type(self.joint_state.msg), topics.JOINT_STATES, STATE_QOS
-        )
-        self.pub_diagnostics = n.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10)
         # one commander: DDS's matched count on every (un)match, the graph then and every
         # GRAPH_PERIOD
         self.guard = CommanderGuard(topics.EFFORT_COMMANDS, self.params.expected_commander)
@@ -338,25 +174,18 @@ class SimBridge:
             event_callbacks=SubscriptionEventCallbacks(matched=self._on_matched),
         )
         self.srv_reset = n.create_service(Trigger, topics.SIM_RESET, self._on_reset)
-        # the URDF in use, latched (robot_state_publisher's convention): a controller or a
-        # recorder that comes later still gets it
-        latched = QoSProfile(
-            depth=1,
-            reliability=ReliabilityPolicy.RELIABLE,
-            durability=DurabilityPolicy.TRANSIENT_LOCAL,
-        )
-        self.pub_description = n.create_publisher(String, topics.ROBOT_DESCRIPTION, latched)
-        self.pub_description.publish(String(data=self.world.urdf_path.read_text()))
+        self.state.publish_description()
 
-        # diagnostics bookkeeping
         now = time.monotonic()
-        self.diag_next = now
-        self.diag_last_wall = now
-        self.diag_last_steps = 0
-        self.diag_step_time = 0.0
-        self.diag_step_max = 0.0
-        self.diag_steps = 0
-        self.last_status: tuple[int, str] | None = None
+        self.diagnostics = Diagnostics(
+            n,
+            NODE_NAME,
+            self.scenario_name,
+            self.lockstep,
+            self.dt,
+            1.0 / self.params.diagnostics_rate,
+            now,
+        )
 
         self.log.info(
             f'scenario {self.scenario_name!r}, '
@@ -389,11 +218,7 @@ class SimBridge:
         """One physics step; the state is published every ``decimation`` steps (or as told)."""
         t0 = time.perf_counter()
         self.world.step(effort)
-        elapsed = time.perf_counter() - t0
-        self.diag_step_time += elapsed
-        if elapsed > self.diag_step_max:
-            self.diag_step_max = elapsed
-        self.diag_steps += 1
+        self.diagnostics.time_step(time.perf_counter() - t0)
         self.steps += 1
         self.counters.steps_total += 1
         if effort is None:
@@ -405,25 +230,9 @@ class SimBridge:
 
     def _publish(self, *, state: bool) -> None:
         """/clock, /wrist_ft (+ ground truth), /joint_states, then /sim/tool_twist."""
-        fill_stamp(self.stamp, self.steps * self.dt_ns)
-        self.pub_clock.publish(self.clock_msg)
-        if not state:
-            return
-        self.since_state = 0
-        self.pub_wrist_ft.publish(fill_wrench(self.wrist_ft, self.world.measured_wrench()))
-        if self.publish_ground_truth:
-            self.pub_contact.publish(fill_wrench(self.contact_wrench, self.world.contact_wrench()))
-            normal = self.world.surface_normal()
-            self.pub_normal.publish(
-                fill_vector3(self.surface_normal, self.zero3 if normal is None else normal)
-            )
-        q, qdot, effort = self.world.joint_state()
-        self.pub_joint_states.publish(self.joint_state.fill(q, qdot, effort))
-        # after the state, off the controller's critical path, and only for a subscriber (the
-        # link velocity costs about a fifth of a world step)
-        if self.publish_ground_truth and self.pub_tool_twist.get_subscription_count():
-            v_e, w_e = self.world.frame_velocity(SENSOR_FRAME)
-            self.pub_tool_twist.publish(fill_twist(self.tool_twist, np.concatenate((v_e, w_e))))
+        if state:
+            self.since_state = 0
+        self.state.publish(self.steps, state=state, ground_truth=self.publish_ground_truth)
 
     def _set_holding(self, holding: bool, now: float) -> None:
         if holding == self.holding:
@@ -549,7 +358,7 @@ class SimBridge:
         self.lockstep_policy.hold_period = self.dt / new.realtime_factor
         self.realtime_policy.period = self.dt / new.realtime_factor
         self.lockstep_policy.resync_window = new.resync_window
-        self.diagnostics_period = 1.0 / new.diagnostics_rate
+        self.diagnostics.period = 1.0 / new.diagnostics_rate
         if new.expected_commander != self.guard.expected:
             self.guard.expected = new.expected_commander
             self._read_graph()
@@ -621,9 +430,9 @@ class SimBridge:
                 now = time.monotonic()
             deadline = self.realtime_policy.next_deadline()
             self.efforts_at_tick = self._efforts_seen()
-        if now >= self.diag_next:
+        if now >= self.diagnostics.next:
             self._publish_diagnostics(now)
-        return max(0.0, min(deadline, self.diag_next, self.graph_next) - now)
+        return max(0.0, min(deadline, self.diagnostics.next, self.graph_next) - now)
 
     # ------------------------------------------------------------------ diagnostics
 
@@ -651,61 +460,16 @@ class SimBridge:
         return DiagnosticStatus.OK, 'real-time: applying the latest effort command'
 
     def _publish_diagnostics(self, now: float) -> None:
-        wall = now - self.diag_last_wall
-        sim = (self.counters.steps_total - self.diag_last_steps) * self.dt
-        rtf = sim / wall if wall > 0 else 0.0
-        mean_step = self.diag_step_time / self.diag_steps if self.diag_steps else 0.0
-        level, message = self.command_status(now)
-        c = self.counters
-
-        sim_status = DiagnosticStatus(
-            level=DiagnosticStatus.OK,
-            name=f'{NODE_NAME}: simulation',
-            hardware_id='pybullet',
-            message=f'{"lockstep" if self.lockstep else "real-time"}, '
-            f't = {self.steps * self.dt:.3f} s',
-            values=[
-                KeyValue(key='mode', value='lockstep' if self.lockstep else 'realtime'),
-                KeyValue(key='scenario', value=self.scenario_name),
-                KeyValue(key='sim_time', value=f'{self.steps * self.dt:.6f}'),
-                KeyValue(key='steps', value=str(self.steps)),
-                KeyValue(key='real_time_factor', value=f'{rtf:.3f}'),
-                KeyValue(key='step_time_mean_ms', value=f'{mean_step * 1e3:.4f}'),
-                KeyValue(key='step_time_max_ms', value=f'{self.diag_step_max * 1e3:.4f}'),
-            ],
+        self.diagnostics.publish(
+            now,
+            self.state.stamp,
+            self.steps,
+            self.counters,
+            self.command_status(now),
+            self.holding,
+            self.guard,
+            self.command_timeout,
         )
-        cmd_status = DiagnosticStatus(
-            level=level,
-            name=f'{NODE_NAME}: effort commands',
-            hardware_id='pybullet',
-            message=message,
-            values=[
-                KeyValue(key='holding', value=str(self.holding).lower()),
-                KeyValue(key='commands_received', value=str(c.commands)),
-                KeyValue(
-                    key='commands_rejected', value=str(c.rejected_length + c.rejected_nonfinite)
-                ),
-                KeyValue(key='rejected_wrong_length', value=str(c.rejected_length)),
-                KeyValue(key='rejected_non_finite', value=str(c.rejected_nonfinite)),
-                KeyValue(key='commands_over_effort_limit', value=str(c.saturated)),
-                KeyValue(key='hold_steps', value=str(c.hold_steps)),
-                KeyValue(key='command_steps', value=str(c.steps_total - c.hold_steps)),
-                KeyValue(key='commanders', value=','.join(self.guard.publishers)),
-                KeyValue(key='expected_commander', value=self.guard.expected),
-                KeyValue(key='commands_refused_commander', value=str(c.refused_commander)),
-                KeyValue(key='command_timeout', value=f'{self.command_timeout:g}'),
-            ],
-        )
-        msg = DiagnosticArray(status=[sim_status, cmd_status])
-        msg.header.stamp = Time(sec=self.stamp.sec, nanosec=self.stamp.nanosec)
-        self.pub_diagnostics.publish(msg)
-        self.last_status = (level, message)
-        self.diag_last_wall = now
-        self.diag_last_steps = c.steps_total
-        self.diag_step_time = 0.0
-        self.diag_step_max = 0.0
-        self.diag_steps = 0
-        self.diag_next = now + self.diagnostics_period
 
     def close(self) -> None:
         try:
@@ -717,14 +481,6 @@ class SimBridge:
 # --------------------------------------------------------------------------- entry point
 
 
-def _help_text() -> str:
-    return (
-        'parameters (-p NAME:=VALUE after --ros-args, or --params-file config/sim_bridge.yaml):\n'
-        + SimNodeParams.help_text()
-        + '\n  use_sim_time must stay false: this node is the source of /clock'
-    )
-
-
 def parse_args(argv: Sequence[str]) -> argparse.Namespace:
     parser = argparse.ArgumentParser(
         prog='sim_bridge_node',
@@ -732,7 +488,7 @@ def parse_args(argv: Sequence[str]) -> argparse.Namespace:
         "node 'sim_bridge'. "
         'Publishes /clock, /wrist_ft, /sim/contact_wrench, /sim/surface_normal, '
         '/joint_states and /diagnostics; subscribes /effort_commands; serves /sim/reset.',
-        epilog=_help_text()
+        epilog=help_text()
         + '\n\nexample: sim_bridge_node --ros-args -p scenario:=ball_align -p lockstep:=false',
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )

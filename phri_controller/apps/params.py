@@ -37,8 +37,8 @@ from phri_controller.recording.recorder_node import (
 )
 from phri_controller.recording.recorder_node import RecorderParams
 from phri_controller.ros.controller_node import ControllerNodeParams
-from sim_bridge.node import PARAMS_FILE_HEADER as SIM_HEADER
-from sim_bridge.node import SimNodeParams
+from sim_bridge.parameters import PARAMS_FILE_HEADER as SIM_HEADER
+from sim_bridge.parameters import SimNodeParams
 
 SOURCE = Path(__file__).resolve().parents[2]
 

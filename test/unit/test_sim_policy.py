@@ -21,7 +21,7 @@ import math
 import numpy as np
 from phri_controller.ros_common.parameters import ParameterError
 import pytest
-from sim_bridge.node import publish_decimation
+from sim_bridge.parameters import publish_decimation
 from sim_bridge.policy import (
     Action,
     LockstepPolicy,
