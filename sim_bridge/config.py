@@ -105,9 +105,8 @@ TABLE_I_V_S = (0.01, 0.01, 0.01, 0.01, 0.01, 0.005, 0.005)
 TABLE_I_K_E = 506.0
 TABLE_I_B_E = 100.0
 # Skin friction on the tool (docs/sim.md, "Skin friction"): a gel- or lotion-lubricated contact,
-# the assistive case the paper's scenarios set (dry skin, mu ~0.5, breaks the claims: measured
-# 9.0 N force error and 13.4 cm tracking error on plane_friction). The scenario files set these;
-# ContactParams' own defaults are 0 (eq. 12 alone).
+# the assistive case the paper's scenarios set (dry skin, mu ~0.5, breaks the paper's claims on
+# plane_friction). The scenario files set these; ContactParams' own defaults are 0 (eq. 12 alone).
 SKIN_MU = 0.1  # kinetic
 SKIN_MU_S = 0.15  # static
 # Tangential stiffness of the skin's elastic anchor while it sticks, N/m.
@@ -119,13 +118,12 @@ DT = 1e-3  # s: the sim's fixed physics step; every delay is a whole number of t
 # F/T sensor realism (docs/sim.md, "Sensor", gives the reasoning behind each default).
 # Offset left after a tare, [N, N, N, N*m, N*m, N*m]: 0 by default. The paper's scenarios start
 # in contact, where no tare is possible, and a residual the controller cannot tare makes the
-# "converges to 0" claims impossible (measured: plane_frictionless misalignment 0.44 deg against
-# 0.1, ball_align lever 0.32 mm against 0.3); a realistic post-tare residual, about twice an ATI
+# "converges to 0" claims impossible; a realistic post-tare residual, about twice an ATI
 # Mini45's resolution, is e.g. [0.06, -0.04, 0.08, 0.003, -0.002, 0.0015] (docs/sim.md).
 DEFAULT_FT_BIAS = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 # Random-walk drift, force N/sqrt(s) and torque N*m/sqrt(s): 0 by default, like the bias; e.g.
-# (0.002, 0.0001), ~0.02 N and 1 mN*m in 100 s, makes plane_frictionless's misalignment grow to
-# 0.185 deg over its 35 s (bound 0.1 deg), since nothing can tare it while in contact.
+# (0.002, 0.0001), ~0.02 N and 1 mN*m in 100 s, grows plane_frictionless's misalignment past
+# its bound, since nothing can tare it while in contact.
 DEFAULT_FT_DRIFT = (0.0, 0.0)
 DEFAULT_FT_DELAY = 0.002  # s: one bus cycle plus the sensor's own sample (EtherCAT/Net F/T)
 DEFAULT_FT_BANDWIDTH = 150.0  # Hz, first order: a typical selectable low-pass of a DAQ box
@@ -140,9 +138,8 @@ DEFAULT_HOLD_KP = (300.0, 300.0, 200.0, 200.0, 40.0, 40.0, 10.0)
 DEFAULT_HOLD_KD = (15.0, 15.0, 8.0, 8.0, 1.0, 1.0, 0.2)
 # Joint sensing and actuator of a robot profile that sets none (docs/sim.md, "Joint sensing" and
 # "Actuator", give the reasoning; the shipped profiles set their own in config/robots/*.yaml).
-# Encoder counts: exact by default, like the F/T bias. Baxter's 14-bit encoders (3.835e-4 rad),
-# with the 20 Hz velocity filter such counts need, leave plane_frictionless pressing 0.031 N off
-# the commanded force at rest against Fig. 4's 1e-3 N (with 100 Hz it loses contact).
+# Encoder counts: exact by default, like the F/T bias: Baxter's 14-bit encoders (3.835e-4 rad),
+# with the velocity filter such counts need, keep the force at rest off Fig. 4's bound.
 DEFAULT_ENCODER_RESOLUTION = 0.0  # rad per count (0: exact positions)
 DEFAULT_VELOCITY_BANDWIDTH = 0.0  # Hz: no filter, so exact counts give the exact velocity
 DEFAULT_STATE_DELAY = 0.001  # s: one 1 kHz bus cycle from the joint boards to the controller
