@@ -21,7 +21,8 @@ from typing import Any, Callable
 
 import numpy as np
 from phri_controller.analysis import metrics as mx
-from phri_controller.analysis.signals import Signals, Thresholds
+from phri_controller.analysis.judge import Thresholds
+from phri_controller.analysis.signals import Signals
 
 
 def _figure(nrows: int, title: str, height: float = 2.3) -> tuple[Any, list[Any]]:

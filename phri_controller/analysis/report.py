@@ -17,9 +17,11 @@
 
 The figures are like the paper's, and ``report.md`` has the paper's numbers beside this run's.
 
-Pure Python (no rclpy), so it works on any machine with the bag alone. The bag becomes signals in
-:mod:`phri_controller.analysis.signals`, figures in :mod:`phri_controller.analysis.figures`;
-the metric definitions live in :mod:`phri_controller.analysis.metrics`, the paper's numbers in
+Pure Python (no rclpy), so it works on any machine with the bag alone. The bag is decoded in
+:mod:`phri_controller.analysis.decode`, becomes signals in
+:mod:`phri_controller.analysis.signals` and is judged (windows, statistics) by
+:mod:`phri_controller.analysis.judge`; figures in :mod:`phri_controller.analysis.figures`, the
+metric definitions in :mod:`phri_controller.analysis.metrics`, the paper's numbers in
 :mod:`phri_controller.analysis.claims`, the user documentation in ``docs/report.md``.
 """
 
@@ -34,18 +36,11 @@ from typing import Any
 import numpy as np
 from phri_controller.analysis import claims
 from phri_controller.analysis import metrics as mx
+from phri_controller.analysis.decode import Bag, read_bag, times_since, USED_TOPICS
 from phri_controller.analysis.figures import FIGURES, make_figures
-from phri_controller.analysis.signals import (
-    Bag,
-    derive_signals,
-    read_bag,
-    run_description,
-    Signals,
-    Thresholds,
-    timeline_origin,
-    times_since,
-    USED_TOPICS,
-)
+from phri_controller.analysis.judge import event_metrics, judge_windows, Thresholds, window_metrics
+from phri_controller.analysis.run_info import run_description, timeline_origin
+from phri_controller.analysis.signals import derive_signals, last_stamp, Signals
 from phri_controller.description import topics
 from phri_controller.description.robot import DEFAULT_ROBOT
 from phri_controller.recording.bag import RUN_METADATA_NAME as RUN_METADATA
@@ -59,155 +54,13 @@ DESCRIPTION = (
 # ============================================================================ metrics
 
 
-Intervals = list[tuple[float, float]]
-
-
-def _windowed(
-    sig: tuple[np.ndarray, np.ndarray] | None, intervals: Intervals
-) -> tuple[np.ndarray, np.ndarray] | None:
-    if sig is None:
-        return None
-    t, v = sig
-    mask = np.zeros(t.shape, dtype=bool)
-    for start, end in intervals:
-        mask |= mx.window_mask(t, start, end)
-    return (t[mask], v[mask]) if mask.any() else None
-
-
-def _steady(t: np.ndarray, x: np.ndarray, th: Thresholds) -> float | None:
-    return mx.steady_state_mean(t, x, float(t[-1]), th.steady_window) if t.size else None
-
-
-def window_metrics(s: Signals, intervals: Intervals, th: Thresholds) -> dict[str, Any]:
-    """
-    Return all statistics over a window, the union of ``intervals`` ``[start, end)``.
-
-    A window is a phase, the whole run, after alignment, or while moving.
-
-    A statistic whose signal is missing is ``None``; "steady" values are means over the window's
-    last ``steady_window`` seconds of data.
-    """
-    out: dict[str, Any] = {}
-    for name in (
-        'force_error_filtered',
-        'force_error_raw',
-        'force_error_truth',
-        'force_error_controller',
-    ):
-        w = _windowed(s.get(name), intervals)
-        if w is None:
-            out[name] = None
-            continue
-        t, e = w
-        stats = mx.error_stats(e)
-        stats['steady_abs'] = _steady(t, np.abs(e), th)
-        stats['longest_above_s'] = mx.longest_excursion(t, np.abs(e), th.force_excursion)
-        out[name] = stats
-    for name in ('velocity_error', 'position_error', 'position_error_commanded'):
-        w = _windowed(s.get(name), intervals)
-        out[name] = None if w is None else mx.error_stats(w[1])
-    w = _windowed(s.get('misalignment_deg'), intervals)
-    out['misalignment_deg'] = (
-        None
-        if w is None
-        else {'mean': mx.mean(w[1]), 'max': mx.max_abs(w[1]), 'steady': _steady(*w, th)}
-    )
-    for name in ('quaternion_norm', 'quaternion_error_truth'):
-        w = _windowed(s.get(name), intervals)
-        out[name] = (
-            None
-            if w is None
-            else {'mean': mx.mean(w[1]), 'max': mx.max_abs(w[1]), 'steady': _steady(*w, th)}
-        )
-    for name in ('lever_filtered_m', 'lever_truth_m'):
-        w = _windowed(s.get(name), intervals)
-        out[name] = (
-            None
-            if w is None
-            else {
-                'median': mx.median(w[1]),
-                'max': mx.max_abs(w[1]),
-                'steady': _steady(*w, th),
-                'n_contact': int(np.isfinite(w[1]).sum()),
-            }
-        )
-    for suffix in ('', '_truth'):
-        w = _windowed(s.get(f'torque_xy{suffix}'), intervals)
-        out[f'torque_xy{suffix}'] = (
-            None if w is None else {'max': mx.max_abs(w[1]), 'steady': _steady(*w, th)}
-        )
-        w = _windowed(s.get(f'torque_error_xy{suffix}'), intervals)
-        out[f'torque_error_xy{suffix}'] = (
-            None
-            if w is None
-            else dict(
-                mx.error_stats(w[1]),
-                p95=mx.percentile(w[1], 95.0),
-                longest_above_s=mx.longest_excursion(w[0], w[1], th.torque_excursion),
-            )
-        )
-    w = _windowed(s.get('sliding_surface'), intervals)
-    out['sliding_surface'] = (
-        None
-        if w is None
-        else {
-            'max_abs': mx.max_abs(w[1]),
-            'steady_max_abs': mx.max_abs(
-                w[1][mx.steady_window_mask(w[0], float(w[0][-1]), th.steady_window)]
-            ),
-        }
-    )
-    w = _windowed(s.get('contact_force'), intervals)
-    out['contact_force_peak_N'] = None if w is None else mx.max_abs(w[1])
-    w = _windowed(s.get('effort_ratio'), intervals)
-    out['effort_ratio_max'] = None if w is None else mx.max_abs(w[1])
-    return out
-
-
-def event_metrics(s: Signals, phases: list[mx.Phase], th: Thresholds) -> dict[str, Any]:
-    """Whole-run numbers: time to align, peak contact force, final passivity energies."""
-    out: dict[str, Any] = {'time_to_align_s': None, 'time_to_align_run_s': None}
-    angle = s.get('misalignment_deg')
-    if angle is not None:
-        t, a = angle
-        a, t = a[t >= 0.0], t[t >= 0.0]
-        if phases:
-            first = mx.window_mask(t, phases[0].start, phases[0].end)
-            out['time_to_align_s'] = mx.time_to_settle(t[first], a[first], th.align_deg)
-        out['time_to_align_run_s'] = mx.time_to_settle(t, a, th.align_deg)
-    force = s.get('contact_force')
-    out['peak_contact_force_N'] = None if force is None else mx.max_abs(force[1])
-    passivity = s.get('passivity')
-    if passivity is not None and passivity[1].size:
-        last = passivity[1][-1]
-        out.update(
-            final_W=float(last[0]),
-            final_W_excess=float(last[1]),
-            final_tank=float(last[2]),
-            max_W_excess=mx.max_abs(np.maximum(passivity[1][:, 1], 0.0)),
-            min_tank=mx.min_finite(passivity[1][:, 2]),
-        )
-    else:
-        out.update(
-            final_W=None, final_W_excess=None, final_tank=None, max_W_excess=None, min_tank=None
-        )
-    ratio = s.get('effort_ratio')
-    out['effort_ratio_max'] = None if ratio is None else mx.max_abs(ratio[1])
-    return out
-
-
 def compute_metrics(
     bag: Bag, th: Thresholds = Thresholds()
 ) -> tuple[dict[str, Any], Signals, list[mx.Phase]]:
     """metrics.json's content, with the derived signals and phases (for the figures)."""
     scenario, runner, notes = run_description(bag)
     t0 = timeline_origin(bag, runner)
-    ends = [
-        float(np.max(s['stamp'])) - t0
-        for s in bag.series.values()
-        if 'stamp' in s and len(s['stamp'])
-    ]
-    data_end = max(ends) if ends else 0.0
+    data_end = last_stamp(bag, t0)
     phases: list[mx.Phase] = []
     source = 'none'
     if runner is not None:
@@ -231,15 +84,10 @@ def compute_metrics(
             f'the data ends at t = {data_end:.3f} s, before phase(s) {", ".join(empty)} '
             'started: their numbers are not measured'
         )
-    # the last phase runs to the end of the data, or of the announced timeline: what a run
-    # records after its duration (the demo disengages there) is not the controller's to judge
     duration = (runner or {}).get('duration')
-    last_end = (max(phases[-1].end, data_end) if duration is None else float(duration)) + 1e-9
-    bounds = [
-        (min(p.start, last_end), min(p.end, last_end) if i + 1 < len(phases) else last_end)
-        for i, p in enumerate(phases)
-    ]
-    moving = [b for p, b in zip(phases, bounds) if p.moving]
+    windows = judge_windows(phases, data_end, None if duration is None else float(duration))
+    moving = list(windows.moving)
+    data = signals.data
     metrics: dict[str, Any] = {
         'bag': str(bag.path),
         'scenario': scenario,
@@ -255,25 +103,24 @@ def compute_metrics(
         'missing_topics': [t for t in USED_TOPICS if not bag.has(t)],
         'notes': notes + signals.notes + bag.problems,
         'phases': [
-            dict(p.as_dict(), **window_metrics(signals, [b], th)) for p, b in zip(phases, bounds)
+            dict(p.as_dict(), **window_metrics(data, [b], th))
+            for p, b in zip(phases, windows.phases)
         ],
-        'overall': dict(
-            window_metrics(signals, [(0.0, last_end)], th), intervals=[[0.0, data_end]]
-        ),
+        'overall': dict(window_metrics(data, [windows.overall], th), intervals=[[0.0, data_end]]),
         'after_alignment': (
             dict(
-                window_metrics(signals, [(bounds[1][0], last_end)], th),
-                intervals=[[bounds[1][0], data_end]],
+                window_metrics(data, [windows.after_alignment], th),
+                intervals=[[windows.after_alignment[0], data_end]],
             )
-            if len(phases) > 1
+            if windows.after_alignment is not None
             else None
         ),
         'moving': (
-            dict(window_metrics(signals, moving, th), intervals=[list(b) for b in moving])
+            dict(window_metrics(data, moving, th), intervals=[list(b) for b in moving])
             if moving
             else None
         ),
-        'events': event_metrics(signals, phases, th),
+        'events': event_metrics(data, phases, th),
     }
     return metrics, signals, phases
 

@@ -13,7 +13,7 @@
 # limitations under the License.
 
 """
-A headless run judged the way ``phri report`` judges a bag.
+A headless run judged by :mod:`phri_controller.analysis.judge`, as ``phri report`` judges a bag.
 
 From ground truth, against what the user commanded, never against the controller's view of itself.
 
@@ -22,21 +22,32 @@ v_e (``Trace.tool_velocity``, from the sim's link velocities, not from the measu
 the controller sees); the controller's model errors are gravity and inertia scales and the
 sim's ``model_mismatch`` (link centres of mass and the tool's geometry, whose true values the
 torque judgements below use). The user's command: the scenario's timeline (force, velocity),
-the force after the paper's ramp, computed here from the scenario alone (``force_ramp_rate``,
-from 0 at ``engage_at``). A run engaged in free space is judged by the engage flow: the ramp
-starts at the ground-truth contact onset from the approach force (``B_d[z] * approach_speed``);
-the first :data:`CONTACT_TRANSIENT` s after the onset are the impact, judged on their own
-(``impact_excess``), and the paper's force claims start after them (``settled``).
+the force after the paper's ramp, computed by the judge from the scenario alone
+(``force_ramp_rate``, from 0 at ``engage_at``). A run engaged in free space is judged by the
+engage flow: the ramp starts at the ground-truth contact onset from the approach force
+(``B_d[z] * approach_speed``); the first :data:`CONTACT_TRANSIENT` s after the onset are the
+impact, judged on their own (``impact_excess``), and the paper's force claims start after them
+(``settled``).
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
+import json
 from typing import Any
 
 import numpy as np
 from phri_controller.analysis import metrics as mx
+from phri_controller.analysis.judge import (
+    CONTACT_TRANSIENT,
+    in_windows,
+    judge,
+    Judgement,
+    JudgeSettings,
+    last_seconds,
+    RunSignals,
+)
 from phri_controller.apps.headless import run_scenario
 from phri_controller.control.params import ControllerParams
 from phri_controller.description.robot import DEFAULT_ROBOT, load_robot
@@ -49,17 +60,16 @@ from phri_controller.description.scenario import (
 from phri_controller.description.timeline import Timeline
 from sim_bridge.config import SimConfig
 
-CONTACT_TRANSIENT = 1.0  # s after the contact onset of a free-space start: the impact
-
 
 @dataclass(frozen=True)
 class JudgedRun:
-    """Per-sample (1 kHz) judged signals of one run; masks select windows by timeline phase."""
+    """Per-sample (1 kHz) judged signals of one run; masks select the judge's windows."""
 
     scenario: str
     robot: str
     wall_seconds: float
     timeline: Timeline
+    judgement: Judgement  # the windows and the engage flow (phri_controller.analysis.judge)
     t: np.ndarray
     force_error: np.ndarray  # ground-truth pressing force - the user's ramped command, N
     position_error: np.ndarray  # norm of int(commanded v) - int(v_e) over tool x, y, from t = 0, m
@@ -69,24 +79,24 @@ class JudgedRun:
     quaternion_error: np.ndarray  # ||e|| of eq. (57) from the ground-truth wrench
     misalignment_deg: np.ndarray  # ground truth (surface normal), NaN out of contact
     v_e: np.ndarray  # ground-truth tool-frame velocity, m/s
-    onset: float  # s: the ground-truth contact onset (at or before the engage: started in contact)
-    free_space_start: bool  # engaged without contact: the approach is part of the run
     pressing_force: np.ndarray  # ground truth, N
     force_reference: np.ndarray  # the user's ramped command (NaN before a free-space contact), N
     impact_bound: float  # N: approach_speed * sqrt(k_e m_z), the undamped spring-mass bound
     params: ControllerParams  # the controller's parameters of the run (its commands' shaping)
 
-    def phase(self, name: str) -> np.ndarray:
-        """
-        Return the samples of the timeline phase ``name``.
+    @property
+    def onset(self) -> float:
+        """Return the ground-truth contact onset, s (at or before the engage: in contact)."""
+        return self.judgement.onset
 
-        The last phase runs to the end of the data.
-        """
-        spans = self.timeline.phases()
-        for i, (phase, start, end) in enumerate(spans):
-            if phase == name:
-                return (self.t >= start) & ((self.t < end) | (i == len(spans) - 1))
-        raise KeyError(f'{self.scenario}: no phase {name!r} in {[p for p, _, _ in spans]}')
+    @property
+    def free_space_start(self) -> bool:
+        """Return whether the run engaged without contact (the approach is part of the run)."""
+        return self.judgement.free_space_start
+
+    def phase(self, name: str) -> np.ndarray:
+        """Return the samples of the timeline phase ``name`` (the last one to the run's end)."""
+        return self.judgement.phase_mask(self.t, name)
 
     @property
     def settled(self) -> np.ndarray:
@@ -98,15 +108,12 @@ class JudgedRun:
     @property
     def impact(self) -> np.ndarray:
         """Return the contact transient of a free-space start (none for an in-contact start)."""
-        return ~self.settled & (self.t >= self.onset)
+        return self.judgement.impact(self.t)
 
     @property
     def impact_excess(self) -> float:
         """Return the largest pressing force above the user's ramped command in the impact, N."""
-        window = self.impact
-        if not window.any():
-            return float('nan')
-        return float(np.max(self.pressing_force[window] - self.force_reference[window]))
+        return self.judgement.impact_excess
 
     @property
     def start_misalignment(self) -> float:
@@ -126,14 +133,10 @@ class JudgedRun:
     @property
     def moving(self) -> np.ndarray:
         """Return the phases with a non-zero commanded tangential velocity."""
-        moving = np.zeros(self.t.shape, dtype=bool)
-        for segment in self.timeline.segments:
-            if np.hypot(*segment.velocity) > 0.0:
-                moving |= self.phase(segment.phase)
-        return moving
+        return in_windows(self.t, self.judgement.windows.moving)
 
     def last(self, seconds: float) -> np.ndarray:
-        return self.t >= self.t[-1] - seconds - 1e-9
+        return last_seconds(self.t, seconds)
 
 
 def judge_run(
@@ -160,48 +163,37 @@ def judge_run(
     result = run_scenario(
         scenario, robot=profile, duration=duration, sample_every=1, sim_overrides=sim_overrides
     )
-    a = result.trace.arrays()
-    t, wrench = a['t'], a['contact_wrench']
-    force, torque = wrench[:, :3], wrench[:, 3:]
-    pressing = mx.pressing_force(force[:, 2])
-    onset = mx.contact_onset(t, pressing)
-    start, start_force = mx.engage_flow_start(timeline.engage_at, onset, params.approach_force)
-    f_user = mx.ramped_force_reference(
-        t,
-        [s.t for s in timeline.segments],
-        [s.force for s in timeline.segments],
-        start,
-        params.force_ramp_rate,
-        start_force,
+    run = RunSignals.from_trace(result.trace)
+    end = timeline.duration if duration is None else duration
+    judgement = judge(
+        run,
+        mx.phases_from_timeline(json.loads(timeline.to_json()), end),
+        JudgeSettings(
+            params.force_ramp_rate, timeline.engage_at, tool, approach_force=params.approach_force
+        ),
+        data_end=float(run.contact_wrench[0][-1]),
+        duration=end,
+        attitude_force=params.contact_force_min,
     )
-    free_space = start > timeline.engage_at
+    truth, tracking = judgement.truth, judgement.tracking
     k_e = plant.surface.contact.k_e
-    if free_space:
-        f_user[t < start] = np.nan
-    commanded_v = np.array([timeline.at(tk).velocity for tk in t])
-    position_error = mx.cumulative_integral(t, commanded_v) - mx.cumulative_integral(
-        t, a['tool_velocity'][:, :2]
-    )
     return JudgedRun(
         scenario=scenario,
         robot=profile.name,
         wall_seconds=result.wall_seconds,
         timeline=timeline,
-        t=t,
-        force_error=mx.force_error(pressing, f_user),
-        position_error=mx.row_norm(position_error),
-        torque_error=mx.tilting_torque_error(force, torque, tool.tip_offset),
-        torque_xy=mx.row_norm(torque[:, :2]),
-        lever=mx.equivalent_lever(torque, force, 1.0),
-        quaternion_error=mx.quaternion_error_norm(
-            force, torque, tool.tip_offset, tool.lever_bound, params.contact_force_min
-        ),
-        misalignment_deg=a['misalignment_deg'],
-        v_e=a['tool_velocity'],
-        onset=onset,
-        free_space_start=free_space,
-        pressing_force=pressing,
-        force_reference=f_user,
+        judgement=judgement,
+        t=truth.t,
+        force_error=truth.force_error,
+        position_error=mx.row_norm(tracking.position_error_commanded),
+        torque_error=truth.torque_error,
+        torque_xy=truth.torque_xy,
+        lever=truth.lever,
+        quaternion_error=truth.quaternion_error,
+        misalignment_deg=run.misalignment_deg[1],
+        v_e=run.tool_velocity[1],
+        pressing_force=truth.pressing_force,
+        force_reference=truth.force_reference,
         impact_bound=params.approach_speed * float(np.sqrt(k_e * params.M_d[2])),
         params=params,
     )

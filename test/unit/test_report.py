@@ -30,7 +30,7 @@ import struct
 
 from mcap_ros2.writer import Writer
 import numpy as np
-from phri_controller.analysis import claims, figures, report, signals
+from phri_controller.analysis import claims, decode, figures, report
 from phri_controller.description import topics
 from phri_controller.description.robot import build_urdf, load_robot
 import pytest
@@ -253,7 +253,7 @@ def write_bag(
             )
         if metadata:
             writer.add_metadata(
-                signals.RUN_METADATA,
+                decode.RUN_METADATA,
                 {
                     'scenario': 'plane_friction_test',
                     'timeline': json.dumps(TIMELINE),
@@ -481,7 +481,7 @@ def test_claims_table_uses_the_papers_numbers(full_report: tuple[Path, dict]) ->
 
 def test_bag_missing_topics_still_reports(tmp_path: Path, sig: Signals) -> None:
     keep = {topics.WRIST_FT, topics.TWIST_REFERENCE, topics.TOOL_TWIST}
-    skip = tuple(t for t in signals.USED_TOPICS if t not in keep)
+    skip = tuple(t for t in decode.USED_TOPICS if t not in keep)
     bag = write_bag(tmp_path / 'partial.mcap', sig, skip=skip, metadata=False)
     md = report.make_report(bag, tmp_path / 'out')
     m = json.loads((tmp_path / 'out' / 'metrics.json').read_text())
@@ -509,7 +509,7 @@ def test_empty_and_truncated_bags(tmp_path: Path, sig: Signals) -> None:
         Writer(stream).finish()
     md = report.make_report(empty)
     m = json.loads((md.parent / 'metrics.json').read_text())
-    assert set(m['missing_topics']) == set(signals.USED_TOPICS)
+    assert set(m['missing_topics']) == set(decode.USED_TOPICS)
     # a bag cut in the middle (a killed recorder) keeps the messages before the cut
     whole = write_bag(tmp_path / 'whole' / 'w.mcap', sig)
     data = whole.read_bytes()
@@ -550,8 +550,8 @@ def test_decoders_equal_rosbags(tmp_path: Path, sig: Signals) -> None:
         skip=(),
         frame_ids={topics.WRENCH_FILTERED: ['a', 'ft_sensor_x']},
     )
-    by_topic, metadata, problems = signals.read_messages([bag])
-    assert problems == [] and json.loads(metadata[signals.RUN_METADATA]['timeline']) == TIMELINE
+    by_topic, metadata, problems = decode.read_messages([bag])
+    assert problems == [] and json.loads(metadata[decode.RUN_METADATA]['timeline']) == TIMELINE
     for topic in (
         topics.WRIST_FT,
         topics.WRENCH_FILTERED,
@@ -563,7 +563,7 @@ def test_decoders_equal_rosbags(tmp_path: Path, sig: Signals) -> None:
     ):
         messages = by_topic[topic]
         schema = messages[0].channel.msg_type
-        decoded = signals.decode_topic(messages)
+        decoded = decode.decode_topic(messages)
         msgs = [STORE.deserialize_cdr(m.data, schema) for m in messages]
         np.testing.assert_array_equal(decoded['log_ns'], [m.log_time_ns for m in messages])
         if schema.endswith('Clock'):
@@ -592,9 +592,9 @@ def test_decoders_equal_rosbags(tmp_path: Path, sig: Signals) -> None:
                 decoded['quaternion'][:, 0], [m.quaternion.x for m in msgs]
             )
     assert (
-        signals.decode_fixed_stamped([m.data for m in by_topic[topics.WRENCH_FILTERED]], 6) is None
+        decode.decode_fixed_stamped([m.data for m in by_topic[topics.WRENCH_FILTERED]], 6) is None
     )
-    assert signals.decode_fixed_stamped([m.data for m in by_topic[topics.WRIST_FT]], 6) is not None
+    assert decode.decode_fixed_stamped([m.data for m in by_topic[topics.WRIST_FT]], 6) is not None
 
 
 def test_rosbags_written_directory_bag(tmp_path: Path) -> None:

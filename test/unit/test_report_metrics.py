@@ -17,7 +17,7 @@
 from __future__ import annotations
 
 import numpy as np
-from phri_controller.analysis import claims, signals
+from phri_controller.analysis import claims, decode, judge, run_info, signals
 from phri_controller.analysis import metrics as mx
 from phri_controller.description.robot import misalignment_angle_deg
 import pytest
@@ -235,13 +235,13 @@ def _bag_of(
         topic: {'stamp': t, 'force': f, 'torque': tau, 'log_ns': (t * 1e9).astype(np.int64)}
         for topic, (t, f, tau) in wrenches.items()
     }
-    return signals.Bag(
+    return decode.Bag(
         path=Path('synthetic'),
         files=[],
         series=series,
         counts={k: len(v[0]) for k, v in wrenches.items()},
         schemas={},
-        metadata={signals.RUN_METADATA: record},
+        metadata={decode.RUN_METADATA: record},
         problems=[],
     )
 
@@ -301,7 +301,7 @@ def test_report_judges_the_force_against_the_users_command_not_the_controllers_t
         },
     )
     phases = mx.phases_from_timeline(runner, 6.0)
-    s = signals.derive_signals(bag, 0.0, phases, signals.Thresholds())
+    s = signals.derive_signals(bag, 0.0, phases, judge.Thresholds())
     assert s.notes == []  # everything the judge needs came from the record
     np.testing.assert_allclose(s.get('force_error_truth')[1], -0.1 * f_user, atol=1e-12)
     np.testing.assert_allclose(s.get('force_desired')[1], f_user, atol=1e-12)
@@ -318,7 +318,7 @@ def test_report_judges_the_force_against_the_users_command_not_the_controllers_t
         {'scenario': 'unknown_scenario', 'timeline': record['timeline']},
         {topics.CONTACT_WRENCH: (t, force, torque)},
     )
-    s = signals.derive_signals(old, 0.0, phases, signals.Thresholds())
+    s = signals.derive_signals(old, 0.0, phases, judge.Thresholds())
     assert any('force ramp rate' in n for n in s.notes) and any(
         'tool geometry' in n for n in s.notes
     )
@@ -339,11 +339,11 @@ def test_older_bags_take_the_judge_from_the_installed_scenario() -> None:
         {'scenario': 'plane_friction', 'timeline': '{"timeline": [{"t": 0, "force": 10}]}'},
         {topics.CONTACT_WRENCH: (t, wrench, wrench)},
     )
-    judge = signals.judge_settings(bag)
+    settings = run_info.judge_settings(bag)
     assert (
-        judge.force_ramp_rate == 2.0 and judge.tool.r_R == 0.08
+        settings.force_ramp_rate == 2.0 and settings.tool.r_R == 0.08
     )  # config/scenarios/plane_friction.yaml
-    assert judge.notes == (
+    assert settings.notes == (
         'the run record lacks force_ramp_rate and tool: taken from the installed scenario '
         "file 'plane_friction' and robot 'baxter'",
     )
