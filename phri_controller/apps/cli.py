@@ -35,7 +35,7 @@ COMMAND_MODULES = (
     'phri_controller.apps.user_commands',  # pub, engage, zero-ft, reset
     'phri_controller.apps.params',  # params
     'phri_controller.apps.bench',  # bench
-    'phri_controller.apps.sweep',  # sweep
+    'phri_controller.apps.sweep.cli',  # sweep
 )
 
 
