@@ -27,8 +27,8 @@ thing in our run (a dotted path) and how the two are compared:
   "converged", stated next to the claim (never presented as the paper's number).
 * ``"info"``: a qualitative statement; the report shows our number, with no pass/fail.
 
-Scenario names (DESIGN.md) select the claims: ``plane_frictionless`` (Sec. IV-C, Figs. 4-8),
-``plane_friction`` (Sec. V-C, Figs. 10-14), ``ball_align`` (Sec. VI, Figs. 15-19),
+Scenario names (docs/architecture.md) select the claims: ``plane_frictionless`` (Sec. IV-C,
+Figs. 4-8), ``plane_friction`` (Sec. V-C, Figs. 10-14), ``ball_align`` (Sec. VI, Figs. 15-19),
 ``ball_move`` (Figs. 21-25), ``mannequin`` (Figs. 27-31). A scenario called ``<name>_<suffix>``
 (e.g. a shortened ``plane_friction_short``) gets the claims of ``<name>``.
 """

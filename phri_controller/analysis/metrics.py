@@ -19,8 +19,8 @@ Conventions (see docs/report.md):
 
 * time ``t`` is sim time in seconds, increasing; a signal sampled at ``t`` is an array whose
   first axis has ``len(t)`` entries;
-* wrenches are "environment on tool" in the sensor/tool frame (DESIGN.md), so the pressing
-  force is ``-f_z``;
+* wrenches are "environment on tool" in the sensor/tool frame (docs/architecture.md), so the
+  pressing force is ``-f_z``;
 * a reference signal is compared with a measured one by holding the reference's latest value
   at or before each measurement time (zero-order hold), which is exact when both are stamped
   with the same control step and right for the paper's piecewise constant commands;
@@ -145,8 +145,8 @@ def equivalent_lever(torque: np.ndarray, force: np.ndarray, min_force: float) ->
     """
     Return the equivalent lever r_tan = sqrt(tau_x^2 + tau_y^2) / |F_z| in metres.
 
-    Sec. IV-C, in the dimensionally right form of DESIGN.md; NaN where |F_z| < ``min_force`` (no
-    contact).
+    Sec. IV-C, in the dimensionally right form of docs/architecture.md; NaN where
+    |F_z| < ``min_force`` (no contact).
     """
     tau = np.asarray(torque, dtype=float)
     fz = np.abs(np.asarray(force, dtype=float)[:, 2])
