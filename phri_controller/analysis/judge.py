@@ -89,7 +89,7 @@ class RunSignals:
 
     contact_wrench: Series | None = None  # (N,), (N, 6): f, tau
     misalignment_deg: Series | None = None
-    tool_velocity: Series | None = None  # (N,), (N, 3) or (N, 2): m/s
+    tool_velocity: Series | None = None  # (N,), (N, 3): m/s, tool axes
     contact_power: Series | None = None  # W
     faulted: Series | None = None  # bool
     notes: tuple[str, ...] = ()
