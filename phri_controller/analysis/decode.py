@@ -104,9 +104,9 @@ def read_messages(
     """
     Return the messages per topic (file order), the metadata records and the files' problems.
 
-    Read through the recorder's tolerant reader (:func:`phri_controller.recording.reader.read_mcap`:
-    files without a summary, e.g. after the recorder was killed, and cut or damaged files up to the
-    damage).
+    Read through the recorder's tolerant reader
+    (:func:`phri_controller.recording.reader.read_mcap`: files without a summary, e.g. after the
+    recorder was killed, and cut or damaged files up to the damage).
     """
     by_topic: dict[str, list[RawMessage]] = {}
     metadata: dict[str, dict[str, str]] = {}
