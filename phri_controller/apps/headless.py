@@ -41,6 +41,7 @@ from typing import Any, Callable, Mapping
 from geometry_msgs.msg import TwistStamped, Vector3Stamped, WrenchStamped
 import numpy as np
 from phri_controller.control.controller import controller_for, HybridController
+from phri_controller.control.faults import Fault, fault_text
 from phri_controller.control.params import ControllerParams
 from phri_controller.control.supervisor import InputSupervisor
 from phri_controller.description import topics
@@ -152,8 +153,13 @@ class HeadlessResult:
     wall_seconds: float
     trace: Trace
     bag: Path | None
-    fault: str = ''  # the controller's latched fault reason at the end ('' = none)
+    latched: Fault | None = None  # the controller's latched fault at the end
     contact_energy: float = 0.0  # J: int of SimWorld.contact_power() over the run (1 ms steps)
+
+    @property
+    def fault(self) -> str:
+        """Return the latched fault's sentence ('' = none), as logs and bags carry it."""
+        return fault_text(self.latched)
 
 
 class UserSide:
@@ -288,7 +294,7 @@ def run_scenario(
         time.perf_counter() - started,
         trace,
         writer.directory if writer else None,
-        fault=ctl.telemetry.fault,
+        latched=ctl.telemetry.fault,
         contact_energy=energy,
     )
 
@@ -312,7 +318,7 @@ def _sample(
     trace.tool_position.append(tm.tool_position.copy())
     trace.effort.append(tm.effort.copy())
     trace.engaged.append(tm.engaged)
-    trace.faulted.append(bool(tm.fault))
+    trace.faulted.append(tm.fault is not None)
     trace.retracting.append(tm.retracting)
     trace.tank.append(tm.tank)
     trace.excess_work.append(tm.excess_work)

@@ -56,6 +56,7 @@ from typing import Any
 import numpy as np
 from phri_controller.control import law, payload, safety, step
 from phri_controller.control.arrays import IndexVector, Matrix, Vector
+from phri_controller.control.faults import Fault, FaultKind
 from phri_controller.control.filters import (
     first_order_step,
     MovingAverage,
@@ -167,7 +168,7 @@ class Telemetry:
     excess_work: float = 0.0  # W - int v_d^T B_e v_d of Theorem 9, J
     tank: float = 0.0  # energy-tank level, J (tank.py)
     tank_scale: float = 1.0  # scale on the injected force and velocity commands, [0, 1]
-    fault: str = ''  # latched reason of the last fault ("" = none); cleared by engage
+    fault: Fault | None = None  # the latched fault (None = none); cleared by engage
     backoff: str = ''  # why the passive state is backing off ("" = it is not); cleared by engage
     effort: Vector = field(default_factory=lambda: np.zeros(0))  # (n,) model order, as commanded
     curvature: float = 0.0  # the surface's fitted normal curvature along the slide, 1/m
@@ -386,7 +387,7 @@ class HybridController:
 
     @property
     def faulted(self) -> bool:
-        return bool(self.telemetry.fault)
+        return self.telemetry.fault is not None
 
     def _on(self, event: Event) -> Mode:
         """Apply ``event`` (:data:`TRANSITIONS`); the one place the mode changes."""
@@ -394,9 +395,9 @@ class HybridController:
         self.telemetry.mode = self.mode
         return self.mode
 
-    def _latch(self, reason: str) -> None:
-        if not self.telemetry.fault:
-            self.telemetry.fault = reason
+    def _latch(self, fault: Fault) -> None:
+        if self.telemetry.fault is None:
+            self.telemetry.fault = fault
             self.fault_count += 1
 
     def engage(self, on: bool) -> None:
@@ -412,18 +413,18 @@ class HybridController:
             self._on(Event.DISENGAGE)
             return
         if self.mode in (Mode.PASSIVE, Mode.FAULTED):
-            self.telemetry.fault = ''
+            self.telemetry.fault = None
             self.telemetry.backoff = ''
             self.state.backoff_origin = None
             self._on(Event.ENGAGE)
 
-    def fault(self, reason: str) -> None:
+    def fault(self, fault: Fault) -> None:
         """
-        Leave contact control for the passive safe state and latch ``reason``.
+        Leave contact control for the passive safe state and latch ``fault``.
 
-        The first reason is kept until the next :meth:`engage`.
+        The first fault is kept until the next :meth:`engage`.
         """
-        self._latch(reason)
+        self._latch(fault)
         self._on(Event.FAULT)
 
     def _start_retract(self, force: float) -> None:
@@ -435,8 +436,11 @@ class HybridController:
         s.retract_left = p.retract_distance
         s.retract_time_left = 2.0 * p.retract_distance / p.retract_speed + 0.5
         self._latch(
-            f'contact force {force:.1f} N above max_contact_force {p.max_contact_force:g} N: '
-            f'desired force set to 0, retracting {p.retract_distance:g} m along the tool axis'
+            Fault(
+                FaultKind.OVER_FORCE,
+                f'contact force {force:.1f} N above max_contact_force {p.max_contact_force:g} N: '
+                f'desired force set to 0, retracting {p.retract_distance:g} m along the tool axis',
+            )
         )
         self._on(Event.OVER_FORCE)
 
@@ -546,8 +550,11 @@ class HybridController:
         tm.t = t
         if not (np.isfinite(q).all() and np.isfinite(qdot).all()):
             self.fault(
-                'non-finite joint state given to the controller: '
-                'holding the last good position passively'
+                Fault(
+                    FaultKind.NONFINITE_JOINT_STATE,
+                    'non-finite joint state given to the controller: '
+                    'holding the last good position passively',
+                )
             )
             q, qdot = s.q_last, np.zeros(self._model.n)
         else:
@@ -564,7 +571,11 @@ class HybridController:
             raw_force = wrench_raw[:3] - s.bias[:3]
         else:
             if self.engaged:
-                self.fault('non-finite F/T sample given to the controller')
+                self.fault(
+                    Fault(
+                        FaultKind.NONFINITE_WRENCH, 'non-finite F/T sample given to the controller'
+                    )
+                )
             raw_force = tm.wrench[:3]
         wrench = self._filter.value - s.bias
         wrench[2] = self._force_filter.value[0] - s.bias[2]  # the force loop's own, shorter window
@@ -591,10 +602,17 @@ class HybridController:
             self._passive_backoff(dt, kin, v_b, raw_norm, effort)
         if not np.isfinite(effort).all():  # the last line: never a NaN/inf torque
             if self.engaged:
-                self.fault('non-finite effort from the control law')
+                self.fault(
+                    Fault(FaultKind.NONFINITE_EFFORT, 'non-finite effort from the control law')
+                )
                 effort = self._passive_effort(kin, qdot)
             if not np.isfinite(effort).all():
-                self.fault('non-finite passive effort: commanding zero torque')
+                self.fault(
+                    Fault(
+                        FaultKind.NONFINITE_PASSIVE_EFFORT,
+                        'non-finite passive effort: commanding zero torque',
+                    )
+                )
                 effort = np.zeros(self._model.n)
         np.clip(effort, -self.effort_limits, self.effort_limits, out=effort)
         if p.max_effort_rate > 0.0 and s.effort is not None:
@@ -654,7 +672,7 @@ class HybridController:
                 'axis, then holding'
             )
             self.backoff_count += 1
-            self.fault(tm.backoff)
+            self.fault(Fault(FaultKind.PASSIVE_OVER_FORCE, tm.backoff))
         if s.backoff_distance < MAX_BACKOFF and raw_force > p.contact_force_min:
             s.backoff_distance = min(MAX_BACKOFF, s.backoff_distance + p.retract_speed * dt)
         force = safety.backoff_force(
@@ -676,16 +694,16 @@ class HybridController:
         ``max_approach_travel``).
         """
         p, s, tm = self.params, self.state, self.telemetry
-        reason = self._limits.check(q, qdot)
-        if reason:
-            self.fault(reason)
+        limit = self._limits.check(q, qdot)
+        if limit is not None:
+            self.fault(limit)
             return
         v_z = float(tm.v_e[2])
         if self.mode is Mode.RETRACTING:
             s.retract_left += v_z * dt  # v_z < 0 while backing off
             s.retract_time_left -= dt
             if s.retract_left <= 0.0 or s.retract_time_left <= 0.0:
-                self._latch('retract finished')
+                self._latch(Fault(FaultKind.RETRACT_FINISHED, 'retract finished'))
                 self._on(Event.RETRACT_DONE)
             return
         if raw_force > p.max_contact_force:
@@ -702,9 +720,12 @@ class HybridController:
         s.approach_travel += max(v_z, 0.0) * dt
         if s.approach_travel > p.max_approach_travel:
             self.fault(
-                f'no contact after {s.approach_travel:.3f} m along the tool axis '
-                '(max_approach_travel '
-                f'{p.max_approach_travel:g} m): contact lost or surface removed'
+                Fault(
+                    FaultKind.NO_CONTACT,
+                    f'no contact after {s.approach_travel:.3f} m along the tool axis '
+                    f'(max_approach_travel {p.max_approach_travel:g} m): contact lost or '
+                    'surface removed',
+                )
             )
 
     def _contact_control(

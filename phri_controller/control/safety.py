@@ -44,6 +44,7 @@ from typing import Sequence
 
 import numpy as np
 from phri_controller.control.arrays import IndexVector, Matrix, Vector
+from phri_controller.control.faults import Clock, Fault, FaultKind, InputProblem, InputSource
 
 # ISO/TS 15066:2016 (Annex A), maximum permissible quasi-static contact force per body region, N
 ISO_TS_15066_QUASI_STATIC_FORCE: dict[str, float] = {
@@ -88,7 +89,7 @@ class InputWatchdog:
     def seen_both(self) -> bool:
         return self.joint_state_stamp > -math.inf and self.wrench_stamp > -math.inf
 
-    def wrench_stale(self, stamp: float, wall: float | None = None) -> str | None:
+    def wrench_stale(self, stamp: float, wall: float | None = None) -> InputProblem | None:
         """
         Return why the latest wrench is too old for a joint state stamped ``stamp``, or None.
 
@@ -97,19 +98,29 @@ class InputWatchdog:
         age = stamp - self.wrench_stamp
         if age > self.timeout + 1e-9:  # stamps are whole nanoseconds
             if self.wrench_stamp == -math.inf:
-                return '/wrist_ft: no wrench received'
-            return (
-                f'/wrist_ft stale: newest wrench {age:.4f} s of sim time older than the joint '
-                f'state (input_timeout {self.timeout:g} s)'
+                return InputProblem(
+                    InputSource.WRIST_FT,
+                    Clock.SIM,
+                    f'{InputSource.WRIST_FT.value}: no wrench received',
+                )
+            return InputProblem(
+                InputSource.WRIST_FT,
+                Clock.SIM,
+                f'{InputSource.WRIST_FT.stale}: newest wrench {age:.4f} s of sim time older '
+                f'than the joint state (input_timeout {self.timeout:g} s)',
             )
         if wall is not None and wall - self.wrench_wall > self.wall_timeout:
-            return (
-                f'/wrist_ft stale: no wrench for {wall - self.wrench_wall:.3f} s of wall time '
-                f'(input_wall_timeout {self.wall_timeout:g} s)'
+            return InputProblem(
+                InputSource.WRIST_FT,
+                Clock.WALL,
+                f'{InputSource.WRIST_FT.stale}: no wrench for {wall - self.wrench_wall:.3f} s of '
+                f'wall time (input_wall_timeout {self.wall_timeout:g} s)',
             )
         return None
 
-    def joint_state_stale(self, sim_now: float | None, wall_now: float | None) -> str | None:
+    def joint_state_stale(
+        self, sim_now: float | None, wall_now: float | None
+    ) -> InputProblem | None:
         """
         Return why the latest joint state is too old, or None.
 
@@ -120,16 +131,20 @@ class InputWatchdog:
         if self.joint_state_stamp == -math.inf:
             return None
         if sim_now is not None and sim_now - self.joint_state_stamp > self.timeout + 1e-9:
-            return (
-                f'/joint_states stale: newest joint state {sim_now - self.joint_state_stamp:.4f} '
-                's of sim time '
-                f'behind /clock (input_timeout {self.timeout:g} s)'
+            return InputProblem(
+                InputSource.JOINT_STATES,
+                Clock.SIM,
+                f'{InputSource.JOINT_STATES.stale}: newest joint state '
+                f'{sim_now - self.joint_state_stamp:.4f} s of sim time behind /clock '
+                f'(input_timeout {self.timeout:g} s)',
             )
         if wall_now is not None and wall_now - self.joint_state_wall > self.wall_timeout:
-            return (
-                '/joint_states stale: none for '
+            return InputProblem(
+                InputSource.JOINT_STATES,
+                Clock.WALL,
+                f'{InputSource.JOINT_STATES.stale}: none for '
                 f'{wall_now - self.joint_state_wall:.3f} s of wall time '
-                f'(input_wall_timeout {self.wall_timeout:g} s; a frozen /clock or a stopped sim)'
+                f'(input_wall_timeout {self.wall_timeout:g} s; a frozen /clock or a stopped sim)',
             )
         return None
 
@@ -349,7 +364,7 @@ class JointLimitWatch:
     """
     Position-limit margins and joint speeds.
 
-    :meth:`check` is a few vector comparisons; the reason string is built only when a limit is
+    :meth:`check` is a few vector comparisons; the fault is built only when a limit is
     violated.
     """
 
@@ -369,21 +384,23 @@ class JointLimitWatch:
         self.upper = np.asarray(upper, dtype=float) - position_margin
         self.speed = velocity_fraction * np.asarray(velocity_limits, dtype=float)
 
-    def check(self, q: Vector, qdot: Vector) -> str | None:
+    def check(self, q: Vector, qdot: Vector) -> Fault | None:
         low, high, fast = q < self.lower, q > self.upper, np.abs(qdot) > self.speed
         if not (low.any() or high.any() or fast.any()):
             return None
         if fast.any():
             i = int(np.flatnonzero(fast)[0])
-            return (
+            return Fault(
+                FaultKind.JOINT_SPEED,
                 f'joint {self.names[i]} at {qdot[i]:.3f} rad/s, above {self.velocity_fraction:g} '
-                f'of its velocity limit ({self.speed[i]:.3f} rad/s, joint_velocity_fraction)'
+                f'of its velocity limit ({self.speed[i]:.3f} rad/s, joint_velocity_fraction)',
             )
         i = int(np.flatnonzero(low | high)[0])
         side = 'lower' if low[i] else 'upper'
-        return (
+        return Fault(
+            FaultKind.JOINT_POSITION,
             f'joint {self.names[i]} at {q[i]:.4f} rad, within {self.position_margin:g} rad of its '
-            f'{side} limit (joint_position_margin)'
+            f'{side} limit (joint_position_margin)',
         )
 
 

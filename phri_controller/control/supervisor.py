@@ -35,6 +35,7 @@ import numpy as np
 from phri_controller.control import safety
 from phri_controller.control.arrays import Vector
 from phri_controller.control.controller import HybridController
+from phri_controller.control.faults import Fault, fault_text, FaultKind, InputProblem, InputSource
 from phri_controller.control.params import ControllerParams
 from phri_controller.description import topics
 from phri_controller.description.robot import SENSOR_FRAME, TOOL_FRAME
@@ -92,7 +93,7 @@ class InputSupervisor:
         self.steps = 0  # control steps run
         self.rejected: dict[str, int] = {}
         self.last_rejection = ''  # the message of the latest rejected input
-        self.input_problem: str | None = None  # a stale input right now (not latched)
+        self.input_problem: InputProblem | None = None  # a stale input right now (not latched)
         self.other_commanders: tuple[str, ...] = ()  # other publishers of our command topic
 
     # ------------------------------------------------------------------ parameters
@@ -195,12 +196,14 @@ class InputSupervisor:
         stale = self.watchdog.wrench_stale(stamp, wall)
         self.input_problem = stale
         if stale is not None and self.ctl.engaged:
-            self.ctl.fault(stale)
+            self.ctl.fault(stale.fault())
         effort = self.ctl.update(stamp, q, qdot, self.wrench)
         self.steps += 1
         return effort
 
-    def check_inputs(self, sim_now: float | None, wall_now: float | None) -> str | None:
+    def check_inputs(
+        self, sim_now: float | None, wall_now: float | None
+    ) -> InputProblem | None:
         """
         Run the joint-state watchdog against ``/clock`` (``sim_now``) and the wall clock.
 
@@ -211,8 +214,11 @@ class InputSupervisor:
         if stale is not None:
             self.input_problem = stale
             if self.ctl.engaged:
-                self.ctl.fault(stale)
-        elif self.input_problem and self.input_problem.startswith(topics.JOINT_STATES):
+                self.ctl.fault(stale.fault())
+        elif (
+            self.input_problem is not None
+            and self.input_problem.source is InputSource.JOINT_STATES
+        ):
             self.input_problem = None
         return stale
 
@@ -235,7 +241,7 @@ class InputSupervisor:
         """
         self.other_commanders = tuple(others)
         if self.other_commanders and self.ctl.engaged:
-            self.ctl.fault(self.sharing())
+            self.ctl.fault(Fault(FaultKind.OTHER_COMMANDER, self.sharing()))
 
     # ------------------------------------------------------------------ user inputs
     def on_desired_force(self, value: float) -> bool:
@@ -284,7 +290,7 @@ class InputSupervisor:
             stale = self.check_inputs(sim_now, wall_now) or self.watchdog.wrench_stale(
                 self.watchdog.joint_state_stamp, wall_now
             )
-            if self.steps == 0 or stale:
+            if self.steps == 0 or stale is not None:
                 return (
                     False,
                     'cannot engage contact control: '
@@ -352,10 +358,10 @@ class InputSupervisor:
                 else 'disengaged: passive hold'
             )
             message = state + (', in contact' if tm.in_contact else '')
-        if tm.fault:
+        if tm.fault is not None:
             level = Level.ERROR
             message = f'FAULT: {tm.fault}; ' + message + f' (call {topics.ENGAGE} true to resume)'
-        if self.input_problem:
+        if self.input_problem is not None:
             level = Level.ERROR
             message += f'; {self.input_problem}'
         if self.other_commanders:
@@ -379,9 +385,9 @@ class InputSupervisor:
             ('pressing_force', f'{-float(tm.wrench[2]):.3f}'),
             ('desired_force', f'{-tm.wrench_reference[2]:.3f}'),
             ('attitude_law', ctl.params.attitude_law),
-            ('fault', tm.fault),
+            ('fault', fault_text(tm.fault)),
             ('faults', str(ctl.fault_count)),
-            ('input_problem', self.input_problem or ''),
+            ('input_problem', str(self.input_problem or '')),
             ('retracting', str(tm.retracting)),
             ('energy_tank', f'{tm.tank:.4f}'),
             ('energy_tank_scale', f'{tm.tank_scale:.3f}'),

@@ -54,6 +54,7 @@ from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import TwistStamped, WrenchStamped
 from phri_controller.control.controller import HybridController
+from phri_controller.control.faults import fault_text
 from phri_controller.control.params import ControllerParams
 from phri_controller.control.supervisor import InputSupervisor, Level, Status
 from phri_controller.description import topics
@@ -324,7 +325,8 @@ class ControllerApp:
             return
         self._faults_published = self.ctl.fault_count
         self.node.get_logger().error(
-            f'fault: {self.ctl.telemetry.fault}; passive safe state until {topics.ENGAGE} true'
+            f'fault: {fault_text(self.ctl.telemetry.fault)}; passive safe state until '
+            f'{topics.ENGAGE} true'
         )
         self._publish_diagnostics()
 

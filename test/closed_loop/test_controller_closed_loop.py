@@ -16,6 +16,7 @@
 
 import numpy as np
 from phri_controller.control.controller import controller_for, HybridController, Mode
+from phri_controller.control.faults import FaultKind
 from phri_controller.control.params import ControllerParams
 from phri_controller.description.robot import load_robot
 from pinocchio_plant import PlanePlant
@@ -233,5 +234,5 @@ def test_without_the_damping_the_wrist_singularity_trips_the_speed_guard():
     at M_ii / passive_time_constant, the hold itself threw the joints to 3.9x their rated speed).
     """
     r = near_singular_jaco(4, offset=0.02, damping=0.0)
-    assert r['mode'] is Mode.FAULTED and 'velocity limit' in r['fault'], r['fault']
+    assert r['mode'] is Mode.FAULTED and r['fault'].kind is FaultKind.JOINT_SPEED, r['fault']
     assert 0.9 < r['speed'] < 1.0  # of the fastest joint's rated speed

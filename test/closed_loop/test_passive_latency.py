@@ -77,7 +77,7 @@ def test_the_passive_hold_is_still_behind_20_ms_of_latency(robot):
     print(f'{robot}: max true joint speed {np.round(speed, 3)} rad/s, contact {force:.2f} N')
     assert speed.max() < STILL, speed
     assert force < FORCE_BOUND
-    assert fault == ''
+    assert fault is None
 
 
 def test_without_the_cap_baxters_wrist_oscillates_at_20_ms():

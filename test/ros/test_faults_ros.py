@@ -34,6 +34,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import TwistStamped, WrenchStamped
 import numpy as np
 from phri_controller.control import safety
+from phri_controller.control.faults import InputSource
 from phri_controller.control.model import RobotModel
 from phri_controller.control.params import ControllerParams
 from phri_controller.description import topics
@@ -293,7 +294,8 @@ def test_stale_wrench_and_stopped_sim_give_the_passive_state_and_an_error(
     assert delay <= round(DEFAULTS.input_timeout / 1e-3) + 1
     assert all(is_passive(e) for e in ctl.efforts[first:][delay:])
     status = ctl.wait_diagnostic(
-        lambda s: s.level == DiagnosticStatus.ERROR and '/wrist_ft stale' in s.message, mark
+        lambda s: s.level == DiagnosticStatus.ERROR and InputSource.WRIST_FT.stale in s.message,
+        mark,
     )
     assert 'FAULT' in status.message
 
@@ -306,7 +308,9 @@ def test_stale_wrench_and_stopped_sim_give_the_passive_state_and_an_error(
     # 2) the sim stops: no /clock, no /joint_states, no /wrist_ft (only the wall clock sees it)
     mark, stopped = len(ctl.diagnostics), time.monotonic()
     status = ctl.wait_diagnostic(
-        lambda s: s.level == DiagnosticStatus.ERROR and '/joint_states stale' in s.message, mark
+        lambda s: s.level == DiagnosticStatus.ERROR
+        and InputSource.JOINT_STATES.stale in s.message,
+        mark,
     )
     assert 'wall time' in status.message
     print(

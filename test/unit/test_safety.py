@@ -28,6 +28,7 @@ from hypothesis import strategies as st
 import numpy as np
 from phri_controller.control import safety
 from phri_controller.control.controller import HybridController
+from phri_controller.control.faults import Clock, Fault, FaultKind, InputProblem, InputSource
 from phri_controller.control.params import ControllerParams
 from phri_controller.control.tank import EnergyTank, injection_scale, tank_step
 from phri_controller.description.robot import load_robot, SENSOR_FRAME, TOOL_FRAME
@@ -193,17 +194,33 @@ def test_joint_state_reader_takes_a_superset_skips_others_and_refuses_what_is_mi
 def test_watchdog_on_sim_time_and_wall_clock():
     w = safety.InputWatchdog(timeout=0.01, wall_timeout=0.25)
     assert w.joint_state_stale(5.0, 100.0) is None  # nothing received yet: nothing stale
-    assert 'no wrench' in w.wrench_stale(1.0, 100.0)
+    never = w.wrench_stale(1.0, 100.0)
+    assert never is not None and never.source is InputSource.WRIST_FT
+    assert 'no wrench' in str(never)
     w.note_wrench(1.000, 100.0)
     w.note_joint_state(1.000, 100.0)
     assert w.wrench_stale(1.010, 100.001) is None  # exactly the timeout: still fresh
-    assert 'sim time' in w.wrench_stale(1.011, 100.001)
-    assert 'wall time' in w.wrench_stale(1.001, 100.3)  # the stamps look fine, the stream stalled
+    late = w.wrench_stale(1.011, 100.001)
+    assert late == InputProblem(InputSource.WRIST_FT, Clock.SIM, str(late))
+    assert 'sim time' in str(late)
+    stalled = w.wrench_stale(1.001, 100.3)  # the stamps look fine, the stream stalled
+    assert stalled is not None and (stalled.source, stalled.clock) == (
+        InputSource.WRIST_FT,
+        Clock.WALL,
+    )
+    assert 'wall time' in str(stalled)
+    assert stalled.fault() == Fault(FaultKind.STALE_WRIST_FT, str(stalled))
     assert w.joint_state_stale(1.005, 100.1) is None
-    assert 'behind /clock' in w.joint_state_stale(1.02, 100.1)
-    assert 'frozen /clock' in w.joint_state_stale(
-        1.0, 100.26
-    )  # /clock frozen too: only the wall sees it
+    behind = w.joint_state_stale(1.02, 100.1)
+    assert behind is not None and (behind.source, behind.clock) == (
+        InputSource.JOINT_STATES,
+        Clock.SIM,
+    )
+    assert 'behind /clock' in str(behind)
+    frozen = w.joint_state_stale(1.0, 100.26)  # /clock frozen too: only the wall sees it
+    assert frozen is not None and frozen.clock is Clock.WALL
+    assert frozen.fault().kind is FaultKind.STALE_JOINT_STATES
+    assert 'frozen /clock' in str(frozen)
     assert w.joint_state_stale(None, None) is None
     w.note_joint_state(0.0, 100.3)  # the sim was reset: time restarts at 0
     assert w.joint_state_stale(0.0, 100.3) is None
@@ -250,10 +267,14 @@ def test_joint_limit_watch_names_the_joint():
     assert watch.check(np.zeros(7), np.zeros(7)) is None
     q = np.zeros(7)
     q[2] = 0.95
-    assert 'right_e0' in watch.check(q, np.zeros(7)) and 'upper' in watch.check(q, np.zeros(7))
+    near = watch.check(q, np.zeros(7))
+    assert near is not None and near.kind is FaultKind.JOINT_POSITION
+    assert 'right_e0' in str(near) and 'upper' in str(near)
     qdot = np.zeros(7)
     qdot[6] = -1.01
-    assert 'right_w2' in watch.check(np.zeros(7), qdot)
+    fast = watch.check(np.zeros(7), qdot)
+    assert fast is not None and fast.kind is FaultKind.JOINT_SPEED
+    assert 'right_w2' in str(fast)
 
 
 @given(a=st.floats(-100, 100), v=st.floats(-1, 1))
@@ -345,14 +366,15 @@ def test_core_latches_a_fault_until_engaged_again_and_never_returns_non_finite()
     ctl.engage(True)
     ctl.update(0.0, q, np.zeros(7), np.zeros(6))
     assert ctl.engaged
-    ctl.fault('test')
+    first = Fault(FaultKind.OTHER_COMMANDER, 'test')
+    ctl.fault(first)
     tau = ctl.update(0.001, q, np.zeros(7), np.zeros(6))
-    assert not ctl.engaged and ctl.telemetry.fault == 'test'
+    assert not ctl.engaged and ctl.telemetry.fault == first
     np.testing.assert_allclose(
         tau[np.argsort(ctl.command_order)], ctl.model.evaluate(q, np.zeros(7)).G
     )
-    ctl.fault('second')
-    assert ctl.telemetry.fault == 'test' and ctl.fault_count == 1  # the first reason is kept
+    ctl.fault(Fault(FaultKind.NO_CONTACT, 'second'))
+    assert ctl.telemetry.fault == first and ctl.fault_count == 1  # the first fault is kept
     for bad in (
         np.full(7, np.nan),
         np.full(7, np.inf),
@@ -360,6 +382,6 @@ def test_core_latches_a_fault_until_engaged_again_and_never_returns_non_finite()
         out = ctl.update(0.002, bad, np.zeros(7), np.full(6, np.nan))
         assert np.all(np.isfinite(out))
     ctl.engage(True)
-    assert ctl.telemetry.fault == ''
+    assert ctl.telemetry.fault is None
     ctl.update(0.003, q, np.zeros(7), np.zeros(6))
     assert ctl.engaged

@@ -30,6 +30,7 @@ from phri_controller.control.controller import (
     next_mode,
     TRANSITIONS,
 )
+from phri_controller.control.faults import FaultKind
 from phri_controller.control.params import ControllerParams
 from phri_controller.control.supervisor import InputSupervisor, Level
 from phri_controller.description.robot import load_robot, SENSOR_FRAME
@@ -78,9 +79,12 @@ def test_a_stale_wrench_faults_the_engaged_controller_and_the_status_says_why():
     assert sup.ctl.engaged
     effort = sup.on_joint_state(JOINT_NAMES, Q0, ZERO7, 0.05)  # no wrench since t = 0.001
     assert effort is not None and not sup.ctl.engaged
-    assert sup.ctl.mode is Mode.FAULTED and '/wrist_ft stale' in sup.ctl.telemetry.fault
+    fault = sup.ctl.telemetry.fault
+    assert sup.ctl.mode is Mode.FAULTED and fault is not None
+    assert fault.kind is FaultKind.STALE_WRIST_FT
     status = sup.status()
-    assert status.level is Level.ERROR and status.message.startswith('FAULT: /wrist_ft stale')
+    assert status.level is Level.ERROR and status.message.startswith(f'FAULT: {fault}; ')
+    assert status.message.startswith('FAULT: /wrist_ft stale')
     assert dict(status.values)['mode'] == 'faulted'
 
 
@@ -166,8 +170,10 @@ def test_the_controller_follows_the_table_through_a_press_an_over_force_and_a_re
         Mode.APPROACHING,
         Mode.RETRACTING,
     ]
-    assert 'above max_contact_force' in ctl.telemetry.fault
+    over_force = ctl.telemetry.fault
+    assert over_force is not None and over_force.kind is FaultKind.OVER_FORCE
+    assert 'above max_contact_force' in str(over_force)
     ctl.engage(True)
     assert ctl.mode is Mode.RETRACTING  # refused
     ctl.engage(False)
-    assert ctl.mode is Mode.FAULTED and ctl.telemetry.fault  # the reason stays latched
+    assert ctl.mode is Mode.FAULTED and ctl.telemetry.fault is over_force  # it stays latched
