@@ -321,43 +321,80 @@ class HybridController:
             p.joint_velocity_fraction,
         )
         self._retract_offset = safety.retract_force_offset(self._B_d[2], p.retract_speed)
-        # the engaged step's arguments, packed once (step.contact_torque's layout)
         self._attitude_code = {
             'frictionless': step.FRICTIONLESS,
             'frictional': step.FRICTIONAL,
             'experimental': step.EXPERIMENTAL,
         }[p.attitude_law]
-        self._gains3 = np.array([p.vec(name) for name in step.GAINS3])
-        self._gains_n = np.array([self._Q, self._K])
-        self._scalars = np.array(
-            [
-                p.smc_boundary,
-                self.tool.r_off,
-                self.tool.lever_bound,
-                self.tool.tip_offset,
-                p.contact_force_min,
-                p.pinv_sigma_min,
-                p.pinv_damping_max,
-                p.nullspace_stiffness,
-                p.nullspace_damping,
-                p.max_approach_speed,
-                self._retract_offset,
-                p.max_alignment_speed,
-            ]
-        )
-        self._contact_torque: Callable[..., float] = step.contact_torque
+        self._effort = np.zeros(m.n)
+        self._attitude = np.zeros(7)
+        self._turn = np.zeros((2, 3))
+        self._step = self._step_record(p)
+        self._contact_torque: Callable[[Any, bool, bool, float, float], float]
+        self._contact_torque, self._step_input = step.contact_torque, self._step
         if p.compiled_step:
             from phri_controller.control import fast  # numba only when it is used
 
             fast.warm_up(m.n)  # compile or load the cache now, not in the first control step
-            self._contact_torque = fast.contact_torque
-        self._motion = np.zeros((6, 3))
-        self._effort = np.zeros(m.n)
-        self._attitude = np.zeros(7)
-        self._turn = np.zeros((2, 3))
+            self._contact_torque, self._step_input = fast.contact_torque, fast.native(self._step)
         self._feedforward_law = self._attitude_code == step.EXPERIMENTAL  # the Sec. VI law
         self._payload = self._payload_of(p)
         self._max_gap = 2.5 * NOMINAL_DT  # consecutive 1 kHz samples, with jitter
+
+    def _step_record(self, p: ControllerParams) -> step.StepRecord:
+        """
+        Return the engaged step's record: the model's, telemetry's and state's arrays by name.
+
+        The arrays that are not kept elsewhere (q, qdot, base velocities, d(v_d)/dt) are the
+        record's own; :meth:`_contact_control` writes each step's values into them.
+        """
+        kin, tm, s, n = self._model.out, self.telemetry, self.state, self._model.n
+        return step.StepRecord(
+            attitude_law=self._attitude_code,
+            redundant=self._redundant,
+            M=kin.M,
+            nle=kin.nle,
+            J=kin.J,
+            Jdot_qdot=kin.Jdot_qdot,
+            R=kin.R,
+            q=np.zeros(n),
+            qdot=np.zeros(n),
+            v_e=tm.v_e,
+            w_e=tm.w_e,
+            v_b=np.zeros(3),
+            w_b=np.zeros(3),
+            v_d=s.v_d,
+            vd_dot=np.zeros(3),
+            wrench=tm.wrench,
+            surface_turn=self._turn,
+            M_d=self._M_d,
+            B_d=self._B_d,
+            K_d=self._K_d,
+            I_d=self._I_d,
+            K1=self._K1,
+            P=self._P,
+            B_dw=self._B_dw,
+            Q=self._Q,
+            K=self._K,
+            smc_boundary=float(p.smc_boundary),
+            r_off=float(self.tool.r_off),
+            lever_bound=float(self.tool.lever_bound),
+            tip_offset=float(self.tool.tip_offset),
+            contact_force_min=float(p.contact_force_min),
+            pinv_sigma_min=float(p.pinv_sigma_min),
+            pinv_damping_max=float(p.pinv_damping_max),
+            nullspace_stiffness=float(p.nullspace_stiffness),
+            nullspace_damping=float(p.nullspace_damping),
+            max_approach_speed=float(p.max_approach_speed),
+            retract_offset=float(self._retract_offset),
+            max_alignment_speed=float(p.max_alignment_speed),
+            e_v_integral=s.e_v_integral,
+            s_integral=s.s_integral,
+            q_rest=s.q_rest,
+            effort=self._effort,
+            S=tm.S,
+            attitude=self._attitude,
+        )
 
     def _payload_of(self, p: ControllerParams) -> tuple[float, Vector, Vector] | None:
         """Return (mass, com, gravity) compensated (the profile's where a parameter says so)."""
@@ -596,7 +633,7 @@ class HybridController:
         if self.engaged:
             self._watch(dt, q, qdot, raw_norm)
         if self.engaged:
-            effort = self._contact_control(dt, q, qdot, kin, v_b, w_b, wrench)
+            effort = self._contact_control(dt, q, qdot, v_b, w_b)
         else:
             effort = self._passive_effort(kin, qdot)
             self._passive_backoff(dt, kin, v_b, raw_norm, effort)
@@ -729,15 +766,14 @@ class HybridController:
             )
 
     def _contact_control(
-        self,
-        dt: float,
-        q: Vector,
-        qdot: Vector,
-        kin: Kinematics,
-        v_b: Vector,
-        w_b: Vector,
-        wrench: Vector,
+        self, dt: float, q: Vector, qdot: Vector, v_b: Vector, w_b: Vector
     ) -> Vector:
+        """
+        One engaged step: the commands, then the law on the step record, then the bookkeeping.
+
+        The law reads the model's kinematics and the filtered wrench (``telemetry.wrench``)
+        from the record, which holds those arrays.
+        """
         p, s, tm = self.params, self.state, self.telemetry
         retracting = self.mode is Mode.RETRACTING
         # commands: ramped force (Sec. VI), rate-limited velocity with a deadman, both scaled
@@ -767,37 +803,16 @@ class HybridController:
         s.v_d[:] = v_d_new
         tm.v_d[:] = v_d_new
 
-        surface_turn = self._surface_turn(dt)
+        self._surface_turn(dt)  # into the record's surface_turn
 
         # eqs. (14)-(36), (54)-(61), (71)-(72): step.contact_torque, or its compiled twin
-        motion = self._motion
-        motion[0], motion[1], motion[2] = tm.v_e, tm.w_e, v_b
-        motion[3], motion[4], motion[5] = w_b, s.v_d, vd_dot
-        power = self._contact_torque(
-            self._attitude_code,
-            (tm.in_contact, retracting, self._redundant),
-            kin.M,
-            kin.nle,
-            kin.J,
-            kin.Jdot_qdot,
-            kin.R,
-            q,
-            qdot,
-            motion,
-            wrench,
-            f_step,
-            dt,
-            s.e_v_integral,
-            s.s_integral,
-            s.q_rest,
-            self._gains3,
-            self._gains_n,
-            self._scalars,
-            surface_turn,
-            self._effort,
-            tm.S,
-            self._attitude,
-        )
+        x = self._step
+        x.q[:] = q
+        x.qdot[:] = qdot
+        x.v_b[:] = v_b
+        x.w_b[:] = w_b
+        x.vd_dot[:] = vd_dot
+        power = self._contact_torque(self._step_input, tm.in_contact, retracting, f_step, dt)
         tm.misalignment[:] = self._attitude[:4]
         tm.wrench_reference[:3] = (0.0, 0.0, -f_d)
         tm.wrench_reference[3:] = self._attitude[4:]
@@ -821,9 +836,8 @@ class HybridController:
         v_e, each sum an exponential average over ``curvature_time_constant``, sampled in
         contact while sliding at least ``curvature_min_speed``, bounded by ``curvature_max``.
         Zero, and the fit forgotten, out of contact (another surface may come next), with
-        ``curvature_feedforward`` off, or with another attitude law than eq. (72)'s (on
-        plane_friction the frictional law's residual turning while it aligns is fitted as a
-        curvature, and its quaternion error after alignment rose above Fig. 11's 0.01).
+        ``curvature_feedforward`` off, or with another attitude law than eq. (72)'s (the
+        frictional law's residual turning while it aligns would be fitted as a curvature).
         """
         p, s, tm = self.params, self.state, self.telemetry
         turn, fit = self._turn, s.curvature_fit
@@ -852,9 +866,9 @@ class HybridController:
         Also the posture of now, and the force ramp from the force pressed now.
         """
         s, tm = self.state, self.telemetry
-        s.s_integral = np.array(qdot, dtype=float)
-        s.e_v_integral = np.zeros(3)
-        s.q_rest = np.array(q, dtype=float)
+        s.s_integral[:] = qdot  # in place: the step's record holds these arrays
+        s.e_v_integral[:] = 0.0
+        s.q_rest[:] = q
         s.f_ramped = f_start
         s.v_d[:] = 0.0
         s.approach_travel = 0.0

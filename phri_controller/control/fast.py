@@ -13,24 +13,29 @@
 # limitations under the License.
 
 """
-The engaged step of :func:`.step.contact_torque`, compiled with numba (issue 11's fast path).
+The engaged step of :func:`.step.contact_torque`, compiled with numba.
 
 The same arithmetic in the same order, written with scalar loops where numpy would spend its
 per-call overhead (a microsecond per call on 3- to 7-vectors, over a hundred calls a step) and
 compiled once to machine code, cached on disk beside this file (``cache=True``); no fast-math,
 so rounding follows IEEE as in numpy. test/unit/test_fast.py holds it equal to the reference to
-1e-12 on random states of every attitude law and robot size. :func:`warm_up` compiles (or loads
-the cache) so a node's first control step does not pay for it.
+1e-12 on random states of every attitude law and robot size. The step reads a
+:class:`.step.StepRecord` through its native twin (:func:`native`, a numba structref sharing
+the record's arrays), so a call passes one record and four scalars. :func:`warm_up` compiles
+(or loads the cache) so a node's first control step does not pay for it.
 """
 
 from __future__ import annotations
 
+from dataclasses import fields
 import math
+from typing import Any
 
-from numba import njit
+from numba import njit, types
+from numba.experimental import structref
 import numpy as np
-from phri_controller.control.arrays import Matrix, Vector
-from phri_controller.control.step import SCALARS
+from phri_controller.control.arrays import Vector
+from phri_controller.control.step import StepRecord
 
 _EPS = 1e-12  # law._EPS: below it an axis vector is taken as zero
 
@@ -85,44 +90,61 @@ def _rotational(
         out[i] = (tau_a - b_w) / I_d[i]
 
 
+@structref.register
+class NativeRecordType(types.StructRef):
+    """The numba type of a :class:`.step.StepRecord`'s native twin (one per array layout)."""
+
+    def preprocess_fields(self, fields: tuple) -> tuple:
+        return tuple((name, types.unliteral(typ)) for name, typ in fields)
+
+
+class NativeRecord(structref.StructRefProxy):
+    """
+    A :class:`.step.StepRecord` as numba reads it: the same fields, the same arrays.
+
+    In Python its fields read as those of the record it was made from.
+    """
+
+    record: StepRecord
+
+    def __getattr__(self, name: str) -> Any:
+        if name == 'record':  # not yet set
+            raise AttributeError(name)
+        return getattr(self.record, name)
+
+
+RECORD_FIELDS = tuple(f.name for f in fields(StepRecord))
+structref.define_proxy(NativeRecord, NativeRecordType, list(RECORD_FIELDS))
+
+
+def native(record: StepRecord) -> NativeRecord:
+    """Return the compiled step's view of ``record`` (its arrays shared, not copied)."""
+    twin = NativeRecord(*(getattr(record, name) for name in RECORD_FIELDS))
+    twin.record = record
+    return twin
+
+
 @njit(cache=True)
 def contact_torque(
-    attitude_law: int,
-    flags: tuple[bool, bool, bool],
-    M: Matrix,
-    nle: Vector,
-    J: Matrix,
-    Jdot_qdot: Vector,
-    R: Matrix,
-    q: Vector,
-    qdot: Vector,
-    motion: Matrix,
-    wrench: Vector,
-    f_d: float,
-    dt: float,
-    e_v_integral: Vector,
-    s_integral: Vector,
-    q_rest: Vector,
-    gains3: Matrix,
-    gains_n: Matrix,
-    scalars: Vector,
-    surface_turn: Matrix,
-    effort: Vector,
-    S: Vector,
-    attitude: Vector,
+    x: NativeRecord, in_contact: bool, retracting: bool, f_d: float, dt: float
 ) -> float:
-    """Compiled :func:`phri_controller.control.step.contact_torque` (same arguments)."""
-    in_contact, retracting, redundant = flags
+    """Compiled :func:`phri_controller.control.step.contact_torque`, on :func:`native` records."""
+    M, nle, J, Jdot_qdot, R = x.M, x.nle, x.J, x.Jdot_qdot, x.R
+    q, qdot, wrench = x.q, x.qdot, x.wrench
+    e_v_integral, s_integral, q_rest = x.e_v_integral, x.s_integral, x.q_rest
+    surface_turn, effort, S, attitude = x.surface_turn, x.effort, x.S, x.attitude
+    attitude_law, redundant = x.attitude_law, x.redundant
     n = q.shape[0]
-    M_d, B_d, K_d, I_d = gains3[0], gains3[1], gains3[2], gains3[3]
-    K1, P, B_dw = gains3[4], gains3[5], gains3[6]
-    Q, K = gains_n[0], gains_n[1]
-    boundary, r_off, lever_bound, tip = scalars[0], scalars[1], scalars[2], scalars[3]
-    f_min, sigma_min, damping_max = scalars[4], scalars[5], scalars[6]
-    null_k, null_d, v_max, retract_offset = scalars[7], scalars[8], scalars[9], scalars[10]
-    w_max = scalars[11]
-    v_e, w_e, v_b = motion[0], motion[1], motion[2]
-    w_b, v_d, vd_dot = motion[3], motion[4], motion[5]
+    M_d, B_d, K_d, I_d = x.M_d, x.B_d, x.K_d, x.I_d
+    K1, P, B_dw = x.K1, x.P, x.B_dw
+    Q, K = x.Q, x.K
+    boundary, r_off, lever_bound, tip = x.smc_boundary, x.r_off, x.lever_bound, x.tip_offset
+    f_min, sigma_min, damping_max = x.contact_force_min, x.pinv_sigma_min, x.pinv_damping_max
+    null_k, null_d = x.nullspace_stiffness, x.nullspace_damping
+    v_max, retract_offset = x.max_approach_speed, x.retract_offset
+    w_max = x.max_alignment_speed
+    v_e, w_e, v_b = x.v_e, x.w_e, x.v_b
+    w_b, v_d, vd_dot = x.w_b, x.v_d, x.vd_dot
     f, tau = wrench[:3], wrench[3:]
 
     # translational target dynamics, eqs. (23)-(24), the approach speed capped
@@ -226,34 +248,57 @@ def contact_torque(
 
 def warm_up(n: int) -> None:
     """Compile (or load from the cache) :func:`contact_torque` for an ``n``-joint arm."""
-    eye = np.eye(6, n)
-    zeros_n = np.zeros(n)
-    gains3 = np.ones((7, 3))
-    gains_n = np.ones((2, n))
-    scalars = np.ones(len(SCALARS))
     for law_code in (0, 1, 2):
-        contact_torque(
-            law_code,
-            (True, False, n > 6),
-            np.eye(n),
-            zeros_n.copy(),
-            eye,
-            np.zeros(6),
-            np.eye(3),
-            zeros_n.copy(),
-            zeros_n.copy(),
-            np.zeros((6, 3)),
-            np.array([0.0, 0.0, -1.0, 0.0, 0.0, 0.0]),
-            1.0,
-            1e-3,
-            np.zeros(3),
-            zeros_n.copy(),
-            zeros_n.copy(),
-            gains3,
-            gains_n,
-            scalars,
-            np.zeros((2, 3)),
-            zeros_n.copy(),
-            zeros_n.copy(),
-            np.zeros(7),
-        )
+        record = example_record(n, law_code)
+        contact_torque(native(record), True, False, 1.0, 1e-3)
+
+
+def example_record(n: int, attitude_law: int) -> StepRecord:
+    """Return a record of the types the controller passes, for an ``n``-joint arm."""
+    three = np.ones(3)
+    return StepRecord(
+        attitude_law=attitude_law,
+        redundant=n > 6,
+        M=np.eye(n),
+        nle=np.zeros(n),
+        J=np.eye(6, n),
+        Jdot_qdot=np.zeros(6),
+        R=np.eye(3),
+        q=np.zeros(n),
+        qdot=np.zeros(n),
+        v_e=np.zeros(3),
+        w_e=np.zeros(3),
+        v_b=np.zeros(3),
+        w_b=np.zeros(3),
+        v_d=np.zeros(3),
+        vd_dot=np.zeros(3),
+        wrench=np.array([0.0, 0.0, -1.0, 0.0, 0.0, 0.0]),
+        surface_turn=np.zeros((2, 3)),
+        M_d=three.copy(),
+        B_d=three.copy(),
+        K_d=three.copy(),
+        I_d=three.copy(),
+        K1=three.copy(),
+        P=three.copy(),
+        B_dw=three.copy(),
+        Q=np.ones(n),
+        K=np.ones(n),
+        smc_boundary=1.0,
+        r_off=1.0,
+        lever_bound=1.0,
+        tip_offset=1.0,
+        contact_force_min=1.0,
+        pinv_sigma_min=1.0,
+        pinv_damping_max=1.0,
+        nullspace_stiffness=1.0,
+        nullspace_damping=1.0,
+        max_approach_speed=1.0,
+        retract_offset=1.0,
+        max_alignment_speed=1.0,
+        e_v_integral=np.zeros(3),
+        s_integral=np.zeros(n),
+        q_rest=np.zeros(n),
+        effort=np.zeros(n),
+        S=np.zeros(n),
+        attitude=np.zeros(7),
+    )

@@ -181,7 +181,7 @@ def test_a_non_finite_effort_from_the_law_is_replaced_by_the_passive_state(monke
     def broken(*args):
         power = real(*args)
         if clock['t'] >= FAULT_AT:
-            args[-3][:] = np.nan  # the effort the law wrote
+            args[0].effort[:] = np.nan  # the effort the law wrote
         return power
 
     monkeypatch.setattr(module, 'contact_torque', broken)
