@@ -251,8 +251,8 @@ def joint_acceleration_reference(
     """
     Return the joint acceleration the inner loop tracks (eqs. 18, 19).
 
-    It is the integrand of the sliding surface (18), with DESIGN.md's correction, so that dS/dt =
-    qddot - this (eq. 19).
+    It is the integrand of the sliding surface (18), with the correction of docs/architecture.md,
+    so that dS/dt = qddot - this (eq. 19).
 
         J+ (a_x + Rbar d(vbar_d)/dt + Rbardot (e + vbar_d) - Jdot qdot),
 
@@ -337,7 +337,7 @@ def equivalent_lever(wrench: Vector, f_min: float) -> float:
     """
     sqrt(tau_x^2 + tau_y^2) / |f_z| in metres; NaN-free: 0 below ``f_min``.
 
-    DESIGN.md's dimensionally right form of Sec. IV-C's r_tan.
+    The dimensionally right form of Sec. IV-C's r_tan (docs/architecture.md).
     """
     fz = abs(float(wrench[2]))
     if fz < f_min:

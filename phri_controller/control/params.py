@@ -92,7 +92,7 @@ class ControllerParams(Parameters):
         length=3,
         positive=True,
     )
-    # --- curvature feed-forward of the attitude law (issue 10) ---------------------------------
+    # --- curvature feed-forward of the attitude law ---------------------------------------
     curvature_feedforward: bool = param(
         True,
         "feed the surface's turning forward into the experimental attitude law (72): the normal "
@@ -238,7 +238,7 @@ class ControllerParams(Parameters):
         'goes unstable with a few ms of latency; docs/safety.md)',
         positive=True,
     )
-    # --- safety (issue 5, docs/safety.md) -------------------------------------------------------
+    # --- safety (docs/safety.md) ----------------------------------------------------------
     input_timeout: float = param(
         0.01,
         '/joint_states or /wrist_ft older than this (sim time: the wrench behind the joint state, '

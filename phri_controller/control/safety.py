@@ -436,7 +436,7 @@ def alignment_limited_acceleration(
     w_i is brought back towards the band. Eqs. (33)-(36) settle a misalignment q at
     w = -(P K1 + 1) q / (q0 I_d K1 / 2 + P), about 7.5 q rad/s with the default gains: a tool
     engaged 20 deg off the surface (q ~ 0.17) would be swung at 1.3 rad/s, a joint of a 7-DoF
-    arm past its speed guard (the engage transient the sweep's 40 deg cells also showed).
+    arm past its speed guard.
     """
     return np.minimum(np.maximum(a_w, rate * (-w_max - w)), rate * (w_max - w))
 

@@ -95,12 +95,12 @@ from std_msgs.msg import Float64, Float64MultiArray, String
 from std_srvs.srv import SetBool, Trigger
 
 # /joint_states is read reliably: in lockstep each state is answered once, and a state lost
-# before a best-effort reader had matched (at start-up) left a one-in-flight publisher waiting
-# for its answer (measured in a clean-clone run). /wrist_ft is read best effort: the loop only
-# wants the newest wrench, and a reliable reader that lost one (a full shared-memory port while
-# the process was descheduled) gets nothing newer until the writer repairs the gap, in order,
-# from its deep history (topics.RECORDED_HISTORY, kept for the recorder): CI refused an engage
-# with /wrist_ft 0.276 s behind the joint state. The recorder reads everything reliably.
+# before a best-effort reader has matched (at start-up) leaves a one-in-flight publisher waiting
+# for its answer. /wrist_ft is read best effort: the loop only wants the newest wrench, and a
+# reliable reader that lost one (a full shared-memory port while the process was descheduled)
+# gets nothing newer until the writer repairs the gap, in order, from its deep history
+# (topics.RECORDED_HISTORY, kept for the recorder), which can hold the wrench stale for long.
+# The recorder reads everything reliably.
 STATE_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)  # /joint_states
 WRENCH_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.BEST_EFFORT)  # /wrist_ft
 OUTPUT_QOS = QoSProfile(depth=topics.RECORDED_HISTORY, reliability=ReliabilityPolicy.RELIABLE)
