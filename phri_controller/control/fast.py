@@ -255,7 +255,8 @@ def warm_up(n: int) -> None:
 
 def example_record(n: int, attitude_law: int) -> StepRecord:
     """Return a record of the types the controller passes, for an ``n``-joint arm."""
-    three = np.ones(3)
+    gains = {name: np.ones(3) for name in ('M_d', 'B_d', 'K_d', 'I_d', 'K1', 'P', 'B_dw')}
+    constants = {f.name: 1.0 for f in fields(StepRecord) if f.type == 'float'}
     return StepRecord(
         attitude_law=attitude_law,
         redundant=n > 6,
@@ -274,27 +275,10 @@ def example_record(n: int, attitude_law: int) -> StepRecord:
         vd_dot=np.zeros(3),
         wrench=np.array([0.0, 0.0, -1.0, 0.0, 0.0, 0.0]),
         surface_turn=np.zeros((2, 3)),
-        M_d=three.copy(),
-        B_d=three.copy(),
-        K_d=three.copy(),
-        I_d=three.copy(),
-        K1=three.copy(),
-        P=three.copy(),
-        B_dw=three.copy(),
+        **gains,
         Q=np.ones(n),
         K=np.ones(n),
-        smc_boundary=1.0,
-        r_off=1.0,
-        lever_bound=1.0,
-        tip_offset=1.0,
-        contact_force_min=1.0,
-        pinv_sigma_min=1.0,
-        pinv_damping_max=1.0,
-        nullspace_stiffness=1.0,
-        nullspace_damping=1.0,
-        max_approach_speed=1.0,
-        retract_offset=1.0,
-        max_alignment_speed=1.0,
+        **constants,
         e_v_integral=np.zeros(3),
         s_integral=np.zeros(n),
         q_rest=np.zeros(n),
