@@ -56,6 +56,7 @@ from typing import Any
 import numpy as np
 from phri_controller.control import law, payload, safety, step
 from phri_controller.control.arrays import IndexVector, Matrix, Vector
+from phri_controller.control.faults import Fault, FaultKind
 from phri_controller.control.filters import (
     first_order_step,
     MovingAverage,
@@ -167,7 +168,7 @@ class Telemetry:
     excess_work: float = 0.0  # W - int v_d^T B_e v_d of Theorem 9, J
     tank: float = 0.0  # energy-tank level, J (tank.py)
     tank_scale: float = 1.0  # scale on the injected force and velocity commands, [0, 1]
-    fault: str = ''  # latched reason of the last fault ("" = none); cleared by engage
+    fault: Fault | None = None  # the latched fault (None = none); cleared by engage
     backoff: str = ''  # why the passive state is backing off ("" = it is not); cleared by engage
     effort: Vector = field(default_factory=lambda: np.zeros(0))  # (n,) model order, as commanded
     curvature: float = 0.0  # the surface's fitted normal curvature along the slide, 1/m
@@ -320,43 +321,80 @@ class HybridController:
             p.joint_velocity_fraction,
         )
         self._retract_offset = safety.retract_force_offset(self._B_d[2], p.retract_speed)
-        # the engaged step's arguments, packed once (step.contact_torque's layout)
         self._attitude_code = {
             'frictionless': step.FRICTIONLESS,
             'frictional': step.FRICTIONAL,
             'experimental': step.EXPERIMENTAL,
         }[p.attitude_law]
-        self._gains3 = np.array([p.vec(name) for name in step.GAINS3])
-        self._gains_n = np.array([self._Q, self._K])
-        self._scalars = np.array(
-            [
-                p.smc_boundary,
-                self.tool.r_off,
-                self.tool.lever_bound,
-                self.tool.tip_offset,
-                p.contact_force_min,
-                p.pinv_sigma_min,
-                p.pinv_damping_max,
-                p.nullspace_stiffness,
-                p.nullspace_damping,
-                p.max_approach_speed,
-                self._retract_offset,
-                p.max_alignment_speed,
-            ]
-        )
-        self._contact_torque: Callable[..., float] = step.contact_torque
+        self._effort = np.zeros(m.n)
+        self._attitude = np.zeros(7)
+        self._turn = np.zeros((2, 3))
+        self._step = self._step_record(p)
+        self._contact_torque: Callable[[Any, bool, bool, float, float], float]
+        self._contact_torque, self._step_input = step.contact_torque, self._step
         if p.compiled_step:
             from phri_controller.control import fast  # numba only when it is used
 
             fast.warm_up(m.n)  # compile or load the cache now, not in the first control step
-            self._contact_torque = fast.contact_torque
-        self._motion = np.zeros((6, 3))
-        self._effort = np.zeros(m.n)
-        self._attitude = np.zeros(7)
-        self._turn = np.zeros((2, 3))
+            self._contact_torque, self._step_input = fast.contact_torque, fast.native(self._step)
         self._feedforward_law = self._attitude_code == step.EXPERIMENTAL  # the Sec. VI law
         self._payload = self._payload_of(p)
         self._max_gap = 2.5 * NOMINAL_DT  # consecutive 1 kHz samples, with jitter
+
+    def _step_record(self, p: ControllerParams) -> step.StepRecord:
+        """
+        Return the engaged step's record: the model's, telemetry's and state's arrays by name.
+
+        The arrays that are not kept elsewhere (q, qdot, base velocities, d(v_d)/dt) are the
+        record's own; :meth:`_contact_control` writes each step's values into them.
+        """
+        kin, tm, s, n = self._model.out, self.telemetry, self.state, self._model.n
+        return step.StepRecord(
+            attitude_law=self._attitude_code,
+            redundant=self._redundant,
+            M=kin.M,
+            nle=kin.nle,
+            J=kin.J,
+            Jdot_qdot=kin.Jdot_qdot,
+            R=kin.R,
+            q=np.zeros(n),
+            qdot=np.zeros(n),
+            v_e=tm.v_e,
+            w_e=tm.w_e,
+            v_b=np.zeros(3),
+            w_b=np.zeros(3),
+            v_d=s.v_d,
+            vd_dot=np.zeros(3),
+            wrench=tm.wrench,
+            surface_turn=self._turn,
+            M_d=self._M_d,
+            B_d=self._B_d,
+            K_d=self._K_d,
+            I_d=self._I_d,
+            K1=self._K1,
+            P=self._P,
+            B_dw=self._B_dw,
+            Q=self._Q,
+            K=self._K,
+            smc_boundary=float(p.smc_boundary),
+            r_off=float(self.tool.r_off),
+            lever_bound=float(self.tool.lever_bound),
+            tip_offset=float(self.tool.tip_offset),
+            contact_force_min=float(p.contact_force_min),
+            pinv_sigma_min=float(p.pinv_sigma_min),
+            pinv_damping_max=float(p.pinv_damping_max),
+            nullspace_stiffness=float(p.nullspace_stiffness),
+            nullspace_damping=float(p.nullspace_damping),
+            max_approach_speed=float(p.max_approach_speed),
+            retract_offset=float(self._retract_offset),
+            max_alignment_speed=float(p.max_alignment_speed),
+            e_v_integral=s.e_v_integral,
+            s_integral=s.s_integral,
+            q_rest=s.q_rest,
+            effort=self._effort,
+            S=tm.S,
+            attitude=self._attitude,
+        )
 
     def _payload_of(self, p: ControllerParams) -> tuple[float, Vector, Vector] | None:
         """Return (mass, com, gravity) compensated (the profile's where a parameter says so)."""
@@ -386,7 +424,7 @@ class HybridController:
 
     @property
     def faulted(self) -> bool:
-        return bool(self.telemetry.fault)
+        return self.telemetry.fault is not None
 
     def _on(self, event: Event) -> Mode:
         """Apply ``event`` (:data:`TRANSITIONS`); the one place the mode changes."""
@@ -394,9 +432,9 @@ class HybridController:
         self.telemetry.mode = self.mode
         return self.mode
 
-    def _latch(self, reason: str) -> None:
-        if not self.telemetry.fault:
-            self.telemetry.fault = reason
+    def _latch(self, fault: Fault) -> None:
+        if self.telemetry.fault is None:
+            self.telemetry.fault = fault
             self.fault_count += 1
 
     def engage(self, on: bool) -> None:
@@ -412,18 +450,18 @@ class HybridController:
             self._on(Event.DISENGAGE)
             return
         if self.mode in (Mode.PASSIVE, Mode.FAULTED):
-            self.telemetry.fault = ''
+            self.telemetry.fault = None
             self.telemetry.backoff = ''
             self.state.backoff_origin = None
             self._on(Event.ENGAGE)
 
-    def fault(self, reason: str) -> None:
+    def fault(self, fault: Fault) -> None:
         """
-        Leave contact control for the passive safe state and latch ``reason``.
+        Leave contact control for the passive safe state and latch ``fault``.
 
-        The first reason is kept until the next :meth:`engage`.
+        The first fault is kept until the next :meth:`engage`.
         """
-        self._latch(reason)
+        self._latch(fault)
         self._on(Event.FAULT)
 
     def _start_retract(self, force: float) -> None:
@@ -435,8 +473,11 @@ class HybridController:
         s.retract_left = p.retract_distance
         s.retract_time_left = 2.0 * p.retract_distance / p.retract_speed + 0.5
         self._latch(
-            f'contact force {force:.1f} N above max_contact_force {p.max_contact_force:g} N: '
-            f'desired force set to 0, retracting {p.retract_distance:g} m along the tool axis'
+            Fault(
+                FaultKind.OVER_FORCE,
+                f'contact force {force:.1f} N above max_contact_force {p.max_contact_force:g} N: '
+                f'desired force set to 0, retracting {p.retract_distance:g} m along the tool axis',
+            )
         )
         self._on(Event.OVER_FORCE)
 
@@ -546,8 +587,11 @@ class HybridController:
         tm.t = t
         if not (np.isfinite(q).all() and np.isfinite(qdot).all()):
             self.fault(
-                'non-finite joint state given to the controller: '
-                'holding the last good position passively'
+                Fault(
+                    FaultKind.NONFINITE_JOINT_STATE,
+                    'non-finite joint state given to the controller: '
+                    'holding the last good position passively',
+                )
             )
             q, qdot = s.q_last, np.zeros(self._model.n)
         else:
@@ -564,7 +608,11 @@ class HybridController:
             raw_force = wrench_raw[:3] - s.bias[:3]
         else:
             if self.engaged:
-                self.fault('non-finite F/T sample given to the controller')
+                self.fault(
+                    Fault(
+                        FaultKind.NONFINITE_WRENCH, 'non-finite F/T sample given to the controller'
+                    )
+                )
             raw_force = tm.wrench[:3]
         wrench = self._filter.value - s.bias
         wrench[2] = self._force_filter.value[0] - s.bias[2]  # the force loop's own, shorter window
@@ -585,16 +633,23 @@ class HybridController:
         if self.engaged:
             self._watch(dt, q, qdot, raw_norm)
         if self.engaged:
-            effort = self._contact_control(dt, q, qdot, kin, v_b, w_b, wrench)
+            effort = self._contact_control(dt, q, qdot, v_b, w_b)
         else:
             effort = self._passive_effort(kin, qdot)
             self._passive_backoff(dt, kin, v_b, raw_norm, effort)
         if not np.isfinite(effort).all():  # the last line: never a NaN/inf torque
             if self.engaged:
-                self.fault('non-finite effort from the control law')
+                self.fault(
+                    Fault(FaultKind.NONFINITE_EFFORT, 'non-finite effort from the control law')
+                )
                 effort = self._passive_effort(kin, qdot)
             if not np.isfinite(effort).all():
-                self.fault('non-finite passive effort: commanding zero torque')
+                self.fault(
+                    Fault(
+                        FaultKind.NONFINITE_PASSIVE_EFFORT,
+                        'non-finite passive effort: commanding zero torque',
+                    )
+                )
                 effort = np.zeros(self._model.n)
         np.clip(effort, -self.effort_limits, self.effort_limits, out=effort)
         if p.max_effort_rate > 0.0 and s.effort is not None:
@@ -654,7 +709,7 @@ class HybridController:
                 'axis, then holding'
             )
             self.backoff_count += 1
-            self.fault(tm.backoff)
+            self.fault(Fault(FaultKind.PASSIVE_OVER_FORCE, tm.backoff))
         if s.backoff_distance < MAX_BACKOFF and raw_force > p.contact_force_min:
             s.backoff_distance = min(MAX_BACKOFF, s.backoff_distance + p.retract_speed * dt)
         force = safety.backoff_force(
@@ -676,16 +731,16 @@ class HybridController:
         ``max_approach_travel``).
         """
         p, s, tm = self.params, self.state, self.telemetry
-        reason = self._limits.check(q, qdot)
-        if reason:
-            self.fault(reason)
+        limit = self._limits.check(q, qdot)
+        if limit is not None:
+            self.fault(limit)
             return
         v_z = float(tm.v_e[2])
         if self.mode is Mode.RETRACTING:
             s.retract_left += v_z * dt  # v_z < 0 while backing off
             s.retract_time_left -= dt
             if s.retract_left <= 0.0 or s.retract_time_left <= 0.0:
-                self._latch('retract finished')
+                self._latch(Fault(FaultKind.RETRACT_FINISHED, 'retract finished'))
                 self._on(Event.RETRACT_DONE)
             return
         if raw_force > p.max_contact_force:
@@ -702,21 +757,23 @@ class HybridController:
         s.approach_travel += max(v_z, 0.0) * dt
         if s.approach_travel > p.max_approach_travel:
             self.fault(
-                f'no contact after {s.approach_travel:.3f} m along the tool axis '
-                '(max_approach_travel '
-                f'{p.max_approach_travel:g} m): contact lost or surface removed'
+                Fault(
+                    FaultKind.NO_CONTACT,
+                    f'no contact after {s.approach_travel:.3f} m along the tool axis '
+                    f'(max_approach_travel {p.max_approach_travel:g} m): contact lost or '
+                    'surface removed',
+                )
             )
 
     def _contact_control(
-        self,
-        dt: float,
-        q: Vector,
-        qdot: Vector,
-        kin: Kinematics,
-        v_b: Vector,
-        w_b: Vector,
-        wrench: Vector,
+        self, dt: float, q: Vector, qdot: Vector, v_b: Vector, w_b: Vector
     ) -> Vector:
+        """
+        One engaged step: the commands, then the law on the step record, then the bookkeeping.
+
+        The law reads the model's kinematics and the filtered wrench (``telemetry.wrench``)
+        from the record, which holds those arrays.
+        """
         p, s, tm = self.params, self.state, self.telemetry
         retracting = self.mode is Mode.RETRACTING
         # commands: ramped force (Sec. VI), rate-limited velocity with a deadman, both scaled
@@ -746,37 +803,16 @@ class HybridController:
         s.v_d[:] = v_d_new
         tm.v_d[:] = v_d_new
 
-        surface_turn = self._surface_turn(dt)
+        self._surface_turn(dt)  # into the record's surface_turn
 
         # eqs. (14)-(36), (54)-(61), (71)-(72): step.contact_torque, or its compiled twin
-        motion = self._motion
-        motion[0], motion[1], motion[2] = tm.v_e, tm.w_e, v_b
-        motion[3], motion[4], motion[5] = w_b, s.v_d, vd_dot
-        power = self._contact_torque(
-            self._attitude_code,
-            (tm.in_contact, retracting, self._redundant),
-            kin.M,
-            kin.nle,
-            kin.J,
-            kin.Jdot_qdot,
-            kin.R,
-            q,
-            qdot,
-            motion,
-            wrench,
-            f_step,
-            dt,
-            s.e_v_integral,
-            s.s_integral,
-            s.q_rest,
-            self._gains3,
-            self._gains_n,
-            self._scalars,
-            surface_turn,
-            self._effort,
-            tm.S,
-            self._attitude,
-        )
+        x = self._step
+        x.q[:] = q
+        x.qdot[:] = qdot
+        x.v_b[:] = v_b
+        x.w_b[:] = w_b
+        x.vd_dot[:] = vd_dot
+        power = self._contact_torque(self._step_input, tm.in_contact, retracting, f_step, dt)
         tm.misalignment[:] = self._attitude[:4]
         tm.wrench_reference[:3] = (0.0, 0.0, -f_d)
         tm.wrench_reference[3:] = self._attitude[4:]
@@ -800,9 +836,8 @@ class HybridController:
         v_e, each sum an exponential average over ``curvature_time_constant``, sampled in
         contact while sliding at least ``curvature_min_speed``, bounded by ``curvature_max``.
         Zero, and the fit forgotten, out of contact (another surface may come next), with
-        ``curvature_feedforward`` off, or with another attitude law than eq. (72)'s (on
-        plane_friction the frictional law's residual turning while it aligns is fitted as a
-        curvature, and its quaternion error after alignment rose above Fig. 11's 0.01).
+        ``curvature_feedforward`` off, or with another attitude law than eq. (72)'s (the
+        frictional law's residual turning while it aligns would be fitted as a curvature).
         """
         p, s, tm = self.params, self.state, self.telemetry
         turn, fit = self._turn, s.curvature_fit
@@ -831,9 +866,9 @@ class HybridController:
         Also the posture of now, and the force ramp from the force pressed now.
         """
         s, tm = self.state, self.telemetry
-        s.s_integral = np.array(qdot, dtype=float)
-        s.e_v_integral = np.zeros(3)
-        s.q_rest = np.array(q, dtype=float)
+        s.s_integral[:] = qdot  # in place: the step's record holds these arrays
+        s.e_v_integral[:] = 0.0
+        s.q_rest[:] = q
         s.f_ramped = f_start
         s.v_d[:] = 0.0
         s.approach_travel = 0.0
