@@ -56,8 +56,9 @@ def test_slides_at_the_commanded_velocity_on_a_frictional_plane():
     tm = ctl.telemetry
     work0, excess0 = tm.work, tm.excess_work
     run(plant, ctl, 2.0)
-    assert tm.v_e[1] == pytest.approx(0.015, abs=1e-3)
-    assert abs(tm.v_e[0]) < 1e-3
+    v, _ = plant.tool_twist()  # the plant's, tool axes: not the controller's estimate
+    assert v[1] == pytest.approx(0.015, abs=1e-3)
+    assert abs(v[0]) < 1e-3
     assert -plant.contact_wrench[2] == pytest.approx(10.0, abs=0.3)
     assert plant.misalignment_deg() < 1.0
     # Theorem 9's bookkeeping: while sliding steadily, the work done on the environment is the
@@ -75,9 +76,10 @@ def test_deadman_stops_the_slide_when_commands_stop():
     ctl.set_desired_velocity(0.0, 0.02)
     run(plant, ctl, 0.4)
     assert ctl.telemetry.v_d[1] > 0.015
+    assert plant.tool_twist()[0][1] > 0.015  # the plant slides
     run(plant, ctl, 1.5)  # no refresh: past the 0.5 s deadman
     assert ctl.telemetry.v_d[1] == 0.0
-    assert abs(ctl.telemetry.v_e[1]) < 2e-3
+    assert abs(plant.tool_twist()[0][1]) < 2e-3  # the plant's, tool axes
 
 
 def test_disengaged_is_a_passive_hold_and_engaging_does_not_jerk():
@@ -173,7 +175,7 @@ def near_singular_jaco(joint: int, offset: float, damping: float) -> dict[str, o
     q0 = np.array(robot.posture('down'))
     q0[joint] = np.pi - offset
     plant = PlanePlant(robot=robot, q0=q0, tilt_deg=10.0, b_e=100.0, depth=0.002)
-    sigma0 = np.linalg.svd(plant.robot.evaluate(plant.q, plant.qdot).J, compute_uv=False).min()
+    sigma0 = np.linalg.svd(plant.jacobian(), compute_uv=False).min()
     ctl = controller_for(
         None, robot, {'force_ramp_rate': 2.0, 'velocity_timeout': 0.0, 'pinv_damping_max': damping}
     )
@@ -192,11 +194,11 @@ def near_singular_jaco(joint: int, offset: float, damping: float) -> dict[str, o
     run(plant, ctl, 2.5, on_step=log)
     return {
         'sigma0': sigma0,
-        'speed': np.max(np.array(speed) / plant.robot.velocity_limits),  # of the rated speed
+        'speed': np.max(np.array(speed) / plant.velocity_limits),  # of the rated speed
         'max_force': max(force),
         'force': force[-1],
         'efforts': np.array(efforts),
-        'limits': plant.robot.effort_limits,
+        'limits': plant.effort_limits,
         'misalignment': plant.misalignment_deg(),
         'mode': ctl.mode,
         'fault': ctl.telemetry.fault,
