@@ -75,7 +75,10 @@ class Probe:
             QOS,
         )
         node.create_subscription(
-            TwistStamped, topics.TOOL_TWIST, lambda m: setattr(self, 'twist', m.twist), QOS
+            TwistStamped,
+            topics.TOOL_TWIST_TRUTH,
+            lambda m: setattr(self, 'twist', m.twist),
+            QOS,
         )
         node.create_subscription(
             JointState,
@@ -104,7 +107,7 @@ class Probe:
         """
         Spin for `seconds` of sim time, re-sending `velocity` (10 Hz, like a user's publisher).
 
-        Returns the tool-frame y velocities seen in the last half second.
+        Returns the sim's ground-truth tool-frame y velocities of the last half second.
         """
         start, last_sent, tail = self.t, -1.0, []
         msg = TwistStamped()
@@ -134,6 +137,7 @@ def test_engage_press_slide_and_disengage_over_ros(ros_process, ros_client, join
     Also with /effort_commands in another joint order, set alike on both sides.
 
     The JointGroupEffortController convention: a wrong mapping would throw the arm about.
+    Judged on the sim's ground truth (contact force, tool velocity), not on the controller's view.
     """
     order = 'joints:=[' + ','.join(joints) + ']'
     sim = ros_process('sim_bridge_node', '-p', 'scenario:=plane_friction', '-p', order)
@@ -162,6 +166,7 @@ def test_engage_press_slide_and_disengage_over_ros(ros_process, ros_client, join
     assert -probe.contact == pytest.approx(10.0, abs=0.5)
 
     tail = probe.run_for(2.0, velocity=(0.0, 0.015))
+    assert tail, f'no {topics.TOOL_TWIST_TRUTH} in the last 0.5 s'
     assert np.mean(tail) == pytest.approx(0.015, abs=0.003)
     assert -probe.contact == pytest.approx(10.0, abs=0.5)
 
@@ -259,7 +264,7 @@ def test_panda_controller_takes_its_model_from_robot_description(
 
     As on a real robot (robot_state_publisher's description). Until it arrives the controller
     refuses to engage; then it presses and slides the 7-joint Panda (judged on the sim's
-    ground-truth contact force, not on the controller's view).
+    ground-truth contact force and tool velocity, not on the controller's view).
     """
     profile = yaml.safe_load(load_robot('panda').source.read_text())
     profile.update(name='my_panda', urdf='topic')
@@ -292,6 +297,7 @@ def test_panda_controller_takes_its_model_from_robot_description(
     probe.run_for(4.0)  # the 1 cm approach, then the ramp
     assert -probe.contact == pytest.approx(10.0, abs=0.5)
     tail = probe.run_for(2.0, velocity=(0.0, 0.015))
+    assert tail, f'no {topics.TOOL_TWIST_TRUTH} in the last 0.5 s'
     assert np.mean(tail) == pytest.approx(0.015, abs=0.003)
     assert -probe.contact == pytest.approx(10.0, abs=0.5)
     assert sim.alive() and ctl.alive()
