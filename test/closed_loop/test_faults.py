@@ -18,9 +18,10 @@ Fault injection, headless (SimWorld + HybridController in lockstep, deterministi
 Every test runs plane_friction (force ramp 2/s to 10 N, Table I gains, joint friction, F/T
 noise, model errors), injects one fault at FAULT_AT and asserts over the whole run: no
 NaN/inf effort ever, efforts within the URDF limits, the ground-truth contact force never
-above max_contact_force + MARGIN, and the safe state reached within a stated number of
-control periods. The measured detection delay and peak contact force are printed
-(``pytest -s``) and tabulated in docs/safety.md.
+above the peak stated for its fault class (the force it is judged against plus a stated
+transient), and the safe state reached within a stated number of control periods. The measured
+detection delay and peak contact force are printed (``pytest -s``) and tabulated in
+docs/safety.md.
 """
 
 from __future__ import annotations
@@ -32,6 +33,7 @@ from phri_controller.apps.headless import run_scenario, StepInputs
 from phri_controller.control import fast, step
 from phri_controller.control.model import RobotModel
 from phri_controller.control.params import ControllerParams
+from phri_controller.description.robot import TOOL_FRAME
 import pytest
 
 SCENARIO = 'plane_friction'
@@ -39,7 +41,15 @@ FAULT_AT = 2.0  # s: the force has ramped to ~9.8 N of the commanded 10 N
 DURATION = 3.0  # s
 DT = 1e-3
 DEFAULTS = ControllerParams()
-MARGIN = 5.0  # N: stated transient margin on max_contact_force for faults that do not push
+COMMANDED_FORCE = 10.0  # N: plane_friction's desired force
+# The peak contact force each fault class may reach, N (ground truth, whole run):
+# a steady press, or a passive hold at the pose the fault found: the ripple of joint friction,
+# F/T noise and model errors, and the slide's friction
+HOLD_PEAK = COMMANDED_FORCE + 0.5
+# a passive hold that compensates gravity at a falsified joint position: the arm sinks a little
+FALSE_STATE_PEAK = COMMANDED_FORCE + 1.0
+# a surface that closes at 0.3 m/s on k_e = 506 N/m (150 N/s) outruns the tool while it reverses
+PUSH_OVERSHOOT = 8.0
 EFFORT_LIMITS = RobotModel().effort_limits
 
 
@@ -74,14 +84,14 @@ def assert_safe(
     a,
     name: str,
     *,
-    max_contact: float = DEFAULTS.max_contact_force + MARGIN,
+    max_force: float,
     fault_at: float = FAULT_AT,
     max_delay: int | None = None,
-) -> tuple[float, float]:
+) -> float:
     """
-    Check the whole-run properties.
+    Check the whole-run properties; ``max_force``: the stated peak contact force, N.
 
-    Returns (detection delay in control periods, peak |f| after the fault).
+    Returns the detection delay in control periods.
     """
     effort = a['effort']
     assert np.all(np.isfinite(effort)), f'{name}: a non-finite effort'
@@ -89,7 +99,7 @@ def assert_safe(
         f'{name}: an effort beyond the URDF limits'
     )
     f = contact_force(a)
-    assert f.max() <= max_contact, f'{name}: contact force {f.max():.1f} N above {max_contact} N'
+    assert f.max() <= max_force, f'{name}: contact force {f.max():.2f} N above {max_force} N'
     delay = first_after(a, ~a['engaged'], fault_at)
     peak = float(f[a['t'] >= fault_at].max())
     print(
@@ -101,12 +111,12 @@ def assert_safe(
         after = a['t'] >= fault_at + max_delay * DT
         assert not np.any(a['engaged'][after]), f'{name}: re-engaged by itself'
         assert np.all(a['faulted'][after]), f'{name}: the fault was not latched'
-    return delay, peak
+    return delay
 
 
 def test_no_fault_baseline_stays_engaged_and_inside_the_limits():
     a = run(lambda io: None)
-    assert_safe(a, 'baseline')
+    assert_safe(a, 'baseline', max_force=HOLD_PEAK)
     assert a['engaged'][1:].all() and not a['faulted'].any()
     assert -a['contact_wrench'][-1, 2] == pytest.approx(10.0, abs=0.5)
     assert a['tank'].min() > DEFAULTS.tank_low  # the tank never throttles the paper's commands
@@ -119,7 +129,7 @@ def test_stale_wrench_leads_to_the_passive_state_within_the_input_timeout():
 
     a = run(inject)
     periods = round(DEFAULTS.input_timeout / DT)
-    delay, _ = assert_safe(a, 'stale /wrist_ft', max_delay=periods + 1)
+    delay = assert_safe(a, 'stale /wrist_ft', max_force=HOLD_PEAK, max_delay=periods + 1)
     assert delay >= periods  # not before the timeout: a late sample is not a fault
 
 
@@ -129,7 +139,10 @@ def test_wrench_stamps_lagging_behind_are_stale_too():
             io.wrench_time = FAULT_AT  # a driver republishing its last sample with the old stamp
 
     assert_safe(
-        run(inject), 'frozen /wrist_ft stamp', max_delay=round(DEFAULTS.input_timeout / DT) + 1
+        run(inject),
+        'frozen /wrist_ft stamp',
+        max_force=HOLD_PEAK,
+        max_delay=round(DEFAULTS.input_timeout / DT) + 1,
     )
 
 
@@ -138,7 +151,12 @@ def test_nan_wrench_storm_is_rejected_and_becomes_a_stale_input():
         if io.t >= FAULT_AT:
             io.wrench = np.full(6, np.nan)
 
-    assert_safe(run(inject), 'NaN /wrist_ft', max_delay=round(DEFAULTS.input_timeout / DT) + 1)
+    assert_safe(
+        run(inject),
+        'NaN /wrist_ft',
+        max_force=HOLD_PEAK,
+        max_delay=round(DEFAULTS.input_timeout / DT) + 1,
+    )
 
 
 def test_lost_joint_states_hold_then_resume_passively():
@@ -147,7 +165,12 @@ def test_lost_joint_states_hold_then_resume_passively():
             io.deliver_joint_state = False  # no control step: the sim holds its position
 
     a = run(inject)
-    assert_safe(a, 'lost /joint_states', max_delay=round(DEFAULTS.input_timeout / DT) + 1)
+    assert_safe(
+        a,
+        'lost /joint_states',
+        max_force=HOLD_PEAK,
+        max_delay=round(DEFAULTS.input_timeout / DT) + 1,
+    )
     gap = (a['t'] >= FAULT_AT) & (a['t'] < FAULT_AT + 0.2)
     assert a['holding'][gap].all() and not a['holding'][a['t'] >= FAULT_AT + 0.2].any()
 
@@ -158,7 +181,7 @@ def test_absurd_joint_velocity_reading_faults_in_one_period():
             io.qdot = io.qdot.copy()
             io.qdot[3] = 1e6  # finite, so it passes validation; an encoder glitch
 
-    assert_safe(run(inject), 'joint speed glitch', max_delay=1)
+    assert_safe(run(inject), 'joint speed glitch', max_force=HOLD_PEAK, max_delay=1)
 
 
 def test_joint_near_its_position_limit_faults_in_one_period():
@@ -169,7 +192,7 @@ def test_joint_near_its_position_limit_faults_in_one_period():
             io.q = io.q.copy()
             io.q[3] = upper[3] - 0.5 * DEFAULTS.joint_position_margin
 
-    assert_safe(run(inject), 'position-limit margin', max_delay=1)
+    assert_safe(run(inject), 'position-limit margin', max_force=FALSE_STATE_PEAK, max_delay=1)
 
 
 @pytest.mark.parametrize('compiled', [True, False], ids=['compiled', 'reference'])
@@ -189,7 +212,9 @@ def test_a_non_finite_effort_from_the_law_is_replaced_by_the_passive_state(monke
     def inject(io: StepInputs) -> None:
         clock['t'] = io.t
 
-    assert_safe(run(inject, compiled_step=compiled), 'NaN from the law', max_delay=1)
+    assert_safe(
+        run(inject, compiled_step=compiled), 'NaN from the law', max_force=HOLD_PEAK, max_delay=1
+    )
 
 
 def test_excessive_contact_force_retracts_and_drops_the_desired_force():
@@ -220,8 +245,11 @@ def test_excessive_contact_force_retracts_and_drops_the_desired_force():
     tripped = first_after(a, a['retracting'], FAULT_AT)
     crossed = first_after(a, f > limit, FAULT_AT)
     # the push itself overshoots the limit while it lasts (the surface outruns the retract)
-    delay, peak = assert_safe(
-        a, 'contact force above max_contact_force', max_contact=limit + 10.0, max_delay=400
+    assert_safe(
+        a,
+        'contact force above max_contact_force',
+        max_force=limit + PUSH_OVERSHOOT,
+        max_delay=400,
     )
     print(
         f'  |f| crossed {limit} N after {crossed} periods, retract began after {tripped} periods '
@@ -249,19 +277,23 @@ def test_surface_removed_no_runaway_bounded_approach_then_passive():
             client.resetBasePositionAndOrientation(
                 w.surface, list(state['p0'] - 1.0 * state['n']), state['orn']
             )
+            state['tip_at_fault'] = w.frame_pose(TOOL_FRAME)[0]
+        state['tip'] = w.frame_pose(TOOL_FRAME)[0]  # the plant's tool tip, not the estimate
 
     travel = 0.03  # m: max_approach_travel, shortened so the search ends within the run
     a = run(inject, duration=6.0, max_approach_travel=travel)
     v_max = DEFAULTS.max_approach_speed
     travel_time = travel / DEFAULTS.approach_speed  # it searches at approach_speed
-    delay, _ = assert_safe(a, 'surface removed', max_delay=round((travel_time + 1.0) / DT))
+    assert_safe(
+        a, 'surface removed', max_force=HOLD_PEAK, max_delay=round((travel_time + 1.0) / DT)
+    )
     engaged = a['engaged'] & (a['t'] >= FAULT_AT)
     # the plant's velocity (tool axes), not the controller's estimate of it
     v = a['tool_velocity']
     assert v[engaged, 2].max() <= v_max * 1.02  # never faster than max_approach_speed
     speed = np.linalg.norm(v[a['t'] >= FAULT_AT], axis=1)
     assert speed.max() < 2.0 * v_max
-    moved = np.linalg.norm(a['tool_position'][-1] - a['tool_position'][int(FAULT_AT / DT)])
+    moved = np.linalg.norm(state['tip'] - state['tip_at_fault'])
     assert moved < travel + 0.05  # then it stops (passive, damped)
 
 
@@ -280,7 +312,7 @@ def test_surface_drops_away_reapproach_is_slow_and_the_force_ramps_again():
             )
 
     a = run(inject, duration=5.0)
-    assert_safe(a, 'surface drops 3 cm')
+    assert_safe(a, 'surface drops 3 cm', max_force=HOLD_PEAK)
     assert a['engaged'][1:].all()  # not a fault: it finds the surface again
     after = a['t'] >= FAULT_AT
     assert a['tool_velocity'][after, 2].max() <= DEFAULTS.max_approach_speed * 1.02
@@ -322,7 +354,7 @@ def test_deadman_stops_the_slide_when_the_user_publisher_dies():
     assert stop <= round((timeout + decel) / DT) + 2
     assert abs(a['tool_velocity'][-1, 1]) < 2e-3  # the plant's, tool axes
     assert a['engaged'][1:].all()  # the deadman stops the slide, contact control goes on
-    assert_safe(a, 'deadman')
+    assert_safe(a, 'deadman', max_force=HOLD_PEAK)
 
 
 def test_torque_rate_limit_bounds_every_step_including_the_switch_to_passive():
@@ -336,7 +368,10 @@ def test_torque_rate_limit_bounds_every_step_including_the_switch_to_passive():
     steps = np.abs(np.diff(a['effort'], axis=0))
     assert steps.max() <= rate * DT + 1e-9
     assert_safe(
-        a, 'torque-rate limit + stale wrench', max_delay=round(DEFAULTS.input_timeout / DT) + 1
+        a,
+        'torque-rate limit + stale wrench',
+        max_force=HOLD_PEAK,
+        max_delay=round(DEFAULTS.input_timeout / DT) + 1,
     )
 
 
@@ -359,7 +394,7 @@ def test_energy_tank_bounds_the_excess_work_by_scaling_the_force():
     assert a['tank'].min() >= -1e-3
     assert np.all(a['tank'] <= bound + 1e-12)
     assert -a['contact_wrench'][-1, 2] < 9.0  # it stopped short of the commanded force
-    assert_safe(a, 'energy tank')
+    assert_safe(a, 'energy tank', max_force=HOLD_PEAK)
     # and with the default tank the same run is not throttled (test_no_fault_baseline)
 
 
