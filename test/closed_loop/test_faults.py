@@ -294,7 +294,7 @@ def test_surface_removed_no_runaway_bounded_approach_then_passive():
     speed = np.linalg.norm(v[a['t'] >= FAULT_AT], axis=1)
     assert speed.max() < 2.0 * v_max
     moved = np.linalg.norm(state['tip'] - state['tip_at_fault'])
-    assert moved < travel + 0.05  # then it stops (passive, damped)
+    assert moved < travel + 0.02  # then it stops within 2 cm of the search's end (passive, damped)
 
 
 def test_surface_drops_away_reapproach_is_slow_and_the_force_ramps_again():
