@@ -331,6 +331,7 @@ class HybridController:
         self._turn = np.zeros((2, 3))
         self._step = self._step_record(p)
         self._contact_torque: Callable[[Any, bool, bool, float, float], float]
+        self._step_input: Any  # the record, or its compiled twin (fast.NativeRecord)
         self._contact_torque, self._step_input = step.contact_torque, self._step
         if p.compiled_step:
             from phri_controller.control import fast  # numba only when it is used

@@ -94,8 +94,13 @@ def _rotational(
 class NativeRecordType(types.StructRef):
     """The numba type of a :class:`.step.StepRecord`'s native twin (one per array layout)."""
 
-    def preprocess_fields(self, fields: tuple) -> tuple:
-        return tuple((name, types.unliteral(typ)) for name, typ in fields)
+    def preprocess_fields(
+        self, fields: tuple[tuple[str, Any], ...]
+    ) -> tuple[tuple[str, Any], ...]:
+        return tuple(
+            (name, types.unliteral(typ))  # type: ignore[no-untyped-call]
+            for name, typ in fields
+        )
 
 
 class NativeRecord(structref.StructRefProxy):
@@ -114,12 +119,16 @@ class NativeRecord(structref.StructRefProxy):
 
 
 RECORD_FIELDS = tuple(f.name for f in fields(StepRecord))
-structref.define_proxy(NativeRecord, NativeRecordType, list(RECORD_FIELDS))
+structref.define_proxy(  # type: ignore[no-untyped-call]
+    NativeRecord, NativeRecordType, list(RECORD_FIELDS)
+)
 
 
 def native(record: StepRecord) -> NativeRecord:
     """Return the compiled step's view of ``record`` (its arrays shared, not copied)."""
-    twin = NativeRecord(*(getattr(record, name) for name in RECORD_FIELDS))
+    twin = NativeRecord(  # type: ignore[no-untyped-call]
+        *(getattr(record, name) for name in RECORD_FIELDS)
+    )
     twin.record = record
     return twin
 
@@ -255,8 +264,10 @@ def warm_up(n: int) -> None:
 
 def example_record(n: int, attitude_law: int) -> StepRecord:
     """Return a record of the types the controller passes, for an ``n``-joint arm."""
-    gains = {name: np.ones(3) for name in ('M_d', 'B_d', 'K_d', 'I_d', 'K1', 'P', 'B_dw')}
-    constants = {f.name: 1.0 for f in fields(StepRecord) if f.type == 'float'}
+    gains: dict[str, Any] = {
+        name: np.ones(3) for name in ('M_d', 'B_d', 'K_d', 'I_d', 'K1', 'P', 'B_dw')
+    }
+    constants: dict[str, Any] = {f.name: 1.0 for f in fields(StepRecord) if f.type == 'float'}
     return StepRecord(
         attitude_law=attitude_law,
         redundant=n > 6,
