@@ -27,16 +27,8 @@ from dataclasses import dataclass
 from phri_controller.description import topics
 from phri_controller.description.parameters import param, Parameters
 from phri_controller.description.robot import DEFAULT_ROBOT, robot_problem
-from phri_controller.description.scenario import scenario_path
+from phri_controller.description.scenario import scenario_problem
 from phri_controller.ros_common.parameters import ParameterError
-
-
-def _check_scenario(value: str) -> str | None:
-    try:
-        scenario_path(value)
-    except ValueError as err:
-        return str(err)
-    return None
 
 
 @dataclass(frozen=True)
@@ -54,7 +46,7 @@ class SimNodeParams(Parameters):
         'scenario name (a file config/scenarios/NAME.yaml) or path to a scenario '
         'YAML file; the sim reads its sim_bridge section',
         read_only=True,
-        check=_check_scenario,
+        check=scenario_problem,
     )
     joints: tuple[str, ...] = param(
         (),

@@ -483,13 +483,7 @@ def window_metrics(s: SignalMap, intervals: Intervals, th: Thresholds) -> dict[s
     for name in ('velocity_error', 'position_error', 'position_error_commanded'):
         w = _windowed(s.get(name), intervals)
         out[name] = None if w is None else mx.error_stats(w[1])
-    w = _windowed(s.get('misalignment_deg'), intervals)
-    out['misalignment_deg'] = (
-        None
-        if w is None
-        else {'mean': mx.mean(w[1]), 'max': mx.max_abs(w[1]), 'steady': _steady(*w, th)}
-    )
-    for name in ('quaternion_norm', 'quaternion_error_truth'):
+    for name in ('misalignment_deg', 'quaternion_norm', 'quaternion_error_truth'):
         w = _windowed(s.get(name), intervals)
         out[name] = (
             None

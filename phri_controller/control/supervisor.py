@@ -386,6 +386,7 @@ class InputSupervisor:
             ('desired_force', f'{-tm.wrench_reference[2]:.3f}'),
             ('attitude_law', ctl.params.attitude_law),
             ('fault', fault_text(tm.fault)),
+            ('fault_kind', tm.fault.kind.value if tm.fault is not None else ''),
             ('faults', str(ctl.fault_count)),
             ('input_problem', str(self.input_problem or '')),
             ('retracting', str(tm.retracting)),

@@ -57,6 +57,20 @@ def scenario_path(name_or_path: str) -> Path:
     return path
 
 
+def scenario_problem(name_or_path: str) -> str | None:
+    """Return why ``name_or_path`` names no scenario file, or None when it names one."""
+    try:
+        scenario_path(name_or_path)
+    except ValueError as err:
+        return str(err)
+    return None
+
+
+def optional_scenario_problem(name_or_path: str) -> str | None:
+    """Return :func:`scenario_problem`, except that '' (no scenario) is fine."""
+    return scenario_problem(name_or_path) if name_or_path else None
+
+
 def load_scenario(name_or_path: str) -> dict[str, Any]:
     """Return the scenario as a dict with every section present (missing ones are empty dicts)."""
     path = scenario_path(name_or_path)

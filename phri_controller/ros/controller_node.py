@@ -68,7 +68,7 @@ from phri_controller.description.robot import (
 from phri_controller.description.scenario import (
     controller_section,
     load_scenario,
-    scenario_path,
+    optional_scenario_problem,
 )
 from phri_controller.ros.loop_stats import LoopStats
 from phri_controller.ros.telemetry import TELEMETRY_TYPES, TelemetryMessages
@@ -108,16 +108,6 @@ MAX_TAKE = STATE_QOS.depth  # one callback takes at most the whole queue
 LEVELS = (DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR)
 
 
-def _check_scenario(value: str) -> str | None:
-    if not value:
-        return None
-    try:
-        scenario_path(value)
-    except ValueError as err:
-        return str(err)
-    return None
-
-
 @dataclass(frozen=True)
 class ControllerNodeParams(Parameters):
     """The node's own parameters (the control law's are :class:`ControllerParams`)."""
@@ -135,7 +125,7 @@ class ControllerNodeParams(Parameters):
         'scenario name (config/scenarios/NAME.yaml) or YAML path whose phri_controller section '
         "seeds the parameters over the robot's ('' = none)",
         read_only=True,
-        check=_check_scenario,
+        check=optional_scenario_problem,
     )
     telemetry_decimation: int = param(
         5, 'publish telemetry every N control steps', minimum=1, read_only=True

@@ -54,7 +54,7 @@ INTRUSION = 3.0  # s of wall time
 RATE = 500.0  # Hz
 DETECTION_BOUND = 0.5  # s of wall time from the intruder's first message to the sim's ERROR
 # ... and to an ERROR that names it: the graph names a new publisher's node tens of ms after
-# DDS matched it (19-95 ms measured), 0.65 s once on a machine at load average 10
+# DDS matched it, and up to a second later on a heavily loaded machine
 NAMING_BOUND = 2.0
 SIM_STATUS = 'sim_bridge: effort commands'
 

@@ -325,8 +325,8 @@ def test_stale_wrench_and_stopped_sim_give_the_passive_state_and_an_error(
     assert all(np.all(np.isfinite(e)) for e in ctl.efforts)
     assert proc.alive()
     # every effort the test saw reaches the bag; the last ones may still be in flight to the
-    # recorder (a clean-clone run stopped it with 10 of 200 not yet there): wait for them on
-    # disk (finalized chunks, flushed within max_chunk_interval) before stopping it
+    # recorder: wait for them on disk (finalized chunks, flushed within max_chunk_interval)
+    # before stopping it
     seen = len(ctl.efforts) - before_recording
     output = tmp_path / 'stale_bag'
     assert ros_client.spin_until(
@@ -453,10 +453,10 @@ def test_flood_of_random_and_malformed_inputs(ros_process, ros_client, tmp_path)
 def test_restart_the_controller_mid_contact_and_reengage(ros_process, ros_client, tmp_path):
     output = tmp_path / 'restart_bag'
     recorder = start_recorder(ros_process, output)
-    # command_timeout 1 s, not 0.2: a clean-clone run had the controller descheduled for ~0.2 s
-    # right after engaging (2 cores, the other pytest worker busy), the sim then held and
-    # stepped on its own, and the controller's stale-input guard faulted it (joint state 0.136 s
-    # behind /clock) before this test's restart; the hold after the SIGKILL is what is tested
+    # command_timeout 1 s, not 0.2: a controller descheduled for ~0.2 s right after engaging
+    # (2 cores, the other pytest worker busy) lets the sim hold and step on its own, and the
+    # stale-input guard would fault it before this test's restart; the hold after the SIGKILL
+    # is what is tested
     sim = ros_process(
         'sim_bridge_node', '-p', 'scenario:=plane_friction', '-p', 'command_timeout:=1.0'
     )

@@ -86,6 +86,7 @@ def test_a_stale_wrench_faults_the_engaged_controller_and_the_status_says_why():
     assert status.level is Level.ERROR and status.message.startswith(f'FAULT: {fault}; ')
     assert status.message.startswith('FAULT: /wrist_ft stale')
     assert dict(status.values)['mode'] == 'faulted'
+    assert dict(status.values)['fault_kind'] == 'stale_wrist_ft'
 
 
 def test_bad_inputs_are_rejected_counted_and_reported_and_the_last_good_one_kept():

@@ -106,6 +106,7 @@ COLUMNS = (
     'converged',
     'failure',
     'fault',
+    'fault_kind',
     'fault_time',
     *METRICS,
 )
@@ -159,6 +160,7 @@ def run_cell(spec: Mapping[str, Any]) -> dict[str, Any]:
             converged=False,
             failure='refused',
             fault=f'refused: {exc}',
+            fault_kind='',
             fault_time='',
         )
         row.update(dict.fromkeys(METRICS, ''))
@@ -220,6 +222,7 @@ def judge_cell(
         'converged': converged,
         'failure': '+'.join(failures),
         'fault': result.fault,
+        'fault_kind': result.latched.kind.value if result.latched is not None else '',
         'fault_time': '' if math.isnan(e.fault_time) else round(e.fault_time, 3),
         'force_error': e.force_error,
         'alignment_error_deg': e.alignment_error_deg,
