@@ -11,3 +11,9 @@
 # WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
 # See the License for the specific language governing permissions and
 # limitations under the License.
+
+"""
+What a run did: its bag or headless trace as signals, judged windows and metrics.
+
+Also the figures, the report and the paper's claims that the report checks.
+"""

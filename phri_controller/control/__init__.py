@@ -11,3 +11,10 @@
 # WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
 # See the License for the specific language governing permissions and
 # limitations under the License.
+
+"""
+The pure control core (numpy and Pinocchio, no ROS).
+
+The paper's law, the controller's modes and state, the model, safety, the energy tank and the
+input supervisor.
+"""

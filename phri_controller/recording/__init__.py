@@ -11,3 +11,9 @@
 # WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
 # See the License for the specific language governing permissions and
 # limitations under the License.
+
+"""
+Runs on disk: the crash-safe rosbag2 MCAP writer, its tolerant reader and repair.
+
+Also the recorder node and replay.
+"""

@@ -11,3 +11,10 @@
 # WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
 # See the License for the specific language governing permissions and
 # limitations under the License.
+
+"""
+The controller's ROS node and its telemetry messages.
+
+The node converts messages, calls the input supervisor and the controller, and publishes the
+torques, telemetry and diagnostics.
+"""
