@@ -292,11 +292,17 @@ class Judgement:
                 return in_windows(t, [bounds])
         raise KeyError(f'no phase {name!r} in {[p.name for p in self.phases]}')
 
+    def settled(self, t: np.ndarray) -> np.ndarray:
+        """Select the samples after the contact transient (all of a run started in contact)."""
+        if not self.free_space_start:
+            return np.ones(np.shape(t), dtype=bool)
+        return np.asarray(t >= self.onset + CONTACT_TRANSIENT)
+
     def impact(self, t: np.ndarray) -> np.ndarray:
         """Select the contact transient of a free-space start (none for an in-contact start)."""
         if not self.free_space_start:
             return np.zeros(np.shape(t), dtype=bool)
-        return (t >= self.onset) & ~(t >= self.onset + CONTACT_TRANSIENT)
+        return (t >= self.onset) & ~self.settled(t)
 
     @property
     def impact_excess(self) -> float:

@@ -61,7 +61,7 @@ from phri_controller.description.timeline import (
     Timeline,
     TimelinePlayer,
 )
-from phri_controller.ros_common.environment import ros_environment
+from phri_controller.ros_common.environment import adopt_ros_environment, ros_environment
 
 STARTUP_TIMEOUT = 60.0  # s of wall time for the graph to come up
 STOP_TIMEOUT = 20.0  # s of wall time for a node to finish after SIGINT
@@ -192,9 +192,7 @@ class Runner:
         robot: RobotProfile | None = None,
         approach_force: float | None = None,
     ) -> None:
-        os.environ['ROS_DOMAIN_ID'] = env['ROS_DOMAIN_ID']
-        os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = env['ROS_AUTOMATIC_DISCOVERY_RANGE']
-        os.environ.setdefault('ROS_LOG_DIR', env['ROS_LOG_DIR'])
+        adopt_ros_environment(env)
         from geometry_msgs.msg import TwistStamped, WrenchStamped
         from phri_controller.ros_common.messages import stamp_to_sec
         from phri_controller.ros_common.process import init_context, SpinLoop

@@ -29,20 +29,31 @@ DOMAIN_IDS = range(1, 102)  # the DDS domains that need no extra port configurat
 
 
 def ros_environment(
-    log_dir: Path, domain_id: int | None = None, base: Mapping[str, str] | None = None
+    log_dir: Path,
+    domain_id: int | None = None,
+    base: Mapping[str, str] | None = None,
+    domain_ids: range = DOMAIN_IDS,
 ) -> dict[str, str]:
     """
     Return ``base`` (default ``os.environ``) with a graph's ROS settings.
 
     ``domain_id`` wins over ``ROS_DOMAIN_ID`` in ``base``; without either a random domain of
-    :data:`DOMAIN_IDS` is chosen, so two runs on one machine rarely meet. Discovery stays on the
-    local host unless ``base`` says otherwise; rcl's logs go to ``log_dir``.
+    ``domain_ids`` is chosen, so two runs on one machine rarely meet (tools that run beside a
+    demo draw from another range). Discovery stays on the local host unless ``base`` says
+    otherwise; rcl's logs go to ``log_dir``.
     """
     env = dict(os.environ if base is None else base)
     if domain_id is not None:
         env['ROS_DOMAIN_ID'] = str(domain_id)
-    env.setdefault('ROS_DOMAIN_ID', str(random.SystemRandom().choice(DOMAIN_IDS)))
+    env.setdefault('ROS_DOMAIN_ID', str(random.SystemRandom().choice(domain_ids)))
     env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     env['ROS_LOG_DIR'] = str(log_dir)
     env.setdefault('RCUTILS_COLORIZED_OUTPUT', '0')
     return env
+
+
+def adopt_ros_environment(env: Mapping[str, str]) -> None:
+    """Put a graph's domain and discovery range into this process (for its own rclpy nodes)."""
+    for key in ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE'):
+        os.environ[key] = env[key]
+    os.environ.setdefault('ROS_LOG_DIR', env['ROS_LOG_DIR'])

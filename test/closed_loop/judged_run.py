@@ -25,7 +25,7 @@ torque judgements below use). The user's command: the scenario's timeline (force
 the force after the paper's ramp, computed by the judge from the scenario alone
 (``force_ramp_rate``, from 0 at ``engage_at``). A run engaged in free space is judged by the
 engage flow: the ramp starts at the ground-truth contact onset from the approach force
-(``B_d[z] * approach_speed``); the first :data:`CONTACT_TRANSIENT` s after the onset are the
+(``B_d[z] * approach_speed``); the first ``judge.CONTACT_TRANSIENT`` s after the onset are the
 impact, judged on their own (``impact_excess``), and the paper's force claims start after them
 (``settled``).
 """
@@ -40,7 +40,6 @@ from typing import Any
 import numpy as np
 from phri_controller.analysis import metrics as mx
 from phri_controller.analysis.judge import (
-    CONTACT_TRANSIENT,
     in_windows,
     judge,
     Judgement,
@@ -101,9 +100,7 @@ class JudgedRun:
     @property
     def settled(self) -> np.ndarray:
         """Return the samples after the contact transient (all of a run started in contact)."""
-        if not self.free_space_start:
-            return np.ones(self.t.shape, dtype=bool)
-        return self.t >= self.onset + CONTACT_TRANSIENT
+        return self.judgement.settled(self.t)
 
     @property
     def impact(self) -> np.ndarray:

@@ -232,8 +232,8 @@ def test_without_the_damping_the_wrist_singularity_trips_the_speed_guard():
     The same start with an undamped J+: why the damping is there (and the test can fail).
 
     A joint speeds up until the guard faults at 0.9 of its rated speed; the passive hold then
-    brakes it without overshooting the rated speed (0.90 measured; before its damping was capped
-    at M_ii / passive_time_constant, the hold itself threw the joints to 3.9x their rated speed).
+    brakes it without overshooting the rated speed (its damping is capped at
+    M_ii / passive_time_constant, so the hold itself cannot throw the joints).
     """
     r = near_singular_jaco(4, offset=0.02, damping=0.0)
     assert r['mode'] is Mode.FAULTED and r['fault'].kind is FaultKind.JOINT_SPEED, r['fault']

@@ -50,8 +50,9 @@ def test_the_judge_gives_the_same_numbers_from_the_trace_and_from_the_bag(tmp_pa
     params = ControllerParams.from_dict(controller_section(load_scenario(SCENARIO), profile))
     timeline = Timeline.from_dict(load_scenario(SCENARIO)['runner'])
     phases = mx.phases_from_timeline(json.loads(timeline.to_json()), DURATION)
+    trace_signals = RunSignals.from_trace(result.trace)
     from_trace = judge(
-        RunSignals.from_trace(result.trace),
+        trace_signals,
         phases,
         JudgeSettings(
             params.force_ramp_rate,
@@ -68,8 +69,9 @@ def test_the_judge_gives_the_same_numbers_from_the_trace_and_from_the_bag(tmp_pa
     t0 = timeline_origin(bag, runner)
     settings = judge_settings(bag)
     assert settings.notes == ()  # the run record carries everything the judge needs
+    bag_signals = RunSignals.from_bag(bag, t0)
     from_bag = judge(
-        RunSignals.from_bag(bag, t0),
+        bag_signals,
         mx.phases_from_timeline(runner, last_stamp(bag, t0)),
         settings,
         data_end=last_stamp(bag, t0),
@@ -81,7 +83,11 @@ def test_the_judge_gives_the_same_numbers_from_the_trace_and_from_the_bag(tmp_pa
     assert from_bag.start == pytest.approx(from_trace.start, abs=1e-9)
     assert from_bag.start_force == from_trace.start_force == params.approach_force
     assert from_bag.phases == from_trace.phases
-    assert from_bag.windows.end == from_trace.windows.end
+    for name in ('misalignment_deg', 'tool_velocity'):  # the alignment and tracking inputs
+        t_bag, v_bag = getattr(bag_signals, name)
+        t_trace, v_trace = getattr(trace_signals, name)
+        np.testing.assert_allclose(t_bag, t_trace, rtol=0.0, atol=1e-9, err_msg=name)
+        np.testing.assert_allclose(v_bag, v_trace, rtol=0.0, atol=1e-9, err_msg=name)
     trace, recorded = from_trace.truth, from_bag.truth
     assert trace is not None and recorded is not None
     np.testing.assert_allclose(recorded.t, trace.t, rtol=0.0, atol=1e-9)
@@ -104,6 +110,7 @@ def test_the_judge_gives_the_same_numbers_from_the_trace_and_from_the_bag(tmp_pa
     np.testing.assert_allclose(
         moved.position_error_commanded, tracked.position_error_commanded, rtol=0.0, atol=1e-9
     )
+    np.testing.assert_allclose(moved.velocity, tracked.velocity, rtol=0.0, atol=1e-9)
     for phase in phases:
         assert np.array_equal(
             from_bag.phase_mask(recorded.t, phase.name), from_trace.phase_mask(trace.t, phase.name)

@@ -55,7 +55,7 @@ MS = 1_000_000  # ns
 START_TIMEOUT = 60.0  # s: PyBullet start + discovery on a loaded 2-core machine
 WAIT = 30.0  # s: bound of every other wait
 # "At rest" in hold: joint friction of eq. (68) with an exact sgn() leaves a chatter of a few
-# mrad/s on the wrist joints (measured ~5e-3 rad/s on right_w2 in plane_friction).
+# mrad/s on the wrist joints.
 REST_SPEED = 0.02  # rad/s
 QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 
@@ -331,8 +331,7 @@ def test_effort_moves_arm_and_timeout_holds_position(ros_process, ros_client):
     assert v1[6] - v0[6] < -0.02, (v0, v1)
     assert ns(states[-1].header.stamp) - ns(states[0].header.stamp) == 99 * MS
     # the ground-truth tool twist of each state: still in the hold, moving with the push (the
-    # fastest pushed state measured 9.7-10.4 mm/s; the last one's speed varies with the hold's
-    # torque when the push starts, 8.8 mm/s once in a run that asked for 1 cm/s there)
+    # last pushed state's speed varies with the hold's torque when the push starts)
     probe.spin_until(
         lambda: (
             probe.seen.tool_twist

@@ -15,7 +15,7 @@
 """
 The honest plant: the skin's stick-slip friction and the plant's mismatch against the model.
 
-The friction law on its own (sim_bridge.models.stick_slip_friction) and in the world, where a
+The friction law on its own (sim_bridge.contact.stick_slip_friction) and in the world, where a
 tool pushed along the plane by a known force is judged from where it really went (Pinocchio's
 kinematics of the joint states); the mismatch from the plant PyBullet really simulates. No ROS.
 """

@@ -36,8 +36,8 @@ One run, one machine, every number next to its floor (docs/bench.md says what ea
    (:mod:`.ros_nodes`): recorder_node alone on seven topics at 1 kHz of wall time.
 7. ``reference``: a fixed pure-Python and a fixed small-array numpy workload; every time is also
    given in units of them (``*_per_ref``), so runs on two machines can be compared.
-8. cProfile of the control step (``bench_profile_control.txt``) and of the controller node
-   (``bench_profile_ros.txt``), beside the JSON.
+8. cProfile of the control step (``bench_profile_control_<robot>.txt``) and of the controller
+   node (``bench_profile_ros_<robot>.txt``), beside the JSON.
 9. ``ablations`` (:mod:`.ablations`): each in-process optimisation off and on in the same run,
    in interleaved blocks (so a load change hits both).
 

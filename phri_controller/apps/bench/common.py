@@ -24,14 +24,13 @@ import cProfile
 from dataclasses import dataclass
 import io
 import math
-import os
 from pathlib import Path
 import pstats
 import time
 from typing import Any, Callable
 
 import numpy as np
-from phri_controller.ros_common.environment import ros_environment
+from phri_controller.ros_common.environment import adopt_ros_environment, ros_environment
 
 SCENARIO = 'plane_friction'
 # The timed closed loops start pressing (1 mm in), so that their steps are the contact steps a
@@ -112,9 +111,11 @@ def finite_positive(value: Any, path: str = '') -> list[str]:
     return [] if math.isfinite(value) and value > 0 else [path]
 
 
+BENCH_DOMAIN_IDS = range(120, 200)  # not phri demo's: a bench beside a demo does not meet it
+
+
 def graph_environment(log_dir: Path) -> dict[str, str]:
     """Return a measured graph's environment and adopt its domain here (the bench's own nodes)."""
-    env = ros_environment(log_dir)
-    for key in ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE'):
-        os.environ[key] = env[key]
+    env = ros_environment(log_dir, domain_ids=BENCH_DOMAIN_IDS)
+    adopt_ros_environment(env)
     return env

@@ -169,7 +169,7 @@ def _cell_label(rows: Sequence[Mapping[str, Any]]) -> str:
     return ''.join(FAILURE_LETTERS.get(m, '?') for m in order)
 
 
-def fault_kind(reason: str) -> str:
+def fault_pattern(reason: str) -> str:
     """Return a fault reason with its numbers taken out, to group cells by how they faulted."""
     return re.sub(r'(?<![\w.])[-+]?\d[\d.]*(e[-+]?\d+)?', '#', reason).strip()
 
@@ -319,7 +319,7 @@ def summary_markdown(
     groups: dict[str, list[Mapping[str, Any]]] = {}
     for r in failed:
         how = (
-            f'fault: {fault_kind(r["fault"])}'
+            f'fault: {fault_pattern(r["fault"])}'
             if r['fault']
             else f'out of tolerance: {r["failure"]}'
         )
