@@ -27,17 +27,27 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>pinocchio</exec_depend>
+  <exec_depend>coal</exec_depend>
   <exec_depend>python3-numba</exec_depend>
+  <!-- nothing imports scipy: numba's np.linalg (svd, solve) calls LAPACK through it -->
   <exec_depend>python3-scipy</exec_depend>
-  <!-- not in rosdep's base keys: installed with pip (requirements.txt) -->
-  <!-- pybullet, example-robot-data, mcap, mcap-ros2-support -->
+  <exec_depend>python3-pybullet-pip</exec_depend>
+  <!-- brings the mcap library (and zstandard, lz4) with it -->
+  <exec_depend>mcap-ros2-support</exec_depend>
+  <!-- no rosdep key: pip install -r requirements.txt brings these (example-robot-data is also
+       found as the ROS package ros-jazzy-example-robot-data, through the ament index);
+       ray only for phri sweep's optional Ray runner -->
+  <!-- example-robot-data, zstandard, ray -->
 
   <test_depend>ament_copyright</test_depend>
   <test_depend>ament_flake8</test_depend>
   <test_depend>ament_pep257</test_depend>
   <test_depend>python3-mypy</test_depend>
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-pytest-timeout</test_depend>
+  <test_depend>python3-pytest-xdist</test_depend>
   <test_depend>python3-hypothesis</test_depend>
+  <test_depend>python3-rosbags-pip</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -68,13 +68,25 @@ def package_share(package: str) -> Path | None:
         return None
 
 
+ERD_PACKAGE = 'example-robot-data'  # the ROS package's name and the pip distribution's
+
+
 def example_robot_data_dir() -> Path:
-    """Return example-robot-data's share folder (robots/ holds the URDFs and meshes)."""
+    """
+    Return example-robot-data's share folder (robots/ holds the URDFs and meshes).
+
+    The ROS package (``ros-jazzy-example-robot-data``, found through the ament index) wins; else
+    the pip distribution's (cmeel) share folder.
+    """
+    share = package_share(ERD_PACKAGE)
+    if share is not None and (share / 'robots').is_dir():
+        return share
     try:
-        dist = importlib.metadata.distribution('example-robot-data')
+        dist = importlib.metadata.distribution(ERD_PACKAGE)
     except importlib.metadata.PackageNotFoundError:
         raise FileNotFoundError(
-            'example-robot-data is not installed (pip install example-robot-data)'
+            'example-robot-data is not installed (rosdep install, or pip install '
+            'example-robot-data)'
         )
     path = Path(str(dist.locate_file('cmeel.prefix/share/example-robot-data')))
     if not (path / 'robots').is_dir():

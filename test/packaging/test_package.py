@@ -22,6 +22,7 @@ launch file) is what the code finds.
 
 from __future__ import annotations
 
+import ast
 import os
 from pathlib import Path
 import re
@@ -37,30 +38,125 @@ REPO = Path(__file__).resolve().parents[2]
 EXECUTABLES = ('sim_bridge_node', 'controller_node', 'recorder_node', 'phri')
 
 
-def test_package_xml_declares_what_the_code_imports():
+# top-level import -> the rosdep key (a ROS package or a rosdep rule) that installs it
+EXEC_KEYS = {
+    'ament_index_python': 'ament_index_python',
+    'builtin_interfaces': 'builtin_interfaces',
+    'coal': 'coal',
+    'diagnostic_msgs': 'diagnostic_msgs',
+    'geometry_msgs': 'geometry_msgs',
+    'hppfcl': 'coal',  # coal's former name, imported where an older Pinocchio install has it
+    'launch': 'launch',
+    'launch_ros': 'launch_ros',
+    'matplotlib': 'python3-matplotlib',
+    'mcap': 'mcap-ros2-support',  # the mcap library comes with it
+    'mcap_ros2': 'mcap-ros2-support',
+    'numba': 'python3-numba',
+    'numpy': 'python3-numpy',
+    'pinocchio': 'pinocchio',
+    'pybullet': 'python3-pybullet-pip',
+    'pybullet_utils': 'python3-pybullet-pip',
+    'rcl_interfaces': 'rcl_interfaces',
+    'rclpy': 'rclpy',
+    'rosgraph_msgs': 'rosgraph_msgs',
+    'sensor_msgs': 'sensor_msgs',
+    'std_msgs': 'std_msgs',
+    'std_srvs': 'std_srvs',
+    'yaml': 'python3-yaml',
+}
+# imports no rosdep key installs: the pip requirement (requirements.txt) that brings each
+PIP_ONLY = {
+    'ray': 'ray',  # phri sweep --ray only
+    'zstandard': 'mcap',  # a dependency of the mcap library
+}
+TEST_KEYS = {
+    'ament_copyright': 'ament_copyright',
+    'ament_flake8': 'ament_flake8',
+    'ament_pep257': 'ament_pep257',
+    'hypothesis': 'python3-hypothesis',
+    'mypy': 'python3-mypy',
+    'pytest': 'python3-pytest',
+    'rosbags': 'python3-rosbags-pip',
+}
+
+
+def third_party_imports(*roots: str) -> dict[str, set[str]]:
+    """Return top-level import -> the files that import it, for imports outside the project."""
+    local = {'phri_controller', 'sim_bridge'} | {
+        p.stem for p in (REPO / 'test').rglob('*.py')
+    }  # the tests' own helper modules
+    found: dict[str, set[str]] = {}
+    for root in roots:
+        for path in (REPO / root).rglob('*.py'):
+            for node in ast.walk(ast.parse(path.read_text())):
+                if isinstance(node, ast.Import):
+                    names = [a.name for a in node.names]
+                elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+                    names = [node.module]
+                else:
+                    continue
+                for name in names:
+                    top = name.split('.')[0]
+                    if top not in sys.stdlib_module_names and top not in local:
+                        found.setdefault(top, set()).add(str(path.relative_to(REPO)))
+    return found
+
+
+def declared(tag: str) -> set[str]:
+    root = ET.parse(REPO / 'package.xml').getroot()
+    return {e.text for e in root.iter(tag)}
+
+
+def requirements() -> set[str]:
+    text = (REPO / 'requirements.txt').read_text()
+    return {m.lower() for m in re.findall(r'^([A-Za-z0-9_.-]+)==', text, re.M)}
+
+
+def test_package_xml_is_format_3_for_an_ament_python_package():
     root = ET.parse(REPO / 'package.xml').getroot()
     assert root.get('format') == '3' and root.findtext('name') == 'phri_controller'
     assert root.find('export/build_type').text == 'ament_python'
-    declared = {e.text for e in root if e.tag.endswith('depend')}
-    imported = set()
-    for path in list((REPO / 'phri_controller').rglob('*.py')) + list(
-        (REPO / 'sim_bridge').rglob('*.py')
-    ):
-        imported |= set(re.findall(r'^\s*(?:from|import) (\w+)', path.read_text(), re.M))
-    ros_packages = {
-        'rclpy',
-        'std_msgs',
-        'std_srvs',
-        'sensor_msgs',
-        'geometry_msgs',
-        'rosgraph_msgs',
-        'diagnostic_msgs',
-        'rcl_interfaces',
-        'builtin_interfaces',
-        'ament_index_python',
-    }
-    missing = (imported & ros_packages) - declared
+
+
+def test_every_import_of_the_package_is_a_declared_exec_depend():
+    keys = declared('exec_depend')
+    unknown, missing = [], []
+    imports = third_party_imports('phri_controller', 'sim_bridge', 'launch')
+    for name, files in sorted(imports.items()):
+        if name in PIP_ONLY:
+            assert PIP_ONLY[name] in requirements(), f'{name}: needs {PIP_ONLY[name]} (pip)'
+        elif name not in EXEC_KEYS:
+            unknown.append(f'{name} ({sorted(files)[0]})')
+        elif EXEC_KEYS[name] not in keys:
+            missing.append(f'{EXEC_KEYS[name]} (for {name}, {sorted(files)[0]})')
+    assert not unknown, f'imports with no rosdep key in this test: {unknown}'
+    assert not missing, f'package.xml lacks <exec_depend> {missing}'
+
+
+def test_every_import_of_the_tests_is_a_declared_dependency():
+    keys = declared('test_depend') | declared('exec_depend')
+    imports = third_party_imports('test')
+    unknown = sorted(set(imports) - set(TEST_KEYS) - set(EXEC_KEYS) - set(PIP_ONLY))
+    assert not unknown, f'test imports with no rosdep key in this test: {unknown}'
+    missing = sorted(
+        {TEST_KEYS.get(n) or EXEC_KEYS.get(n) for n in imports if n not in PIP_ONLY} - keys
+    )
     assert not missing, f'package.xml lacks {missing}'
+
+
+def test_the_pytest_plugins_the_suite_needs_are_test_depends():
+    ini = (REPO / 'pytest.ini').read_text()
+    keys = declared('test_depend')
+    assert '--timeout' in ini and 'python3-pytest-timeout' in keys
+    make = (REPO / 'Makefile').read_text()
+    assert '--dist loadgroup' in make and 'python3-pytest-xdist' in keys
+
+
+def test_the_import_check_finds_an_undeclared_import(tmp_path, monkeypatch):
+    (tmp_path / 'phri_controller').mkdir()
+    (tmp_path / 'phri_controller' / 'mod.py').write_text('import numpy\nimport nonesuch.sub\n')
+    monkeypatch.setattr(sys.modules[__name__], 'REPO', tmp_path)
+    assert set(third_party_imports('phri_controller')) == {'numpy', 'nonesuch'}
 
 
 @pytest.mark.slow
