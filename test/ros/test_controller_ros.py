@@ -42,6 +42,12 @@ START_TIMEOUT = (
 )
 
 JOINT_NAMES = load_robot('baxter').joints  # the robot these tests drive
+# The sim's command_timeout (wall time): 1 s, not the default 0.2 s. A controller descheduled for
+# 0.2 s on a loaded 2-core machine lets the lockstep sim hold and step on its own; running again,
+# the controller finds its newest joint state behind /clock by more than input_timeout and faults
+# to the safe state, as it should (docs/safety.md). These tests are about pressing and
+# sliding, not about that recovery.
+SIM_COMMAND_TIMEOUT = 'command_timeout:=1.0'
 QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 
 
@@ -140,7 +146,9 @@ def test_engage_press_slide_and_disengage_over_ros(ros_process, ros_client, join
     Judged on the sim's ground truth (contact force, tool velocity), not on the controller's view.
     """
     order = 'joints:=[' + ','.join(joints) + ']'
-    sim = ros_process('sim_bridge_node', '-p', 'scenario:=plane_friction', '-p', order)
+    sim = ros_process(
+        'sim_bridge_node', '-p', 'scenario:=plane_friction', '-p', order, '-p', SIM_COMMAND_TIMEOUT
+    )
     ctl = ros_process(
         'controller_node',
         '-p',
@@ -285,7 +293,15 @@ def test_panda_controller_takes_its_model_from_robot_description(
     engage = ros_client.node.create_client(SetBool, topics.ENGAGE)
     refused = ros_client.call(engage, SetBool.Request(data=True), timeout=START_TIMEOUT)
     assert not refused.success and 'waiting for /robot_description' in refused.message
-    sim = ros_process('sim_bridge_node', '-p', 'robot:=panda', '-p', 'scenario:=plane_friction')
+    sim = ros_process(
+        'sim_bridge_node',
+        '-p',
+        'robot:=panda',
+        '-p',
+        'scenario:=plane_friction',
+        '-p',
+        SIM_COMMAND_TIMEOUT,
+    )
     probe = Probe(ros_client)
     assert ros_client.spin_until(
         lambda: probe.filtered is not None and probe.contact is not None and probe.t is not None,
