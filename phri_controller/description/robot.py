@@ -72,6 +72,7 @@ PROFILE_KEYS = (
     'joints',
     'base_frame',
     'sensor',
+    'effort_includes_gravity',
     'remove',
     'tool',
     'limits',
@@ -184,6 +185,10 @@ class RobotProfile:
     tool: ToolGeometry = ToolGeometry()
     effort_limits: Mapping[str, float] = field(default_factory=dict)
     velocity_limits: Mapping[str, float] = field(default_factory=dict)
+    # True: the robot applies exactly the commanded joint torque (our sim); False: it adds its own
+    # gravity compensation to the command (Franka's FCI, Kinova's torque mode, an unsuppressed
+    # Baxter), so the controller must leave its gravity model out (docs/robots.md)
+    effort_includes_gravity: bool = True
     postures: Mapping[str, tuple[float, ...]] = field(default_factory=dict)
     controller: Mapping[str, Any] = field(default_factory=dict)
     sim: Mapping[str, Any] = field(default_factory=dict)
@@ -292,11 +297,20 @@ def profile_from_dict(data: Mapping[str, Any], source: Path | None = None) -> Ro
         tool=ToolGeometry.from_dict(_mapping(data.get('tool'), 'tool', None)),
         effort_limits=_limits(limits.get('effort'), joints, 'limits.effort'),
         velocity_limits=_limits(limits.get('velocity'), joints, 'limits.velocity'),
+        effort_includes_gravity=_flag(
+            data.get('effort_includes_gravity', True), 'effort_includes_gravity'
+        ),
         postures=postures,
         controller=dict(_mapping(data.get('phri_controller'), 'phri_controller', None)),
         sim=dict(_mapping(data.get('sim_bridge'), 'sim_bridge', None)),
         source=source,
     )
+
+
+def _flag(value: Any, where: str) -> bool:
+    if not isinstance(value, bool):
+        raise ValueError(f'{where}: must be true or false, got {value!r}')
+    return value
 
 
 def _mapping(value: Any, where: str, allowed: set[str] | None) -> Mapping[str, Any]:

@@ -117,6 +117,7 @@ def test_the_tool_mass_sits_at_its_centre_of_mass() -> None:
             r'limits.effort.panda_joint1',
         ),
         (lambda d: d.update(gains=1), r"unknown key\(s\) \['gains'\]"),
+        (lambda d: d.update(effort_includes_gravity='no'), r'effort_includes_gravity: must be'),
         (lambda d: d['tool'].update(r_R=0.01), r'0 < r_off < r_R'),
         (lambda d: d['postures'].update(bad=[0.0] * 6), r'postures.bad'),
         (lambda d: d.update(remove=['panda_link8']), r"sensor link 'panda_link8' is removed"),
