@@ -36,6 +36,7 @@ COMMAND_MODULES = (
     'phri_controller.apps.params',  # params
     'phri_controller.apps.bench.cli',  # bench
     'phri_controller.apps.sweep.cli',  # sweep
+    'phri_controller.apps.results',  # results
 )
 
 
