@@ -244,6 +244,9 @@ def render(measured: Mapping[str, Any]) -> str:
         '',
         _run_line('headless', 'headless (deterministic: seed 0, lockstep)', measured),
         _run_line('ros', 'over ROS (the nodes as processes, recorded by recorder_node)', measured),
+        '- speed: `phri bench` of '
+        + (', '.join((measured.get('bench') or {}).get('robots', {})) or 'no robot')
+        + '.',
         '',
         'To measure again and regenerate this page (about 1-2 min per paper scenario):',
         '',
