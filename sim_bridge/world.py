@@ -34,7 +34,9 @@ Physics (docs/sim.md; the contract it serves is docs/architecture.md):
   ``ft_sensor`` frame about its origin, plus the tool's own load, bias, drift, low-pass, delay
   and noise;
 * the actuators: the torque command saturates at the effort limits and the applied torque follows
-  it through a first-order lag (``sim_bridge.actuator``);
+  it through a first-order lag (``sim_bridge.actuator``); a robot whose profile says
+  ``effort_includes_gravity: false`` (Franka's FCI) adds the plant's own gravity torque G(q) to
+  that, as its torque interface does;
 * joint sensing (:class:`sim_bridge.sensing.JointSensing`): :meth:`SimWorld.joint_state` is what
   the robot publishes; :meth:`SimWorld.true_joint_state` is the exact state (docs/sim.md, "Joint
   sensing" and "Actuator").
@@ -158,6 +160,8 @@ class SimWorld:
         self._kp = np.array(config.hold.kp)
         self._kd = np.array(config.hold.kd)
         self._torque_alpha = lag_alpha(config.actuator.time_constant, DT)
+        # the robot adds its own gravity compensation to the command (docs/robots.md)
+        self._adds_gravity = not robot.effort_includes_gravity
         self._ft_sensor = FtSensor(config.sensor, tool, np.array(GRAVITY), self._tool_velocity)
         self._joint_sensing = JointSensing(config.joint_sensing, self.n)
 
@@ -206,7 +210,7 @@ class SimWorld:
         ``advance``: a physics step happened (the sensor's filter, delay and drift move on).
         """
         self._q, self._qd = self._read_joints()
-        self._joint_sensing.update(self._q, self._qd, self._effort, advance)
+        self._joint_sensing.update(self._q, self._qd, self._applied, advance)
         self._sensor_pos, self._sensor_rot = self._link_frame(self._links[SENSOR_FRAME])
         centre = self._sensor_pos - self.tool.r_off * self._sensor_rot[:, 2]
         self._contact = self._surface_contact.update(centre, advance, self._steps)
@@ -239,8 +243,7 @@ class SimWorld:
         self._friction_torque = np.zeros(self.n)
         self._set_joints(np.array(self.config.start_joints), np.zeros(self.n))
         # the arm was at rest, held: its actuators already deliver its gravity torque
-        g = self.gravity_torque(np.array(self.config.start_joints))
-        self._effort = np.clip(g, -self.effort_limits, self.effort_limits)
+        self._start_effort(np.array(self.config.start_joints))
         self._ft_sensor.reset(self.seed)
         self._joint_sensing.reset(self.seed)
         self._refresh()
@@ -264,11 +267,17 @@ class SimWorld:
         self._holding = False
         self._surface_contact.restart()
         # as if held there: the actuators deliver the new posture's gravity torque
-        self._effort = np.clip(self.gravity_torque(q), -self.effort_limits, self.effort_limits)
+        self._start_effort(q)
         if settle_sensor:
             self._ft_sensor.restart(keep_drift=True)
         self._joint_sensing.restart()
         self._refresh(advance=False)
+
+    def _start_effort(self, q: np.ndarray) -> None:
+        """Set the actuators as if holding ``q`` at rest (the command: :meth:`command_gravity`)."""
+        self._effort = np.clip(self.command_gravity(q), -self.effort_limits, self.effort_limits)
+        self._robot_gravity = self.gravity_torque(q) if self._adds_gravity else np.zeros(self.n)
+        self._applied = self._effort + self._robot_gravity
 
     def _validated(self, value: np.ndarray, name: str) -> np.ndarray:
         try:
@@ -297,16 +306,25 @@ class SimWorld:
             )
         )
 
+    def command_gravity(self, q: np.ndarray | None = None) -> np.ndarray:
+        """Return the gravity torque a command must carry: G(q), or zero if the robot adds it."""
+        return np.zeros(self.n) if self._adds_gravity else self.gravity_torque(q)
+
     def hold_torque(self) -> np.ndarray:
-        """Position hold: PD around the position latched when the hold began, plus G(q)."""
-        return self.gravity_torque() + self._kp * (self._hold_q - self._q) - self._kd * self._qd
+        """Position hold: PD around the position latched when the hold began, plus G(q).
+
+        The command carries G only where the robot does not add it itself.
+        """
+        return self.command_gravity() + self._kp * (self._hold_q - self._q) - self._kd * self._qd
 
     def step(self, effort: np.ndarray | None) -> None:
         """
         Run one 1 ms physics step with joint torques ``effort`` or, for ``None``, a position hold.
 
         ``effort`` in the robot's joint order, N*m, saturated to the URDF limits; the applied
-        torque follows it through the actuator's first-order lag (``sim_bridge.actuator``).
+        torque follows it through the actuator's first-order lag (``sim_bridge.actuator``), plus
+        the plant's G(q) where the robot adds its own gravity (``effort_includes_gravity``
+        false).
 
         Bad input raises ValueError and leaves the state untouched.
         """
@@ -322,6 +340,9 @@ class SimWorld:
         command = np.clip(command, -self.effort_limits, self.effort_limits)
         a = self._torque_alpha  # in this form a = 1 (no lag) applies the command exactly
         self._effort = (1.0 - a) * self._effort + a * command
+        if self._adds_gravity:  # the robot's own gravity compensation, at the state now
+            self._robot_gravity = self.gravity_torque()
+        self._applied = self._effort + self._robot_gravity
         if self.config.joint_friction.enabled:
             self._friction_torque = joint_friction_torque(self._qd, *self._friction)
         else:
@@ -331,7 +352,7 @@ class SimWorld:
             self.robot,
             self._joints,
             p.TORQUE_CONTROL,
-            forces=list(self._effort - self._friction_torque),
+            forces=list(self._applied - self._friction_torque),
         )
         if self._contact.in_contact:
             c.applyExternalForce(
@@ -377,9 +398,10 @@ class SimWorld:
         Return the ground truth: exact q (rad), qdot (rad/s) and applied effort (N*m) now.
 
         The effort is the torque acting in the last step (after saturation and the actuator's
-        lag, incl. the hold torque; joint friction is not part of it).
+        lag, incl. the hold torque and the gravity a robot adds itself; joint friction is not part
+        of it).
         """
-        return self._q.copy(), self._qd.copy(), self._effort.copy()
+        return self._q.copy(), self._qd.copy(), self._applied.copy()
 
     def friction_torque(self) -> np.ndarray:
         """Return the eq. (68) torque that opposed motion in the last step, N*m."""

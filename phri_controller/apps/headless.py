@@ -215,6 +215,7 @@ def run_scenario(
     runner_overrides: Mapping[str, Any] | None = None,
     progress: Callable[[float, HybridController, SimWorld], None] | None = None,
     inject: Callable[[StepInputs], None] | None = None,
+    controller_robot: RobotProfile | None = None,
 ) -> HeadlessResult:
     """
     Run ``scenario`` with ``robot`` (a profile or its name) for its timeline's duration.
@@ -223,6 +224,8 @@ def run_scenario(
     called every step (see :class:`StepInputs`). ``sim_overrides`` is laid over the scenario's
     ``sim_bridge`` section, mapping by mapping (``{'surface': {'contact': {'k_e': 2000.0}}}``);
     ``runner_overrides`` replaces keys of its ``runner`` section (``timeline``, ``duration``).
+    ``controller_robot``: the profile the controller is given (default: the sim's), to run a
+    controller configured for another robot than the one simulated (the same joints).
     """
     sc = load_scenario(scenario)
     if sim_overrides:
@@ -231,7 +234,7 @@ def run_scenario(
         sc['runner'] = {**sc['runner'], **runner_overrides}
     profile = robot if isinstance(robot, RobotProfile) else load_robot(robot)
     world = world_for(sc, profile, seed=seed)
-    ctl = controller_for(sc, profile, controller_overrides)
+    ctl = controller_for(sc, controller_robot or profile, controller_overrides)
     params = ctl.params
     sup = InputSupervisor(ctl)
     timeline = Timeline.from_dict(sc['runner'])

@@ -33,6 +33,8 @@ Modes::
   FAULTED --engage--> ENGAGING (the latch is cleared)
 
 PASSIVE and FAULTED command the passive safe state (gravity compensation plus joint damping).
+Every output, engaged or passive, leaves the model's gravity G^ out for a robot that adds its own
+(the profile's ``effort_includes_gravity`` false, :func:`.law.robot_command`).
 A fault (:meth:`HybridController.fault`, or one the controller detects itself: a non-finite
 effort or input, a joint near a position limit or too fast, no contact found after
 ``max_approach_travel``, the end of the retract after ``max_contact_force``) latches its reason
@@ -682,7 +684,8 @@ class HybridController:
         damping = safety.passive_damping(
             self._joint_damping, kin.M, self.params.passive_time_constant
         )
-        return safety.passive_effort(kin.G, qdot, damping, self._model.velocity_limits)
+        effort = safety.passive_effort(kin.G, qdot, damping, self._model.velocity_limits)
+        return law.robot_command(effort, kin.G, self.robot.effort_includes_gravity)
 
     def _passive_backoff(
         self, dt: float, kin: Kinematics, v_b: Vector, raw_force: float, effort: Vector
@@ -817,7 +820,10 @@ class HybridController:
         tm.misalignment[:] = self._attitude[:4]
         tm.wrench_reference[:3] = (0.0, 0.0, -f_d)
         tm.wrench_reference[3:] = self._attitude[4:]
-        effort = self._effort.copy()  # kept as the torque-rate limiter's memory
+        # a copy: kept as the torque-rate limiter's memory
+        effort = law.robot_command(
+            self._effort, self._model.out.G, self.robot.effort_includes_gravity
+        ).copy()
 
         # passivity bookkeeping (Theorems 5 and 9), from measured quantities
         excess = power - law.essential_dissipation_power(s.v_d, p.environment_damping)

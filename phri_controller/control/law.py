@@ -292,6 +292,18 @@ def computed_torque(
     return M_hat @ a_j + nle_hat - J.T @ wrench_base
 
 
+def robot_command(tau: Vector, G_hat: Vector, effort_includes_gravity: bool) -> Vector:
+    """
+    Return the joint torque to command: ``tau``, less G^ where the robot adds its own gravity.
+
+    Eq. (14) and the passive safe state compute the whole torque the joints must apply, G^
+    included. A robot whose torque interface adds its own gravity compensation to the command
+    (``effort_includes_gravity`` false in its profile: Franka's FCI) would apply gravity twice:
+    it is sent tau - G^. Not from the paper (docs/robots.md).
+    """
+    return tau if effort_includes_gravity else tau - G_hat
+
+
 def nullspace_acceleration(
     J: Matrix,
     J_pinv: Matrix,
