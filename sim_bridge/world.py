@@ -311,7 +311,8 @@ class SimWorld:
         return np.zeros(self.n) if self._adds_gravity else self.gravity_torque(q)
 
     def hold_torque(self) -> np.ndarray:
-        """Position hold: PD around the position latched when the hold began, plus G(q).
+        """
+        Position hold: PD around the position latched when the hold began, plus G(q).
 
         The command carries G only where the robot does not add it itself.
         """

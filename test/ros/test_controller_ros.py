@@ -33,7 +33,6 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 from std_srvs.srv import SetBool, Trigger
-import yaml
 
 pytestmark = pytest.mark.ros
 
@@ -264,24 +263,22 @@ def test_params_file_loads_and_runtime_changes_are_validated(ros_process, ros_cl
     assert ctl.alive()
 
 
-def test_panda_controller_takes_its_model_from_robot_description(
-    ros_process, ros_client, tmp_path
+def test_fr3_controller_takes_its_model_from_robot_description(
+    ros_process, ros_client, fr3_sim_profile
 ):
     """
-    A user profile with ``urdf: topic``: the model is the URDF the sim publishes.
+    The shipped ``fr3`` profile (``urdf: topic``): the model is the URDF the sim publishes.
 
-    As on a real robot (robot_state_publisher's description). Until it arrives the controller
-    refuses to engage; then it presses and slides the 7-joint Panda (judged on the sim's
-    ground-truth contact force and tool velocity, not on the controller's view).
+    As on a real robot (franka_ros2's description): until it arrives the controller refuses to
+    engage; then it presses and slides. The sim is an FR3 as far as the controller can tell
+    (the Panda's URDF named ``fr3_*``) and adds its own gravity to the commands, as Franka's FCI
+    does (``effort_includes_gravity: false`` in both profiles). Judged on the sim's ground-truth
+    contact force and tool velocity, not on the controller's view.
     """
-    profile = yaml.safe_load(load_robot('panda').source.read_text())
-    profile.update(name='my_panda', urdf='topic')
-    path = tmp_path / 'my_panda.yaml'
-    path.write_text(yaml.safe_dump(profile))
     ctl = ros_process(
         'controller_node',
         '-p',
-        f'robot:={path}',
+        'robot:=fr3',
         '-p',
         'scenario:=plane_friction',
         '-p',
@@ -296,7 +293,7 @@ def test_panda_controller_takes_its_model_from_robot_description(
     sim = ros_process(
         'sim_bridge_node',
         '-p',
-        'robot:=panda',
+        f'robot:={fr3_sim_profile}',
         '-p',
         'scenario:=plane_friction',
         '-p',
@@ -308,6 +305,10 @@ def test_panda_controller_takes_its_model_from_robot_description(
         START_TIMEOUT,
     ), ctl.failure_report() + sim.failure_report()
     assert 'model from /robot_description: 7 joints' in ctl.stderr()
+    # the passive safe state, no G in it: the robot's own gravity and the damping hold the arm
+    probe.run_for(0.5)
+    linear = probe.twist.linear
+    assert np.linalg.norm([linear.x, linear.y, linear.z]) < 0.005, linear
     probe.force.publish(Float64(data=10.0))
     probe.engage_contact_control()
     probe.run_for(4.0)  # the 1 cm approach, then the ramp

@@ -138,3 +138,18 @@ def test_a_user_profile_file_loads_by_path(tmp_path: Path) -> None:
     robot = load_robot(str(path))
     assert robot.name == 'my_jaco' and robot.n == 6 and robot.source == path
     assert RobotModel(robot).n == 6
+
+
+def test_the_fr3_profile_models_an_fr3_description_and_refuses_a_panda_one(fr3_urdf):
+    """``urdf: topic``: the model is the robot's description, by the fr3 joint names only."""
+    from phri_controller.control.controller import HybridController
+    from phri_controller.control.params import ControllerParams
+
+    fr3 = load_robot('fr3')
+    assert fr3.urdf == 'topic' and not fr3.effort_includes_gravity
+    assert fr3.joints == tuple(f'fr3_joint{i}' for i in range(1, 8))
+    ctl = HybridController(ControllerParams(), fr3, urdf_text=fr3_urdf)
+    assert ctl.model.joint_names == fr3.joints
+    panda = load_robot('panda').urdf_path().read_text()
+    with pytest.raises(ValueError, match=r"robot 'fr3': URDF has no joint\(s\) \['fr3_joint1'"):
+        HybridController(ControllerParams(), fr3, urdf_text=panda)
