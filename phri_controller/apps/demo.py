@@ -16,7 +16,8 @@
 ``phri demo``: a full ROS run of a scenario, as a launch file would start it.
 
 Starts ``recorder_node``, ``controller_node`` and ``sim_bridge_node`` as separate processes
-(the same three that ``launch/phri.launch.py`` starts on a real ROS install), then plays the
+(:func:`phri_controller.description.graph.sim_graph`, the graph ``launch/sim.launch.py``
+starts on a real ROS install), then plays the
 scenario's command timeline as a user would: it publishes ``~/desired_force`` and
 ``~/desired_velocity`` (re-sent at 10 Hz, so the controller's deadman stays satisfied) and
 calls ``~/zero_ft`` / ``~/engage``. Progress (sim time, live force error) is printed while it
@@ -31,7 +32,6 @@ and thus recorded in the bag, where the report reads it.
 from __future__ import annotations
 
 import argparse
-from datetime import datetime
 import json
 import math
 import os
@@ -44,6 +44,13 @@ from typing import Any, Sequence
 
 from phri_controller.control.params import ControllerParams
 from phri_controller.description import topics
+from phri_controller.description.graph import (
+    DEFAULT_SCENARIO,
+    namespace_of,
+    RECORDED_TOPICS,
+    run_directory,
+    sim_graph,
+)
 from phri_controller.description.robot import (
     DEFAULT_ROBOT,
     load_robot,
@@ -70,29 +77,6 @@ RECORDER_SETTLE = 0.1  # s of sim time between the recorder's subscriptions appe
 # states behind /clock for a moment (its inputs then read as stale) on a loaded machine
 ENGAGE_RETRY = 1.0
 
-RECORDED_TOPICS = (
-    topics.CLOCK,
-    topics.JOINT_STATES,
-    topics.WRIST_FT,
-    topics.CONTACT_WRENCH,
-    topics.SURFACE_NORMAL,
-    topics.TOOL_TWIST_TRUTH,
-    topics.EFFORT_COMMANDS,
-    topics.DIAGNOSTICS,
-    topics.DESIRED_FORCE,
-    topics.DESIRED_VELOCITY,
-    topics.WRENCH_FILTERED,
-    topics.WRENCH_REFERENCE,
-    topics.TOOL_POSE,
-    topics.TOOL_TWIST,
-    topics.TWIST_REFERENCE,
-    topics.MISALIGNMENT,
-    topics.SLIDING_SURFACE,
-    topics.PASSIVITY,
-    topics.RUN,
-    topics.ROBOT_DESCRIPTION,
-)
-
 
 def node_command(module: str, ros_args: Sequence[str]) -> list[str]:
     """Return the command line of one of the package's nodes, run with this interpreter."""
@@ -100,30 +84,24 @@ def node_command(module: str, ros_args: Sequence[str]) -> list[str]:
 
 
 def graph_commands(
-    scenario: str, bag: Path, *, robot: str = DEFAULT_ROBOT, realtime: bool = False
+    scenario: str,
+    bag: Path,
+    *,
+    robot: str = DEFAULT_ROBOT,
+    realtime: bool = False,
+    namespace: str = '',
+    params_file: str = '',
 ) -> dict[str, list[str]]:
-    """Return what `phri demo` (and the launch file) start, in start order."""
-    return {
-        'recorder': node_command(
-            'phri_controller.recording.recorder_node',
-            ['-p', f'output:={bag}', '-p', 'topics:=[' + ','.join(RECORDED_TOPICS) + ']'],
-        ),
-        'controller': node_command(
-            'phri_controller.ros.controller_node',
-            ['-p', f'robot:={robot}', '-p', f'scenario:={scenario}', '-p', 'use_sim_time:=true'],
-        ),
-        'sim': node_command(
-            'sim_bridge.node',
-            [
-                '-p',
-                f'robot:={robot}',
-                '-p',
-                f'scenario:={scenario}',
-                '-p',
-                f'lockstep:={"false" if realtime else "true"}',
-            ],
-        ),
-    }
+    """Return what `phri demo` starts, in start order: :func:`.graph.sim_graph`'s nodes."""
+    nodes = sim_graph(
+        scenario,
+        robot,
+        bag,
+        namespace=namespace,
+        params_file=params_file,
+        lockstep=not realtime,
+    )
+    return {role: spec.command(sys.executable) for role, spec in nodes.items()}
 
 
 class Graph:
@@ -191,6 +169,7 @@ class Runner:
         force_ramp_rate: float | None = None,
         robot: RobotProfile | None = None,
         approach_force: float | None = None,
+        namespace: str = '',
     ) -> None:
         adopt_ros_environment(env)
         from geometry_msgs.msg import TwistStamped, WrenchStamped
@@ -208,6 +187,7 @@ class Runner:
         self.context = init_context([])
         self.node = rclpy.create_node(
             'phri_runner',
+            namespace=namespace or None,  # the graph's (graph.sim_graph)
             context=self.context,
             parameter_overrides=[Parameter('use_sim_time', Parameter.Type.BOOL, True)],
         )
@@ -392,6 +372,8 @@ def run_ros(
     robot: str = DEFAULT_ROBOT,
     duration: float | None = None,
     show_progress: bool = True,
+    namespace: str = '',
+    params_file: str = '',
 ) -> Path:
     """Run ``scenario`` with ``robot`` over ROS; returns the bag directory."""
     sc = load_scenario(scenario)
@@ -402,12 +384,21 @@ def run_ros(
     timeline = Timeline.from_dict(runner_section)
     log_dir = out.parent / '.logs' / out.name
     env = ros_environment(log_dir)
-    graph = Graph(graph_commands(scenario, out, robot=robot), env, log_dir)
+    commands = graph_commands(
+        scenario, out, robot=robot, namespace=namespace, params_file=params_file
+    )
+    graph = Graph(commands, env, log_dir)
     runner = None
     try:
         params = ControllerParams.from_dict(controller_section(sc, profile))
         runner = Runner(
-            env, sc['name'], timeline, params.force_ramp_rate, profile, params.approach_force
+            env,
+            sc['name'],
+            timeline,
+            params.force_ramp_rate,
+            profile,
+            params.approach_force,
+            namespace=namespace_of(namespace),
         )
         runner.wait_ready(graph)
         cpu_start, wall_start = graph.cpu_seconds(), time.monotonic()
@@ -434,10 +425,7 @@ def run_ros(
 
 
 def default_run_dir(scenario: str, robot: str = DEFAULT_ROBOT, root: Path = Path('runs')) -> Path:
-    return (
-        root
-        / f'{Path(scenario).stem}_{Path(robot).stem}_{datetime.now().strftime("%Y%m%d_%H%M%S")}'
-    )
+    return run_directory(scenario, robot, root)
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -447,7 +435,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         p = subparsers.add_parser(name, help=helptext)
         p.add_argument(
             '--scenario',
-            default='plane_friction',
+            default=DEFAULT_SCENARIO,
             help=f'one of {scenario_names()} or a YAML path',
         )
         p.add_argument(
@@ -464,12 +452,20 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
             action='store_true',
             help='no ROS graph: sim and controller in one process',
         )
+        p.add_argument(
+            '--namespace', default='', help="the nodes' namespace (default: the root)"
+        )
+        p.add_argument(
+            '--params-file', default='', help='a ROS params file of yours, for every node'
+        )
         p.add_argument('--no-report', action='store_true')
         p.add_argument('--quiet', action='store_true', help='no progress line')
         p.set_defaults(_run=run)
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.headless and (args.namespace or args.params_file):
+        raise SystemExit('phri demo: --namespace and --params-file need the ROS graph')
     out = args.out or default_run_dir(args.scenario, args.robot)
     print(
         f'phri demo: scenario {args.scenario}, robot {args.robot} -> {out} '
@@ -489,6 +485,8 @@ def run(args: argparse.Namespace) -> int:
             robot=args.robot,
             duration=args.duration,
             show_progress=not args.quiet,
+            namespace=args.namespace,
+            params_file=args.params_file,
         )
     print(f'phri demo: bag written in {time.monotonic() - started:.0f} s: {bag}', flush=True)
     if not args.no_report:

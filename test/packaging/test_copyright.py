@@ -95,7 +95,7 @@ def test_copyright():
         assert main(argv=LINTED) == 0, 'Found errors'
     else:  # the same check, here
         files = python_files(LINTED)
-        for name in ('setup.py', 'launch/phri.launch.py', 'phri_controller/control/law.py'):
+        for name in ('setup.py', 'launch/sim.launch.py', 'phri_controller/control/law.py'):
             assert REPO / name in files, name
         assert Path(__file__) in files
         problems = [f'{f}: {why}' for f in files if (why := header_problem(f.read_text()))]

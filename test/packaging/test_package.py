@@ -192,7 +192,9 @@ def test_colcon_build_installs_the_executables_and_share_files(tmp_path):
     for exe in EXECUTABLES:
         assert (prefix / 'lib' / 'phri_controller' / exe).is_file(), exe  # where `ros2 run` looks
     share = prefix / 'share' / 'phri_controller'
-    assert (share / 'package.xml').is_file() and (share / 'launch' / 'phri.launch.py').is_file()
+    assert (share / 'package.xml').is_file() and all(
+        (share / 'launch' / name).is_file() for name in ('sim.launch.py', 'robot.launch.py')
+    )
     assert {p.stem for p in (share / 'config' / 'scenarios').glob('*.yaml')} >= {
         'plane_frictionless',
         'plane_friction',
