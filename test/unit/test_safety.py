@@ -385,3 +385,32 @@ def test_core_latches_a_fault_until_engaged_again_and_never_returns_non_finite()
     assert ctl.telemetry.fault is None
     ctl.update(0.003, q, np.zeros(7), np.zeros(6))
     assert ctl.engaged
+
+
+@pytest.mark.parametrize('compiled', [True, False], ids=['compiled', 'reference'])
+def test_a_robot_that_adds_gravity_gets_every_output_less_the_model_gravity(compiled):
+    """
+    ``effort_includes_gravity: false``: passive and engaged outputs are those less G^.
+
+    The same steps on two controllers whose profiles differ only in the field, through the
+    compiled step and the reference one.
+    """
+    from dataclasses import replace
+
+    panda = load_robot('panda')
+    params = ControllerParams(compiled_step=compiled, max_effort_rate=0.0)
+    adds, plain = (
+        HybridController(params, replace(panda, effort_includes_gravity=flag))
+        for flag in (False, True)
+    )
+    q, qdot = np.array(panda.posture('down')), np.full(7, 0.01)
+    wrench = np.array([0.1, -0.2, -3.0, 0.01, 0.02, 0.0])
+    G = plain.model.evaluate(q, qdot).G[plain.command_order]
+    for t, engage in ((0.0, False), (0.001, True), (0.002, True), (0.003, True)):
+        for ctl in (adds, plain):
+            if engage:
+                ctl.engage(True)
+        tau_adds, tau_plain = (ctl.update(t, q, qdot, wrench) for ctl in (adds, plain))
+        assert adds.mode == plain.mode
+        np.testing.assert_allclose(tau_adds, tau_plain - G, atol=1e-9)
+    assert plain.engaged and np.abs(G).max() > 10.0
