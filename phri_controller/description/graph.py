@@ -175,7 +175,7 @@ def sim_graph(
     Return the demo's graph, in start order: recorder (if ``bag``), controller, sim.
 
     ``params_file`` (a ROS params file of the user's) goes to every node, under the graph's
-    parameters; with a namespace, key its sections ``/**/phri_controller:`` and so on.
+    parameters; with a namespace, key its sections by the full name (``/NS/phri_controller:``).
     """
     ns, files = namespace_of(namespace), _files(params_file)
     graph: dict[str, NodeSpec] = {}
