@@ -179,6 +179,40 @@ def test_one_step_acceleration_matches_pinocchio_aba(robot: str) -> None:
             )
 
 
+def test_a_robot_that_adds_gravity_applies_the_command_plus_its_own_gravity() -> None:
+    """
+    ``effort_includes_gravity: false``: the joints get tau + G(q), checked against Pinocchio.
+
+    A zero command holds the arm still (the robot's own compensation), the applied torque read
+    back includes G, and the position hold carries no G of its own.
+    """
+    from dataclasses import replace
+
+    profile = replace(load_robot('panda'), effort_includes_gravity=False)
+    ref = Pin(profile)
+    rng = np.random.default_rng(2)
+    with make_world('plane_frictionless', robot=profile, placement={'depth': -0.04}) as world:
+        q0 = world.true_joint_state()[0]
+        for _ in range(200):
+            world.step(np.zeros(world.n))
+        q, qd, applied = world.true_joint_state()
+        assert np.abs(q - q0).max() < 1e-6 and np.abs(qd).max() < 1e-4
+        np.testing.assert_allclose(applied, world.gravity_torque(q), atol=1e-9)
+        for _ in range(5):
+            q, qd = random_free_state(world, ref, rng)
+            tau = rng.uniform(-0.3, 0.3, world.n) * world.effort_limits
+            world.step(tau)
+            qd1 = world.true_joint_state()[1]
+            gravity = pin.computeGeneralizedGravity(ref.model, ref.data, q)
+            qdd_pin = pin.aba(ref.model, ref.data, q, qd, tau + gravity)
+            qdd_sim = (qd1 - qd) / world.dt
+            assert np.max(np.abs(qdd_sim - qdd_pin)) <= 1e-6 * max(1.0, np.max(np.abs(qdd_pin)))
+        world.set_joint_state(q0)
+        for _ in range(200):
+            world.step(None)
+        assert np.abs(world.true_joint_state()[0] - q0).max() < 1e-3
+
+
 def test_gravity_torques_match_pinocchio(free_world: SimWorld, ref: Pin) -> None:
     rng = np.random.default_rng(2)
     for _ in range(20):
