@@ -18,6 +18,9 @@
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>visualization_msgs</exec_depend>
+  <!-- the sim publishes /tf, /tf_static where tf2_msgs is installed (not in the PyPI wheels) -->
+  <exec_depend>tf2_msgs</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
@@ -36,8 +39,9 @@
   <exec_depend>mcap-ros2-support</exec_depend>
   <!-- no rosdep key: pip install -r requirements.txt brings these (example-robot-data is also
        found as the ROS package ros-jazzy-example-robot-data, through the ament index);
-       ray only for phri sweep's optional Ray runner -->
-  <!-- example-robot-data, zstandard, ray -->
+       ray only for phri sweep's optional Ray runner; foxglove-sdk (PyPI) only for
+       phri demo's optional live view (phri demo --foxglove) -->
+  <!-- example-robot-data, zstandard, ray, foxglove-sdk -->
 
   <test_depend>ament_copyright</test_depend>
   <test_depend>ament_flake8</test_depend>

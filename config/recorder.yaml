@@ -19,5 +19,9 @@ recorder:
     poll_period: 0.5
     # free disk space needed to start, MB [>= 0; read-only (fixed at start)]
     min_free_mb: 100.0
+    # write /tf and /tf_static computed from the recorded /joint_states and /robot_description (and not the graph's own /tf, /tf_static) [read-only (fixed at start)]
+    derive_tf: true
+    # derived /tf: one message per this much joint-state time (0 = every state), s [>= 0; read-only (fixed at start)]
+    tf_period: 0.005
     # rclpy executor of the recording loop [one of events, single; read-only (fixed at start)]
     executor: events

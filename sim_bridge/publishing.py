@@ -17,17 +17,23 @@
 The sim node's state topics: ``/clock``, ``/wrist_ft``, the ground truth and ``/joint_states``.
 
 :class:`StatePublisher` owns their publishers and messages (reused every step, every header
-sharing one stamp) and the latched ``/robot_description``; the node says when to publish.
+sharing one stamp), the latched ``/robot_description`` and ``/sim/surface_markers``, and, where
+the tf2_msgs package is installed (a ROS 2 install; the PyPI wheels lack it), ``/tf`` at every
+``TF_DECIMATION``-th state and the latched ``/tf_static`` (the arm's links and the surface, as
+:class:`~phri_controller.description.frames.FrameTree` computes them); the node says when to
+publish.
 """
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+import importlib.util
+from typing import Any, TYPE_CHECKING
 
 from builtin_interfaces.msg import Time
-from geometry_msgs.msg import TwistStamped, Vector3Stamped, WrenchStamped
+from geometry_msgs.msg import TransformStamped, TwistStamped, Vector3Stamped, WrenchStamped
 import numpy as np
 from phri_controller.description import topics
+from phri_controller.description.frames import FrameTree, Transform
 from phri_controller.description.robot import SENSOR_FRAME, TOOL_FRAME
 from phri_controller.ros_common.messages import (
     fill_stamp,
@@ -39,12 +45,30 @@ from phri_controller.ros_common.messages import (
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
+from sim_bridge.markers import surface_markers
+from sim_bridge.scene import surface_shapes, surface_transform
 from std_msgs.msg import String
+from visualization_msgs.msg import MarkerArray
 
 if TYPE_CHECKING:  # the node imports PyBullet only once its parameters are good
     from sim_bridge.world import SimWorld
 
 STATE_QOS = QoSProfile(depth=topics.RECORDED_HISTORY, reliability=ReliabilityPolicy.RELIABLE)
+LATCHED = QoSProfile(
+    depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
+)
+TF_DECIMATION = 5  # /tf at every 5th published state: 200 Hz at the default 1 kHz
+HAVE_TF2_MSGS = importlib.util.find_spec('tf2_msgs') is not None
+
+
+def fill_transform(msg: TransformStamped, t: Transform, stamp: Time) -> TransformStamped:
+    """Write one transform (parent -> child) into a TransformStamped and return it."""
+    msg.header.stamp = stamp
+    msg.header.frame_id, msg.child_frame_id = t.parent, t.child
+    tr, rot = msg.transform.translation, msg.transform.rotation
+    tr.x, tr.y, tr.z = (float(v) for v in t.translation)
+    rot.x, rot.y, rot.z, rot.w = (float(v) for v in t.rotation)
+    return msg
 
 
 class StatePublisher:
@@ -84,16 +108,39 @@ class StatePublisher:
         )
         # the URDF in use, latched (robot_state_publisher's convention): a controller or a
         # recorder that comes later still gets it
-        latched = QoSProfile(
-            depth=1,
-            reliability=ReliabilityPolicy.RELIABLE,
-            durability=DurabilityPolicy.TRANSIENT_LOCAL,
+        self.pub_description = node.create_publisher(String, topics.ROBOT_DESCRIPTION, LATCHED)
+        self.pub_markers = node.create_publisher(
+            MarkerArray, topics.SURFACE_MARKERS, LATCHED
         )
-        self.pub_description = node.create_publisher(String, topics.ROBOT_DESCRIPTION, latched)
+        self.base_frame = world.profile.base_frame
+        self.tf: Any = None  # (TFMessage class, /tf publisher, /tf_static publisher, tree)
+        if HAVE_TF2_MSGS:
+            from tf2_msgs.msg import TFMessage
+
+            self.tf = (
+                TFMessage,
+                node.create_publisher(TFMessage, topics.TF, QoSProfile(depth=100)),
+                node.create_publisher(TFMessage, topics.TF_STATIC, LATCHED),
+                FrameTree(world.description),
+            )
+        self.states = 0  # states published (TF every TF_DECIMATION of them)
 
     def publish_description(self) -> None:
-        """Publish the nominal robot's URDF (what the controller models) on the latched topic."""
-        self.pub_description.publish(String(data=self.world.urdf_path.read_text()))
+        """
+        Publish the latched topics: the nominal robot's URDF (what the controller models).
+
+        Also the surface's markers and, with tf2_msgs, ``/tf_static``.
+        """
+        world = self.world
+        self.pub_description.publish(String(data=world.description))
+        shapes = surface_shapes(world.config.surface, world.human)
+        self.pub_markers.publish(surface_markers(shapes, world.surface_pose, self.base_frame))
+        if self.tf is not None:
+            tf_message, _, pub_static, tree = self.tf
+            static = tree.static_transforms()
+            static.append(surface_transform(self.base_frame, world.surface_pose))
+            stamped = [fill_transform(TransformStamped(), t, Time()) for t in static]
+            pub_static.publish(tf_message(transforms=stamped))
 
     def publish(self, steps: int, *, state: bool, ground_truth: bool) -> None:
         """
@@ -115,6 +162,15 @@ class StatePublisher:
             )
         q, qdot, effort = world.joint_state()
         self.pub_joint_states.publish(self.joint_state.fill(q, qdot, effort))
+        self.states += 1
+        if self.tf is not None and self.states % TF_DECIMATION == 0:
+            tf_message, pub_tf, _, tree = self.tf
+            moving = tree.moving_transforms(dict(zip(world.joint_names, q)))
+            pub_tf.publish(
+                tf_message(
+                    transforms=[fill_transform(TransformStamped(), t, self.stamp) for t in moving]
+                )
+            )
         # after the state, off the controller's critical path, and only for a subscriber (the
         # link velocity costs about a fifth of a world step)
         if ground_truth and self.pub_tool_twist.get_subscription_count():

@@ -48,6 +48,7 @@ from typing import Any
 import numpy as np
 from phri_controller.description.robot import (
     misalignment_angle_deg,
+    robot_description,
     RobotProfile,
     SENSOR_FRAME,
     TOOL_BODY,
@@ -118,6 +119,8 @@ class SimWorld:
         # the description (what /robot_description carries) is the nominal robot; PyBullet
         # simulates the plant: the true tool and the links' true centres of mass
         self.urdf_path = write_urdf(robot, self.nominal_tool)
+        # what /robot_description carries: the same URDF with package:// / file:// mesh URIs
+        self.description = robot_description(robot, self.nominal_tool)
         self.com_offsets, self.plant_urdf_path = write_plant_urdf(robot, tool, mismatch)
         self.dt: float = DT
         self._client = client_factory(connection_mode=p.GUI if gui else p.DIRECT)

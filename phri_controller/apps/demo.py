@@ -91,6 +91,9 @@ RECORDED_TOPICS = (
     topics.PASSIVITY,
     topics.RUN,
     topics.ROBOT_DESCRIPTION,
+    topics.SURFACE_MARKERS,
+    topics.TF,  # derived by the recorder from /joint_states and /robot_description
+    topics.TF_STATIC,
 )
 
 

@@ -61,6 +61,7 @@ from phri_controller.description.timeline import (
     tool_record,
 )
 from phri_controller.recording.msgdefs import QosProfileDescription
+from phri_controller.recording.tf import add_tf_topics, TfSource
 from phri_controller.recording.writer import BagWriter, write_run_metadata
 from phri_controller.ros.telemetry import TELEMETRY_TYPES, TelemetryMessages
 from phri_controller.ros_common.messages import (
@@ -72,6 +73,8 @@ from phri_controller.ros_common.messages import (
     JointStateBuffer,
 )
 from rosgraph_msgs.msg import Clock
+from sim_bridge.markers import surface_markers
+from sim_bridge.scene import surface_shapes, surface_transform
 from sim_bridge.world import SimWorld, world_for
 from std_msgs.msg import Float64, Float64MultiArray, String
 
@@ -382,9 +385,20 @@ class _BagTopics:
         writer.add_topic(topics.RUN, 'std_msgs/msg/String', latched)
         # the URDF in use, as the sim latches it on /robot_description in a ROS run
         writer.add_topic(topics.ROBOT_DESCRIPTION, 'std_msgs/msg/String', latched)
-        writer.write_msg(topics.ROBOT_DESCRIPTION, String(data=world.urdf_path.read_text()), 0)
+        writer.write_msg(topics.ROBOT_DESCRIPTION, String(data=world.description), 0)
+        # the 3D view: the surface's markers (latched, like the sim's) and TF of the arm and the
+        # surface from the joint states, as the recorder derives them in a ROS run
+        writer.add_topic(topics.SURFACE_MARKERS, 'visualization_msgs/msg/MarkerArray', latched)
+        shapes = surface_shapes(world.config.surface, world.human)
+        base = ctl.robot.base_frame
+        markers = surface_markers(shapes, world.surface_pose, base)
+        writer.write_msg(topics.SURFACE_MARKERS, markers, 0)
+        add_tf_topics(writer)
+        self.tf = TfSource(world.description, [surface_transform(base, world.surface_pose)])
+        writer.write(topics.TF_STATIC, self.tf.static_message(0), 0)
         self.decimation = 5  # like controller_node's default telemetry_decimation
         self.steps = 0  # control steps recorded (telemetry every `decimation` of them)
+        self.states = 0  # joint states recorded (TF every `decimation` of them)
 
     def write_run(
         self, scenario: str, timeline: Timeline, params: ControllerParams, robot: RobotProfile
@@ -452,6 +466,9 @@ class _BagTopics:
         w.write_msg(topics.TOOL_TWIST_TRUTH, fill_twist(self.tool_twist, twist), ns)
         if io.deliver_joint_state:
             w.write_msg(topics.JOINT_STATES, self.joint_state.fill(io.q, io.qdot, applied), ns)
+            self.states += 1
+            if self.states % self.decimation == 0:  # TF at the telemetry's rate and stamps
+                w.write(topics.TF, self.tf.message(dict(zip(world.joint_names, io.q)), ns), ns)
         if command is None:
             return
         w.write_msg(topics.EFFORT_COMMANDS, fill_float64_array(self.effort, command), ns)

@@ -31,7 +31,8 @@ the robot's URDF the function
   the F/T sensor on the tool axis;
 * adds the frames ``ft_sensor`` (at the sensor, where the profile puts it on its parent link)
   and ``tool`` (the tool tip, ``r_R - r_off`` beyond the sensor on the same axis);
-* applies the profile's limit overrides, and resolves mesh paths so PyBullet finds them.
+* applies the profile's limit overrides, and resolves mesh paths so PyBullet finds them (or,
+  for ``/robot_description``, writes them as ``package://`` / ``file://`` URIs for viewers).
 
 Frames (REP-103). The base frame is the profile's. The sensor and tool frames share their axes;
 their z axis is the approach axis and points out of the wrist, through the tool tip, towards
@@ -461,12 +462,26 @@ def _resolve_mesh(filename: str, urdf_dir: Path) -> str:
     return filename if Path(filename).is_absolute() else str(urdf_dir / filename)
 
 
+def _portable_mesh(filename: str, urdf_dir: Path) -> str:
+    """
+    Return a mesh URI a viewer on another machine can resolve: ``package://`` or ``file://``.
+
+    A ``package://`` or ``file://`` URI stays as the URDF wrote it (Foxglove and RViz resolve the
+    package through the ROS package path); a plain path becomes ``file://`` of its absolute path.
+    """
+    if filename.startswith(('package://', 'file://')):
+        return filename
+    path = Path(filename) if Path(filename).is_absolute() else urdf_dir / filename
+    return path.resolve().as_uri()
+
+
 def build_urdf(
     profile: RobotProfile,
     tool: ToolGeometry | None = None,
     *,
     urdf_text: str | None = None,
     arm_collisions: bool = False,
+    portable_meshes: bool = False,
 ) -> str:
     """
     Return the URDF text of the profile's robot with only its joints movable and the tool on.
@@ -475,7 +490,10 @@ def build_urdf(
     string on /robot_description). A text that already has the ``ft_sensor`` frame (one this
     function made) is taken as it is. ``arm_collisions=False`` drops every link's collision
     geometry except the tool's (the simulator needs only the tool to touch the surfaces; the
-    dynamics do not change). ValueError if the URDF lacks a joint or link the profile names.
+    dynamics do not change). ``portable_meshes=False`` writes mesh paths PyBullet opens (plain
+    file paths of this machine); True writes ``package://`` or ``file://`` URIs, what
+    ``/robot_description`` carries for viewers. ValueError if the URDF lacks a joint or link the
+    profile names.
     """
     tool = profile.tool if tool is None else tool
     urdf_dir = Path('.')
@@ -546,8 +564,9 @@ def build_urdf(
         if not arm_collisions:
             for collision in link.findall('collision'):
                 link.remove(collision)
+        mesh_uri = _portable_mesh if portable_meshes else _resolve_mesh
         for mesh in link.iter('mesh'):
-            mesh.set('filename', _resolve_mesh(mesh.get('filename', ''), urdf_dir))
+            mesh.set('filename', mesh_uri(mesh.get('filename', ''), urdf_dir))
 
     root.append(_frame_link(SENSOR_FRAME))
     root.append(
@@ -566,6 +585,11 @@ def build_urdf(
         _fixed_joint('tool_tip_joint', SENSOR_FRAME, TOOL_FRAME, (0.0, 0.0, tool.tip_offset))
     )
     return ET.tostring(root, encoding='unicode')
+
+
+def robot_description(profile: RobotProfile, tool: ToolGeometry | None = None) -> str:
+    """Return the URDF text ``/robot_description`` carries: :func:`build_urdf` with mesh URIs."""
+    return build_urdf(profile, tool, portable_meshes=True)
 
 
 def write_urdf(

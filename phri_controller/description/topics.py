@@ -33,8 +33,16 @@ CONTACT_WRENCH = (
 )
 # geometry_msgs/TwistStamped, frame ft_sensor (tool axes): the ground truth of TOOL_TWIST below
 TOOL_TWIST_TRUTH = '/sim/tool_twist'
+# visualization_msgs/MarkerArray, transient local, frame: the profile's base frame: the surface or
+# body the tool touches, for a 3D view (Foxglove, RViz)
+SURFACE_MARKERS = '/sim/surface_markers'
 SIM_RESET = '/sim/reset'  # std_srvs/Trigger
 DIAGNOSTICS = '/diagnostics'  # diagnostic_msgs/DiagnosticArray
+
+# tf2_msgs/TFMessage: the arm's links, ft_sensor, tool and the surface (description/frames.py);
+# absolute by convention (tf2 listens on /tf and /tf_static whatever the namespace)
+TF = '/tf'
+TF_STATIC = '/tf_static'  # transient local
 
 # controller -> sim
 EFFORT_COMMANDS = '/effort_commands'  # std_msgs/Float64MultiArray, order of the `joints` parameter

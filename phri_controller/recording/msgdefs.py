@@ -46,6 +46,11 @@ _PRIMITIVES = frozenset(
 # a field type at the start of a line (rosbag2's MSG_FIELD_TYPE_REGEX)
 _FIELD_TYPE = re.compile(r'(?:^|\n)\s*([a-zA-Z0-9_/]+)(?:\[[^\]]*\])?\s+')
 INFINITE_DURATION = {'sec': 9223372036, 'nsec': 854775807}
+# Root definitions of message types the bags carry although no wheel here ships their package:
+# the text of the package's .msg file (tf2_msgs 0.36, Jazzy); their dependencies are installed.
+BUILTIN_DEFINITIONS = {
+    'tf2_msgs/msg/TFMessage': 'geometry_msgs/TransformStamped[] transforms\n',
+}
 
 
 class BagError(Exception):
@@ -113,12 +118,19 @@ def message_definition_text(msg_type: str) -> str:
     Return the full ``ros2msg`` text, exactly as rosbag2 writes it.
 
     Root definition, then each dependency (depth first, sorted, each once) behind ``"=" * 80`` and
-    ``MSG: pkg/Type`` lines.
+    ``MSG: pkg/Type`` lines. A type whose package is not installed is taken from
+    :data:`BUILTIN_DEFINITIONS` when it is there.
     """
     seen: set[str] = set()
 
     def text_of(type_name: str) -> str:
-        return interface_file(type_name).read_text()
+        full = normalize_type(type_name)
+        try:
+            return interface_file(full).read_text()
+        except BagError:
+            if full in BUILTIN_DEFINITIONS:
+                return BUILTIN_DEFINITIONS[full]
+            raise
 
     def append(type_name: str, depth: int) -> str:
         if depth <= 0:

@@ -26,6 +26,12 @@ loss on a crash), ``queue_depth``, ``min_free_mb``, ``executor``; and ``use_sim_
 Subscriptions are ``raw=True`` (the exact bytes on the wire are stored), with reliability and
 durability matched to the publishers (as rosbag2 adapts them); the publishers' offered QoS are
 stored in the channel metadata / metadata.yaml. SIGINT/SIGTERM finalize the bag; exit code 0.
+
+TF: with ``derive_tf`` (the default) the bag's ``/tf`` and ``/tf_static`` (tf2_msgs/TFMessage)
+are computed from the ``/joint_states`` and ``/robot_description`` it records
+(:class:`~phri_controller.recording.tf.TfSource`), ``/tf`` every ``tf_period`` s of the joint
+states' stamps, and the graph's own ``/tf``, ``/tf_static`` are not recorded (the same frames
+twice); the PyPI wheels have no tf2_msgs, so without this a bag recorded here had no TF at all.
 """
 
 from __future__ import annotations
@@ -39,8 +45,16 @@ import sys
 import time
 from typing import Any
 
+from phri_controller.description import topics as names
+from phri_controller.description.frames import positions_by_name
 from phri_controller.description.parameters import param, Parameters
-from phri_controller.recording.msgdefs import BagError, normalize_type, QosProfileDescription
+from phri_controller.recording.msgdefs import (
+    BagError,
+    header_stamp_ns,
+    normalize_type,
+    QosProfileDescription,
+)
+from phri_controller.recording.tf import add_tf_topics, TfSource
 from phri_controller.recording.writer import BagWriter, check_writable
 from phri_controller.ros_common.parameters import declare, ParameterError
 from phri_controller.ros_common.process import StopSignals
@@ -95,6 +109,18 @@ class RecorderParams(Parameters):
     )
     min_free_mb: float = param(
         100.0, 'free disk space needed to start, MB', nonnegative=True, read_only=True
+    )
+    derive_tf: bool = param(
+        True,
+        'write /tf and /tf_static computed from the recorded /joint_states and '
+        "/robot_description (and not the graph's own /tf, /tf_static)",
+        read_only=True,
+    )
+    tf_period: float = param(
+        0.005,
+        'derived /tf: one message per this much joint-state time (0 = every state), s',
+        nonnegative=True,
+        read_only=True,
     )
     executor: str = param(
         'events',
@@ -157,6 +183,59 @@ def subscription_qos(offers: list[QoSProfile], depth: int) -> QoSProfile:
     )
 
 
+class _DerivedTf:
+    """
+    The bag's ``/tf`` and ``/tf_static``, from the recorded joint states and robot description.
+
+    Joint states before the description are not turned into TF (there is no tree yet); a new
+    description rebuilds the tree and writes ``/tf_static`` again.
+    """
+
+    def __init__(self, writer: BagWriter, period_s: float) -> None:
+        self.writer = writer
+        self.period_ns = int(round(period_s * 1e9))
+        self.source: TfSource | None = None
+        self.last_slot: int | None = None
+        self.broken = False
+        from sensor_msgs.msg import JointState
+        from std_msgs.msg import String
+
+        self.joint_state_type, self.string_type = JointState, String
+
+    def source_for(self, topic: str) -> Any:
+        """Return the callback that derives TF from ``topic``'s raw messages, or None."""
+        if topic == names.ROBOT_DESCRIPTION:
+            return self.on_description
+        if topic == names.JOINT_STATES:
+            return self.on_joint_state
+        return None
+
+    def on_description(self, data: bytes, now: int) -> None:
+        from rclpy.serialization import deserialize_message
+
+        text = deserialize_message(data, self.string_type).data
+        self.broken = False
+        self.source = TfSource(text)
+        add_tf_topics(self.writer)
+        self.writer.write(names.TF_STATIC, self.source.static_message(now), now)
+
+    def on_joint_state(self, data: bytes, now: int) -> None:
+        if self.source is None or self.broken:
+            return
+        stamp = header_stamp_ns(data)
+        slot = stamp // self.period_ns if self.period_ns else stamp
+        if slot == self.last_slot:
+            return
+        from rclpy.serialization import deserialize_message
+
+        msg = deserialize_message(data, self.joint_state_type)
+        positions = positions_by_name(msg.name, msg.position)
+        if not all(j in positions for j in self.source.tree.joint_names):
+            return  # not this robot's joint state (another publisher on the topic)
+        self.last_slot = slot
+        self.writer.write(names.TF, self.source.message(positions, stamp), now)
+
+
 def default_output() -> Path:
     return Path('runs') / datetime.now().strftime('rec_%Y%m%d_%H%M%S')
 
@@ -191,6 +270,7 @@ class Recorder(Node):
         self._recorded: dict[str, Any] = {}
         self._skipped: set[str] = set()
         self.error: Exception | None = None
+        self.tf = _DerivedTf(self.writer, params.tf_period) if params.derive_tf else None
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._poll_timer = self.create_timer(poll, self.poll_graph, clock=steady)
         self.get_logger().info(
@@ -221,6 +301,10 @@ class Recorder(Node):
                     continue
                 if self.wanted and topic not in self.wanted:
                     continue
+                if self.tf is not None and topic in (names.TF, names.TF_STATIC):
+                    self.get_logger().info(f'not recording {topic}: derived (derive_tf)')
+                    self._skipped.add(topic)
+                    continue
                 self._try_subscribe(topic, types)
             self.writer.flush_if_older_than(self.max_chunk_interval)
         except (OSError, BagError) as exc:
@@ -246,14 +330,22 @@ class Recorder(Node):
         offers = [info.qos_profile for info in infos]
         self.writer.add_topic(topic, msg_type, [describe_qos(q) for q in offers])
         writer = self.writer
+        derive = self.tf.source_for(topic) if self.tf is not None else None
 
         def on_message(data: bytes, _topic: str = topic) -> None:
             if self.error is not None:
                 return
             try:
-                writer.write(_topic, data, self.receive_time_ns())
+                now = self.receive_time_ns()
+                writer.write(_topic, data, now)
+                if derive is not None:
+                    derive(data, now)
             except (OSError, BagError) as exc:
                 self._fail(exc)
+            except ValueError as exc:  # a description the TF cannot use: record on without TF
+                self.get_logger().error(f'no TF from {_topic}: {exc}')
+                if self.tf is not None:
+                    self.tf.broken = True
 
         self._recorded[topic] = self.create_subscription(
             cls, topic, on_message, subscription_qos(offers, self.queue_depth), raw=True

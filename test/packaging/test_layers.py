@@ -71,6 +71,7 @@ NO_ROS = (
     'sim_bridge.human',
     'sim_bridge.config',
     'sim_bridge.policy',
+    'sim_bridge.scene',
 )
 ROS_MODULES = (
     'rclpy',
@@ -82,6 +83,8 @@ ROS_MODULES = (
     'diagnostic_msgs',
     'std_srvs',
     'builtin_interfaces',
+    'visualization_msgs',
+    'tf2_msgs',
 )
 
 

@@ -62,11 +62,14 @@ EXEC_KEYS = {
     'sensor_msgs': 'sensor_msgs',
     'std_msgs': 'std_msgs',
     'std_srvs': 'std_srvs',
+    'tf2_msgs': 'tf2_msgs',
+    'visualization_msgs': 'visualization_msgs',
     'yaml': 'python3-yaml',
 }
 # imports no rosdep key installs: the pip requirement (requirements.txt) that brings each
 PIP_ONLY = {
     'ray': 'ray',  # phri sweep --ray only
+    'foxglove': 'foxglove-sdk',  # phri demo --foxglove only (no rosdep key)
     'zstandard': 'mcap',  # a dependency of the mcap library
 }
 TEST_KEYS = {
