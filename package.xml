@@ -40,7 +40,7 @@
   <!-- no rosdep key: pip install -r requirements.txt brings these (example-robot-data is also
        found as the ROS package ros-jazzy-example-robot-data, through the ament index);
        ray only for phri sweep's optional Ray runner; foxglove-sdk (PyPI) only for
-       phri demo's optional live view (phri demo --foxglove) -->
+       the optional live view of phri demo (its foxglove flag) -->
   <!-- example-robot-data, zstandard, ray, foxglove-sdk -->
 
   <test_depend>ament_copyright</test_depend>
