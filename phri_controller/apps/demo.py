@@ -92,9 +92,9 @@ RECORDED_TOPICS = (
     topics.RUN,
     topics.ROBOT_DESCRIPTION,
     topics.SURFACE_MARKERS,
-    topics.TF,  # derived by the recorder from /joint_states and /robot_description
-    topics.TF_STATIC,
 )
+# written by the recorder from /joint_states and /robot_description (its derive_tf), not recorded
+DERIVED_TOPICS = (topics.TF, topics.TF_STATIC)
 
 
 def node_command(module: str, ros_args: Sequence[str]) -> list[str]:
@@ -395,8 +395,13 @@ def run_ros(
     robot: str = DEFAULT_ROBOT,
     duration: float | None = None,
     show_progress: bool = True,
+    foxglove_port: int | None = None,
 ) -> Path:
-    """Run ``scenario`` with ``robot`` over ROS; returns the bag directory."""
+    """
+    Run ``scenario`` with ``robot`` over ROS; returns the bag directory.
+
+    ``foxglove_port``: also serve the graph to Foxglove on that port (:mod:`.live_view`).
+    """
     sc = load_scenario(scenario)
     profile = load_robot(robot)
     runner_section = dict(sc['runner'])
@@ -407,12 +412,15 @@ def run_ros(
     env = ros_environment(log_dir)
     graph = Graph(graph_commands(scenario, out, robot=robot), env, log_dir)
     runner = None
+    view = None
     try:
         params = ControllerParams.from_dict(controller_section(sc, profile))
         runner = Runner(
             env, sc['name'], timeline, params.force_ramp_rate, profile, params.approach_force
         )
         runner.wait_ready(graph)
+        if foxglove_port is not None:
+            view = open_live_view(runner.node, foxglove_port)
         cpu_start, wall_start = graph.cpu_seconds(), time.monotonic()
         runner.play(graph, show_progress)
         cpu_end, wall = graph.cpu_seconds(), time.monotonic() - wall_start
@@ -427,6 +435,8 @@ def run_ros(
             flush=True,
         )
     finally:
+        if view is not None:
+            view.close()
         if runner is not None:
             runner.close()
         codes = graph.stop()
@@ -434,6 +444,20 @@ def run_ros(
     if bad:
         raise RuntimeError(f'nodes exited with errors {bad}; logs in {log_dir}')
     return out
+
+
+def open_live_view(node: Any, port: int) -> Any:
+    """Serve the shipped layout's topics (and TF) of the graph on a Foxglove server."""
+    from phri_controller.apps.live_view import graph_topics, LiveView, shipped_layout_topics
+
+    wanted = [topics.JOINT_STATES, topics.ROBOT_DESCRIPTION, *shipped_layout_topics()]
+    view = LiveView(node, graph_topics(node, list(dict.fromkeys(wanted))), port=port)
+    print(
+        f'phri demo: Foxglove live view on ws://127.0.0.1:{view.port} (open the layout '
+        'config/foxglove/phri_layout.json)',
+        flush=True,
+    )
+    return view
 
 
 def default_run_dir(scenario: str, robot: str = DEFAULT_ROBOT, root: Path = Path('runs')) -> Path:
@@ -467,6 +491,15 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
             action='store_true',
             help='no ROS graph: sim and controller in one process',
         )
+        p.add_argument(
+            '--foxglove',
+            type=int,
+            nargs='?',
+            const=8765,
+            default=None,
+            metavar='PORT',
+            help='serve the running graph to Foxglove (WebSocket, default port 8765)',
+        )
         p.add_argument('--no-report', action='store_true')
         p.add_argument('--quiet', action='store_true', help='no progress line')
         p.set_defaults(_run=run)
@@ -480,6 +513,9 @@ def run(args: argparse.Namespace) -> int:
         flush=True,
     )
     started = time.monotonic()
+    if args.headless and args.foxglove is not None:
+        print('phri demo: --foxglove serves a ROS graph; not with --headless', file=sys.stderr)
+        return 2
     if args.headless:
         from phri_controller.apps.headless import run_scenario
 
@@ -492,6 +528,7 @@ def run(args: argparse.Namespace) -> int:
             robot=args.robot,
             duration=args.duration,
             show_progress=not args.quiet,
+            foxglove_port=args.foxglove,
         )
     print(f'phri demo: bag written in {time.monotonic() - started:.0f} s: {bag}', flush=True)
     if not args.no_report:

@@ -46,15 +46,9 @@ import time
 from typing import Any
 
 from phri_controller.description import topics as names
-from phri_controller.description.frames import positions_by_name
 from phri_controller.description.parameters import param, Parameters
-from phri_controller.recording.msgdefs import (
-    BagError,
-    header_stamp_ns,
-    normalize_type,
-    QosProfileDescription,
-)
-from phri_controller.recording.tf import add_tf_topics, TfSource
+from phri_controller.recording.msgdefs import BagError, normalize_type, QosProfileDescription
+from phri_controller.recording.tf import BagSink, DerivedTf
 from phri_controller.recording.writer import BagWriter, check_writable
 from phri_controller.ros_common.parameters import declare, ParameterError
 from phri_controller.ros_common.process import StopSignals
@@ -183,59 +177,6 @@ def subscription_qos(offers: list[QoSProfile], depth: int) -> QoSProfile:
     )
 
 
-class _DerivedTf:
-    """
-    The bag's ``/tf`` and ``/tf_static``, from the recorded joint states and robot description.
-
-    Joint states before the description are not turned into TF (there is no tree yet); a new
-    description rebuilds the tree and writes ``/tf_static`` again.
-    """
-
-    def __init__(self, writer: BagWriter, period_s: float) -> None:
-        self.writer = writer
-        self.period_ns = int(round(period_s * 1e9))
-        self.source: TfSource | None = None
-        self.last_slot: int | None = None
-        self.broken = False
-        from sensor_msgs.msg import JointState
-        from std_msgs.msg import String
-
-        self.joint_state_type, self.string_type = JointState, String
-
-    def source_for(self, topic: str) -> Any:
-        """Return the callback that derives TF from ``topic``'s raw messages, or None."""
-        if topic == names.ROBOT_DESCRIPTION:
-            return self.on_description
-        if topic == names.JOINT_STATES:
-            return self.on_joint_state
-        return None
-
-    def on_description(self, data: bytes, now: int) -> None:
-        from rclpy.serialization import deserialize_message
-
-        text = deserialize_message(data, self.string_type).data
-        self.broken = False
-        self.source = TfSource(text)
-        add_tf_topics(self.writer)
-        self.writer.write(names.TF_STATIC, self.source.static_message(now), now)
-
-    def on_joint_state(self, data: bytes, now: int) -> None:
-        if self.source is None or self.broken:
-            return
-        stamp = header_stamp_ns(data)
-        slot = stamp // self.period_ns if self.period_ns else stamp
-        if slot == self.last_slot:
-            return
-        from rclpy.serialization import deserialize_message
-
-        msg = deserialize_message(data, self.joint_state_type)
-        positions = positions_by_name(msg.name, msg.position)
-        if not all(j in positions for j in self.source.tree.joint_names):
-            return  # not this robot's joint state (another publisher on the topic)
-        self.last_slot = slot
-        self.writer.write(names.TF, self.source.message(positions, stamp), now)
-
-
 def default_output() -> Path:
     return Path('runs') / datetime.now().strftime('rec_%Y%m%d_%H%M%S')
 
@@ -270,7 +211,7 @@ class Recorder(Node):
         self._recorded: dict[str, Any] = {}
         self._skipped: set[str] = set()
         self.error: Exception | None = None
-        self.tf = _DerivedTf(self.writer, params.tf_period) if params.derive_tf else None
+        self.tf = DerivedTf(BagSink(self.writer), params.tf_period) if params.derive_tf else None
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._poll_timer = self.create_timer(poll, self.poll_graph, clock=steady)
         self.get_logger().info(
@@ -330,7 +271,7 @@ class Recorder(Node):
         offers = [info.qos_profile for info in infos]
         self.writer.add_topic(topic, msg_type, [describe_qos(q) for q in offers])
         writer = self.writer
-        derive = self.tf.source_for(topic) if self.tf is not None else None
+        derive = self.tf.callback_for(topic) if self.tf is not None else None
 
         def on_message(data: bytes, _topic: str = topic) -> None:
             if self.error is not None:
@@ -344,8 +285,6 @@ class Recorder(Node):
                 self._fail(exc)
             except ValueError as exc:  # a description the TF cannot use: record on without TF
                 self.get_logger().error(f'no TF from {_topic}: {exc}')
-                if self.tf is not None:
-                    self.tf.broken = True
 
         self._recorded[topic] = self.create_subscription(
             cls, topic, on_message, subscription_qos(offers, self.queue_depth), raw=True

@@ -27,10 +27,11 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
 import struct
+from typing import Any, Callable, Protocol
 
 from phri_controller.description import topics
-from phri_controller.description.frames import FrameTree, Transform
-from phri_controller.recording.msgdefs import QosProfileDescription
+from phri_controller.description.frames import FrameTree, positions_by_name, Transform
+from phri_controller.recording.msgdefs import header_stamp_ns, QosProfileDescription
 from phri_controller.recording.writer import BagWriter
 
 TF_MESSAGE = 'tf2_msgs/msg/TFMessage'
@@ -115,3 +116,87 @@ class TfSource:
     def message(self, positions: Mapping[str, float], stamp_ns: int) -> bytes:
         """Return the ``/tf`` message of one joint state (positions by joint name)."""
         return encode_tf_message(self.tree.moving_transforms(positions), stamp_ns)
+
+
+class TfSink(Protocol):
+    """Where derived TF goes: a bag (:class:`BagSink`) or a live view's channels."""
+
+    def declare(self) -> None:
+        """Make ``/tf`` and ``/tf_static`` ready to be written (called before the first)."""
+
+    def write(self, topic: str, data: bytes, log_time_ns: int) -> None:
+        """Write one CDR-serialized TFMessage."""
+
+
+class BagSink:
+    """A :class:`TfSink` that writes to a bag."""
+
+    def __init__(self, writer: BagWriter) -> None:
+        self.writer = writer
+
+    def declare(self) -> None:
+        add_tf_topics(self.writer)
+
+    def write(self, topic: str, data: bytes, log_time_ns: int) -> None:
+        self.writer.write(topic, data, log_time_ns)
+
+
+class DerivedTf:
+    """
+    ``/tf`` and ``/tf_static`` from raw ``/robot_description`` and ``/joint_states`` messages.
+
+    Feed each raw (CDR) message to :meth:`callback_for` its topic's callback. ``/tf`` is written
+    for the first joint state of every ``period_s`` of joint-state stamps (0: every one), stamped
+    as that state. Joint states before the description give no TF (there is no tree yet), a new
+    description rebuilds the tree and writes ``/tf_static`` again, and a joint state that lacks
+    one of the tree's joints (another robot's) is passed over.
+    """
+
+    def __init__(self, sink: TfSink, period_s: float) -> None:
+        if period_s < 0:
+            raise ValueError(f'TF period must be >= 0 s, got {period_s}')
+        self.sink = sink
+        self.period_ns = int(round(period_s * 1e9))
+        self.source: TfSource | None = None
+        self.last_slot: int | None = None
+        self.declared = False
+        from rclpy.serialization import deserialize_message
+        from sensor_msgs.msg import JointState
+        from std_msgs.msg import String
+
+        self._deserialize = deserialize_message
+        self._joint_state, self._string = JointState, String
+
+    def callback_for(self, topic: str) -> Callable[[bytes, int], None] | None:
+        """Return the callback (raw bytes, receive time ns) that derives TF from ``topic``."""
+        if topic == topics.ROBOT_DESCRIPTION:
+            return self.on_description
+        if topic == topics.JOINT_STATES:
+            return self.on_joint_state
+        return None
+
+    def on_description(self, data: bytes, now: int) -> None:
+        """Take a new robot description (ValueError if it is no usable URDF: no TF until one)."""
+        self.source = None
+        text: Any = self._deserialize(data, self._string).data
+        source = TfSource(text)
+        if not self.declared:
+            self.sink.declare()
+            self.declared = True
+        self.source = source
+        self.sink.write(topics.TF_STATIC, source.static_message(now), now)
+
+    def on_joint_state(self, data: bytes, now: int) -> None:
+        """Write ``/tf`` for this joint state if it opens a new period."""
+        if self.source is None:
+            return
+        stamp = header_stamp_ns(data)
+        slot = stamp // self.period_ns if self.period_ns else stamp
+        if slot == self.last_slot:
+            return
+        msg = self._deserialize(data, self._joint_state)
+        positions = positions_by_name(msg.name, msg.position)
+        if not all(j in positions for j in self.source.tree.joint_names):
+            return
+        self.last_slot = slot
+        self.sink.write(topics.TF, self.source.message(positions, stamp), now)

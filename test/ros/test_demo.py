@@ -27,7 +27,7 @@ import subprocess
 import sys
 
 import numpy as np
-from phri_controller.apps.demo import RECORDED_TOPICS
+from phri_controller.apps.demo import DERIVED_TOPICS, RECORDED_TOPICS
 import pytest
 from rosbags.rosbag2 import Reader
 
@@ -91,6 +91,60 @@ def _check_bag_reads_back(bag: Path) -> None:
     assert decoded == sum(expected.values())
 
 
+def _tf_tool_errors(bag: Path, gap_ns: int = 1_000_000) -> tuple[int, float, float]:
+    """
+    Compose the recorder's /tf_static + /tf base -> tool at each /tf stamp, as a viewer does.
+
+    Compared with the /phri_controller/tool_pose nearest in stamp, at most ``gap_ns`` apart (the
+    recorder's /tf is on 5 ms slots of the joint states, the controller's telemetry every 5th
+    state: 1 ms apart, about 0.1 mm of motion at the slide speed), decoded by Foxglove's decoder
+    (mcap_ros2). Returns (poses compared, max position error m, max angle error deg).
+    """
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+    from phri_controller.description.frames import compose, Transform
+    import pinocchio as pin
+
+    def transform(t):
+        p, r = t.transform.translation, t.transform.rotation
+        return Transform(
+            t.header.frame_id, t.child_frame_id, np.array([p.x, p.y, p.z]),
+            np.array([r.x, r.y, r.z, r.w]),
+        )
+
+    def ns(header):
+        return header.stamp.sec * 1_000_000_000 + header.stamp.nanosec
+
+    static, moving, poses = [], {}, []
+    with open(next(bag.glob('*.mcap')), 'rb') as stream:
+        reader = make_reader(stream, decoder_factories=[DecoderFactory()])
+        wanted = ['/tf', '/tf_static', '/phri_controller/tool_pose']
+        for _, channel, _, msg in reader.iter_decoded_messages(topics=wanted):
+            if channel.topic == '/tf_static':
+                static = [transform(t) for t in msg.transforms]
+            elif channel.topic == '/tf':
+                moving[ns(msg.transforms[0].header)] = [transform(t) for t in msg.transforms]
+            else:
+                poses.append(msg)
+    errors = []
+    stamps = np.array(sorted(moving))
+    for pose in poses:
+        nearest = int(stamps[np.argmin(np.abs(stamps - ns(pose.header)))])
+        if abs(nearest - ns(pose.header)) > gap_ns:
+            continue
+        chain = compose(static + moving[nearest], pose.header.frame_id, 'tool')
+        p, o = pose.pose.position, pose.pose.orientation
+        rotation = pin.Quaternion(o.w, o.x, o.y, o.z).toRotationMatrix()
+        errors.append(
+            (
+                np.linalg.norm(chain[:3, 3] - [p.x, p.y, p.z]),
+                np.degrees(np.linalg.norm(pin.log3(rotation.T @ chain[:3, :3]))),
+            )
+        )
+    worst = np.max(errors, axis=0) if errors else (np.nan, np.nan)
+    return len(errors), float(worst[0]), float(worst[1])
+
+
 def _bag_topics(bag: Path) -> dict[str, int]:
     with Reader(bag) as reader:
         return {c.topic: c.msgcount for c in reader.connections}
@@ -105,7 +159,7 @@ def test_phri_demo_records_the_run_and_writes_its_report(ros_env, tmp_path):
     _check_bag_reads_back(out)
     counts = _bag_topics(out)
     # every node's topics made it into the bag, the sim's at 1 kHz for at least the 3 s
-    for topic in RECORDED_TOPICS:
+    for topic in RECORDED_TOPICS + DERIVED_TOPICS:
         if topic not in ('/phri_controller/desired_force',):
             assert counts.get(topic, 0) > 0, (topic, counts)
     assert counts['/phri/run'] == 1
@@ -121,6 +175,10 @@ def test_phri_demo_records_the_run_and_writes_its_report(ros_env, tmp_path):
     assert metrics['events']['peak_contact_force_N'] < 20.0
     # the run announced what the report judges with: no fallback to the installed scenario file
     assert not [n for n in metrics['notes'] if 'lacks' in n or 'assumed' in n], metrics['notes']
+    # the 3D view: the recorder's /tf (from the recorded joint states and URDF) composed to the
+    # tool agrees with the controller's tool pose of the same stamp
+    compared, position, angle = _tf_tool_errors(out)
+    assert compared >= 100 and position < 1e-3 and angle < 0.1, (compared, position, angle)
     report = (out / 'report' / 'report.md').read_text()
     assert '## The scene' in report and (out / 'report' / 'scene_0.png').stat().st_size > 10_000
 
@@ -135,7 +193,8 @@ def test_headless_demo_writes_the_same_topics(ros_env, tmp_path):
     _check_bag_reads_back(out)
     counts = _bag_topics(out)
     ros_only = {'/diagnostics'}  # no nodes, so no node diagnostics
-    assert set(RECORDED_TOPICS) - ros_only <= set(counts), set(RECORDED_TOPICS) - set(counts)
+    wanted = set(RECORDED_TOPICS + DERIVED_TOPICS) - ros_only
+    assert wanted <= set(counts), wanted - set(counts)
     assert counts['/phri/run'] == 1 and counts['/phri_controller/desired_force'] == 1
     assert (
         counts['/phri_controller/desired_velocity'] == 11
