@@ -21,7 +21,10 @@
             <topic>sim/contact_wrench</topic>
             <topic>sim/surface_normal</topic>
             <topic>sim/tool_twist</topic>
+            <topic>sim/surface_markers</topic>
             <topic>robot_description</topic>
+            <topic>tf</topic>
+            <topic>tf_static</topic>
             <topic>diagnostics</topic>
             <topic>rosout</topic>
           </topics>
@@ -95,6 +98,7 @@
             <topic>sim/contact_wrench</topic>
             <topic>sim/surface_normal</topic>
             <topic>sim/tool_twist</topic>
+            <topic>sim/surface_markers</topic>
             <topic>robot_description</topic>
             <topic>diagnostics</topic>
             <topic>effort_commands</topic>
@@ -143,6 +147,17 @@
             <topic>diagnostics</topic>
             <topic>phri_controller/wrench_filtered</topic>
             <topic>phri_controller/wrench_reference</topic>
+            <!-- phri demo's foxglove flag: the live view forwards the layout's topics -->
+            <topic>joint_states</topic>
+            <topic>robot_description</topic>
+            <topic>sim/surface_markers</topic>
+            <topic>sim/contact_wrench</topic>
+            <topic>sim/surface_normal</topic>
+            <topic>sim/tool_twist</topic>
+            <topic>phri_controller/tool_pose</topic>
+            <topic>phri_controller/tool_twist</topic>
+            <topic>phri_controller/twist_reference</topic>
+            <topic>phri_controller/misalignment</topic>
           </topics>
           <topics publish="ALLOW" subscribe="ALLOW">
             <topic>parameter_events</topic>
