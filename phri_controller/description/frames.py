@@ -93,7 +93,10 @@ class FrameTree:
         links = [str(link.get('name')) for link in root.findall('link')]
         if root.tag != 'robot' or not links:
             raise ValueError('robot description is no URDF (a <robot> with <link>s)')
-        self.model = pin.buildModelFromXML(urdf_text)
+        try:
+            self.model = pin.buildModelFromXML(urdf_text)
+        except (RuntimeError, ValueError) as err:
+            raise ValueError(f'robot description: Pinocchio cannot read it: {err}') from None
         self.data = self.model.createData()
         movable = tuple(self.model.names[1:])  # Pinocchio's order: base to tip
         self.edges: list[_Edge] = []

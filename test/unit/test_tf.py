@@ -104,6 +104,20 @@ def test_every_link_chains_to_the_base_where_pybullet_puts_it(robot):
         world.close()
 
 
+def test_the_sims_tf_message_carries_the_transform():
+    """The sim's TransformStamped (published where tf2_msgs exists) holds the transform."""
+    from builtin_interfaces.msg import Time
+    from geometry_msgs.msg import TransformStamped
+    from sim_bridge.publishing import fill_transform
+
+    t = Transform('base', 'tool', np.array([0.1, -0.2, 0.3]), np.array([0.0, 0.6, 0.0, 0.8]))
+    msg = fill_transform(TransformStamped(), t, Time(sec=3, nanosec=5))
+    assert (msg.header.frame_id, msg.child_frame_id) == ('base', 'tool')
+    assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == (3, 5)
+    r, p = msg.transform.rotation, msg.transform.translation
+    assert [p.x, p.y, p.z, r.x, r.y, r.z, r.w] == [0.1, -0.2, 0.3, 0.0, 0.6, 0.0, 0.8]
+
+
 def test_a_frame_off_the_tree_is_refused():
     profile = load_robot('panda')
     tree = FrameTree(robot_description(profile))
@@ -114,6 +128,8 @@ def test_a_frame_off_the_tree_is_refused():
         tree.moving_transforms({'panda_joint1': 0.0})
     with pytest.raises(ValueError, match='not XML'):
         FrameTree('<robot')
+    with pytest.raises(ValueError, match='no URDF'):
+        FrameTree('<robot name="empty"/>')
 
 
 def test_the_tf_message_is_the_cdr_rosbags_writes():
