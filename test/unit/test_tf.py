@@ -262,3 +262,50 @@ def test_every_topic_of_the_layout_is_in_the_bag_with_the_type_it_needs(headless
         assert isinstance(_resolve(msgs[topic][-1], field), float), value
     markers = _decoded(headless_bag, ['/sim/surface_markers'])['/sim/surface_markers']
     assert len(markers) == 1 and markers[0].markers[0].header.frame_id == 'base'
+
+
+class _ListSink:
+    """A TfSink that keeps what it is given."""
+
+    def __init__(self) -> None:
+        self.declared, self.written = 0, []
+
+    def declare(self) -> None:
+        self.declared += 1
+
+    def write(self, topic: str, data: bytes, log_time_ns: int) -> None:
+        self.written.append((topic, data, log_time_ns))
+
+
+def test_derived_tf_waits_for_the_description_and_writes_one_tf_per_period():
+    from rclpy.serialization import serialize_message
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import String
+    from phri_controller.recording.tf import DerivedTf
+
+    profile = load_robot('panda')
+    sink = _ListSink()
+    tf = DerivedTf(sink, 0.005)
+    on_state = tf.callback_for('/joint_states')
+    state = JointState(name=list(profile.joints), position=[0.1] * profile.n)
+    state.velocity = state.effort = [0.0] * profile.n
+
+    def send(ms: int) -> None:
+        state.header.stamp.sec, state.header.stamp.nanosec = divmod(ms * 1_000_000, 10**9)
+        on_state(serialize_message(state), ms)
+
+    send(0)  # before the description: no tree, no TF
+    assert sink.written == []
+    tf.callback_for('/robot_description')(
+        serialize_message(String(data=robot_description(profile))), 1
+    )
+    assert sink.declared == 1 and [w[0] for w in sink.written] == ['/tf_static']
+    for ms in range(1, 21):  # 1 kHz for 20 ms: one /tf per 5 ms slot (5, 10, 15, 20 and 1)
+        send(ms)
+    stamps = [w[1] for w in sink.written if w[0] == '/tf']
+    assert len(stamps) == 5
+    other = JointState(name=['elbow'], position=[0.0])
+    other.header.stamp.sec = 9  # another robot's state in a new slot: passed over
+    on_state(serialize_message(other), 9)
+    assert len([w for w in sink.written if w[0] == '/tf']) == 5
+    assert tf.callback_for('/wrist_ft') is None
