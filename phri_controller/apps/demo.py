@@ -374,8 +374,13 @@ def run_ros(
     show_progress: bool = True,
     namespace: str = '',
     params_file: str = '',
+    foxglove_port: int | None = None,
 ) -> Path:
-    """Run ``scenario`` with ``robot`` over ROS; returns the bag directory."""
+    """
+    Run ``scenario`` with ``robot`` over ROS; returns the bag directory.
+
+    ``foxglove_port``: also serve the graph to Foxglove on that port (:mod:`.live_view`).
+    """
     sc = load_scenario(scenario)
     profile = load_robot(robot)
     runner_section = dict(sc['runner'])
@@ -389,6 +394,7 @@ def run_ros(
     )
     graph = Graph(commands, env, log_dir)
     runner = None
+    view = None
     try:
         params = ControllerParams.from_dict(controller_section(sc, profile))
         runner = Runner(
@@ -401,6 +407,8 @@ def run_ros(
             namespace=namespace_of(namespace),
         )
         runner.wait_ready(graph)
+        if foxglove_port is not None:
+            view = open_live_view(runner.node, foxglove_port)
         cpu_start, wall_start = graph.cpu_seconds(), time.monotonic()
         runner.play(graph, show_progress)
         cpu_end, wall = graph.cpu_seconds(), time.monotonic() - wall_start
@@ -415,6 +423,8 @@ def run_ros(
             flush=True,
         )
     finally:
+        if view is not None:
+            view.close()
         if runner is not None:
             runner.close()
         codes = graph.stop()
@@ -422,6 +432,20 @@ def run_ros(
     if bad:
         raise RuntimeError(f'nodes exited with errors {bad}; logs in {log_dir}')
     return out
+
+
+def open_live_view(node: Any, port: int) -> Any:
+    """Serve the shipped layout's topics (and TF) of the graph on a Foxglove server."""
+    from phri_controller.apps.live_view import graph_topics, LiveView, shipped_layout_topics
+
+    wanted = [topics.JOINT_STATES, topics.ROBOT_DESCRIPTION, *shipped_layout_topics()]
+    view = LiveView(node, graph_topics(node, list(dict.fromkeys(wanted))), port=port)
+    print(
+        f'phri demo: Foxglove live view on ws://127.0.0.1:{view.port} (open the layout '
+        'config/foxglove/phri_layout.json)',
+        flush=True,
+    )
+    return view
 
 
 def default_run_dir(scenario: str, robot: str = DEFAULT_ROBOT, root: Path = Path('runs')) -> Path:
@@ -458,6 +482,15 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         p.add_argument(
             '--params-file', default='', help='a ROS params file of yours, for every node'
         )
+        p.add_argument(
+            '--foxglove',
+            type=int,
+            nargs='?',
+            const=8765,
+            default=None,
+            metavar='PORT',
+            help='serve the running graph to Foxglove (WebSocket, default port 8765)',
+        )
         p.add_argument('--no-report', action='store_true')
         p.add_argument('--quiet', action='store_true', help='no progress line')
         p.set_defaults(_run=run)
@@ -473,6 +506,9 @@ def run(args: argparse.Namespace) -> int:
         flush=True,
     )
     started = time.monotonic()
+    if args.headless and args.foxglove is not None:
+        print('phri demo: --foxglove serves a ROS graph; not with --headless', file=sys.stderr)
+        return 2
     if args.headless:
         from phri_controller.apps.headless import run_scenario
 
@@ -487,6 +523,7 @@ def run(args: argparse.Namespace) -> int:
             show_progress=not args.quiet,
             namespace=args.namespace,
             params_file=args.params_file,
+            foxglove_port=args.foxglove,
         )
     print(f'phri demo: bag written in {time.monotonic() - started:.0f} s: {bag}', flush=True)
     if not args.no_report:

@@ -75,7 +75,10 @@ RECORDED_TOPICS = (
     topics.PASSIVITY,
     topics.RUN,
     topics.ROBOT_DESCRIPTION,
+    topics.SURFACE_MARKERS,
 )
+# written by the recorder from /joint_states and /robot_description (its derive_tf), not recorded
+DERIVED_TOPICS = (topics.TF, topics.TF_STATIC)
 
 
 @dataclass(frozen=True)

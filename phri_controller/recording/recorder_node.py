@@ -26,6 +26,12 @@ loss on a crash), ``queue_depth``, ``min_free_mb``, ``executor``; and ``use_sim_
 Subscriptions are ``raw=True`` (the exact bytes on the wire are stored), with reliability and
 durability matched to the publishers (as rosbag2 adapts them); the publishers' offered QoS are
 stored in the channel metadata / metadata.yaml. SIGINT/SIGTERM finalize the bag; exit code 0.
+
+TF: with ``derive_tf`` (the default) the bag's ``/tf`` and ``/tf_static`` (tf2_msgs/TFMessage)
+are computed from the ``/joint_states`` and ``/robot_description`` it records
+(:class:`~phri_controller.recording.tf.TfSource`), ``/tf`` every ``tf_period`` s of the joint
+states' stamps, and the graph's own ``/tf``, ``/tf_static`` are not recorded (the same frames
+twice); the PyPI wheels have no tf2_msgs, so without this a bag recorded here had no TF at all.
 """
 
 from __future__ import annotations
@@ -39,8 +45,10 @@ import sys
 import time
 from typing import Any
 
+from phri_controller.description import topics as names
 from phri_controller.description.parameters import param, Parameters
 from phri_controller.recording.msgdefs import BagError, normalize_type, QosProfileDescription
+from phri_controller.recording.tf import BagSink, DerivedTf
 from phri_controller.recording.writer import BagWriter, check_writable
 from phri_controller.ros_common.parameters import declare, ParameterError
 from phri_controller.ros_common.process import StopSignals
@@ -95,6 +103,18 @@ class RecorderParams(Parameters):
     )
     min_free_mb: float = param(
         100.0, 'free disk space needed to start, MB', nonnegative=True, read_only=True
+    )
+    derive_tf: bool = param(
+        True,
+        'write /tf and /tf_static computed from the recorded /joint_states and '
+        "/robot_description (and not the graph's own /tf, /tf_static)",
+        read_only=True,
+    )
+    tf_period: float = param(
+        0.005,
+        'derived /tf: one message per this much joint-state time (0 = every state), s',
+        nonnegative=True,
+        read_only=True,
     )
     executor: str = param(
         'events',
@@ -191,6 +211,7 @@ class Recorder(Node):
         self._recorded: dict[str, Any] = {}
         self._skipped: set[str] = set()
         self.error: Exception | None = None
+        self.tf = DerivedTf(BagSink(self.writer), params.tf_period) if params.derive_tf else None
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._poll_timer = self.create_timer(poll, self.poll_graph, clock=steady)
         self.get_logger().info(
@@ -221,6 +242,10 @@ class Recorder(Node):
                     continue
                 if self.wanted and topic not in self.wanted:
                     continue
+                if self.tf is not None and topic in (names.TF, names.TF_STATIC):
+                    self.get_logger().info(f'not recording {topic}: derived (derive_tf)')
+                    self._skipped.add(topic)
+                    continue
                 self._try_subscribe(topic, types)
             self.writer.flush_if_older_than(self.max_chunk_interval)
         except (OSError, BagError) as exc:
@@ -246,14 +271,20 @@ class Recorder(Node):
         offers = [info.qos_profile for info in infos]
         self.writer.add_topic(topic, msg_type, [describe_qos(q) for q in offers])
         writer = self.writer
+        derive = self.tf.callback_for(topic) if self.tf is not None else None
 
         def on_message(data: bytes, _topic: str = topic) -> None:
             if self.error is not None:
                 return
             try:
-                writer.write(_topic, data, self.receive_time_ns())
+                now = self.receive_time_ns()
+                writer.write(_topic, data, now)
+                if derive is not None:
+                    derive(data, now)
             except (OSError, BagError) as exc:
                 self._fail(exc)
+            except ValueError as exc:  # a description the TF cannot use: record on without TF
+                self.get_logger().error(f'no TF from {_topic}: {exc}')
 
         self._recorded[topic] = self.create_subscription(
             cls, topic, on_message, subscription_qos(offers, self.queue_depth), raw=True
