@@ -5,7 +5,7 @@ recorder:
   ros__parameters:
     # bag directory ('' = runs/rec_<YYYYmmdd_HHMMSS>); must not exist or be empty [read-only (fixed at start)]
     output: ''
-    # topics to record ([] = every topic discovered, graph polled every poll_period s) [read-only (fixed at start)]
+    # topics to record, absolute or relative to the recorder's namespace and remapped as any name of it ([] = every topic discovered, graph polled every poll_period s) [read-only (fixed at start)]
     topics: []
     # chunk compression [one of zstd, lz4, none; read-only (fixed at start)]
     compression: zstd

@@ -10,7 +10,7 @@ sim_bridge:
     scenario: plane_friction
     # order of the values in /effort_commands ([] = the robot's joints, base to tip; ros2_control's JointGroupEffortController convention: the same list as the controller's `joints`) [read-only (fixed at start)]
     joints: []
-    # the node whose /effort_commands are applied (a bare name, or /namespace/name); the sim applies none while another publisher is matched too ('' = any single publisher)
+    # the node whose effort_commands are applied (a bare name, resolved in the sim's namespace, or /namespace/name); the sim applies none while another publisher is matched too ('' = any single publisher)
     expected_commander: phri_controller
     # true: each physics step waits for the effort command answering the latest state; false: step on the wall clock with the latest command [read-only (fixed at start)]
     lockstep: true

@@ -3,7 +3,10 @@
   SROS2 access-control policy for phri_controller's topic contract (docs/architecture.md,
   topics.py).
   Each node gets exactly the topics and services it uses; only the controller may publish
-  /effort_commands. Names without a leading slash resolve in the profile's namespace (/).
+  effort_commands. Names resolve as the nodes' own do (topics.py): without a leading slash in
+  the profile's namespace (ns, "/" here; a pair under /left takes ns="/left"), "~x" under the
+  node's name, "/diagnostics" absolute; the pair's clock is "clock" in its namespace (each
+  namespaced pair remaps /clock to its own, docs/architecture.md).
   Every enclave also has what any rclpy node needs: /rosout, /parameter_events and its own
   parameter services. Use it on a real ROS 2 Jazzy install with Fast DDS built with security
   (README "Secure deployment"); the PyPI wheels used by `make test` cannot enforce it.
@@ -22,7 +25,7 @@
             <topic>sim/surface_normal</topic>
             <topic>sim/tool_twist</topic>
             <topic>robot_description</topic>
-            <topic>diagnostics</topic>
+            <topic>/diagnostics</topic>
             <topic>rosout</topic>
           </topics>
           <topics subscribe="ALLOW">
@@ -48,15 +51,15 @@
         <profile ns="/" node="phri_controller">
           <topics publish="ALLOW">
             <topic>effort_commands</topic>
-            <topic>phri_controller/wrench_filtered</topic>
-            <topic>phri_controller/wrench_reference</topic>
-            <topic>phri_controller/tool_pose</topic>
-            <topic>phri_controller/tool_twist</topic>
-            <topic>phri_controller/twist_reference</topic>
-            <topic>phri_controller/misalignment</topic>
-            <topic>phri_controller/sliding_surface</topic>
-            <topic>phri_controller/passivity</topic>
-            <topic>diagnostics</topic>
+            <topic>~wrench_filtered</topic>
+            <topic>~wrench_reference</topic>
+            <topic>~tool_pose</topic>
+            <topic>~tool_twist</topic>
+            <topic>~twist_reference</topic>
+            <topic>~misalignment</topic>
+            <topic>~sliding_surface</topic>
+            <topic>~passivity</topic>
+            <topic>/diagnostics</topic>
             <topic>rosout</topic>
           </topics>
           <topics subscribe="ALLOW">
@@ -64,17 +67,17 @@
             <topic>joint_states</topic>
             <topic>wrist_ft</topic>
             <topic>robot_description</topic>
-            <topic>phri_controller/desired_force</topic>
-            <topic>phri_controller/desired_velocity</topic>
+            <topic>~desired_force</topic>
+            <topic>~desired_velocity</topic>
           </topics>
           <topics publish="ALLOW" subscribe="ALLOW">
             <topic>parameter_events</topic>
           </topics>
           <services reply="ALLOW">
-            <service>phri_controller/engage</service>
-            <service>phri_controller/zero_ft</service>
-            <service>phri_controller/payload_sample</service>
-            <service>phri_controller/payload_identify</service>
+            <service>~engage</service>
+            <service>~zero_ft</service>
+            <service>~payload_sample</service>
+            <service>~payload_identify</service>
             <service>~describe_parameters</service>
             <service>~get_parameter_types</service>
             <service>~get_parameters</service>
@@ -96,7 +99,7 @@
             <topic>sim/surface_normal</topic>
             <topic>sim/tool_twist</topic>
             <topic>robot_description</topic>
-            <topic>diagnostics</topic>
+            <topic>/diagnostics</topic>
             <topic>effort_commands</topic>
             <topic>phri/run</topic>
             <topic>phri_controller/desired_force</topic>
@@ -140,7 +143,7 @@
           </topics>
           <topics subscribe="ALLOW">
             <topic>clock</topic>
-            <topic>diagnostics</topic>
+            <topic>/diagnostics</topic>
             <topic>phri_controller/wrench_filtered</topic>
             <topic>phri_controller/wrench_reference</topic>
           </topics>

@@ -127,7 +127,7 @@ class Diagnostics:
                 KeyValue(key='hold_steps', value=str(c.hold_steps)),
                 KeyValue(key='command_steps', value=str(c.steps_total - c.hold_steps)),
                 KeyValue(key='commanders', value=','.join(guard.publishers)),
-                KeyValue(key='expected_commander', value=guard.expected),
+                KeyValue(key='expected_commander', value=guard.expected_node),
                 KeyValue(key='commands_refused_commander', value=str(c.refused_commander)),
                 KeyValue(key='command_timeout', value=f'{command_timeout:g}'),
             ],

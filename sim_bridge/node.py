@@ -40,11 +40,13 @@ Bad commands (wrong length, NaN, inf) are rejected with a throttled log, counted
 ``/diagnostics`` and never reach the physics.
 
 One commander (docs/safety.md): commands are applied only while exactly one publisher is matched
-on ``/effort_commands`` (DDS's matched count, seen before a new publisher's first message) and
-the graph names it as the node ``expected_commander``. Otherwise the sim applies no command
-from anyone, holds its position as after ``command_timeout`` (the hold steps on the wall clock,
-so no publisher drives the lockstep clock), and says ERROR on ``/diagnostics`` naming the
-publishers' nodes; it resumes, with a resync, once the expected commander alone remains.
+on ``effort_commands`` (DDS's matched count, seen before a new publisher's first message)
+and the graph names it as the node ``expected_commander`` (a bare name resolved in the sim's
+own namespace: the controller of the same namespace, :class:`CommanderGuard`). Otherwise the
+sim applies no command from anyone, holds its position as after ``command_timeout`` (the hold
+steps on the wall clock, so no publisher drives the lockstep clock), and says ERROR on
+``/diagnostics`` naming the publishers' nodes; it resumes, with a resync, once the expected
+commander alone remains.
 """
 
 from __future__ import annotations
@@ -162,7 +164,11 @@ class SimBridge:
         n = self.node
         # one commander: DDS's matched count on every (un)match, the graph then and every
         # GRAPH_PERIOD
-        self.guard = CommanderGuard(topics.EFFORT_COMMANDS, self.params.expected_commander)
+        self.guard = CommanderGuard(
+            n.resolve_topic_name(topics.EFFORT_COMMANDS),
+            self.params.expected_commander,
+            n.get_namespace(),
+        )
         self.pending: np.ndarray | None = None  # a command that came before its sender's name
         self.matched = 0
         self.graph_next = 0.0
@@ -179,7 +185,7 @@ class SimBridge:
         now = time.monotonic()
         self.diagnostics = Diagnostics(
             n,
-            NODE_NAME,
+            n.get_fully_qualified_name().lstrip('/'),  # sim_bridge, or left/sim_bridge
             self.scenario_name,
             self.lockstep,
             self.dt,

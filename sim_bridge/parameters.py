@@ -58,7 +58,8 @@ class SimNodeParams(Parameters):
     )
     expected_commander: str = param(
         topics.CONTROLLER_NODE,
-        'the node whose /effort_commands are applied (a bare name, or /namespace/name); the sim '
+        "the node whose effort_commands are applied (a bare name, resolved in the sim's "
+        'namespace, or /namespace/name); the sim '
         "applies none while another publisher is matched too ('' = any single publisher)",
     )
     lockstep: bool = param(

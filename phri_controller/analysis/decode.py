@@ -16,7 +16,13 @@
 A recorded bag read and decoded into numpy arrays per topic (CDR decoding, no rclpy).
 
 mcap_ros2's public CDR decoder, with a vectorised path for the fixed-layout stamped types; the
-``/phri/run`` message becomes the ``phri_run`` record.
+``phri/run`` message becomes the ``phri_run`` record.
+
+Topics are keyed by the contract's names (topics.py: ``joint_states``, ``~/wrench_filtered``,
+``/clock``), not by what they resolved to in the run: the recorder's ``phri_names`` record
+states its namespace and what ``/clock`` resolved to (``/left/clock`` for a pair with its own
+clock), so a bag recorded under ``/left`` reads like one recorded without a namespace. A bag
+without the record (the headless runner's, older ones) is taken as recorded in ``/``.
 """
 
 from __future__ import annotations
@@ -32,6 +38,7 @@ import numpy as np
 from phri_controller.description import topics
 from phri_controller.recording.msgdefs import BagError
 from phri_controller.recording.reader import ChannelInfo, RawMessage, read_mcap
+from phri_controller.recording.writer import NAMES_METADATA_NAME
 from phri_controller.recording.writer import RUN_METADATA_NAME as RUN_METADATA
 
 # topics the report uses, and what is lost without each
@@ -39,14 +46,16 @@ USED_TOPICS: dict[str, str] = {
     topics.WRIST_FT: 'raw force in the force figure',
     topics.CONTACT_WRENCH: 'ground-truth force error, peak contact force, ground-truth lever',
     topics.SURFACE_NORMAL: 'misalignment angle and time to align',
-    topics.JOINT_STATES: 'log-to-sim time map of /effort_commands (fallback)',
+    topics.JOINT_STATES: f'log-to-sim time map of {topics.EFFORT_COMMANDS} (fallback)',
     topics.EFFORT_COMMANDS: 'joint efforts vs limits',
-    topics.CLOCK: 'log-to-sim time map of /effort_commands',
+    topics.CLOCK: f'log-to-sim time map of {topics.EFFORT_COMMANDS}',
     topics.WRENCH_FILTERED: 'force error, torques, friction forces, equivalent lever',
     topics.WRENCH_REFERENCE: "desired force and torque (the timeline's force is used instead)",
     topics.TOOL_POSE: 'pose-based path displacement (figure only)',
     topics.TOOL_TWIST_TRUTH: 'ground-truth velocity and position tracking',
-    topics.TOOL_TWIST: "velocity and position tracking without /sim/tool_twist (the controller's)",
+    topics.TOOL_TWIST: (
+        f"velocity and position tracking without {topics.TOOL_TWIST_TRUTH} (the controller's)"
+    ),
     topics.TWIST_REFERENCE: "desired velocity (the timeline's velocity is used instead)",
     topics.MISALIGNMENT: 'quaternion figure and ||q|| / ||e|| metrics',
     topics.SLIDING_SURFACE: 'sliding surface figure and metrics',
@@ -70,7 +79,8 @@ class Bag:
     schemas: dict[str, str]
     metadata: dict[str, dict[str, str]]
     problems: list[str]
-    robot_description: str | None = None  # the URDF recorded on /robot_description
+    robot_description: str | None = None  # the URDF recorded on robot_description
+    namespace: str = '/'  # the namespace the bag was recorded in (the recorder's)
 
     def has(self, topic: str) -> bool:
         """Return whether the bag holds decoded data of ``topic``."""
@@ -280,7 +290,8 @@ def read_bag(path: Path | str) -> Bag:
     """
     path = Path(path)
     files = mcap_files(path)
-    by_topic, metadata, problems = read_messages(files)
+    recorded, metadata, problems = read_messages(files)
+    namespace, by_topic = contract_names(recorded, metadata.get(NAMES_METADATA_NAME, {}))
     if RUN_METADATA not in metadata and by_topic.get(topics.RUN):
         record = run_record_from_topic(by_topic[topics.RUN][-1])
         if record is None:
@@ -319,7 +330,26 @@ def read_bag(path: Path | str) -> Bag:
         metadata,
         problems,
         description,
+        namespace,
     )
+
+
+def contract_names(
+    recorded: dict[str, list[RawMessage]], names: dict[str, str]
+) -> tuple[str, dict[str, list[RawMessage]]]:
+    """
+    Return the bag's namespace and its messages keyed by the contract's names (topics.py).
+
+    ``names`` is the recorder's ``phri_names`` record ({} = recorded in ``/`` without remaps):
+    its ``namespace`` and, for each absolute name, what it resolved to.
+    """
+    namespace = names.get('namespace', '/')
+    stands_for = {v: k for k, v in names.items() if k in topics.ABSOLUTE}
+    out: dict[str, list[RawMessage]] = {}
+    for topic, messages in recorded.items():
+        name = topics.relative(stands_for.get(topic, topic), namespace)
+        out.setdefault(name, []).extend(messages)
+    return namespace, out
 
 
 def run_record_from_topic(message: RawMessage) -> dict[str, str] | None:

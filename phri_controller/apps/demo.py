@@ -24,8 +24,10 @@ runs. At the end everything is stopped with SIGINT (the recorder finalizes the b
 report is written beside the bag.
 
 The timeline starts when the whole graph is up: its t = 0 is the sim time at that moment,
-published (transient local) on ``/phri/run`` as JSON ``{scenario, timeline, time_offset}``
-and thus recorded in the bag, where the report reads it.
+published (transient local) on ``phri/run`` (``/phri/run`` without a namespace) as JSON
+``{scenario, timeline, time_offset}`` and thus recorded in the bag, where the report reads it.
+``run_ros(namespace=...)`` puts every node of the run (and the runner) into one namespace with
+its own clock (topics.namespace_arguments).
 """
 
 from __future__ import annotations
@@ -70,27 +72,32 @@ RECORDER_SETTLE = 0.1  # s of sim time between the recorder's subscriptions appe
 # states behind /clock for a moment (its inputs then read as stale) on a loaded machine
 ENGAGE_RETRY = 1.0
 
-RECORDED_TOPICS = (
-    topics.CLOCK,
-    topics.JOINT_STATES,
-    topics.WRIST_FT,
-    topics.CONTACT_WRENCH,
-    topics.SURFACE_NORMAL,
-    topics.TOOL_TWIST_TRUTH,
-    topics.EFFORT_COMMANDS,
-    topics.DIAGNOSTICS,
-    topics.DESIRED_FORCE,
-    topics.DESIRED_VELOCITY,
-    topics.WRENCH_FILTERED,
-    topics.WRENCH_REFERENCE,
-    topics.TOOL_POSE,
-    topics.TOOL_TWIST,
-    topics.TWIST_REFERENCE,
-    topics.MISALIGNMENT,
-    topics.SLIDING_SURFACE,
-    topics.PASSIVITY,
-    topics.RUN,
-    topics.ROBOT_DESCRIPTION,
+# relative to the pair's namespace (the controller's own names as phri_controller/x), so the
+# recorder, started in the same namespace, resolves them there
+RECORDED_TOPICS = tuple(
+    topics.of_node(name)
+    for name in (
+        topics.CLOCK,
+        topics.JOINT_STATES,
+        topics.WRIST_FT,
+        topics.CONTACT_WRENCH,
+        topics.SURFACE_NORMAL,
+        topics.TOOL_TWIST_TRUTH,
+        topics.EFFORT_COMMANDS,
+        topics.DIAGNOSTICS,
+        topics.DESIRED_FORCE,
+        topics.DESIRED_VELOCITY,
+        topics.WRENCH_FILTERED,
+        topics.WRENCH_REFERENCE,
+        topics.TOOL_POSE,
+        topics.TOOL_TWIST,
+        topics.TWIST_REFERENCE,
+        topics.MISALIGNMENT,
+        topics.SLIDING_SURFACE,
+        topics.PASSIVITY,
+        topics.RUN,
+        topics.ROBOT_DESCRIPTION,
+    )
 )
 
 
@@ -100,21 +107,36 @@ def node_command(module: str, ros_args: Sequence[str]) -> list[str]:
 
 
 def graph_commands(
-    scenario: str, bag: Path, *, robot: str = DEFAULT_ROBOT, realtime: bool = False
+    scenario: str,
+    bag: Path,
+    *,
+    robot: str = DEFAULT_ROBOT,
+    realtime: bool = False,
+    namespace: str = '/',
 ) -> dict[str, list[str]]:
-    """Return what `phri demo` (and the launch file) start, in start order."""
+    """Return what `phri demo` (and the launch file) start, in start order (in ``namespace``)."""
+    pair = topics.namespace_arguments(namespace)
     return {
         'recorder': node_command(
             'phri_controller.recording.recorder_node',
-            ['-p', f'output:={bag}', '-p', 'topics:=[' + ','.join(RECORDED_TOPICS) + ']'],
+            [*pair, '-p', f'output:={bag}', '-p', 'topics:=[' + ','.join(RECORDED_TOPICS) + ']'],
         ),
         'controller': node_command(
             'phri_controller.ros.controller_node',
-            ['-p', f'robot:={robot}', '-p', f'scenario:={scenario}', '-p', 'use_sim_time:=true'],
+            [
+                *pair,
+                '-p',
+                f'robot:={robot}',
+                '-p',
+                f'scenario:={scenario}',
+                '-p',
+                'use_sim_time:=true',
+            ],
         ),
         'sim': node_command(
             'sim_bridge.node',
             [
+                *pair,
                 '-p',
                 f'robot:={robot}',
                 '-p',
@@ -191,6 +213,7 @@ class Runner:
         force_ramp_rate: float | None = None,
         robot: RobotProfile | None = None,
         approach_force: float | None = None,
+        namespace: str = '/',
     ) -> None:
         adopt_ros_environment(env)
         from geometry_msgs.msg import TwistStamped, WrenchStamped
@@ -209,12 +232,13 @@ class Runner:
         self.node = rclpy.create_node(
             'phri_runner',
             context=self.context,
+            cli_args=['--ros-args', *topics.namespace_arguments(namespace)],
             parameter_overrides=[Parameter('use_sim_time', Parameter.Type.BOOL, True)],
         )
         self.loop = SpinLoop(self.context, max_wait=0.05)
         self.loop.add_node(self.node)
         self.scenario, self.timeline = scenario, timeline
-        # announced on /phri/run for the report
+        # announced on phri/run for the report
         self.force_ramp_rate, self.robot = force_ramp_rate, robot
         self.approach_force = approach_force
         self.sim_time: float | None = None
@@ -222,19 +246,21 @@ class Runner:
         self.reference_z: float | None = None
         n = self.node
         n.create_subscription(Clock, topics.CLOCK, self._on_clock, 10)
-        n.create_subscription(WrenchStamped, topics.WRENCH_FILTERED, self._on_wrench, 10)
-        n.create_subscription(WrenchStamped, topics.WRENCH_REFERENCE, self._on_reference, 10)
-        self.pub_force = n.create_publisher(Float64, topics.DESIRED_FORCE, 10)
-        self.pub_velocity = n.create_publisher(TwistStamped, topics.DESIRED_VELOCITY, 10)
+        # the controller's own names, reached from this node of the same namespace
+        ctl = topics.of_node
+        n.create_subscription(WrenchStamped, ctl(topics.WRENCH_FILTERED), self._on_wrench, 10)
+        n.create_subscription(WrenchStamped, ctl(topics.WRENCH_REFERENCE), self._on_reference, 10)
+        self.pub_force = n.create_publisher(Float64, ctl(topics.DESIRED_FORCE), 10)
+        self.pub_velocity = n.create_publisher(TwistStamped, ctl(topics.DESIRED_VELOCITY), 10)
         latched = QoSProfile(
             depth=1,
             reliability=ReliabilityPolicy.RELIABLE,
             durability=DurabilityPolicy.TRANSIENT_LOCAL,
         )
         self.pub_run = n.create_publisher(String, topics.RUN, latched)
-        self.engage_client = n.create_client(SetBool, topics.ENGAGE)
+        self.engage_client = n.create_client(SetBool, ctl(topics.ENGAGE))
         self.engage_request = SetBool.Request(data=True)
-        self.zero_client = n.create_client(Trigger, topics.ZERO_FT)
+        self.zero_client = n.create_client(Trigger, ctl(topics.ZERO_FT))
         self._msgs = (Float64, TwistStamped, String, SetBool, Trigger)
 
     def _on_clock(self, msg) -> None:
@@ -295,14 +321,14 @@ class Runner:
                 info.node_name == 'recorder'
                 for info in self.node.get_subscriptions_info_by_topic(topic)
             )
-            for topic in RECORDED_TOPICS
+            for topic in RECORDED_TOPICS  # resolved in this node's namespace, as the recorder's
         )
 
     def wait_ready(self, graph: Graph) -> None:
         self.wait(
             lambda: self.engage_client.service_is_ready(),
             STARTUP_TIMEOUT,
-            f'{topics.ENGAGE}',
+            self.engage_client.srv_name,
             graph,
         )
         self.wait(
@@ -392,8 +418,9 @@ def run_ros(
     robot: str = DEFAULT_ROBOT,
     duration: float | None = None,
     show_progress: bool = True,
+    namespace: str = '/',
 ) -> Path:
-    """Run ``scenario`` with ``robot`` over ROS; returns the bag directory."""
+    """Run ``scenario`` with ``robot`` over ROS (every node in ``namespace``); returns the bag."""
     sc = load_scenario(scenario)
     profile = load_robot(robot)
     runner_section = dict(sc['runner'])
@@ -402,12 +429,18 @@ def run_ros(
     timeline = Timeline.from_dict(runner_section)
     log_dir = out.parent / '.logs' / out.name
     env = ros_environment(log_dir)
-    graph = Graph(graph_commands(scenario, out, robot=robot), env, log_dir)
+    graph = Graph(graph_commands(scenario, out, robot=robot, namespace=namespace), env, log_dir)
     runner = None
     try:
         params = ControllerParams.from_dict(controller_section(sc, profile))
         runner = Runner(
-            env, sc['name'], timeline, params.force_ramp_rate, profile, params.approach_force
+            env,
+            sc['name'],
+            timeline,
+            params.force_ramp_rate,
+            profile,
+            params.approach_force,
+            namespace=namespace,
         )
         runner.wait_ready(graph)
         cpu_start, wall_start = graph.cpu_seconds(), time.monotonic()

@@ -60,6 +60,7 @@ from phri_controller.description.timeline import (
     TimelinePlayer,
     tool_record,
 )
+from phri_controller.description.topics import resolve
 from phri_controller.recording.msgdefs import QosProfileDescription
 from phri_controller.recording.writer import BagWriter, write_run_metadata
 from phri_controller.ros.telemetry import TELEMETRY_TYPES, TelemetryMessages
@@ -361,28 +362,29 @@ class _BagTopics:
             ctl.params.command_joints(ctl.robot.joints), ctl.robot.base_frame
         )
         self.sim_topics = [
-            (topics.CLOCK, 'rosgraph_msgs/msg/Clock'),
-            (topics.WRIST_FT, 'geometry_msgs/msg/WrenchStamped'),
-            (topics.CONTACT_WRENCH, 'geometry_msgs/msg/WrenchStamped'),
-            (topics.SURFACE_NORMAL, 'geometry_msgs/msg/Vector3Stamped'),
-            (topics.TOOL_TWIST_TRUTH, 'geometry_msgs/msg/TwistStamped'),
-            (topics.JOINT_STATES, 'sensor_msgs/msg/JointState'),
-            (topics.EFFORT_COMMANDS, 'std_msgs/msg/Float64MultiArray'),
+            (resolve(topics.CLOCK), 'rosgraph_msgs/msg/Clock'),
+            (resolve(topics.WRIST_FT), 'geometry_msgs/msg/WrenchStamped'),
+            (resolve(topics.CONTACT_WRENCH), 'geometry_msgs/msg/WrenchStamped'),
+            (resolve(topics.SURFACE_NORMAL), 'geometry_msgs/msg/Vector3Stamped'),
+            (resolve(topics.TOOL_TWIST_TRUTH), 'geometry_msgs/msg/TwistStamped'),
+            (resolve(topics.JOINT_STATES), 'sensor_msgs/msg/JointState'),
+            (resolve(topics.EFFORT_COMMANDS), 'std_msgs/msg/Float64MultiArray'),
         ]
         for topic, msg_type in self.sim_topics:
             writer.add_topic(topic, msg_type)
         for topic, cls in TELEMETRY_TYPES.items():
-            writer.add_topic(topic, _type_name(cls))
+            writer.add_topic(resolve(topic), _type_name(cls))
         # what the user's side publishes in a ROS run (demo.Runner)
         self.desired_force, self.desired_velocity = Float64(), TwistStamped()
         self.desired_velocity.header.frame_id = TOOL_FRAME
-        writer.add_topic(topics.DESIRED_FORCE, 'std_msgs/msg/Float64')
-        writer.add_topic(topics.DESIRED_VELOCITY, 'geometry_msgs/msg/TwistStamped')
+        writer.add_topic(resolve(topics.DESIRED_FORCE), 'std_msgs/msg/Float64')
+        writer.add_topic(resolve(topics.DESIRED_VELOCITY), 'geometry_msgs/msg/TwistStamped')
         latched = QosProfileDescription(durability='transient_local', depth=1)
-        writer.add_topic(topics.RUN, 'std_msgs/msg/String', latched)
+        writer.add_topic(resolve(topics.RUN), 'std_msgs/msg/String', latched)
         # the URDF in use, as the sim latches it on /robot_description in a ROS run
-        writer.add_topic(topics.ROBOT_DESCRIPTION, 'std_msgs/msg/String', latched)
-        writer.write_msg(topics.ROBOT_DESCRIPTION, String(data=world.urdf_path.read_text()), 0)
+        writer.add_topic(resolve(topics.ROBOT_DESCRIPTION), 'std_msgs/msg/String', latched)
+        urdf = String(data=world.urdf_path.read_text())
+        writer.write_msg(resolve(topics.ROBOT_DESCRIPTION), urdf, 0)
         self.decimation = 5  # like controller_node's default telemetry_decimation
         self.steps = 0  # control steps recorded (telemetry every `decimation` of them)
 
@@ -398,11 +400,11 @@ class _BagTopics:
             robot=robot.name,
             approach_force=params.approach_force,
         )
-        self.writer.write_msg(topics.RUN, String(data=announcement), 0)
+        self.writer.write_msg(resolve(topics.RUN), String(data=announcement), 0)
 
     def write_force(self, k: int, force: float) -> None:
         self.desired_force.data = float(force)
-        self.writer.write_msg(topics.DESIRED_FORCE, self.desired_force, k * 1_000_000)
+        self.writer.write_msg(resolve(topics.DESIRED_FORCE), self.desired_force, k * 1_000_000)
 
     def write_velocity(self, k: int, velocity: tuple[float, float]) -> None:
         ns = k * 1_000_000
@@ -410,7 +412,7 @@ class _BagTopics:
         self.desired_velocity.twist.linear.x, self.desired_velocity.twist.linear.y = (
             float(v) for v in velocity
         )
-        self.writer.write_msg(topics.DESIRED_VELOCITY, self.desired_velocity, ns)
+        self.writer.write_msg(resolve(topics.DESIRED_VELOCITY), self.desired_velocity, ns)
 
     def write(
         self,
@@ -431,7 +433,7 @@ class _BagTopics:
         ns = k * 1_000_000
         w = self.writer
         fill_stamp(self.clock.clock, ns)
-        w.write_msg(topics.CLOCK, self.clock, ns)
+        w.write_msg(resolve(topics.CLOCK), self.clock, ns)
         for msg in (
             self.wrist_ft,
             self.contact,
@@ -441,26 +443,28 @@ class _BagTopics:
         ):
             fill_stamp(msg.header.stamp, ns)
         if io.deliver_wrench:
-            w.write_msg(topics.WRIST_FT, fill_wrench(self.wrist_ft, io.wrench), ns)
-        w.write_msg(topics.CONTACT_WRENCH, fill_wrench(self.contact, world.contact_wrench()), ns)
+            w.write_msg(resolve(topics.WRIST_FT), fill_wrench(self.wrist_ft, io.wrench), ns)
+        contact = fill_wrench(self.contact, world.contact_wrench())
+        w.write_msg(resolve(topics.CONTACT_WRENCH), contact, ns)
         normal = world.surface_normal()  # like sim_bridge_node: the zero vector out of contact
         w.write_msg(
-            topics.SURFACE_NORMAL,
+            resolve(topics.SURFACE_NORMAL),
             fill_vector3(self.normal, np.zeros(3) if normal is None else normal),
             ns,
         )
-        w.write_msg(topics.TOOL_TWIST_TRUTH, fill_twist(self.tool_twist, twist), ns)
+        w.write_msg(resolve(topics.TOOL_TWIST_TRUTH), fill_twist(self.tool_twist, twist), ns)
         if io.deliver_joint_state:
-            w.write_msg(topics.JOINT_STATES, self.joint_state.fill(io.q, io.qdot, applied), ns)
+            state = self.joint_state.fill(io.q, io.qdot, applied)
+            w.write_msg(resolve(topics.JOINT_STATES), state, ns)
         if command is None:
             return
-        w.write_msg(topics.EFFORT_COMMANDS, fill_float64_array(self.effort, command), ns)
+        w.write_msg(resolve(topics.EFFORT_COMMANDS), fill_float64_array(self.effort, command), ns)
         self.steps += 1
         if self.steps % self.decimation == 0:
             for topic, msg in self.telemetry.fill(
                 ctl.telemetry, self.clock.clock, ctl.command_order
             ):
-                w.write_msg(topic, msg, ns)
+                w.write_msg(resolve(topic), msg, ns)
 
 
 def _type_name(cls: type) -> str:

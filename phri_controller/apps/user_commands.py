@@ -15,14 +15,18 @@
 """
 What a user does by hand without the ``ros2`` CLI: small rclpy clients behind ``phri``.
 
-    phri pub force F            std_msgs/Float64 on /phri_controller/desired_force (N, >= 0)
-    phri pub velocity VX VY     geometry_msgs/TwistStamped on /phri_controller/desired_velocity
+    phri pub force F            std_msgs/Float64 on ~/desired_force (N, >= 0)
+    phri pub velocity VX VY     geometry_msgs/TwistStamped on ~/desired_velocity
                                 (linear.x/.y in the tool frame, m/s; frame_id "tool")
-    phri engage [--off]         std_srvs/SetBool on /phri_controller/engage
-    phri zero-ft                std_srvs/Trigger on /phri_controller/zero_ft
-    phri payload-sample         std_srvs/Trigger on /phri_controller/payload_sample
-    phri payload-identify       std_srvs/Trigger on /phri_controller/payload_identify
-    phri reset                  std_srvs/Trigger on /sim/reset
+    phri engage [--off]         std_srvs/SetBool on ~/engage
+    phri zero-ft                std_srvs/Trigger on ~/zero_ft
+    phri payload-sample         std_srvs/Trigger on ~/payload_sample
+    phri payload-identify       std_srvs/Trigger on ~/payload_identify
+    phri reset                  std_srvs/Trigger on sim/reset
+
+``~/x`` is the controller's own name: ``/phri_controller/x`` by default; every command takes
+``--namespace NS`` (the pair's namespace, e.g. ``/left``: ``/left/phri_controller/engage``,
+``/left/sim/reset``, stamps from ``/left/clock``) and ``--node NAME`` (the controller's node name).
 
 A ``pub`` waits until the topic has a subscriber, publishes one message (reliable) and waits until
 it is acknowledged; the controller keeps the last force it received. ``pub velocity`` then keeps
@@ -85,9 +89,37 @@ def _timeout(text: str) -> float:
     return value
 
 
+def _namespace(text: str) -> str:
+    try:
+        topics.resolve('x', text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    return text
+
+
+def _node_name(text: str) -> str:
+    try:
+        topics.of_node('~/x', text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    return text
+
+
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     """Add ``pub``, ``engage``, ``zero-ft`` and ``reset`` to the ``phri`` dispatcher."""
     common = argparse.ArgumentParser(add_help=False)
+    common.add_argument(
+        '--namespace',
+        type=_namespace,
+        default='/',
+        help="the namespace of the controller and sim to talk to, e.g. /left (default '/')",
+    )
+    common.add_argument(
+        '--node',
+        type=_node_name,
+        default=topics.CONTROLLER_NODE,
+        help=f"the controller's node name (default {topics.CONTROLLER_NODE})",
+    )
     common.add_argument(
         '--timeout',
         type=_timeout,
@@ -185,9 +217,9 @@ TRIGGERS = {  # the std_srvs/Trigger commands and their services
 
 
 class _Client:
-    """One short-lived node on its own context; sim time from /clock for the stamps."""
+    """One short-lived node on its own context; sim time from the pair's clock for the stamps."""
 
-    def __init__(self) -> None:
+    def __init__(self, namespace: str = '/') -> None:
         from phri_controller.ros_common.process import init_context, SpinLoop
         import rclpy
         from rclpy.parameter import Parameter
@@ -199,6 +231,7 @@ class _Client:
         self.node = rclpy.create_node(
             f'phri_cli_{os.getpid()}',
             context=self.context,
+            cli_args=['--ros-args', *topics.namespace_arguments(namespace)],
             parameter_overrides=[Parameter('use_sim_time', value=True)],
         )
         self.loop.add_node(self.node)
@@ -277,7 +310,11 @@ def _answer(name: str, code: int, response: Any) -> int:
 
 def run(args: argparse.Namespace) -> int:
     """Run the subcommand chosen on the command line; returns the exit code."""
-    client = _Client()
+    client = _Client(args.namespace)
+
+    def name(contract_name: str) -> str:
+        return topics.resolve(contract_name, args.namespace, args.node)
+
     try:
         command = args._command
         if command == 'pub_force':
@@ -286,9 +323,10 @@ def run(args: argparse.Namespace) -> int:
             def fill_force(msg: Any, _stamp: Any) -> None:
                 msg.data = float(args.newtons)
 
-            code = client.publish_once(Float64, topics.DESIRED_FORCE, fill_force, args.timeout)
+            topic = name(topics.DESIRED_FORCE)
+            code = client.publish_once(Float64, topic, fill_force, args.timeout)
             if code == 0:
-                print(f'{topics.DESIRED_FORCE}: {args.newtons:g} N', flush=True)
+                print(f'{topic}: {args.newtons:g} N', flush=True)
             return code
         if command == 'pub_velocity':
             from geometry_msgs.msg import TwistStamped
@@ -299,13 +337,12 @@ def run(args: argparse.Namespace) -> int:
                 msg.twist.linear.x = float(args.vx)
                 msg.twist.linear.y = float(args.vy)
 
-            code = client.publish_once(
-                TwistStamped, topics.DESIRED_VELOCITY, fill_velocity, args.timeout
-            )
+            topic = name(topics.DESIRED_VELOCITY)
+            code = client.publish_once(TwistStamped, topic, fill_velocity, args.timeout)
             if code == 0:
                 repeat = '' if args.once else f', re-sent at {args.rate:g} Hz until Ctrl-C'
                 print(
-                    f'{topics.DESIRED_VELOCITY}: vx {args.vx:g} m/s, vy {args.vy:g} m/s (tool '
+                    f'{topic}: vx {args.vx:g} m/s, vy {args.vy:g} m/s (tool '
                     f'frame){repeat}',
                     flush=True,
                 )
@@ -315,16 +352,17 @@ def run(args: argparse.Namespace) -> int:
         if command == 'engage':
             from std_srvs.srv import SetBool
 
+            service = name(topics.ENGAGE)
             code, response = client.call(
-                SetBool, topics.ENGAGE, SetBool.Request(data=not args.off), args.timeout
+                SetBool, service, SetBool.Request(data=not args.off), args.timeout
             )
-            return _answer(topics.ENGAGE, code, response)
+            return _answer(service, code, response)
         if command in TRIGGERS:
             from std_srvs.srv import Trigger
 
-            name = TRIGGERS[command]
-            code, response = client.call(Trigger, name, Trigger.Request(), args.timeout)
-            return _answer(name, code, response)
+            service = name(TRIGGERS[command])
+            code, response = client.call(Trigger, service, Trigger.Request(), args.timeout)
+            return _answer(service, code, response)
         raise ValueError(f'unknown user command {command!r}')
     finally:
         client.close()

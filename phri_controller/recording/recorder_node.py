@@ -18,14 +18,18 @@
 Parameters (:class:`RecorderParams`, all fixed at start; docs/parameters.md): ``output`` (the
 bag directory; it must not exist or be empty, and must be writable with ``min_free_mb`` free,
 else the node exits at once with code 2), ``topics`` (empty = every topic discovered, the
-graph polled every ``poll_period`` s and new topics added on the fly), ``compression``,
+graph polled every ``poll_period`` s and new topics added on the fly; names are absolute or
+relative to the recorder's namespace, resolved and remapped as any name of the node, so
+``joint_states`` is ``/left/joint_states`` for a recorder in ``/left``), ``compression``,
 ``chunk_size``, ``max_chunk_interval`` (a chunk is written at least this often, bounding the
 loss on a crash), ``queue_depth``, ``min_free_mb``, ``executor``; and ``use_sim_time``
 (receive times, the bag's log times, from /clock instead of the system clock).
 
 Subscriptions are ``raw=True`` (the exact bytes on the wire are stored), with reliability and
 durability matched to the publishers (as rosbag2 adapts them); the publishers' offered QoS are
-stored in the channel metadata / metadata.yaml. SIGINT/SIGTERM finalize the bag; exit code 0.
+stored in the channel metadata / metadata.yaml. The bag's ``phri_names`` metadata record states
+the recorder's namespace and what ``/clock`` and ``/diagnostics`` resolved to, so the analysis
+reads a namespaced bag as the contract's names. SIGINT/SIGTERM finalize the bag; exit code 0.
 """
 
 from __future__ import annotations
@@ -39,9 +43,10 @@ import sys
 import time
 from typing import Any
 
+from phri_controller.description import topics as contract
 from phri_controller.description.parameters import param, Parameters
 from phri_controller.recording.msgdefs import BagError, normalize_type, QosProfileDescription
-from phri_controller.recording.writer import BagWriter, check_writable
+from phri_controller.recording.writer import BagWriter, check_writable, NAMES_METADATA_NAME
 from phri_controller.ros_common.parameters import declare, ParameterError
 from phri_controller.ros_common.process import StopSignals
 import rclpy
@@ -55,8 +60,13 @@ EXIT_OK, EXIT_WRITE_ERROR, EXIT_BAD_CONFIG = 0, 1, 2
 
 
 def _check_topics(value: tuple[str, ...]) -> str | None:
-    bad = [t for t in value if not t.startswith('/')]
-    return f"names must be absolute (start with '/'): {bad}" if bad else None
+    bad = [t for t in value if not t or t.startswith('~')]
+    if bad:
+        return (
+            f"names must be absolute ('/a') or relative to the recorder's namespace ('a', "
+            f"'phri_controller/a'), not empty or the recorder's own ('~'): {bad}"
+        )
+    return None
 
 
 @dataclass(frozen=True)
@@ -70,7 +80,8 @@ class RecorderParams(Parameters):
     )
     topics: tuple[str, ...] = param(
         (),
-        'topics to record ([] = every topic discovered, graph polled every poll_period s)',
+        "topics to record, absolute or relative to the recorder's namespace and remapped as "
+        'any name of it ([] = every topic discovered, graph polled every poll_period s)',
         read_only=True,
         check=_check_topics,
         kind='str[]',
@@ -177,7 +188,7 @@ class Recorder(Node):
         poll = params.poll_period
         min_free = int(params.min_free_mb * 1e6)
         self.output = Path(output)
-        self.wanted = set(topics)
+        self.wanted = {self.resolve_topic_name(t) for t in topics}
         self.max_chunk_interval = interval
         self.writer = BagWriter(
             self.output,
@@ -186,6 +197,7 @@ class Recorder(Node):
             max_chunk_interval_s=interval,
             min_free_bytes=min_free,
         )
+        self.writer.add_metadata(NAMES_METADATA_NAME, self.names_record())
         self.use_sim_time = bool(self.get_parameter('use_sim_time').value)
         self._last_log_time = 0
         self._recorded: dict[str, Any] = {}
@@ -194,10 +206,21 @@ class Recorder(Node):
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._poll_timer = self.create_timer(poll, self.poll_graph, clock=steady)
         self.get_logger().info(
-            f'recording {"all topics" if not topics else sorted(topics)} to {self.output} '
+            f'recording {"all topics" if not topics else sorted(self.wanted)} to {self.output} '
             f'({compression})'
         )
         self.poll_graph()
+
+    def names_record(self) -> dict[str, str]:
+        """
+        Return the bag's names record: the recorder's namespace and the contract's absolute names.
+
+        Each absolute name (``/clock``, ``/diagnostics``) maps to what it resolves to here, e.g.
+        ``/left/clock`` for a pair given its own clock with ``-r /clock:=/left/clock``.
+        """
+        return {'namespace': self.get_namespace()} | {
+            name: self.resolve_topic_name(name) for name in contract.ABSOLUTE
+        }
 
     def receive_time_ns(self) -> int:
         """
@@ -343,6 +366,11 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     )
     parser.add_argument('--compression', choices=('zstd', 'lz4', 'none'), default='zstd')
     parser.add_argument('--use-sim-time', action='store_true', help='log times from /clock')
+    parser.add_argument(
+        '--namespace',
+        default=None,
+        help="the recorder's namespace, in which relative topic names resolve (e.g. /left)",
+    )
     parser.add_argument('topics', nargs='*', help='topics to record (default: all)')
     parser.set_defaults(_run=run)
 
@@ -356,13 +384,15 @@ def ros_arguments(args: argparse.Namespace) -> list[str]:
         out += ['-p', 'topics:=[' + ','.join(args.topics) + ']']
     if args.use_sim_time:
         out += ['-p', 'use_sim_time:=true']
+    if args.namespace:
+        out += ['-r', f'__ns:={args.namespace}']
     return out
 
 
 def run(args: argparse.Namespace) -> int:
-    bad = [t for t in args.topics if not t.startswith('/')]
+    bad = _check_topics(tuple(args.topics))
     if bad:
-        print(f"phri record: topics must be absolute (start with '/'): {bad}", file=sys.stderr)
+        print(f'phri record: {bad}', file=sys.stderr)
         return EXIT_BAD_CONFIG
     if args.output is not None:
         try:

@@ -68,6 +68,9 @@ MESSAGE_ENCODING = 'cdr'
 METADATA_VERSION = 9  # rosbag2 Jazzy
 STORAGE_IDENTIFIER = 'mcap'
 RUN_METADATA_NAME = 'phri_run'
+# the recorder's names: {'namespace': its namespace, '/clock': what /clock resolved to, ...} so a
+# bag recorded under a namespace (or with /clock remapped) reads back as the contract's names
+NAMES_METADATA_NAME = 'phri_names'
 DEFAULT_CHUNK_SIZE = 1024 * 1024
 DEFAULT_MAX_CHUNK_INTERVAL_S = 1.0
 DEFAULT_MIN_FREE_BYTES = 64 * 1024 * 1024

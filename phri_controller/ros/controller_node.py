@@ -453,7 +453,7 @@ class ControllerApp:
         msg.status = [
             DiagnosticStatus(
                 level=LEVELS[status.level],
-                name=topics.CONTROLLER_NODE,
+                name=self.node.get_fully_qualified_name().lstrip('/'),
                 hardware_id=topics.CONTROLLER_NODE,
                 message=status.message,
                 values=[

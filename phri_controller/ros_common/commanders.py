@@ -83,25 +83,30 @@ class CommanderGuard:
     The robot side's one-commander rule.
 
     Commands are applied only while exactly one publisher is matched and it is the node
-    ``expected``: a bare name (``phri_controller``, any namespace) or a fully qualified one
-    (``/ns/phri_controller``); ``''`` accepts any single named publisher. Feed it the graph and
-    the matched count (:meth:`on_graph`) on every matched event and at a low rate.
+    ``expected``: a bare name (``phri_controller``) is resolved in ``namespace``, the guarding
+    node's own, as ROS resolves a relative name, so the sim in ``/left`` expects
+    ``/left/phri_controller`` and a controller of another namespace is not its commander; a fully
+    qualified name (``/ns/phri_controller``) is taken as it is; ``''`` accepts any single named
+    publisher. Feed it the graph and the matched count (:meth:`on_graph`) on every matched event
+    and at a low rate.
     """
 
-    def __init__(self, topic: str, expected: str) -> None:
+    def __init__(self, topic: str, expected: str, namespace: str = '/') -> None:
         self.topic = topic
         self.expected = expected
+        self.namespace = namespace
         self.publishers: tuple[str, ...] = ()
         self.verdict = self._judge()
+
+    @property
+    def expected_node(self) -> str:
+        """Return the fully qualified name of the expected commander ('' = any)."""
+        return qualified(self.expected, self.namespace) if self.expected else ''
 
     def _is_expected(self, name: str) -> bool:
         if name == UNKNOWN_NODE:
             return False
-        if not self.expected:
-            return True
-        if self.expected.startswith('/'):
-            return name == self.expected
-        return name.rsplit('/', 1)[-1] == self.expected
+        return not self.expected or name == self.expected_node
 
     def _judge(self) -> Verdict:
         pubs = self.publishers
@@ -120,8 +125,8 @@ class CommanderGuard:
             return Verdict(
                 False,
                 True,
-                f'{pubs[0]} publishes {self.topic}, expected {self.expected}: applying none of '
-                'its commands, holding position',
+                f'{pubs[0]} publishes {self.topic}, expected {self.expected_node}: applying none '
+                'of its commands, holding position',
             )
         return Verdict(True, False, f'one commander on {self.topic}: {pubs[0]}')
 

@@ -45,6 +45,20 @@ def test_one_expected_commander_is_applied():
     assert guard_with('/any_name', expected='').verdict.apply
 
 
+def test_a_bare_expected_name_is_the_controller_of_the_guards_own_namespace():
+    def verdict(publisher: str, namespace: str = '/left'):
+        guard = CommanderGuard('/left/effort_commands', 'phri_controller', namespace)
+        guard.on_graph((publisher,))
+        return guard.verdict
+
+    assert verdict('/left/phri_controller').apply
+    # the other arm's controller is not this arm's commander (nor an unnamed one of the root)
+    for stranger in ('/right/phri_controller', '/phri_controller'):
+        assert not verdict(stranger).apply and verdict(stranger).error
+        assert 'expected /left/phri_controller' in verdict(stranger).reason
+    assert verdict('/phri_controller', '/').apply
+
+
 def test_two_publishers_stop_every_command_and_name_both():
     guard = guard_with('/phri_controller', '/intruder')
     assert not guard.verdict.apply and guard.verdict.error

@@ -33,6 +33,7 @@ import numpy as np
 from phri_controller.analysis import claims, decode, figures, report
 from phri_controller.description import topics
 from phri_controller.description.robot import build_urdf, load_robot
+from phri_controller.recording.writer import NAMES_METADATA_NAME
 import pytest
 from rosbags.typesys import get_typestore, Stores
 
@@ -103,12 +104,24 @@ def write_bag(
     skip: tuple[str, ...] = (),
     metadata: bool = True,
     frame_ids: dict[str, list[str]] | None = None,
+    namespace: str = '/',
 ) -> Path:
-    """Write an MCAP bag of the synthetic run (log time = stamp + a small receive delay)."""
+    """
+    Write an MCAP bag of the synthetic run (log time = stamp + a small receive delay).
+
+    With a ``namespace``, as the recorder of a pair in it writes it: the names resolved there,
+    the pair's own clock (``/ns/clock``) and the recorder's ``phri_names`` record.
+    """
     path.parent.mkdir(parents=True, exist_ok=True)
     schemas: dict[str, object] = {}
+    clock = topics.CLOCK if namespace == '/' else topics.resolve('clock', namespace)
     with open(path, 'wb') as stream:
         writer = Writer(stream)
+        if namespace != '/':
+            writer.add_metadata(
+                NAMES_METADATA_NAME,
+                {'namespace': namespace, topics.CLOCK: clock, topics.DIAGNOSTICS: '/diagnostics'},
+            )
 
         def put(topic: str, typename: str, msg: dict, log_s: float) -> None:
             if topic in skip:
@@ -117,7 +130,10 @@ def write_bag(
                 schemas[typename] = writer.register_msgdef(
                     typename, STORE.generate_msgdef(typename, ros_version=2)[0]
                 )
-            writer.write_message(topic, schemas[typename], msg, log_time=int(round(log_s * 1e9)))
+            recorded = clock if topic == topics.CLOCK else topics.resolve(topic, namespace)
+            writer.write_message(
+                recorded, schemas[typename], msg, log_time=int(round(log_s * 1e9))
+            )
 
         # the URDF in use, latched by the sim at its start (a copy with the wrist's effort limits
         # raised to 20 N*m, to tell where the report takes its limits from)
@@ -284,6 +300,21 @@ def _window(sig: Signals, start: float, end: float) -> np.ndarray:
 
 def _rms(x: np.ndarray) -> float:
     return float(np.sqrt(np.mean(np.square(x))))
+
+
+def test_a_bag_recorded_under_a_namespace_reports_as_one_without(
+    tmp_path: Path, sig: Signals, full_report: tuple[Path, dict]
+) -> None:
+    """A pair's bag (/left/..., its own /left/clock) reads as the contract's names."""
+    bag = write_bag(tmp_path / 'left_0.mcap', sig, namespace='/left')
+    decoded = decode.read_bag(bag)
+    assert decoded.namespace == '/left'
+    assert set(decoded.series) == set(decode.USED_TOPICS) - {topics.ROBOT_DESCRIPTION}
+    md = report.make_report(bag)
+    metrics = json.loads((md.parent / 'metrics.json').read_text())
+    assert {k: v for k, v in metrics.items() if k != 'bag'} == {
+        k: v for k, v in full_report[1].items() if k != 'bag'
+    }
 
 
 def test_report_files_beside_the_bag(full_report: tuple[Path, dict]) -> None:
@@ -561,7 +592,7 @@ def test_decoders_equal_rosbags(tmp_path: Path, sig: Signals) -> None:
         topics.CLOCK,
         topics.EFFORT_COMMANDS,
     ):
-        messages = by_topic[topic]
+        messages = by_topic[topics.resolve(topic)]
         schema = messages[0].channel.msg_type
         decoded = decode.decode_topic(messages)
         msgs = [STORE.deserialize_cdr(m.data, schema) for m in messages]
@@ -592,9 +623,13 @@ def test_decoders_equal_rosbags(tmp_path: Path, sig: Signals) -> None:
                 decoded['quaternion'][:, 0], [m.quaternion.x for m in msgs]
             )
     assert (
-        decode.decode_fixed_stamped([m.data for m in by_topic[topics.WRENCH_FILTERED]], 6) is None
+        decode.decode_fixed_stamped(
+            [m.data for m in by_topic[topics.resolve(topics.WRENCH_FILTERED)]], 6
+        )
+        is None
     )
-    assert decode.decode_fixed_stamped([m.data for m in by_topic[topics.WRIST_FT]], 6) is not None
+    wrist = by_topic[topics.resolve(topics.WRIST_FT)]
+    assert decode.decode_fixed_stamped([m.data for m in wrist], 6) is not None
 
 
 def test_rosbags_written_directory_bag(tmp_path: Path) -> None:
@@ -612,7 +647,9 @@ def test_rosbags_written_directory_bag(tmp_path: Path) -> None:
     err = 0.2 * np.cos(t)
     with RosbagsWriter(path, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
         conns = {
-            name: writer.add_connection(name, 'geometry_msgs/msg/WrenchStamped', typestore=STORE)
+            name: writer.add_connection(
+                topics.resolve(name), 'geometry_msgs/msg/WrenchStamped', typestore=STORE
+            )
             for name in (topics.WRENCH_FILTERED, topics.WRENCH_REFERENCE)
         }
         for k, tk in enumerate(t):
