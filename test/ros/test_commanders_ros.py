@@ -182,8 +182,8 @@ def test_a_second_commander_is_refused_reported_and_never_applied(ros_process, r
     node.create_subscription(WrenchStamped, topics.CONTACT_WRENCH, run.on_contact, QOS)
     node.create_subscription(JointState, topics.JOINT_STATES, run.on_joint_state, QOS)
     node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, run.on_diag, 1000)
-    force = node.create_publisher(Float64, topics.DESIRED_FORCE, 10)
-    engage = node.create_client(SetBool, topics.ENGAGE)
+    force = node.create_publisher(Float64, topics.of_node(topics.DESIRED_FORCE), 10)
+    engage = node.create_client(SetBool, topics.of_node(topics.ENGAGE))
     sent = {'t': -1.0}
 
     def user(done) -> bool:
@@ -326,7 +326,7 @@ def test_a_second_commander_is_refused_reported_and_never_applied(ros_process, r
     import rclpy
 
     other = rclpy.create_node('user_b', context=node.context)
-    other_force = other.create_publisher(Float64, topics.DESIRED_FORCE, 10)
+    other_force = other.create_publisher(Float64, topics.of_node(topics.DESIRED_FORCE), 10)
     n_ctl = len(run.ctl_status)
 
     def ambiguous() -> bool:

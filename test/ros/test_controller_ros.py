@@ -76,7 +76,7 @@ class Probe:
         )
         node.create_subscription(
             WrenchStamped,
-            topics.WRENCH_FILTERED,
+            topics.of_node(topics.WRENCH_FILTERED),
             lambda m: setattr(self, 'filtered', m.wrench.force.z),
             QOS,
         )
@@ -92,10 +92,10 @@ class Probe:
             lambda m: setattr(self, 'qdot', np.array(m.velocity)),
             QOS,
         )
-        self.force = node.create_publisher(Float64, topics.DESIRED_FORCE, 10)
-        self.velocity = node.create_publisher(TwistStamped, topics.DESIRED_VELOCITY, 10)
-        self.engage = node.create_client(SetBool, topics.ENGAGE)
-        self.zero_ft = node.create_client(Trigger, topics.ZERO_FT)
+        self.force = node.create_publisher(Float64, topics.of_node(topics.DESIRED_FORCE), 10)
+        self.velocity = node.create_publisher(TwistStamped, topics.of_node(topics.DESIRED_VELOCITY), 10)
+        self.engage = node.create_client(SetBool, topics.of_node(topics.ENGAGE))
+        self.zero_ft = node.create_client(Trigger, topics.of_node(topics.ZERO_FT))
 
     def engage_contact_control(self) -> None:
         """Engage; a refusal for inputs still catching up is retried for 1 s of sim time."""
@@ -288,11 +288,11 @@ def test_panda_controller_takes_its_model_from_robot_description(
         'use_sim_time:=true',
     )
     assert ros_client.spin_until(
-        lambda: 'waiting for /robot_description' in ctl.stderr(), START_TIMEOUT
+        lambda: f'waiting for {topics.ROBOT_DESCRIPTION}' in ctl.stderr(), START_TIMEOUT
     ), ctl.failure_report()
-    engage = ros_client.node.create_client(SetBool, topics.ENGAGE)
+    engage = ros_client.node.create_client(SetBool, topics.of_node(topics.ENGAGE))
     refused = ros_client.call(engage, SetBool.Request(data=True), timeout=START_TIMEOUT)
-    assert not refused.success and 'waiting for /robot_description' in refused.message
+    assert not refused.success and f'waiting for {topics.ROBOT_DESCRIPTION}' in refused.message
     sim = ros_process(
         'sim_bridge_node',
         '-p',
@@ -307,7 +307,7 @@ def test_panda_controller_takes_its_model_from_robot_description(
         lambda: probe.filtered is not None and probe.contact is not None and probe.t is not None,
         START_TIMEOUT,
     ), ctl.failure_report() + sim.failure_report()
-    assert 'model from /robot_description: 7 joints' in ctl.stderr()
+    assert f'model from {topics.ROBOT_DESCRIPTION}: 7 joints' in ctl.stderr()
     probe.force.publish(Float64(data=10.0))
     probe.engage_contact_control()
     probe.run_for(4.0)  # the 1 cm approach, then the ramp

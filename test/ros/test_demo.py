@@ -27,9 +27,13 @@ import subprocess
 import sys
 
 import numpy as np
-from phri_controller.apps.demo import RECORDED_TOPICS
+from phri_controller.apps import demo
+from phri_controller.description import topics
 import pytest
 from rosbags.rosbag2 import Reader
+
+# what the demo's recorder (no namespace) records
+RECORDED_TOPICS = [topics.resolve(name) for name in demo.RECORDED_TOPICS]
 
 pytestmark = pytest.mark.ros
 PHRI = Path(sys.executable).parent / 'phri'
@@ -163,7 +167,7 @@ def test_phri_demo_with_the_panda_records_and_judges_the_panda(ros_env, tmp_path
     metrics = json.loads((out / 'report' / 'metrics.json').read_text())
     assert metrics['robot'] == 'panda'
     assert metrics['joints'] == [f'panda_joint{i}' for i in range(1, 8)]
-    assert metrics['effort_limits_from'] == '/robot_description'
+    assert metrics['effort_limits_from'] == topics.ROBOT_DESCRIPTION
     slide = next(p for p in metrics['phases'] if p['name'] == 'slide+')
     assert slide['force_error_truth']['max_abs'] < 0.5, (
         slide['force_error_truth'],

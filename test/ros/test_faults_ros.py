@@ -85,7 +85,7 @@ class Controller:
             QOS,
         )
         node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self._on_diag, 100)
-        self.engage_client = node.create_client(SetBool, topics.ENGAGE)
+        self.engage_client = node.create_client(SetBool, topics.of_node(topics.ENGAGE))
 
     def _on_diag(self, msg: DiagnosticArray) -> None:
         mine = [s for s in msg.status if s.name == 'phri_controller']
@@ -178,9 +178,9 @@ def start_recorder(ros_process, output: Path):
         topics.WRIST_FT,
         topics.EFFORT_COMMANDS,
         topics.DIAGNOSTICS,
-        topics.DESIRED_FORCE,
-        topics.DESIRED_VELOCITY,
-        topics.PASSIVITY,
+        topics.of_node(topics.DESIRED_FORCE),
+        topics.of_node(topics.DESIRED_VELOCITY),
+        topics.of_node(topics.PASSIVITY),
     ]
     return ros_process(
         'recorder_node',
@@ -357,8 +357,8 @@ def test_flood_of_random_and_malformed_inputs(ros_process, ros_client, tmp_path)
     ctl = Controller(ros_client)
     sim = FakeSim(ros_client, ctl)
     node = ros_client.node
-    force_pub = node.create_publisher(Float64, topics.DESIRED_FORCE, 10)
-    vel_pub = node.create_publisher(TwistStamped, topics.DESIRED_VELOCITY, 10)
+    force_pub = node.create_publisher(Float64, topics.of_node(topics.DESIRED_FORCE), 10)
+    vel_pub = node.create_publisher(TwistStamped, topics.of_node(topics.DESIRED_VELOCITY), 10)
     assert ros_client.spin_until(
         lambda: (
             sim.connected(2)
@@ -503,8 +503,8 @@ def test_restart_the_controller_mid_contact_and_reengage(ros_process, ros_client
 
     node.create_subscription(WrenchStamped, topics.CONTACT_WRENCH, on_contact, QOS)
     node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, on_diag, 100)
-    force = node.create_publisher(Float64, topics.DESIRED_FORCE, 10)
-    engage = node.create_client(SetBool, topics.ENGAGE)
+    force = node.create_publisher(Float64, topics.of_node(topics.DESIRED_FORCE), 10)
+    engage = node.create_client(SetBool, topics.of_node(topics.ENGAGE))
 
     def run_for(seconds: float, timeout: float = 120.0) -> None:
         """

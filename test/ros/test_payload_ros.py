@@ -48,9 +48,9 @@ def test_payload_sample_and_identify_services(ros_process, ros_client, tmp_path)
     node.create_subscription(
         Clock, topics.CLOCK, lambda m: clock.update(t=m.clock.sec + m.clock.nanosec * 1e-9), 10
     )
-    sample = node.create_client(Trigger, topics.PAYLOAD_SAMPLE)
-    identify = node.create_client(Trigger, topics.PAYLOAD_IDENTIFY)
-    engage = node.create_client(SetBool, topics.ENGAGE)
+    sample = node.create_client(Trigger, topics.of_node(topics.PAYLOAD_SAMPLE))
+    identify = node.create_client(Trigger, topics.of_node(topics.PAYLOAD_IDENTIFY))
+    engage = node.create_client(SetBool, topics.of_node(topics.ENGAGE))
     assert ros_client.spin_until(
         lambda: clock['t'] is not None and clock['t'] > 0.2, START_TIMEOUT
     ), (

@@ -66,9 +66,9 @@ def test_pub_force_and_velocity_reach_a_subscriber(ros_env, ros_client):
     forces: list[float] = []
     twists: list[TwistStamped] = []
     ros_client.node.create_subscription(
-        Float64, topics.DESIRED_FORCE, lambda m: forces.append(m.data), 10
+        Float64, topics.of_node(topics.DESIRED_FORCE), lambda m: forces.append(m.data), 10
     )
-    ros_client.node.create_subscription(TwistStamped, topics.DESIRED_VELOCITY, twists.append, 10)
+    ros_client.node.create_subscription(TwistStamped, topics.of_node(topics.DESIRED_VELOCITY), twists.append, 10)
     code, out, err = Command(ros_env, 'pub', 'force', '5.5').finish(ros_client)
     assert code == 0, err
     assert ros_client.spin_until(lambda: forces, 10.0)
@@ -87,7 +87,7 @@ def test_pub_force_and_velocity_reach_a_subscriber(ros_env, ros_client):
 
 def test_pub_velocity_keeps_the_deadman_fed_until_interrupted(ros_env, ros_client):
     twists: list[TwistStamped] = []
-    ros_client.node.create_subscription(TwistStamped, topics.DESIRED_VELOCITY, twists.append, 100)
+    ros_client.node.create_subscription(TwistStamped, topics.of_node(topics.DESIRED_VELOCITY), twists.append, 100)
     command = Command(ros_env, 'pub', 'velocity', '0', '0.015', '--rate', '20')
     assert ros_client.spin_until(lambda: len(twists) >= 10, WAIT), f'only {len(twists)} messages'
     command.proc.send_signal(signal.SIGINT)
@@ -141,8 +141,8 @@ def test_engage_off_and_zero_ft_call_the_services(ros_env, ros_client):
         response.message = 'bias taken'
         return response
 
-    ros_client.node.create_service(SetBool, topics.ENGAGE, on_engage)
-    ros_client.node.create_service(Trigger, topics.ZERO_FT, on_zero)
+    ros_client.node.create_service(SetBool, topics.of_node(topics.ENGAGE), on_engage)
+    ros_client.node.create_service(Trigger, topics.of_node(topics.ZERO_FT), on_zero)
     code, out, err = Command(ros_env, 'engage').finish(ros_client)
     assert code == 0, err
     assert 'engaged' in out

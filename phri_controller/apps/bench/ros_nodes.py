@@ -59,9 +59,9 @@ RECORDED = (
     topics.JOINT_STATES,
     topics.WRIST_FT,
     topics.CLOCK,
-    topics.WRENCH_FILTERED,
-    topics.TOOL_POSE,
-    topics.TOOL_TWIST,
+    topics.of_node(topics.WRENCH_FILTERED),
+    topics.of_node(topics.TOOL_POSE),
+    topics.of_node(topics.TOOL_TWIST),
     topics.EFFORT_COMMANDS,
 )
 DRAIN_SECONDS = 1.0  # wall time the recorder gets to write its queues before it is stopped
