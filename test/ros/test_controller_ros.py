@@ -93,7 +93,9 @@ class Probe:
             QOS,
         )
         self.force = node.create_publisher(Float64, topics.of_node(topics.DESIRED_FORCE), 10)
-        self.velocity = node.create_publisher(TwistStamped, topics.of_node(topics.DESIRED_VELOCITY), 10)
+        self.velocity = node.create_publisher(
+            TwistStamped, topics.of_node(topics.DESIRED_VELOCITY), 10
+        )
         self.engage = node.create_client(SetBool, topics.of_node(topics.ENGAGE))
         self.zero_ft = node.create_client(Trigger, topics.of_node(topics.ZERO_FT))
 

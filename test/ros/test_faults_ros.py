@@ -61,6 +61,7 @@ QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 Q0 = np.array([-0.679, -0.9705, 2.043, 2.0352, -0.7084, 1.4468, 0.022])  # plane_friction's start
 QDOT0 = np.full(7, 0.01)  # a small constant speed makes the passive effort G - D qdot recognisable
 DEFAULTS = ControllerParams()
+RECORDED_EFFORTS = topics.resolve(topics.EFFORT_COMMANDS)  # the bag's name of the efforts
 LIMITS = RobotModel(ROBOT).effort_limits
 
 
@@ -219,7 +220,7 @@ def wait_recording(client, sim: 'FakeSim', output: Path) -> int:
     Returns the efforts seen so far (every later one must be in the bag).
     """
     assert client.spin_until(
-        lambda: sim.run(5) is None and recorded_count(output, topics.EFFORT_COMMANDS) > 0, 60.0
+        lambda: sim.run(5) is None and recorded_count(output, RECORDED_EFFORTS) > 0, 60.0
     ), 'the recorder records no /effort_commands'
     return len(sim.ctl.efforts)
 
@@ -235,7 +236,7 @@ def assert_bag_intact(recorder, output: Path, min_efforts: int) -> np.ndarray:
     from rosbags.rosbag2 import Reader
 
     assert recorder.stop() == 0, recorder.failure_report()
-    contents = read_mcap(output, [topics.EFFORT_COMMANDS])
+    contents = read_mcap(output, [RECORDED_EFFORTS])
     assert contents.finalized and contents.complete, contents.problems
     with Reader(output) as reader:  # opens as ROS tooling would
         assert reader.message_count > 0
@@ -330,8 +331,8 @@ def test_stale_wrench_and_stopped_sim_give_the_passive_state_and_an_error(
     seen = len(ctl.efforts) - before_recording
     output = tmp_path / 'stale_bag'
     assert ros_client.spin_until(
-        lambda: recorded_count(output, topics.EFFORT_COMMANDS) >= seen, 30.0
-    ), f'{recorded_count(output, topics.EFFORT_COMMANDS)} of {seen} efforts recorded'
+        lambda: recorded_count(output, RECORDED_EFFORTS) >= seen, 30.0
+    ), f'{recorded_count(output, RECORDED_EFFORTS)} of {seen} efforts recorded'
     assert_bag_intact(recorder, output, min_efforts=seen)
 
 

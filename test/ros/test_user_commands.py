@@ -68,7 +68,9 @@ def test_pub_force_and_velocity_reach_a_subscriber(ros_env, ros_client):
     ros_client.node.create_subscription(
         Float64, topics.of_node(topics.DESIRED_FORCE), lambda m: forces.append(m.data), 10
     )
-    ros_client.node.create_subscription(TwistStamped, topics.of_node(topics.DESIRED_VELOCITY), twists.append, 10)
+    ros_client.node.create_subscription(
+        TwistStamped, topics.of_node(topics.DESIRED_VELOCITY), twists.append, 10
+    )
     code, out, err = Command(ros_env, 'pub', 'force', '5.5').finish(ros_client)
     assert code == 0, err
     assert ros_client.spin_until(lambda: forces, 10.0)
@@ -87,7 +89,9 @@ def test_pub_force_and_velocity_reach_a_subscriber(ros_env, ros_client):
 
 def test_pub_velocity_keeps_the_deadman_fed_until_interrupted(ros_env, ros_client):
     twists: list[TwistStamped] = []
-    ros_client.node.create_subscription(TwistStamped, topics.of_node(topics.DESIRED_VELOCITY), twists.append, 100)
+    ros_client.node.create_subscription(
+        TwistStamped, topics.of_node(topics.DESIRED_VELOCITY), twists.append, 100
+    )
     command = Command(ros_env, 'pub', 'velocity', '0', '0.015', '--rate', '20')
     assert ros_client.spin_until(lambda: len(twists) >= 10, WAIT), f'only {len(twists)} messages'
     command.proc.send_signal(signal.SIGINT)
@@ -153,6 +157,31 @@ def test_engage_off_and_zero_ft_call_the_services(ros_env, ros_client):
     code, out, err = Command(ros_env, 'zero-ft').finish(ros_client)
     assert code == 0, err
     assert 'bias taken' in out
+
+
+def test_commands_reach_the_pair_of_their_namespace_and_node_name(ros_env, ros_client):
+    """``--namespace /left --node arm``: /left/arm/engage, /left/arm/desired_force; no other."""
+    requests: list[bool] = []
+    forces: list[float] = []
+
+    def on_engage(request, response):
+        requests.append(request.data)
+        response.success, response.message = True, 'engaged'
+        return response
+
+    ros_client.node.create_service(SetBool, '/left/arm/engage', on_engage)
+    ros_client.node.create_subscription(
+        Float64, '/left/arm/desired_force', lambda m: forces.append(m.data), 10
+    )
+    pair = ('--namespace', '/left', '--node', 'arm')
+    code, out, err = Command(ros_env, 'engage', *pair).finish(ros_client)
+    assert code == 0, err
+    assert out.startswith('/left/arm/engage: engaged') and requests == [True]
+    code, out, err = Command(ros_env, 'pub', 'force', '3', *pair).finish(ros_client)
+    assert code == 0, err
+    assert ros_client.spin_until(lambda: forces, 10.0) and forces == [3.0]
+    code, _, err = Command(ros_env, 'engage', '--namespace', 'left').finish(ros_client)
+    assert code == 2 and 'must be absolute' in err
 
 
 def test_reset_puts_the_sim_clock_back_to_zero(ros_env, ros_process, ros_client):
