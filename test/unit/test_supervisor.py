@@ -33,6 +33,7 @@ from phri_controller.control.controller import (
 from phri_controller.control.faults import FaultKind
 from phri_controller.control.params import ControllerParams
 from phri_controller.control.supervisor import InputSupervisor, Level
+from phri_controller.description import topics
 from phri_controller.description.robot import load_robot, SENSOR_FRAME
 import pytest
 
@@ -57,14 +58,17 @@ def step(sup: InputSupervisor, t: float, wrench=np.zeros(6), q=Q0) -> np.ndarray
 
 def test_engage_is_refused_until_both_inputs_arrived_and_while_they_are_stale():
     sup, _ = supervisor()
-    assert sup.engage(True) == (False, 'no /wrist_ft received yet: cannot engage contact control')
+    assert sup.engage(True) == (
+        False,
+        f'no {topics.WRIST_FT} received yet: cannot engage contact control',
+    )
     sup.on_wrench(np.zeros(6), SENSOR_FRAME, 0.0)
     ok, message = sup.engage(True, 0.0)
-    assert not ok and 'no /joint_states received yet' in message
+    assert not ok and f'no {topics.JOINT_STATES} received yet' in message
     assert step(sup, 0.001) is not None
     assert sup.status().level is Level.OK
     ok, message = sup.engage(True, sim_now=0.5)  # /clock has run on, the joint state is 0.5 s old
-    assert not ok and '/joint_states stale' in message
+    assert not ok and f'{topics.JOINT_STATES} stale' in message
     assert sup.engage(True, sim_now=0.001) == (True, 'contact control engaged')
     assert sup.ctl.mode is Mode.ENGAGING
     step(sup, 0.002)
@@ -84,7 +88,7 @@ def test_a_stale_wrench_faults_the_engaged_controller_and_the_status_says_why():
     assert fault.kind is FaultKind.STALE_WRIST_FT
     status = sup.status()
     assert status.level is Level.ERROR and status.message.startswith(f'FAULT: {fault}; ')
-    assert status.message.startswith('FAULT: /wrist_ft stale')
+    assert status.message.startswith(f'FAULT: {topics.WRIST_FT} stale')
     assert dict(status.values)['mode'] == 'faulted'
     assert dict(status.values)['fault_kind'] == 'stale_wrist_ft'
 
