@@ -369,7 +369,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument(
         '--namespace',
         default=None,
-        help="the recorder's namespace, in which relative topic names resolve (e.g. /left)",
+        help="the pair's namespace, in which relative topic names resolve, with its own clock "
+        '(e.g. /left: joint_states is /left/joint_states, /clock is /left/clock)',
     )
     parser.add_argument('topics', nargs='*', help='topics to record (default: all)')
     parser.set_defaults(_run=run)
@@ -385,12 +386,17 @@ def ros_arguments(args: argparse.Namespace) -> list[str]:
     if args.use_sim_time:
         out += ['-p', 'use_sim_time:=true']
     if args.namespace:
-        out += ['-r', f'__ns:={args.namespace}']
+        out += contract.namespace_arguments(args.namespace)  # the pair's namespace and clock
     return out
 
 
 def run(args: argparse.Namespace) -> int:
     bad = _check_topics(tuple(args.topics))
+    if bad is None and args.namespace:
+        try:
+            contract.namespace_arguments(args.namespace)
+        except ValueError as exc:
+            bad = str(exc)
     if bad:
         print(f'phri record: {bad}', file=sys.stderr)
         return EXIT_BAD_CONFIG
