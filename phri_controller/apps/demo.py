@@ -25,8 +25,10 @@ runs. At the end everything is stopped with SIGINT (the recorder finalizes the b
 report is written beside the bag.
 
 The timeline starts when the whole graph is up: its t = 0 is the sim time at that moment,
-published (transient local) on ``/phri/run`` as JSON ``{scenario, timeline, time_offset}``
-and thus recorded in the bag, where the report reads it.
+published (transient local) on ``phri/run`` (``/phri/run`` without a namespace) as JSON
+``{scenario, timeline, time_offset}`` and thus recorded in the bag, where the report reads it.
+``run_ros(namespace=...)`` puts every node of the run (and the runner) into one namespace with
+its own clock (topics.namespace_arguments).
 """
 
 from __future__ import annotations
@@ -187,14 +189,15 @@ class Runner:
         self.context = init_context([])
         self.node = rclpy.create_node(
             'phri_runner',
-            namespace=namespace or None,  # the graph's (graph.sim_graph)
             context=self.context,
+            # the graph's namespace and the pair's clock (graph.sim_graph)
+            cli_args=['--ros-args', *topics.namespace_arguments(namespace or '/')],
             parameter_overrides=[Parameter('use_sim_time', Parameter.Type.BOOL, True)],
         )
         self.loop = SpinLoop(self.context, max_wait=0.05)
         self.loop.add_node(self.node)
         self.scenario, self.timeline = scenario, timeline
-        # announced on /phri/run for the report
+        # announced on phri/run for the report
         self.force_ramp_rate, self.robot = force_ramp_rate, robot
         self.approach_force = approach_force
         self.sim_time: float | None = None
@@ -202,19 +205,21 @@ class Runner:
         self.reference_z: float | None = None
         n = self.node
         n.create_subscription(Clock, topics.CLOCK, self._on_clock, 10)
-        n.create_subscription(WrenchStamped, topics.WRENCH_FILTERED, self._on_wrench, 10)
-        n.create_subscription(WrenchStamped, topics.WRENCH_REFERENCE, self._on_reference, 10)
-        self.pub_force = n.create_publisher(Float64, topics.DESIRED_FORCE, 10)
-        self.pub_velocity = n.create_publisher(TwistStamped, topics.DESIRED_VELOCITY, 10)
+        # the controller's own names, reached from this node of the same namespace
+        ctl = topics.of_node
+        n.create_subscription(WrenchStamped, ctl(topics.WRENCH_FILTERED), self._on_wrench, 10)
+        n.create_subscription(WrenchStamped, ctl(topics.WRENCH_REFERENCE), self._on_reference, 10)
+        self.pub_force = n.create_publisher(Float64, ctl(topics.DESIRED_FORCE), 10)
+        self.pub_velocity = n.create_publisher(TwistStamped, ctl(topics.DESIRED_VELOCITY), 10)
         latched = QoSProfile(
             depth=1,
             reliability=ReliabilityPolicy.RELIABLE,
             durability=DurabilityPolicy.TRANSIENT_LOCAL,
         )
         self.pub_run = n.create_publisher(String, topics.RUN, latched)
-        self.engage_client = n.create_client(SetBool, topics.ENGAGE)
+        self.engage_client = n.create_client(SetBool, ctl(topics.ENGAGE))
         self.engage_request = SetBool.Request(data=True)
-        self.zero_client = n.create_client(Trigger, topics.ZERO_FT)
+        self.zero_client = n.create_client(Trigger, ctl(topics.ZERO_FT))
         self._msgs = (Float64, TwistStamped, String, SetBool, Trigger)
 
     def _on_clock(self, msg) -> None:
@@ -275,14 +280,14 @@ class Runner:
                 info.node_name == 'recorder'
                 for info in self.node.get_subscriptions_info_by_topic(topic)
             )
-            for topic in RECORDED_TOPICS
+            for topic in RECORDED_TOPICS  # resolved in this node's namespace, as the recorder's
         )
 
     def wait_ready(self, graph: Graph) -> None:
         self.wait(
             lambda: self.engage_client.service_is_ready(),
             STARTUP_TIMEOUT,
-            f'{topics.ENGAGE}',
+            self.engage_client.srv_name,
             graph,
         )
         self.wait(
@@ -438,7 +443,8 @@ def open_live_view(node: Any, port: int) -> Any:
     """Serve the shipped layout's topics (and TF) of the graph on a Foxglove server."""
     from phri_controller.apps.live_view import graph_topics, LiveView, shipped_layout_topics
 
-    wanted = [topics.JOINT_STATES, topics.ROBOT_DESCRIPTION, *shipped_layout_topics()]
+    own = [node.resolve_topic_name(t) for t in (topics.JOINT_STATES, topics.ROBOT_DESCRIPTION)]
+    wanted = [*own, *shipped_layout_topics()]
     view = LiveView(node, graph_topics(node, list(dict.fromkeys(wanted))), port=port)
     print(
         f'phri demo: Foxglove live view on ws://127.0.0.1:{view.port} (open the layout '

@@ -99,7 +99,12 @@ class LiveView:
         self.server = foxglove.start_server(name='phri_controller', host=host, port=port)
         self.port: int = self.server.port
         self.channels: dict[str, Any] = {}
-        self.tf = DerivedTf(_ChannelSink(self), TF_PERIOD)
+        self.tf = DerivedTf(
+            _ChannelSink(self),
+            TF_PERIOD,
+            joint_states=node.resolve_topic_name(topics.JOINT_STATES),
+            robot_description=node.resolve_topic_name(topics.ROBOT_DESCRIPTION),
+        )
         self._subscriptions = []
         latched = QoSProfile(
             depth=1,
@@ -107,9 +112,11 @@ class LiveView:
             durability=DurabilityPolicy.TRANSIENT_LOCAL,
         )
         stream = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
-        for topic, msg_type in forwarded:
+        latched_topics = {node.resolve_topic_name(t) for t in LATCHED}
+        for name, msg_type in forwarded:
+            topic = node.resolve_topic_name(name)
             self.add_channel(topic, msg_type)
-            qos = latched if topic in LATCHED else stream
+            qos = latched if topic in latched_topics else stream
             self._subscriptions.append(
                 node.create_subscription(
                     message_class(msg_type), topic, self.callback(topic), qos, raw=True

@@ -54,28 +54,33 @@ DEFAULT_SCENARIO = 'plane_friction'
 ROS2_CONTROL_EFFORT = '/effort_controller/commands'  # JointGroupEffortController
 ROS2_CONTROL_WRENCH = '/force_torque_sensor_broadcaster/wrench'
 
-RECORDED_TOPICS = (
-    topics.CLOCK,
-    topics.JOINT_STATES,
-    topics.WRIST_FT,
-    topics.CONTACT_WRENCH,
-    topics.SURFACE_NORMAL,
-    topics.TOOL_TWIST_TRUTH,
-    topics.EFFORT_COMMANDS,
-    topics.DIAGNOSTICS,
-    topics.DESIRED_FORCE,
-    topics.DESIRED_VELOCITY,
-    topics.WRENCH_FILTERED,
-    topics.WRENCH_REFERENCE,
-    topics.TOOL_POSE,
-    topics.TOOL_TWIST,
-    topics.TWIST_REFERENCE,
-    topics.MISALIGNMENT,
-    topics.SLIDING_SURFACE,
-    topics.PASSIVITY,
-    topics.RUN,
-    topics.ROBOT_DESCRIPTION,
-    topics.SURFACE_MARKERS,
+# relative to the pair's namespace (the controller's own names as phri_controller/x), so the
+# recorder, started in the same namespace, resolves them there
+RECORDED_TOPICS = tuple(
+    topics.of_node(name)
+    for name in (
+        topics.CLOCK,
+        topics.JOINT_STATES,
+        topics.WRIST_FT,
+        topics.CONTACT_WRENCH,
+        topics.SURFACE_NORMAL,
+        topics.TOOL_TWIST_TRUTH,
+        topics.EFFORT_COMMANDS,
+        topics.DIAGNOSTICS,
+        topics.DESIRED_FORCE,
+        topics.DESIRED_VELOCITY,
+        topics.WRENCH_FILTERED,
+        topics.WRENCH_REFERENCE,
+        topics.TOOL_POSE,
+        topics.TOOL_TWIST,
+        topics.TWIST_REFERENCE,
+        topics.MISALIGNMENT,
+        topics.SLIDING_SURFACE,
+        topics.PASSIVITY,
+        topics.RUN,
+        topics.ROBOT_DESCRIPTION,
+        topics.SURFACE_MARKERS,
+    )
 )
 # written by the recorder from /joint_states and /robot_description (its derive_tf), not recorded
 DERIVED_TOPICS = (topics.TF, topics.TF_STATIC)
@@ -149,6 +154,18 @@ def namespace_of(value: str) -> str:
     return '/' + value
 
 
+def pair_clock(namespace: str) -> tuple[tuple[str, str], ...]:
+    """
+    Return the remap that gives a namespaced sim+controller pair its own clock ('' : none).
+
+    Two lockstep sims cannot share ``/clock``; every node of a pair takes the same remap
+    (:func:`.topics.namespace_arguments` says the same for nodes started by hand).
+    """
+    if not namespace:
+        return ()
+    return ((topics.CLOCK, topics.resolve(topics.CLOCK.lstrip('/'), namespace)),)
+
+
 def _files(params_file: str) -> tuple[str, ...]:
     if not params_file:
         return ()
@@ -181,6 +198,7 @@ def sim_graph(
     parameters; with a namespace, key its sections by the full name (``/NS/phri_controller:``).
     """
     ns, files = namespace_of(namespace), _files(params_file)
+    clock = pair_clock(ns)
     graph: dict[str, NodeSpec] = {}
     if bag is not None:
         graph['recorder'] = NodeSpec(
@@ -190,6 +208,7 @@ def sim_graph(
             namespace=ns,
             params_files=files,
             parameters={'output': str(bag), 'topics': list(RECORDED_TOPICS)},
+            remaps=clock,
         )
     graph['controller'] = NodeSpec(
         'controller_node',
@@ -198,6 +217,7 @@ def sim_graph(
         namespace=ns,
         params_files=files,
         parameters={'robot': robot, 'scenario': scenario, 'use_sim_time': True},
+        remaps=clock,
     )
     graph['sim'] = NodeSpec(
         'sim_bridge_node',
@@ -206,6 +226,7 @@ def sim_graph(
         namespace=ns,
         params_files=files,
         parameters={'robot': robot, 'scenario': scenario, 'lockstep': lockstep},
+        remaps=clock,
         required=True,
     )
     return graph

@@ -145,6 +145,9 @@ class DerivedTf:
     """
     ``/tf`` and ``/tf_static`` from raw ``/robot_description`` and ``/joint_states`` messages.
 
+    ``joint_states`` and ``robot_description`` are the resolved names of those two topics (by
+    default the root namespace's; the recorder passes its own namespace's).
+
     Feed each raw (CDR) message to :meth:`callback_for` its topic's callback. ``/tf`` is written
     for the first joint state of every ``period_s`` of joint-state stamps (0: every one), stamped
     as that state. Joint states before the description give no TF (there is no tree yet), a new
@@ -152,10 +155,18 @@ class DerivedTf:
     one of the tree's joints (another robot's) is passed over.
     """
 
-    def __init__(self, sink: TfSink, period_s: float) -> None:
+    def __init__(
+        self,
+        sink: TfSink,
+        period_s: float,
+        *,
+        joint_states: str = topics.resolve(topics.JOINT_STATES),
+        robot_description: str = topics.resolve(topics.ROBOT_DESCRIPTION),
+    ) -> None:
         if period_s < 0:
             raise ValueError(f'TF period must be >= 0 s, got {period_s}')
         self.sink = sink
+        self.topics = {robot_description: self.on_description, joint_states: self.on_joint_state}
         self.period_ns = int(round(period_s * 1e9))
         self.source: TfSource | None = None
         self.last_slot: int | None = None
@@ -169,11 +180,7 @@ class DerivedTf:
 
     def callback_for(self, topic: str) -> Callable[[bytes, int], None] | None:
         """Return the callback (raw bytes, receive time ns) that derives TF from ``topic``."""
-        if topic == topics.ROBOT_DESCRIPTION:
-            return self.on_description
-        if topic == topics.JOINT_STATES:
-            return self.on_joint_state
-        return None
+        return self.topics.get(topic)
 
     def on_description(self, data: bytes, now: int) -> None:
         """Take a new robot description (ValueError if it is no usable URDF: no TF until one)."""

@@ -61,6 +61,7 @@ QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 Q0 = np.array([-0.679, -0.9705, 2.043, 2.0352, -0.7084, 1.4468, 0.022])  # plane_friction's start
 QDOT0 = np.full(7, 0.01)  # a small constant speed makes the passive effort G - D qdot recognisable
 DEFAULTS = ControllerParams()
+RECORDED_EFFORTS = topics.resolve(topics.EFFORT_COMMANDS)  # the bag's name of the efforts
 LIMITS = RobotModel(ROBOT).effort_limits
 
 
@@ -85,7 +86,7 @@ class Controller:
             QOS,
         )
         node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self._on_diag, 100)
-        self.engage_client = node.create_client(SetBool, topics.ENGAGE)
+        self.engage_client = node.create_client(SetBool, topics.of_node(topics.ENGAGE))
 
     def _on_diag(self, msg: DiagnosticArray) -> None:
         mine = [s for s in msg.status if s.name == 'phri_controller']
@@ -178,9 +179,9 @@ def start_recorder(ros_process, output: Path):
         topics.WRIST_FT,
         topics.EFFORT_COMMANDS,
         topics.DIAGNOSTICS,
-        topics.DESIRED_FORCE,
-        topics.DESIRED_VELOCITY,
-        topics.PASSIVITY,
+        topics.of_node(topics.DESIRED_FORCE),
+        topics.of_node(topics.DESIRED_VELOCITY),
+        topics.of_node(topics.PASSIVITY),
     ]
     return ros_process(
         'recorder_node',
@@ -219,7 +220,7 @@ def wait_recording(client, sim: 'FakeSim', output: Path) -> int:
     Returns the efforts seen so far (every later one must be in the bag).
     """
     assert client.spin_until(
-        lambda: sim.run(5) is None and recorded_count(output, topics.EFFORT_COMMANDS) > 0, 60.0
+        lambda: sim.run(5) is None and recorded_count(output, RECORDED_EFFORTS) > 0, 60.0
     ), 'the recorder records no /effort_commands'
     return len(sim.ctl.efforts)
 
@@ -235,7 +236,7 @@ def assert_bag_intact(recorder, output: Path, min_efforts: int) -> np.ndarray:
     from rosbags.rosbag2 import Reader
 
     assert recorder.stop() == 0, recorder.failure_report()
-    contents = read_mcap(output, [topics.EFFORT_COMMANDS])
+    contents = read_mcap(output, [RECORDED_EFFORTS])
     assert contents.finalized and contents.complete, contents.problems
     with Reader(output) as reader:  # opens as ROS tooling would
         assert reader.message_count > 0
@@ -330,8 +331,8 @@ def test_stale_wrench_and_stopped_sim_give_the_passive_state_and_an_error(
     seen = len(ctl.efforts) - before_recording
     output = tmp_path / 'stale_bag'
     assert ros_client.spin_until(
-        lambda: recorded_count(output, topics.EFFORT_COMMANDS) >= seen, 30.0
-    ), f'{recorded_count(output, topics.EFFORT_COMMANDS)} of {seen} efforts recorded'
+        lambda: recorded_count(output, RECORDED_EFFORTS) >= seen, 30.0
+    ), f'{recorded_count(output, RECORDED_EFFORTS)} of {seen} efforts recorded'
     assert_bag_intact(recorder, output, min_efforts=seen)
 
 
@@ -357,8 +358,8 @@ def test_flood_of_random_and_malformed_inputs(ros_process, ros_client, tmp_path)
     ctl = Controller(ros_client)
     sim = FakeSim(ros_client, ctl)
     node = ros_client.node
-    force_pub = node.create_publisher(Float64, topics.DESIRED_FORCE, 10)
-    vel_pub = node.create_publisher(TwistStamped, topics.DESIRED_VELOCITY, 10)
+    force_pub = node.create_publisher(Float64, topics.of_node(topics.DESIRED_FORCE), 10)
+    vel_pub = node.create_publisher(TwistStamped, topics.of_node(topics.DESIRED_VELOCITY), 10)
     assert ros_client.spin_until(
         lambda: (
             sim.connected(2)
@@ -503,8 +504,8 @@ def test_restart_the_controller_mid_contact_and_reengage(ros_process, ros_client
 
     node.create_subscription(WrenchStamped, topics.CONTACT_WRENCH, on_contact, QOS)
     node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, on_diag, 100)
-    force = node.create_publisher(Float64, topics.DESIRED_FORCE, 10)
-    engage = node.create_client(SetBool, topics.ENGAGE)
+    force = node.create_publisher(Float64, topics.of_node(topics.DESIRED_FORCE), 10)
+    engage = node.create_client(SetBool, topics.of_node(topics.ENGAGE))
 
     def run_for(seconds: float, timeout: float = 120.0) -> None:
         """

@@ -140,9 +140,8 @@ def test_the_live_view_advertises_the_topics_and_serves_the_arms_tf(ros_client):
                     {'op': 'subscribe', 'subscriptions': [{'id': 7, 'channelId': tf_id}]}
                 )
                 subscribed = True
-        assert {topics.ROBOT_DESCRIPTION, topics.JOINT_STATES, topics.TF, topics.TF_STATIC} <= set(
-            channels
-        ), sorted(channels)
+        own = {topics.resolve(topics.ROBOT_DESCRIPTION), topics.resolve(topics.JOINT_STATES)}
+        assert own | {topics.TF, topics.TF_STATIC} <= set(channels), sorted(channels)
         assert channels[topics.TF]['schemaName'] == 'tf2_msgs/msg/TFMessage'
         assert channels[topics.TF]['encoding'] == 'cdr'
         assert 'geometry_msgs/TransformStamped[] transforms' in channels[topics.TF]['schema']
@@ -160,5 +159,6 @@ def test_the_live_view_advertises_the_topics_and_serves_the_arms_tf(ros_client):
 
 def test_the_live_view_serves_what_the_layout_plots():
     wanted = shipped_layout_topics()
-    assert topics.ROBOT_DESCRIPTION in wanted and topics.SURFACE_MARKERS in wanted
+    assert topics.resolve(topics.ROBOT_DESCRIPTION) in wanted
+    assert topics.resolve(topics.SURFACE_MARKERS) in wanted
     assert '/phri_controller/wrench_filtered' in wanted
