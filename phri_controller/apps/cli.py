@@ -33,6 +33,7 @@ COMMAND_MODULES = (
     'phri_controller.analysis.report',  # report
     'phri_controller.apps.demo',  # demo
     'phri_controller.apps.user_commands',  # pub, engage, zero-ft, reset
+    'phri_controller.apps.lifecycle',  # lifecycle get | set
     'phri_controller.apps.params',  # params
     'phri_controller.apps.bench.cli',  # bench
     'phri_controller.apps.sweep.cli',  # sweep

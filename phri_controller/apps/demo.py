@@ -42,6 +42,7 @@ import sys
 import time
 from typing import Any, Sequence
 
+from phri_controller.apps.lifecycle import LifecycleClient
 from phri_controller.control.params import ControllerParams
 from phri_controller.description import topics
 from phri_controller.description.robot import (
@@ -110,7 +111,16 @@ def graph_commands(
         ),
         'controller': node_command(
             'phri_controller.ros.controller_node',
-            ['-p', f'robot:={robot}', '-p', f'scenario:={scenario}', '-p', 'use_sim_time:=true'],
+            [
+                '-p',
+                f'robot:={robot}',
+                '-p',
+                f'scenario:={scenario}',
+                '-p',
+                'use_sim_time:=true',
+                '-p',
+                'autostart:=false',  # the runner drives configure and activate (bring_up)
+            ],
         ),
         'sim': node_command(
             'sim_bridge.node',
@@ -235,6 +245,7 @@ class Runner:
         self.engage_client = n.create_client(SetBool, topics.ENGAGE)
         self.engage_request = SetBool.Request(data=True)
         self.zero_client = n.create_client(Trigger, topics.ZERO_FT)
+        self.lifecycle = LifecycleClient(n, self.loop)
         self._msgs = (Float64, TwistStamped, String, SetBool, Trigger)
 
     def _on_clock(self, msg) -> None:
@@ -298,7 +309,20 @@ class Runner:
             for topic in RECORDED_TOPICS
         )
 
+    def bring_up(self, graph: Graph) -> None:
+        """
+        Configure and activate the controller (started with ``autostart:=false``).
+
+        RuntimeError with the controller's reason if a transition fails.
+        """
+        for transition in ('configure', 'activate'):
+            graph.check_alive()
+            ok, reason = self.lifecycle.set(transition, STARTUP_TIMEOUT)
+            if not ok:
+                raise RuntimeError(f'the controller refused {transition}: {reason}')
+
     def wait_ready(self, graph: Graph) -> None:
+        self.bring_up(graph)
         self.wait(
             lambda: self.engage_client.service_is_ready(),
             STARTUP_TIMEOUT,

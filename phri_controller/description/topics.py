@@ -41,6 +41,8 @@ EFFORT_COMMANDS = '/effort_commands'  # std_msgs/Float64MultiArray, order of the
 
 # user -> controller (node name phri_controller, so ~/x is /phri_controller/x)
 CONTROLLER_NODE = 'phri_controller'
+# its /diagnostics status, named as diagnostic_updater names a task: '<node name>: <task>'
+CONTROLLER_STATUS = f'{CONTROLLER_NODE}: controller'
 DESIRED_FORCE = '/phri_controller/desired_force'  # std_msgs/Float64, N, >= 0
 DESIRED_VELOCITY = '/phri_controller/desired_velocity'  # geometry_msgs/TwistStamped, tool frame
 ENGAGE = '/phri_controller/engage'  # std_srvs/SetBool
@@ -72,5 +74,9 @@ MISALIGNMENT = (
 SLIDING_SURFACE = (
     '/phri_controller/sliding_surface'  # JointState: velocity[i] = S_i (eq. 18), rad/s
 )
+# std_msgs/String, latched: the lifecycle state (unconfigured, inactive, finalized), 'stopping'
+# (the safe-state hold after deactivate) or, while active, the controller's mode (passive,
+# engaging, approaching, in_contact, retracting, faulted)
+MODE = '/phri_controller/mode'
 # Vector3Stamped: x = W (Thm 5), y = W - int v_d^T B_e v_d (Thm 9), z = tank level
 PASSIVITY = '/phri_controller/passivity'

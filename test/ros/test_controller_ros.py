@@ -307,7 +307,7 @@ def test_panda_controller_takes_its_model_from_robot_description(
         lambda: probe.filtered is not None and probe.contact is not None and probe.t is not None,
         START_TIMEOUT,
     ), ctl.failure_report() + sim.failure_report()
-    assert 'model from /robot_description: 7 joints' in ctl.stderr()
+    assert '(7 joints, model from /robot_description)' in ctl.stderr()
     probe.force.publish(Float64(data=10.0))
     probe.engage_contact_control()
     probe.run_for(4.0)  # the 1 cm approach, then the ramp
