@@ -86,7 +86,7 @@ class Run:
         for s in m.status:
             if s.name == SIM_STATUS:
                 self.sim_status.append((now, s))
-            elif s.name == topics.CONTROLLER_NODE:
+            elif s.name == topics.CONTROLLER_STATUS:
                 self.ctl_status.append((now, s))
 
     def forces(self, t0: float, t1: float = math.inf) -> np.ndarray:

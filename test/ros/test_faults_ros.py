@@ -88,7 +88,7 @@ class Controller:
         self.engage_client = node.create_client(SetBool, topics.ENGAGE)
 
     def _on_diag(self, msg: DiagnosticArray) -> None:
-        mine = [s for s in msg.status if s.name == 'phri_controller']
+        mine = [s for s in msg.status if s.name == topics.CONTROLLER_STATUS]
         self.diagnostics += mine
         self.arrived += [time.monotonic()] * len(mine)
 

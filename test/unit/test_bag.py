@@ -84,7 +84,7 @@ def make_messages(rng: random.Random) -> dict[str, list]:
             diag.status = [
                 DiagnosticStatus(
                     level=b'\x01',
-                    name='phri_controller',
+                    name='phri_controller: controller',
                     message=f'tick {i}',
                     hardware_id='sim',
                     values=[KeyValue(key='state', value='contact')],

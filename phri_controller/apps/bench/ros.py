@@ -209,7 +209,7 @@ def realtime(robot: str, scenario: str, seconds: float) -> dict[str, Any]:
         (t, v)
         for t, m in got
         if start <= t <= end
-        and (v := _values(m, topics.CONTROLLER_NODE)) is not None
+        and (v := _values(m, topics.CONTROLLER_STATUS)) is not None
         and int(v.get('step_latency_window_count', '0')) > 0
     ]
     if len(sim) < 2 or not ctl:
