@@ -60,7 +60,9 @@ class Bag:
     """
     The decoded bag: per topic a dict of numpy arrays, MCAP metadata records, and notes.
 
-    In the arrays, ``stamp`` = header stamp in sim seconds, or ``log_ns`` for header-less messages.
+    In the arrays, ``stamp`` = header stamp in sim seconds (a labelled telemetry array's
+    ``stamp`` element, topics.py), or ``log_ns`` for other header-less messages; a labelled
+    array's values are ``data`` with their names in ``labels`` (:func:`labelled`).
     """
 
     path: Path
@@ -268,8 +270,33 @@ def decode_topic(messages: list[RawMessage]) -> dict[str, np.ndarray]:
         data = np.full((len(msgs), width), np.nan)
         for i, m in enumerate(msgs):
             data[i, : len(m.data)] = m.data
+        labels = array_labels(msgs[0]) if msgs else []
+        if labels and labels[0] == topics.ARRAY_STAMP and len(labels) == width:
+            # a labelled telemetry array: [stamp, values...] (topics.py)
+            return {
+                'stamp': data[:, 0],
+                'data': data[:, 1:],
+                'labels': np.asarray(labels[1:], dtype=str),
+                'log_ns': log_ns,
+            }
         return {'data': data, 'log_ns': log_ns}
     return {'log_ns': log_ns}
+
+
+def array_labels(msg: Any) -> list[str]:
+    """The element names of a labelled Float64MultiArray (``layout.dim[0].label``), or []."""
+    dims = list(msg.layout.dim)
+    if len(dims) != 1 or not dims[0].label:
+        return []
+    return dims[0].label.split(topics.ARRAY_LABEL_SEPARATOR)
+
+
+def labelled(series: dict[str, np.ndarray], label: str) -> np.ndarray:
+    """Return one named column of a decoded labelled array (KeyError naming what it has)."""
+    names = [str(n) for n in series.get('labels', [])]
+    if label not in names:
+        raise KeyError(f'no element {label!r} in the labelled array (it has {names})')
+    return series['data'][:, names.index(label)]
 
 
 def read_bag(path: Path | str) -> Bag:

@@ -31,7 +31,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from phri_controller.analysis import metrics as mx
-from phri_controller.analysis.decode import Bag, RUN_METADATA, times_since
+from phri_controller.analysis.decode import Bag, labelled, RUN_METADATA, times_since
 from phri_controller.analysis.judge import commanded_velocity, judge, RunSignals, Thresholds
 from phri_controller.analysis.run_info import judge_settings, run_description
 from phri_controller.control.model import RobotModel
@@ -74,10 +74,10 @@ def command_joints(bag: Bag) -> Joints:
     installed profile), else they are unknown (NaN).
     """
     names: tuple[str, ...] = ()
-    for topic in (topics.SLIDING_SURFACE, topics.JOINT_STATES):
+    for topic, key in ((topics.SLIDING_SURFACE, 'labels'), (topics.JOINT_STATES, 'names')):
         series = bag.series.get(topic)
-        if series is not None and series.get('names') is not None and len(series['names']):
-            names = tuple(str(n) for n in series['names'])
+        if series is not None and series.get(key) is not None and len(series[key]):
+            names = tuple(str(n) for n in series[key])
             break
     limits: dict[str, float] = {}
     source = 'unknown'
@@ -261,13 +261,14 @@ def derive_signals(bag: Bag, t0: float, phases: list[mx.Phase], th: Thresholds) 
     if run.misalignment_deg is not None:
         s.put('misalignment_deg', *run.misalignment_deg)
     sliding = series.get(topics.SLIDING_SURFACE)
-    if sliding is not None and sliding['velocity'].size:
+    if sliding is not None and 'stamp' in sliding and sliding['data'].size:
         t = times_since(sliding, t0)
-        s.put('sliding_surface_joints', t, sliding['velocity'])
-        s.put('sliding_surface', t, _rowwise_nanmax(np.abs(sliding['velocity'])))
+        s.put('sliding_surface_joints', t, sliding['data'])
+        s.put('sliding_surface', t, _rowwise_nanmax(np.abs(sliding['data'])))
     passivity = series.get(topics.PASSIVITY)
-    if passivity is not None:
-        s.put('passivity', times_since(passivity, t0), passivity['vector'])
+    if passivity is not None and 'stamp' in passivity:
+        energies = np.column_stack([labelled(passivity, k) for k in topics.PASSIVITY_LABELS])
+        s.put('passivity', times_since(passivity, t0), energies)
 
     efforts = series.get(topics.EFFORT_COMMANDS)
     if efforts is not None and efforts['data'].size:

@@ -90,6 +90,7 @@ RECORDED_TOPICS = (
     topics.MISALIGNMENT,
     topics.SLIDING_SURFACE,
     topics.PASSIVITY,
+    topics.MODE,
     topics.RUN,
     topics.ROBOT_DESCRIPTION,
 )

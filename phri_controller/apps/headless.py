@@ -382,6 +382,9 @@ class _BagTopics:
         writer.add_topic(topics.RUN, 'std_msgs/msg/String', latched)
         # the URDF in use, as the sim latches it on /robot_description in a ROS run
         writer.add_topic(topics.ROBOT_DESCRIPTION, 'std_msgs/msg/String', latched)
+        # controller_node's ~/mode while active: the controller's mode, written when it changes
+        writer.add_topic(topics.MODE, 'std_msgs/msg/String', latched)
+        self.mode = String()
         writer.write_msg(topics.ROBOT_DESCRIPTION, String(data=world.urdf_path.read_text()), 0)
         self.decimation = 5  # like controller_node's default telemetry_decimation
         self.steps = 0  # control steps recorded (telemetry every `decimation` of them)
@@ -455,6 +458,9 @@ class _BagTopics:
         if command is None:
             return
         w.write_msg(topics.EFFORT_COMMANDS, fill_float64_array(self.effort, command), ns)
+        if ctl.telemetry.mode.value != self.mode.data:
+            self.mode.data = ctl.telemetry.mode.value
+            w.write_msg(topics.MODE, self.mode, ns)
         self.steps += 1
         if self.steps % self.decimation == 0:
             for topic, msg in self.telemetry.fill(

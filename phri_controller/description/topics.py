@@ -71,12 +71,17 @@ TWIST_REFERENCE = (
 MISALIGNMENT = (
     '/phri_controller/misalignment'  # QuaternionStamped, tool: q (eq. 27/28) or e (eq. 57)
 )
-SLIDING_SURFACE = (
-    '/phri_controller/sliding_surface'  # JointState: velocity[i] = S_i (eq. 18), rad/s
-)
+# std_msgs/Float64MultiArray, labelled: layout.dim[0].label names the elements, comma-separated
+# (ARRAY_LABEL_SEPARATOR), and the first is ARRAY_STAMP, the sim time (s) of the joint state the
+# step answered (the message type has no header)
+ARRAY_LABEL_SEPARATOR = ','
+ARRAY_STAMP = 'stamp'
+# Float64MultiArray: stamp, then S_i of eq. (18), rad/s, labelled by joint name, `joints` order
+SLIDING_SURFACE = '/phri_controller/sliding_surface'
+# Float64MultiArray: stamp, then W (Thm 5), W - int v_d^T B_e v_d (Thm 9), the tank level; J
+PASSIVITY = '/phri_controller/passivity'
+PASSIVITY_LABELS = ('W', 'excess_work', 'tank')
 # std_msgs/String, latched: the lifecycle state (unconfigured, inactive, finalized), 'stopping'
 # (the safe-state hold after deactivate) or, while active, the controller's mode (passive,
 # engaging, approaching, in_contact, retracting, faulted)
 MODE = '/phri_controller/mode'
-# Vector3Stamped: x = W (Thm 5), y = W - int v_d^T B_e v_d (Thm 9), z = tank level
-PASSIVITY = '/phri_controller/passivity'

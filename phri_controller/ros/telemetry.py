@@ -13,12 +13,14 @@
 # limitations under the License.
 
 """
-The controller's telemetry as stamped messages.
+The controller's telemetry as stamped or labelled messages.
 
 :class:`TelemetryMessages` turns :class:`~phri_controller.control.controller.Telemetry` into the
 messages of :mod:`phri_controller.description.topics`, filling the same message objects every
 time; ``controller_node`` publishes them and headless runs write them to the bag, so both give the
-same topics with the same contents.
+same topics with the same contents. The sliding surface and the energies are labelled
+``Float64MultiArray`` (:class:`~phri_controller.ros_common.messages.LabelledArray`): the first
+element is the sim-time stamp, the rest are named in ``layout.dim[0].label``.
 """
 
 from __future__ import annotations
@@ -31,7 +33,6 @@ from geometry_msgs.msg import (
     PoseStamped,
     QuaternionStamped,
     TwistStamped,
-    Vector3Stamped,
     WrenchStamped,
 )
 import numpy as np
@@ -41,11 +42,10 @@ from phri_controller.description.robot import SENSOR_FRAME, TOOL_FRAME
 from phri_controller.ros_common.messages import (
     fill_pose,
     fill_twist,
-    fill_vector3,
     fill_wrench,
-    JointStateBuffer,
+    LabelledArray,
 )
-from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
 
 TELEMETRY_TYPES: dict[str, type] = {
     topics.WRENCH_FILTERED: WrenchStamped,
@@ -54,8 +54,8 @@ TELEMETRY_TYPES: dict[str, type] = {
     topics.TOOL_TWIST: TwistStamped,
     topics.TWIST_REFERENCE: TwistStamped,
     topics.MISALIGNMENT: QuaternionStamped,
-    topics.SLIDING_SURFACE: JointState,
-    topics.PASSIVITY: Vector3Stamped,
+    topics.SLIDING_SURFACE: Float64MultiArray,
+    topics.PASSIVITY: Float64MultiArray,
 }
 
 
@@ -74,8 +74,8 @@ class TelemetryMessages:
         self.twist_ref.header.frame_id = TOOL_FRAME
         self.misalignment = QuaternionStamped()
         self.misalignment.header.frame_id = TOOL_FRAME
-        self.sliding = JointStateBuffer(joints)
-        self.energy = Vector3Stamped()
+        self.sliding = LabelledArray(joints)
+        self.energy = LabelledArray(topics.PASSIVITY_LABELS)
         self._twist6 = np.zeros(6)
         self._order = np.arange(len(joints))
         self.items: list[tuple[str, Any]] = [
@@ -86,7 +86,7 @@ class TelemetryMessages:
             (topics.TWIST_REFERENCE, self.twist_ref),
             (topics.MISALIGNMENT, self.misalignment),
             (topics.SLIDING_SURFACE, self.sliding.msg),
-            (topics.PASSIVITY, self.energy),
+            (topics.PASSIVITY, self.energy.msg),
         ]
 
     def fill(
@@ -99,7 +99,8 @@ class TelemetryMessages:
         parameter).
         """
         for _, msg in self.items:
-            msg.header.stamp = stamp
+            if hasattr(msg, 'header'):
+                msg.header.stamp = stamp
         fill_wrench(self.wrench, tm.wrench)
         fill_wrench(self.wrench_ref, tm.wrench_reference)
         fill_pose(self.pose, tm.tool_position, tm.tool_orientation)
@@ -109,6 +110,6 @@ class TelemetryMessages:
         fill_twist(self.twist_ref, self._twist6)
         o = self.misalignment.quaternion
         o.w, o.x, o.y, o.z = (float(v) for v in tm.misalignment)
-        self.sliding.velocity[:] = tm.S if joint_order is None else tm.S[joint_order]
-        fill_vector3(self.energy, (tm.work, tm.excess_work, tm.tank))
+        self.sliding.fill(stamp, tm.S if joint_order is None else tm.S[joint_order])
+        self.energy.fill(stamp, (tm.work, tm.excess_work, tm.tank))
         return self.items

@@ -33,8 +33,9 @@ from geometry_msgs.msg import (
     WrenchStamped,
 )
 import numpy as np
+from phri_controller.description import topics
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 NS_PER_S = 1_000_000_000
 
@@ -89,6 +90,37 @@ class JointStateBuffer:
         self.position[:] = q
         self.velocity[:] = qdot
         self.effort[:] = effort
+        return self.msg
+
+
+class LabelledArray:
+    """
+    One reusable ``Float64MultiArray`` of named values, stamped (the type has no header).
+
+    ``data`` is ``[stamp, v_1, ..., v_n]``: the stamp in s, then the values; ``layout.dim[0]``
+    has ``size`` and ``stride`` n + 1 and the label ``stamp,<name_1>,...,<name_n>`` (topics.py's
+    ``ARRAY_STAMP`` and ``ARRAY_LABEL_SEPARATOR``), so a reader needs nothing but the message.
+    """
+
+    def __init__(self, names: Iterable[str]) -> None:
+        names = list(names)
+        if not names or any(topics.ARRAY_LABEL_SEPARATOR in n or not n for n in names):
+            raise ValueError(f'LabelledArray: names must be non-empty and comma-free: {names}')
+        size = len(names) + 1
+        self.msg = Float64MultiArray()
+        self.msg.layout.dim = [
+            MultiArrayDimension(
+                label=topics.ARRAY_LABEL_SEPARATOR.join([topics.ARRAY_STAMP, *names]),
+                size=size,
+                stride=size,
+            )
+        ]
+        self.msg.data = array.array('d', bytes(8 * size))
+        self._data = np.frombuffer(self.msg.data, dtype=np.float64)
+
+    def fill(self, stamp: Time, values: Sequence[float] | np.ndarray) -> Float64MultiArray:
+        self._data[0] = stamp_to_sec(stamp)
+        self._data[1:] = values
         return self.msg
 
 

@@ -72,6 +72,16 @@ def _v3(x: float, y: float, z: float) -> dict:
     return {'x': float(x), 'y': float(y), 'z': float(z)}
 
 
+def _labelled(t: float, names, values) -> dict:
+    """A labelled telemetry Float64MultiArray as controller_node publishes it (topics.py)."""
+    label = ','.join(['stamp', *names])
+    return {
+        'layout': {'dim': [{'label': label, 'size': len(names) + 1, 'stride': len(names) + 1}],
+                   'data_offset': 0},
+        'data': [float(t), *(float(v) for v in values)],
+    }
+
+
 class Signals:
     """The analytic signals of the synthetic run, sampled at RATE from t = 0."""
 
@@ -229,20 +239,14 @@ def write_bag(
             )
             put(
                 topics.SLIDING_SURFACE,
-                'sensor_msgs/msg/JointState',
-                {
-                    'header': _header(t, ''),
-                    'name': list(JOINT_NAMES),
-                    'position': [0.0] * 7,
-                    'velocity': list(sig.S[k]),
-                    'effort': [0.0] * 7,
-                },
+                'std_msgs/msg/Float64MultiArray',
+                _labelled(t, JOINT_NAMES, sig.S[k]),
                 t + 300e-6,
             )
             put(
                 topics.PASSIVITY,
-                'geometry_msgs/msg/Vector3Stamped',
-                {'header': _header(t, ''), 'vector': _v3(t, 0.5 * t, 10.0 - 0.1 * t)},
+                'std_msgs/msg/Float64MultiArray',
+                _labelled(t, topics.PASSIVITY_LABELS, (t, 0.5 * t, 10.0 - 0.1 * t)),
                 t + 300e-6,
             )
             put(
