@@ -4,10 +4,14 @@
 # scenario's phri_controller section (-p scenario:=NAME), so pass only what you change.
 phri_controller:
   ros__parameters:
-    # robot profile: a name (config/robots/NAME.yaml) or the path of a profile YAML file; its phri_controller section seeds the parameters, and a profile with urdf: topic takes the model from /robot_description [read-only (fixed at start)]
+    # robot profile: a name (config/robots/NAME.yaml) or the path of a profile YAML file; its phri_controller section seeds the parameters, and a profile with urdf: topic takes the model from /robot_description; loaded at configure (a bad one fails it, with the reason) [read-only (fixed at start)]
     robot: baxter
-    # scenario name (config/scenarios/NAME.yaml) or YAML path whose phri_controller section seeds the parameters over the robot's ('' = none) [read-only (fixed at start)]
+    # scenario name (config/scenarios/NAME.yaml) or YAML path whose phri_controller section seeds the parameters over the robot's ('' = none); loaded at configure [read-only (fixed at start)]
     scenario: ''
+    # configure and activate at start (true), or wait unconfigured for the lifecycle transitions (false: ros2 lifecycle set / phri lifecycle set / a launch file) [read-only (fixed at start)]
+    autostart: true
+    # after deactivate or shutdown: s of sim time (of the answered joint states) the safe state is commanded before the robot's own idle takes over [> 0 and <= 10; read-only (fixed at start)]
+    stop_hold_time: 0.5
     # publish telemetry every N control steps [>= 1; read-only (fixed at start)]
     telemetry_decimation: 5
     # period of /diagnostics on the steady wall clock, s [> 0; read-only (fixed at start)]

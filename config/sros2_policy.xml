@@ -56,6 +56,8 @@
             <topic>phri_controller/misalignment</topic>
             <topic>phri_controller/sliding_surface</topic>
             <topic>phri_controller/passivity</topic>
+            <topic>phri_controller/mode</topic>
+            <topic>~transition_event</topic>
             <topic>diagnostics</topic>
             <topic>rosout</topic>
           </topics>
@@ -75,6 +77,11 @@
             <service>phri_controller/zero_ft</service>
             <service>phri_controller/payload_sample</service>
             <service>phri_controller/payload_identify</service>
+            <service>~change_state</service>
+            <service>~get_state</service>
+            <service>~get_available_states</service>
+            <service>~get_available_transitions</service>
+            <service>~get_transition_graph</service>
             <service>~describe_parameters</service>
             <service>~get_parameter_types</service>
             <service>~get_parameters</service>
@@ -109,6 +116,7 @@
             <topic>phri_controller/misalignment</topic>
             <topic>phri_controller/sliding_surface</topic>
             <topic>phri_controller/passivity</topic>
+            <topic>phri_controller/mode</topic>
           </topics>
           <topics publish="ALLOW">
             <topic>rosout</topic>
@@ -143,6 +151,7 @@
             <topic>diagnostics</topic>
             <topic>phri_controller/wrench_filtered</topic>
             <topic>phri_controller/wrench_reference</topic>
+            <topic>rosout</topic>
           </topics>
           <topics publish="ALLOW" subscribe="ALLOW">
             <topic>parameter_events</topic>
@@ -153,6 +162,8 @@
             <service>phri_controller/payload_sample</service>
             <service>phri_controller/payload_identify</service>
             <service>sim/reset</service>
+            <service>phri_controller/change_state</service>
+            <service>phri_controller/get_state</service>
           </services>
           <services reply="ALLOW">
             <service>~describe_parameters</service>

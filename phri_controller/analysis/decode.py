@@ -284,7 +284,7 @@ def decode_topic(messages: list[RawMessage]) -> dict[str, np.ndarray]:
 
 
 def array_labels(msg: Any) -> list[str]:
-    """The element names of a labelled Float64MultiArray (``layout.dim[0].label``), or []."""
+    """Return the element names of a labelled Float64MultiArray (``layout.dim[0].label``)."""
     dims = list(msg.layout.dim)
     if len(dims) != 1 or not dims[0].label:
         return []

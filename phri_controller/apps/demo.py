@@ -318,7 +318,7 @@ class Runner:
         """
         for transition in ('configure', 'activate'):
             graph.check_alive()
-            ok, reason = self.lifecycle.set(transition, STARTUP_TIMEOUT)
+            ok, reason = self.lifecycle.change(transition, STARTUP_TIMEOUT)
             if not ok:
                 raise RuntimeError(f'the controller refused {transition}: {reason}')
 

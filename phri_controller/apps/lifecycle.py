@@ -91,12 +91,12 @@ class LifecycleClient:
             raise TimeoutError(f'service {client.srv_name} did not answer within {timeout:g} s')
         return future.result()
 
-    def get(self, timeout: float) -> str:
+    def state(self, timeout: float) -> str:
         """Return the node's lifecycle state label; TimeoutError if it does not answer."""
         _, GetState = self._types
         return str(self._call(self._get, GetState.Request(), timeout).current_state.label)
 
-    def set(self, transition: str, timeout: float) -> tuple[bool, str]:
+    def change(self, transition: str, timeout: float) -> tuple[bool, str]:
         """
         Trigger ``transition``; return (success, the node's reason on a failure).
 
@@ -172,13 +172,13 @@ def run(args: argparse.Namespace) -> int:
     try:
         client = LifecycleClient(client_node, loop, node)
         if not transition:
-            print(client.get(args.timeout), flush=True)
+            print(client.state(args.timeout), flush=True)
             return 0
-        ok, reason = client.set(transition, args.timeout)
+        ok, reason = client.change(transition, args.timeout)
         if not ok:
             print(f'phri: error: {node_path(node)} {transition}: {reason}', file=sys.stderr)
             return 1
-        print(f'{transition}: now {client.get(args.timeout)}', flush=True)
+        print(f'{transition}: now {client.state(args.timeout)}', flush=True)
         return 0
     except TimeoutError as err:
         print(f'phri: error: {err}', file=sys.stderr, flush=True)

@@ -798,7 +798,7 @@ class ControllerApp:
             publisher.publish(msg)
 
     def _mode_now(self) -> str:
-        """The lifecycle state, or the controller's mode while active (~/mode)."""
+        """Return the lifecycle state, or the controller's mode while active (~/mode)."""
         if self.stopping is not None:
             return 'stopping'
         if self.active and self.ctl is not None:

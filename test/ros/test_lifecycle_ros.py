@@ -69,7 +69,7 @@ def test_waits_unconfigured_and_a_bad_profile_fails_configure_with_the_reason(
     bad.write_text(yaml.safe_dump(profile))
     ctl = ros_process('controller_node', '-p', f'robot:={bad}', '-p', 'autostart:=false')
     lifecycle = LifecycleClient(ros_client.node, _Loop(ros_client))
-    assert lifecycle.get(START_TIMEOUT) == 'unconfigured', ctl.failure_report()
+    assert lifecycle.state(START_TIMEOUT) == 'unconfigured', ctl.failure_report()
     engage = ros_client.node.create_client(SetBool, topics.ENGAGE)
     refused = ros_client.call(engage, SetBool.Request(data=True), timeout=START_TIMEOUT)
     assert not refused.success and 'not active: unconfigured' in refused.message
@@ -84,7 +84,7 @@ def test_waits_unconfigured_and_a_bad_profile_fails_configure_with_the_reason(
     )
     assert done.returncode == 1, done.stdout + done.stderr
     assert 'configure failed' in done.stderr and 'joints' in done.stderr, done.stderr
-    assert lifecycle.get(10.0) == 'unconfigured'
+    assert lifecycle.state(10.0) == 'unconfigured'
     diagnostics = []
     ros_client.node.create_subscription(
         DiagnosticArray,
@@ -152,17 +152,17 @@ def test_lifecycle_with_the_sim(ros_process, ros_client):
     )
     graph = Graph(ros_client)
     lifecycle = LifecycleClient(ros_client.node, _Loop(ros_client))
-    assert lifecycle.get(START_TIMEOUT) == 'unconfigured', ctl.failure_report()
+    assert lifecycle.state(START_TIMEOUT) == 'unconfigured', ctl.failure_report()
     assert ros_client.spin_until(lambda: graph.t is not None, START_TIMEOUT), sim.failure_report()
 
-    assert lifecycle.set('configure', START_TIMEOUT) == (True, '')
-    assert lifecycle.get(10.0) == 'inactive'
+    assert lifecycle.change('configure', START_TIMEOUT) == (True, '')
+    assert lifecycle.state(10.0) == 'inactive'
     graph.run_for(0.5)  # the sim steps on its own (command_timeout) while nobody commands
     assert graph.efforts == [], 'an inactive controller commanded the robot'
     refused = ros_client.call(graph.engage, SetBool.Request(data=True))
     assert not refused.success and 'not active: inactive' in refused.message
 
-    assert lifecycle.set('activate', 30.0) == (True, '')
+    assert lifecycle.change('activate', 30.0) == (True, '')
     graph.run_for(2.0)
     assert graph.efforts, 'an active controller did not command the safe state'
     # the passive hold carries the arm (gravity compensation and damping): it creeps at most;
@@ -178,7 +178,7 @@ def test_lifecycle_with_the_sim(ros_process, ros_client):
     pressed = graph.contact[-1][1]
     assert pressed == pytest.approx(10.0, abs=0.5)
 
-    assert lifecycle.set('deactivate', 30.0) == (True, '')
+    assert lifecycle.change('deactivate', 30.0) == (True, '')
     t_off = graph.t
     graph.run_for(HOLD + 1.0)
     after = [f for t, f in graph.contact if t >= t_off]
@@ -188,7 +188,7 @@ def test_lifecycle_with_the_sim(ros_process, ros_client):
     assert max(held) <= t_off + HOLD + 0.05, (
         f'commands went on {max(held) - t_off:.3f} s of sim time after deactivate'
     )
-    assert lifecycle.get(10.0) == 'inactive'
+    assert lifecycle.state(10.0) == 'inactive'
     refused = ros_client.call(graph.engage, SetBool.Request(data=True))
     assert not refused.success and 'not active' in refused.message
     assert sim.alive() and ctl.alive()

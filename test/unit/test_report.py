@@ -73,7 +73,7 @@ def _v3(x: float, y: float, z: float) -> dict:
 
 
 def _labelled(t: float, names, values) -> dict:
-    """A labelled telemetry Float64MultiArray as controller_node publishes it (topics.py)."""
+    """Return a labelled telemetry Float64MultiArray as controller_node publishes it."""
     label = ','.join(['stamp', *names])
     return {
         'layout': {'dim': [{'label': label, 'size': len(names) + 1, 'stride': len(names) + 1}],
