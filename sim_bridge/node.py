@@ -51,6 +51,7 @@ from __future__ import annotations
 
 import argparse
 from collections.abc import Sequence
+import copy
 import math
 import sys
 import time
@@ -73,6 +74,7 @@ from rclpy.context import Context
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.qos_overriding_options import QoSOverridingOptions
 from rclpy.utilities import remove_ros_args
 from sim_bridge.diagnostics import Counters, Diagnostics
 from sim_bridge.parameters import help_text, publish_decimation, SimNodeParams
@@ -170,8 +172,10 @@ class SimBridge:
             Float64MultiArray,
             topics.EFFORT_COMMANDS,
             self._on_effort,
-            COMMAND_QOS,
+            copy.copy(COMMAND_QOS),  # (the overrides below write into the profile)
             event_callbacks=SubscriptionEventCallbacks(matched=self._on_matched),
+            # -p qos_overrides./effort_commands.subscription.<reliability|history|depth>:=...
+            qos_overriding_options=QoSOverridingOptions.with_default_policies(),
         )
         self.srv_reset = n.create_service(Trigger, topics.SIM_RESET, self._on_reset)
         self.state.publish_description()

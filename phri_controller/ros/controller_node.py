@@ -119,32 +119,33 @@ from std_msgs.msg import Float64, Float64MultiArray, String
 from std_srvs.srv import SetBool, Trigger
 
 # QoS, one reason each (docs/architecture.md's topic table says the same):
-# * /joint_states and /wrist_ft: SensorDataQoS (best effort, volatile), so the controller takes
-#   a driver's best-effort sensor stream as well as the sim's reliable one. The loop wants only
-#   the newest sample of each (it takes what queued behind the one handled and answers the
-#   newest), and a reliable reader that lost one (a full shared-memory port while the process
-#   was descheduled) gets nothing newer until the writer repairs the gap, in order, from its
-#   deep history (topics.RECORDED_HISTORY), which can hold the input stale for long. Lockstep
-#   needs each state answered once: there only one state is in flight (the sim publishes the
-#   next only after the answer), so the queue never overflows, and a state lost at start-up,
-#   before both sides have matched, costs one command_timeout, after which the sim steps on its
-#   own and the next state is answered.
+# * /wrist_ft: SensorDataQoS (best effort, volatile, 5 deep), so a driver's best-effort sensor
+#   stream is taken as well as the sim's reliable one. The loop wants only the newest wrench,
+#   and a reliable reader that lost one (a full shared-memory port while the process was
+#   descheduled) gets nothing newer until the writer repairs the gap, in order, from its deep
+#   history (topics.RECORDED_HISTORY), which can hold the wrench stale for long.
+# * /joint_states: reliable, 100 deep. In lockstep each state must be answered exactly once and
+#   only one is in flight (the sim publishes the next only after the answer): a best-effort
+#   reader can lose the first state a publisher sends before both sides have matched, and a
+#   one-in-flight publisher without a timeout then waits for ever (the fault tests' lockstep
+#   fakes did, with best effort). The deep queue holds what queued behind a stall, so the
+#   newest is answered and the rest counted as superseded. A best-effort robot driver needs
+#   -p qos_overrides./joint_states.subscription.reliability:=best_effort.
 # * outputs (commands, telemetry): reliable with the deep history, because the lockstep sim
 #   waits for each command on a reliable subscription, and a stalled recorder can only be
 #   repaired from what the publisher still holds.
-# * user commands: reliable, 10 deep: one lost force or engage-time velocity would be a lost
-#   user command.
+# * user commands: reliable, 10 deep: a lost message would be a lost user command.
 # * /robot_description and ~/mode: latched (reliable, transient local, depth 1), as
 #   robot_state_publisher does: a late joiner gets the current value.
 # Each can be overridden by a qos_overrides.<topic>.<subscription|publisher>.<policy> parameter.
-STATE_QOS = qos_profile_sensor_data  # /joint_states
+STATE_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)  # /joint_states
 WRENCH_QOS = qos_profile_sensor_data  # /wrist_ft
 OUTPUT_QOS = QoSProfile(depth=topics.RECORDED_HISTORY, reliability=ReliabilityPolicy.RELIABLE)
 USER_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 LATCHED_QOS = QoSProfile(
     depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
 )
-MAX_TAKE = 100  # one callback takes at most this many queued messages
+MAX_TAKE = STATE_QOS.depth  # one callback takes at most the whole queue
 LEVELS = (DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR)
 SUCCESS, ERROR = TransitionCallbackReturn.SUCCESS, TransitionCallbackReturn.ERROR
 

@@ -20,8 +20,8 @@ controller_node as a managed node, and its sensor QoS, over real DDS.
 * With the sim: nothing is commanded while inactive and engage is refused; activate commands
   the safe state (the arm stays at rest); deactivate while pressing: the ground-truth contact
   force does not rise, and the safe-state torque stops after ``stop_hold_time``.
-* A best-effort ``/joint_states`` publisher is answered, and a ``qos_overrides`` parameter
-  changes a subscription's QoS as the graph shows it.
+* Best-effort sensor streams are answered: ``/wrist_ft`` by default, ``/joint_states``
+  through its ``qos_overrides`` parameter, which the graph shows on the subscription.
 """
 
 from __future__ import annotations
@@ -194,21 +194,25 @@ def test_lifecycle_with_the_sim(ros_process, ros_client):
     assert sim.alive() and ctl.alive()
 
 
-def test_a_best_effort_joint_state_publisher_is_answered_and_qos_is_overridable(
-    ros_process, ros_client
-):
-    """The test is the robot: best-effort (SensorDataQoS-like) states and wrenches."""
+def test_best_effort_sensor_streams_are_answered_and_qos_is_overridable(ros_process, ros_client):
+    """
+    The test is a robot driver publishing best effort (SensorDataQoS-like).
+
+    /wrist_ft takes it by default; /joint_states is reliable by default (lockstep, see
+    controller_node) and takes it through its qos_overrides parameter.
+    """
     robot = load_robot('baxter')
     ctl = ros_process(
-        'controller_node', '-p', 'qos_overrides./wrist_ft.subscription.reliability:=reliable'
+        'controller_node',
+        '-p',
+        'qos_overrides./joint_states.subscription.reliability:=best_effort',
     )
     node = ros_client.node
     states = node.create_publisher(JointState, topics.JOINT_STATES, BEST_EFFORT)
-    wrenches = node.create_publisher(WrenchStamped, topics.WRIST_FT, QOS)
+    wrenches = node.create_publisher(WrenchStamped, topics.WRIST_FT, BEST_EFFORT)
     answers = []
     node.create_subscription(Float64MultiArray, topics.EFFORT_COMMANDS, answers.append, QOS)
-    q = robot.postures[next(iter(robot.postures))] if robot.postures else (0.0,) * robot.n
-    msg = JointState(name=list(robot.joints), position=[float(v) for v in q])
+    msg = JointState(name=list(robot.joints), position=[0.0] * robot.n)
     msg.velocity = [0.0] * robot.n
     wrench = WrenchStamped()
     wrench.header.frame_id = 'ft_sensor'
@@ -231,5 +235,5 @@ def test_a_best_effort_joint_state_publisher_is_answered_and_qos_is_overridable(
         ]
         return info.qos_profile.reliability
 
-    assert reliability(topics.WRIST_FT) == ReliabilityPolicy.RELIABLE  # the override
-    assert reliability(topics.JOINT_STATES) == ReliabilityPolicy.BEST_EFFORT  # the default
+    assert reliability(topics.JOINT_STATES) == ReliabilityPolicy.BEST_EFFORT  # the override
+    assert reliability(topics.WRIST_FT) == ReliabilityPolicy.BEST_EFFORT  # SensorDataQoS
