@@ -508,13 +508,17 @@ def run(args: argparse.Namespace) -> int:
         result = run_scenario(args.scenario, robot=args.robot, duration=args.duration, bag_dir=out)
         bag = result.bag
     else:
-        bag = run_ros(
-            args.scenario,
-            out,
-            robot=args.robot,
-            duration=args.duration,
-            show_progress=not args.quiet,
-        )
+        try:
+            bag = run_ros(
+                args.scenario,
+                out,
+                robot=args.robot,
+                duration=args.duration,
+                show_progress=not args.quiet,
+            )
+        except (RuntimeError, TimeoutError) as err:  # a refused transition, a dead node...
+            print(f'phri demo: error: {err}', file=sys.stderr, flush=True)
+            return 1
     print(f'phri demo: bag written in {time.monotonic() - started:.0f} s: {bag}', flush=True)
     if not args.no_report:
         from phri_controller.analysis.report import make_report

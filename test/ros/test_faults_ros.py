@@ -498,7 +498,7 @@ def test_restart_the_controller_mid_contact_and_reengage(ros_process, ros_client
                 values = {kv.key: kv.value for kv in s.values}
                 state['holding'] = values.get('holding') == 'true'
                 state['commanders'] = values.get('commanders')
-            if s.name == 'phri_controller':
+            if s.name == topics.CONTROLLER_STATUS:
                 state['ctl_diag'] += 1
 
     node.create_subscription(WrenchStamped, topics.CONTACT_WRENCH, on_contact, QOS)
