@@ -48,6 +48,7 @@ EXEC_KEYS = {
     'hppfcl': 'coal',  # coal's former name, imported where an older Pinocchio install has it
     'launch': 'launch',
     'launch_ros': 'launch_ros',
+    'lifecycle_msgs': 'lifecycle_msgs',
     'matplotlib': 'python3-matplotlib',
     'mcap': 'mcap-ros2-support',  # the mcap library comes with it
     'mcap_ros2': 'mcap-ros2-support',
