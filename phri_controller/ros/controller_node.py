@@ -344,6 +344,7 @@ class ControllerApp:
     @property
     def state(self) -> str:
         """Return the lifecycle state's label (``unconfigured``, ``inactive``, ``active``...)."""
+        # rclpy's LifecycleNode keeps it in its state machine and has no public getter
         return str(self.node._state_machine.current_state[1])
 
     def _waiting_for_description(self) -> bool:
@@ -370,7 +371,7 @@ class ControllerApp:
         """Run a transition; an error leaves the node unconfigured with the reason (on_error)."""
         try:
             message = action()
-        except (ParameterError, ParamValueError, ValueError, OSError, RuntimeError) as err:
+        except Exception as err:  # noqa: BLE001 - whatever failed, the reason is logged and kept
             self.problem = f'{name} failed: {err}'
             self.node.get_logger().error(f'{self.problem}; the node is left unconfigured')
             return ERROR

@@ -185,6 +185,10 @@ def test_lifecycle_with_the_sim(ros_process, ros_client):
     assert max(after) <= pressed + 0.5, f'the contact force rose to {max(after):.2f} N'
     held = [t for t in graph.efforts if t >= t_off]
     assert held, 'no safe-state command after deactivate'
+    print(
+        f'\ndeactivate at {pressed:.2f} N: peak after it {max(after):.2f} N, last command '
+        f'{max(held) - t_off:.3f} s of sim time later (hold {HOLD} s)'
+    )
     assert max(held) <= t_off + HOLD + 0.05, (
         f'commands went on {max(held) - t_off:.3f} s of sim time after deactivate'
     )

@@ -113,6 +113,7 @@ class _Run:
         if self.recorder:
             runner.wait_ready(self.graph)
             return
+        runner.bring_up(self.graph)  # the controller waits with autostart:=false
         runner.wait(
             runner.engage_client.service_is_ready, STARTUP_TIMEOUT, topics.ENGAGE, self.graph
         )
