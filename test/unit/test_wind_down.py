@@ -31,4 +31,3 @@ def test_a_stamp_jumping_back_ends_the_hold():
     assert hold.answers(3.0) and hold.answers(3.1)
     assert not hold.answers(0.0)  # a sim reset: the hold's clock is gone, so it ends
     assert hold.done
-
