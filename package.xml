@@ -22,6 +22,7 @@
   <!-- the sim publishes /tf, /tf_static where tf2_msgs is installed (not in the PyPI wheels) -->
   <exec_depend>tf2_msgs</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>lifecycle_msgs</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>launch</exec_depend>

@@ -62,6 +62,8 @@
             <topic>~misalignment</topic>
             <topic>~sliding_surface</topic>
             <topic>~passivity</topic>
+            <topic>~mode</topic>
+            <topic>~transition_event</topic>
             <topic>/diagnostics</topic>
             <topic>rosout</topic>
           </topics>
@@ -81,6 +83,11 @@
             <service>~zero_ft</service>
             <service>~payload_sample</service>
             <service>~payload_identify</service>
+            <service>~change_state</service>
+            <service>~get_state</service>
+            <service>~get_available_states</service>
+            <service>~get_available_transitions</service>
+            <service>~get_transition_graph</service>
             <service>~describe_parameters</service>
             <service>~get_parameter_types</service>
             <service>~get_parameters</service>
@@ -116,6 +123,7 @@
             <topic>phri_controller/misalignment</topic>
             <topic>phri_controller/sliding_surface</topic>
             <topic>phri_controller/passivity</topic>
+            <topic>phri_controller/mode</topic>
           </topics>
           <topics publish="ALLOW">
             <topic>rosout</topic>
@@ -161,6 +169,7 @@
             <topic>phri_controller/tool_twist</topic>
             <topic>phri_controller/twist_reference</topic>
             <topic>phri_controller/misalignment</topic>
+            <topic>rosout</topic>
           </topics>
           <topics publish="ALLOW" subscribe="ALLOW">
             <topic>parameter_events</topic>
@@ -171,6 +180,8 @@
             <service>phri_controller/payload_sample</service>
             <service>phri_controller/payload_identify</service>
             <service>sim/reset</service>
+            <service>phri_controller/change_state</service>
+            <service>phri_controller/get_state</service>
           </services>
           <services reply="ALLOW">
             <service>~describe_parameters</service>

@@ -44,6 +44,7 @@ import sys
 import time
 from typing import Any, Sequence
 
+from phri_controller.apps.lifecycle import LifecycleClient
 from phri_controller.control.params import ControllerParams
 from phri_controller.description import topics
 from phri_controller.description.graph import (
@@ -93,8 +94,14 @@ def graph_commands(
     realtime: bool = False,
     namespace: str = '',
     params_file: str = '',
+    autostart: bool = False,
 ) -> dict[str, list[str]]:
-    """Return what `phri demo` starts, in start order: :func:`.graph.sim_graph`'s nodes."""
+    """
+    Return what `phri demo` starts, in start order: :func:`.graph.sim_graph`'s nodes.
+
+    The controller waits for its lifecycle transitions (``autostart`` false), which the runner
+    drives (:meth:`Runner.bring_up`); the launch files start the same graph with autostart.
+    """
     nodes = sim_graph(
         scenario,
         robot,
@@ -102,6 +109,7 @@ def graph_commands(
         namespace=namespace,
         params_file=params_file,
         lockstep=not realtime,
+        autostart=autostart,
     )
     return {role: spec.command(sys.executable) for role, spec in nodes.items()}
 
@@ -220,6 +228,7 @@ class Runner:
         self.engage_client = n.create_client(SetBool, ctl(topics.ENGAGE))
         self.engage_request = SetBool.Request(data=True)
         self.zero_client = n.create_client(Trigger, ctl(topics.ZERO_FT))
+        self.lifecycle = LifecycleClient(n, self.loop, topics.resolve('~', namespace or '/'))
         self._msgs = (Float64, TwistStamped, String, SetBool, Trigger)
 
     def _on_clock(self, msg) -> None:
@@ -283,7 +292,20 @@ class Runner:
             for topic in RECORDED_TOPICS  # resolved in this node's namespace, as the recorder's
         )
 
+    def bring_up(self, graph: Graph) -> None:
+        """
+        Configure and activate the controller (started with ``autostart:=false``).
+
+        RuntimeError with the controller's reason if a transition fails.
+        """
+        for transition in ('configure', 'activate'):
+            graph.check_alive()
+            ok, reason = self.lifecycle.change(transition, STARTUP_TIMEOUT)
+            if not ok:
+                raise RuntimeError(f'the controller refused {transition}: {reason}')
+
     def wait_ready(self, graph: Graph) -> None:
+        self.bring_up(graph)
         self.wait(
             lambda: self.engage_client.service_is_ready(),
             STARTUP_TIMEOUT,
@@ -521,16 +543,20 @@ def run(args: argparse.Namespace) -> int:
         result = run_scenario(args.scenario, robot=args.robot, duration=args.duration, bag_dir=out)
         bag = result.bag
     else:
-        bag = run_ros(
-            args.scenario,
-            out,
-            robot=args.robot,
-            duration=args.duration,
-            show_progress=not args.quiet,
-            namespace=args.namespace,
-            params_file=args.params_file,
-            foxglove_port=args.foxglove,
-        )
+        try:
+            bag = run_ros(
+                args.scenario,
+                out,
+                robot=args.robot,
+                duration=args.duration,
+                show_progress=not args.quiet,
+                namespace=args.namespace,
+                params_file=args.params_file,
+                foxglove_port=args.foxglove,
+            )
+        except (RuntimeError, TimeoutError) as err:  # a refused transition, a dead node...
+            print(f'phri demo: error: {err}', file=sys.stderr, flush=True)
+            return 1
     print(f'phri demo: bag written in {time.monotonic() - started:.0f} s: {bag}', flush=True)
     if not args.no_report:
         from phri_controller.analysis.report import make_report

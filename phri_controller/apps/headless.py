@@ -390,6 +390,9 @@ class _BagTopics:
         # the URDF in use, as the sim latches it on /robot_description in a ROS run
         writer.add_topic(resolve(topics.ROBOT_DESCRIPTION), 'std_msgs/msg/String', latched)
         writer.write_msg(resolve(topics.ROBOT_DESCRIPTION), String(data=world.description), 0)
+        # controller_node's ~/mode while active: the controller's mode, written when it changes
+        writer.add_topic(resolve(topics.MODE), 'std_msgs/msg/String', latched)
+        self.mode = String()
         # the 3D view: the surface's markers (latched, like the sim's) and TF of the arm and the
         # surface from the joint states, as the recorder derives them in a ROS run
         markers_topic = resolve(topics.SURFACE_MARKERS)
@@ -479,6 +482,9 @@ class _BagTopics:
         if command is None:
             return
         w.write_msg(resolve(topics.EFFORT_COMMANDS), fill_float64_array(self.effort, command), ns)
+        if ctl.telemetry.mode.value != self.mode.data:
+            self.mode.data = ctl.telemetry.mode.value
+            w.write_msg(resolve(topics.MODE), self.mode, ns)
         self.steps += 1
         if self.steps % self.decimation == 0:
             for topic, msg in self.telemetry.fill(

@@ -77,6 +77,7 @@ RECORDED_TOPICS = tuple(
         topics.MISALIGNMENT,
         topics.SLIDING_SURFACE,
         topics.PASSIVITY,
+        topics.MODE,
         topics.RUN,
         topics.ROBOT_DESCRIPTION,
         topics.SURFACE_MARKERS,
@@ -190,9 +191,13 @@ def sim_graph(
     namespace: str = '',
     params_file: str = '',
     lockstep: bool = True,
+    autostart: bool = True,
 ) -> dict[str, NodeSpec]:
     """
     Return the demo's graph, in start order: recorder (if ``bag``), controller, sim.
+
+    ``autostart`` false: the controller waits for its lifecycle transitions (``phri demo``
+    drives them); the launch files keep the default, so the node configures and activates itself.
 
     ``params_file`` (a ROS params file of the user's) goes to every node, under the graph's
     parameters; with a namespace, key its sections by the full name (``/NS/phri_controller:``).
@@ -216,7 +221,8 @@ def sim_graph(
         'phri_controller.ros.controller_node',
         namespace=ns,
         params_files=files,
-        parameters={'robot': robot, 'scenario': scenario, 'use_sim_time': True},
+        parameters={'robot': robot, 'scenario': scenario, 'use_sim_time': True}
+        | ({} if autostart else {'autostart': False}),
         remaps=clock,
     )
     graph['sim'] = NodeSpec(

@@ -102,9 +102,15 @@ TOOL_POSE = '~/tool_pose'  # PoseStamped, base: the tool frame (tip)
 TOOL_TWIST = '~/tool_twist'
 TWIST_REFERENCE = '~/twist_reference'  # TwistStamped, tool: v_d in use (after deadman)
 MISALIGNMENT = '~/misalignment'  # QuaternionStamped, tool: q (eq. 27/28) or e (eq. 57)
-SLIDING_SURFACE = '~/sliding_surface'  # JointState: velocity[i] = S_i (eq. 18), rad/s
-# Vector3Stamped: x = W (Thm 5), y = W - int v_d^T B_e v_d (Thm 9), z = tank level
+# std_msgs/Float64MultiArray, labelled (description/labels.py): stamp, then S_i of eq. (18),
+# rad/s, labelled by joint name, `joints` order
+SLIDING_SURFACE = '~/sliding_surface'
+# Float64MultiArray, labelled: stamp, then W (Thm 5), W - int v_d^T B_e v_d (Thm 9), the tank; J
 PASSIVITY = '~/passivity'
+# std_msgs/String, latched: the lifecycle state (unconfigured, inactive, finalized), 'stopping'
+# (the safe-state hold after deactivate) or, while active, the controller's mode (passive,
+# engaging, approaching, in_contact, retracting, faulted)
+MODE = '~/mode'
 
 ABSOLUTE = (CLOCK, DIAGNOSTICS, TF, TF_STATIC)  # the contract's absolute names (the reasons above)
 

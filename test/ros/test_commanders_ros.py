@@ -34,7 +34,7 @@ from geometry_msgs.msg import WrenchStamped
 import numpy as np
 from phri_controller.control.model import RobotModel
 from phri_controller.control.params import ControllerParams
-from phri_controller.description import topics
+from phri_controller.description import labels, topics
 from phri_controller.description.robot import load_robot
 import pytest
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -86,7 +86,7 @@ class Run:
         for s in m.status:
             if s.name == SIM_STATUS:
                 self.sim_status.append((now, s))
-            elif s.name == topics.CONTROLLER_NODE:
+            elif s.name == labels.CONTROLLER_STATUS:
                 self.ctl_status.append((now, s))
 
     def forces(self, t0: float, t1: float = math.inf) -> np.ndarray:

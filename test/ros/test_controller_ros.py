@@ -306,7 +306,7 @@ def test_fr3_controller_takes_its_model_from_robot_description(
         lambda: probe.filtered is not None and probe.contact is not None and probe.t is not None,
         START_TIMEOUT,
     ), ctl.failure_report() + sim.failure_report()
-    assert f'model from {topics.ROBOT_DESCRIPTION}: 7 joints' in ctl.stderr()
+    assert f'(7 joints, model from {topics.ROBOT_DESCRIPTION})' in ctl.stderr()
     # the passive safe state, no G in it: the robot's own gravity and the damping hold the arm
     probe.run_for(0.5)
     linear = probe.twist.linear

@@ -37,7 +37,7 @@ from phri_controller.control import safety
 from phri_controller.control.faults import InputSource
 from phri_controller.control.model import RobotModel
 from phri_controller.control.params import ControllerParams
-from phri_controller.description import topics
+from phri_controller.description import labels, topics
 from phri_controller.description.robot import load_robot
 from phri_controller.recording.reader import read_mcap
 import pytest
@@ -89,7 +89,7 @@ class Controller:
         self.engage_client = node.create_client(SetBool, topics.of_node(topics.ENGAGE))
 
     def _on_diag(self, msg: DiagnosticArray) -> None:
-        mine = [s for s in msg.status if s.name == 'phri_controller']
+        mine = [s for s in msg.status if s.name == labels.CONTROLLER_STATUS]
         self.diagnostics += mine
         self.arrived += [time.monotonic()] * len(mine)
 
@@ -499,7 +499,7 @@ def test_restart_the_controller_mid_contact_and_reengage(ros_process, ros_client
                 values = {kv.key: kv.value for kv in s.values}
                 state['holding'] = values.get('holding') == 'true'
                 state['commanders'] = values.get('commanders')
-            if s.name == 'phri_controller':
+            if s.name == labels.CONTROLLER_STATUS:
                 state['ctl_diag'] += 1
 
     node.create_subscription(WrenchStamped, topics.CONTACT_WRENCH, on_contact, QOS)

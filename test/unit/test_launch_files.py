@@ -33,7 +33,7 @@ import sys
 import types
 from typing import Any
 
-from phri_controller.apps.demo import graph_commands
+from phri_controller.apps import demo
 from phri_controller.description.graph import (
     NodeSpec,
     ROS2_CONTROL_EFFORT,
@@ -194,6 +194,15 @@ def demo_node(command: list[str]) -> dict[str, Any]:
             assert flag == '-r', flag
             out['remaps'].append((key, text))
     return out
+
+
+def graph_commands(*args: Any, **kwargs: Any) -> dict[str, list[str]]:
+    """
+    Return ``phri demo``'s commands as a launch file starts them: with autostart.
+
+    ``phri demo`` drives the lifecycle transitions itself; a launch file leaves them to the node.
+    """
+    return demo.graph_commands(*args, autostart=True, **kwargs)
 
 
 def same_graph(nodes: list[Node], commands: dict[str, list[str]]) -> None:

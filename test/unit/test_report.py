@@ -31,7 +31,7 @@ import struct
 from mcap_ros2.writer import Writer
 import numpy as np
 from phri_controller.analysis import claims, decode, figures, report
-from phri_controller.description import topics
+from phri_controller.description import labels, topics
 from phri_controller.description.robot import build_urdf, load_robot
 from phri_controller.recording.writer import NAMES_METADATA_NAME
 import pytest
@@ -71,6 +71,16 @@ def _header(t: float, frame: str) -> dict:
 
 def _v3(x: float, y: float, z: float) -> dict:
     return {'x': float(x), 'y': float(y), 'z': float(z)}
+
+
+def _labelled(t: float, names, values) -> dict:
+    """Return a labelled telemetry Float64MultiArray as controller_node publishes it."""
+    label = ','.join(['stamp', *names])
+    return {
+        'layout': {'dim': [{'label': label, 'size': len(names) + 1, 'stride': len(names) + 1}],
+                   'data_offset': 0},
+        'data': [float(t), *(float(v) for v in values)],
+    }
 
 
 class Signals:
@@ -245,20 +255,14 @@ def write_bag(
             )
             put(
                 topics.SLIDING_SURFACE,
-                'sensor_msgs/msg/JointState',
-                {
-                    'header': _header(t, ''),
-                    'name': list(JOINT_NAMES),
-                    'position': [0.0] * 7,
-                    'velocity': list(sig.S[k]),
-                    'effort': [0.0] * 7,
-                },
+                'std_msgs/msg/Float64MultiArray',
+                _labelled(t, JOINT_NAMES, sig.S[k]),
                 t + 300e-6,
             )
             put(
                 topics.PASSIVITY,
-                'geometry_msgs/msg/Vector3Stamped',
-                {'header': _header(t, ''), 'vector': _v3(t, 0.5 * t, 10.0 - 0.1 * t)},
+                'std_msgs/msg/Float64MultiArray',
+                _labelled(t, labels.PASSIVITY_LABELS, (t, 0.5 * t, 10.0 - 0.1 * t)),
                 t + 300e-6,
             )
             put(

@@ -29,6 +29,7 @@ DEFAULT_RESOLUTION = {
     'CONTACT_WRENCH': '/sim/contact_wrench',
     'TOOL_TWIST_TRUTH': '/sim/tool_twist',
     'SURFACE_MARKERS': '/sim/surface_markers',
+    'MODE': '/phri_controller/mode',
     'TF': '/tf',
     'TF_STATIC': '/tf_static',
     'SIM_RESET': '/sim/reset',

@@ -52,7 +52,7 @@ from phri_controller.apps.demo import (
     STARTUP_TIMEOUT,
 )
 from phri_controller.control.params import ControllerParams
-from phri_controller.description import topics
+from phri_controller.description import labels, topics
 from phri_controller.description.robot import load_robot
 from phri_controller.description.scenario import controller_section, load_scenario
 from phri_controller.description.timeline import Timeline
@@ -113,6 +113,7 @@ class _Run:
         if self.recorder:
             runner.wait_ready(self.graph)
             return
+        runner.bring_up(self.graph)  # the controller waits with autostart:=false
         runner.wait(
             runner.engage_client.service_is_ready, STARTUP_TIMEOUT, topics.ENGAGE, self.graph
         )
@@ -209,7 +210,7 @@ def realtime(robot: str, scenario: str, seconds: float) -> dict[str, Any]:
         (t, v)
         for t, m in got
         if start <= t <= end
-        and (v := _values(m, topics.CONTROLLER_NODE)) is not None
+        and (v := _values(m, labels.CONTROLLER_STATUS)) is not None
         and int(v.get('step_latency_window_count', '0')) > 0
     ]
     if len(sim) < 2 or not ctl:
