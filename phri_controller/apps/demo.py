@@ -78,6 +78,18 @@ RECORDER_SETTLE = 0.1  # s of sim time between the recorder's subscriptions appe
 ENGAGE_RETRY = 1.0
 
 
+def command_lead(params: ControllerParams) -> float:
+    """
+    Return how far ahead of its knot the timeline's velocity is sent, s of sim time.
+
+    Half the controller's ``input_timeout``, the most a stamp may lead (``desired_velocity``
+    in docs/architecture.md): the other half covers the controller being a control step or
+    two behind the runner's /clock. The message arrives within the lead on a loaded machine
+    (a few ms of sim time in lockstep), so the controller applies it at the knot's sim time.
+    """
+    return 0.5 * params.input_timeout
+
+
 def node_command(module: str, ros_args: Sequence[str]) -> list[str]:
     """Return the command line of one of the package's nodes, run with this interpreter."""
     return [sys.executable, '-m', module, '--ros-args', *ros_args]
@@ -170,10 +182,11 @@ class Runner:
         robot: RobotProfile | None = None,
         approach_force: float | None = None,
         namespace: str = '',
+        command_lead: float = 0.0,
     ) -> None:
         adopt_ros_environment(env)
         from geometry_msgs.msg import TwistStamped, WrenchStamped
-        from phri_controller.ros_common.messages import stamp_to_sec
+        from phri_controller.ros_common.messages import fill_stamp, stamp_to_sec
         from phri_controller.ros_common.process import init_context, SpinLoop
         import rclpy
         from rclpy.parameter import Parameter
@@ -184,6 +197,7 @@ class Runner:
 
         self._rclpy = rclpy
         self._stamp_to_sec = stamp_to_sec
+        self._fill_stamp = fill_stamp
         self.context = init_context([])
         self.node = rclpy.create_node(
             'phri_runner',
@@ -194,6 +208,7 @@ class Runner:
         self.loop = SpinLoop(self.context, max_wait=0.05)
         self.loop.add_node(self.node)
         self.scenario, self.timeline = scenario, timeline
+        self.command_lead = command_lead  # s a velocity knot is sent ahead, stamped for the knot
         # announced on /phri/run for the report
         self.force_ramp_rate, self.robot = force_ramp_rate, robot
         self.approach_force = approach_force
@@ -321,7 +336,7 @@ class Runner:
                 )
             )
         )
-        player = TimelinePlayer(self.timeline)
+        player = TimelinePlayer(self.timeline, lead=self.command_lead)
         last_print = -math.inf
         velocity = TwistStamped()
         velocity.header.frame_id = TOOL_FRAME
@@ -339,7 +354,10 @@ class Runner:
                 elif command.kind == 'force':
                     self.pub_force.publish(Float64(data=command.value))
                 elif command.kind == 'velocity':
-                    velocity.header.stamp = self.node.get_clock().now().to_msg()
+                    if command.at is None:
+                        velocity.header.stamp = self.node.get_clock().now().to_msg()
+                    else:  # sent ahead: the controller applies it at the knot's sim time
+                        self._fill_stamp(velocity.header.stamp, round((t0 + command.at) * 1e9))
                     velocity.twist.linear.x, velocity.twist.linear.y = command.value
                     self.pub_velocity.publish(velocity)
                 else:
@@ -399,6 +417,7 @@ def run_ros(
             profile,
             params.approach_force,
             namespace=namespace_of(namespace),
+            command_lead=command_lead(params),
         )
         runner.wait_ready(graph)
         cpu_start, wall_start = graph.cpu_seconds(), time.monotonic()

@@ -565,7 +565,13 @@ class HybridController:
             return  # the retract holds the desired force at zero until it ends
         self.state.f_command = float(force)
 
-    def set_desired_velocity(self, vx: float, vy: float) -> None:
+    def set_desired_velocity(self, vx: float, vy: float, at: float | None = None) -> None:
+        """
+        Take a desired tangential velocity (tool x, y; m/s).
+
+        ``at``: the sim time it took effect (a scheduled command's stamp), the deadman's
+        baseline; None: now (the latest control step).
+        """
         if not (math.isfinite(vx) and math.isfinite(vy)):
             raise ValueError(f'desired velocity must be finite, got ({vx}, {vy})')
         speed = math.hypot(vx, vy)
@@ -578,7 +584,10 @@ class HybridController:
             return  # the retract stops the slide; the deadman time is not refreshed either
         s = self.state
         s.v_command[:] = (vx, vy, 0.0)
-        s.v_command_time = s.t_prev if s.t_prev is not None else 0.0
+        if at is not None:
+            s.v_command_time = at
+        else:
+            s.v_command_time = s.t_prev if s.t_prev is not None else 0.0
 
     # ---------------------------------------------------------------- the loop
     def update(self, t: float, q: Vector, qdot: Vector, wrench_raw: Vector) -> Vector:

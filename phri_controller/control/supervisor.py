@@ -49,6 +49,9 @@ ACCEPTED_VELOCITY_FRAMES = (
 )  # "" is read as the tool frame (convenient for topic pub)
 
 
+STAMP_RESOLUTION = 1e-9  # s: a stamp's nanosecond, the tolerance of the schedule bound
+
+
 class Level(IntEnum):
     """Diagnostic levels (the values of diagnostic_msgs/DiagnosticStatus)."""
 
@@ -95,6 +98,8 @@ class InputSupervisor:
         self.last_rejection = ''  # the message of the latest rejected input
         self.input_problem: InputProblem | None = None  # a stale input right now (not latched)
         self.other_commanders: tuple[str, ...] = ()  # other publishers of our command topic
+        # desired velocities stamped ahead, (stamp, vx, vy), oldest stamp first
+        self.scheduled: list[tuple[float, float, float]] = []
 
     # ------------------------------------------------------------------ parameters
     def set_params(self, params: ControllerParams) -> None:
@@ -192,6 +197,7 @@ class InputSupervisor:
     def _step(self, state: tuple[Vector, Vector], stamp: float, wall: float | None) -> Vector:
         """One control step on a read joint state, with the newest wrench."""
         q, qdot = state
+        self._apply_scheduled(stamp)
         self.watchdog.note_joint_state(stamp, wall)
         stale = self.watchdog.wrench_stale(stamp, wall)
         self.input_problem = stale
@@ -252,20 +258,65 @@ class InputSupervisor:
             return False
         return True
 
-    def on_desired_velocity(self, twist: Sequence[float] | Vector, frame_id: str) -> bool:
-        """Take a desired tool-frame twist (vx vy vz wx wy wz); only linear x/y may be non-zero."""
+    def on_desired_velocity(
+        self, twist: Sequence[float] | Vector, frame_id: str, stamp: float = 0.0
+    ) -> bool:
+        """
+        Take a desired tool-frame twist (vx vy vz wx wy wz); only linear x/y may be non-zero.
+
+        ``stamp`` (sim time, s) says when it takes effect: 0, or not later than the latest
+        control step, means now; a stamp ahead of it by at most ``input_timeout`` is scheduled
+        (:meth:`_apply_scheduled`: it takes effect at the first control step at or after the
+        stamp, so a command sent a little ahead acts at the sim time it names, not whenever the
+        message happens to arrive); one farther ahead is refused. Before the first control step
+        there is no sim time to compare with: every command takes effect now.
+        """
         problem = safety.desired_velocity_rejection(
             twist, frame_id, ACCEPTED_VELOCITY_FRAMES, self.ctl.params.max_tangential_speed
         )
         if problem is not None:
             self.reject(problem[0], f'rejected {topics.DESIRED_VELOCITY}: {problem[1]}')
             return False
+        vx, vy = float(twist[0]), float(twist[1])
+        now = self.ctl.state.t_prev
+        if now is not None and stamp > now:
+            bound = self.ctl.params.input_timeout
+            if stamp - now > bound + STAMP_RESOLUTION:
+                self.reject(
+                    'desired_velocity_stamp',
+                    f'rejected {topics.DESIRED_VELOCITY}: stamp {stamp:.4f} s is '
+                    f'{stamp - now:.4f} s ahead of the controller (sim time {now:.4f} s); a '
+                    f'command may be stamped at most input_timeout = {bound:g} s ahead (0: now)',
+                )
+                return False
+            self.scheduled.append((stamp, vx, vy))
+            self.scheduled.sort(key=lambda c: c[0])
+            return True
+        return self._set_velocity(vx, vy, None)
+
+    def _set_velocity(self, vx: float, vy: float, at: float | None) -> bool:
+        """Hand a desired velocity to the controller (``at``: its scheduled time, or now)."""
         try:
-            self.ctl.set_desired_velocity(float(twist[0]), float(twist[1]))
+            self.ctl.set_desired_velocity(vx, vy, at)
         except ValueError as err:
             self.reject('desired_velocity', f'rejected {topics.DESIRED_VELOCITY}: {err}')
             return False
         return True
+
+    def _apply_scheduled(self, t: float) -> None:
+        """
+        Apply the scheduled desired velocities whose stamp is due at the control step ``t``.
+
+        In stamp order, each with its stamp as the deadman's baseline (``velocity_timeout``
+        counts from the time the command names, which is at most ``input_timeout`` after it
+        arrived). Sim time going back (a reset) drops them: their stamps belong to the old run.
+        """
+        prev = self.ctl.state.t_prev
+        if prev is not None and t < prev:
+            self.scheduled.clear()
+        while self.scheduled and self.scheduled[0][0] <= t:
+            at, vx, vy = self.scheduled.pop(0)
+            self._set_velocity(vx, vy, at)
 
     def engage(
         self, on: bool, sim_now: float | None = None, wall_now: float | None = None

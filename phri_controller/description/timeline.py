@@ -140,11 +140,13 @@ class Command:
     """
     One thing the user sends.
 
-    ``zero_ft``, ``force`` (N), ``velocity`` ((vx, vy), m/s) or ``engage``.
+    ``zero_ft``, ``force`` (N), ``velocity`` ((vx, vy), m/s) or ``engage``. ``at``: the
+    timeline time a velocity sent ahead of its knot is meant for (its stamp); None: now.
     """
 
     kind: str
     value: Any = None
+    at: float | None = None
 
 
 class TimelinePlayer:
@@ -155,15 +157,25 @@ class TimelinePlayer:
 
     Call :meth:`due` with increasing times t (s since the timeline's t = 0): it returns the
     segment in force and the commands due now, in this order: ``zero_ft`` once t reaches
-    ``zero_ft_at``; the segment's ``force`` and ``velocity`` when a segment starts; the
-    ``velocity`` again every ``refresh`` s (the controller's deadman must not stop a slide);
-    ``engage`` once t reaches ``engage_at``.
+    ``zero_ft_at``; the segment's ``force`` when a segment starts; its ``velocity`` ``lead`` s
+    before the segment starts, with ``at`` = the segment's start (a stamped command the
+    controller applies at that time: over ROS a message arrives some sim time after it was sent,
+    while a lockstep sim keeps stepping), and again every ``refresh`` s from the start (the
+    controller's deadman must not stop a slide); ``engage`` once t reaches ``engage_at``.
+    ``lead`` = 0 (the headless run, where a command arrives before the next step) sends the
+    velocity with the force, at the segment's start.
     """
 
-    def __init__(self, timeline: Timeline, refresh: float = VELOCITY_REFRESH) -> None:
+    def __init__(
+        self, timeline: Timeline, refresh: float = VELOCITY_REFRESH, lead: float = 0.0
+    ) -> None:
+        if not 0.0 <= lead < refresh:
+            raise ValueError(f'lead must be in [0, refresh = {refresh:g}) s, got {lead:g}')
         self.timeline = timeline
         self.refresh = refresh
-        self.segment: Segment | None = None
+        self.lead = lead
+        self.segment: Segment | None = None  # the segment in force (its force was sent)
+        self.velocity_segment: Segment | None = None  # the segment whose velocity was sent
         self.last_velocity = -math.inf
         self.zeroed = timeline.zero_ft_at is None
         self.engaged = False
@@ -178,10 +190,14 @@ class TimelinePlayer:
         if current is not self.segment:
             self.segment = current
             commands.append(Command('force', current.force))
-            commands.append(Command('velocity', current.velocity))
-            self.last_velocity = t
+        ahead = timeline.at(t + self.lead) if self.lead > 0.0 else current
+        if ahead is not self.velocity_segment:
+            self.velocity_segment = ahead
+            at = ahead.t if self.lead > 0.0 else None
+            commands.append(Command('velocity', ahead.velocity, at))
+            self.last_velocity = max(t, ahead.t)
         elif t - self.last_velocity >= self.refresh - 1e-9:
-            commands.append(Command('velocity', current.velocity))
+            commands.append(Command('velocity', ahead.velocity))
             self.last_velocity = t
         if not self.engaged and t >= timeline.engage_at - 1e-9:
             self.engaged = True
@@ -190,7 +206,7 @@ class TimelinePlayer:
 
     def skip(self, t: float) -> Segment:
         """Time passes but nothing is sent (the user's publisher died): the segment in force."""
-        self.segment = self.timeline.at(t)
+        self.segment = self.velocity_segment = self.timeline.at(t)
         return self.segment
 
 

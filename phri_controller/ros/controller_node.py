@@ -363,7 +363,8 @@ class ControllerApp:
         if self.sup is None or self._user_input_refused(topics.DESIRED_VELOCITY):
             return
         twist = twist_to_array(msg)
-        if self.sup.on_desired_velocity(twist, msg.header.frame_id):
+        stamp = stamp_to_sec(msg.header.stamp)  # a near-future stamp: takes effect then
+        if self.sup.on_desired_velocity(twist, msg.header.frame_id, stamp):
             self._note_user_value(topics.DESIRED_VELOCITY, twist[:2])
 
     def _on_engage(self, request: SetBool.Request, response: SetBool.Response) -> SetBool.Response:

@@ -178,3 +178,84 @@ def test_the_controller_follows_the_table_through_a_press_an_over_force_and_a_re
     assert ctl.mode is Mode.RETRACTING  # refused
     ctl.engage(False)
     assert ctl.mode is Mode.FAULTED and ctl.telemetry.fault is over_force  # it stays latched
+
+
+DT = 0.001  # s: the control period of these tests' steps
+
+
+def engaged_supervisor(**params) -> tuple[InputSupervisor, list[tuple[str, str]], int]:
+    """Return an engaged supervisor after 20 steps (t = 0.019 s), and the next step's index."""
+    sup, heard = supervisor(**params)
+    step(sup, 0.0)
+    assert sup.engage(True, 0.0)[0]
+    for k in range(1, 20):
+        step(sup, k * DT)
+    assert sup.ctl.engaged
+    return sup, heard, 20
+
+
+def reference_y(sup: InputSupervisor) -> float:
+    """The controller's desired tangential velocity along tool y (twist_reference), m/s."""
+    return float(sup.ctl.telemetry.v_d[1])
+
+
+def test_a_velocity_stamped_ahead_takes_effect_at_its_stamp_not_on_arrival():
+    sup, heard, k = engaged_supervisor()
+    stamp = (k + 4) * DT  # 5 ms ahead of the latest step (0.019 s), within input_timeout
+    assert sup.on_desired_velocity((0.0, 0.01, 0.0, 0.0, 0.0, 0.0), 'tool', stamp)
+    changed = None
+    for i in range(k, k + 10):
+        step(sup, i * DT)
+        if changed is None and reference_y(sup) != 0.0:
+            changed = i * DT
+    assert changed == stamp  # the twist reference starts to move at the stamp's step
+    assert sup.ctl.state.v_command_time == stamp and not heard
+    # a zero stamp and a past stamp mean now: the very next step
+    for i, late in ((k + 10, 0.0), (k + 11, stamp)):
+        assert sup.on_desired_velocity((0.0, -0.01, 0.0, 0.0, 0.0, 0.0), 'tool', late)
+        assert sup.ctl.state.v_command[1] == -0.01
+        assert sup.ctl.state.v_command_time == (i - 1) * DT  # the latest step
+        step(sup, i * DT)
+
+
+def test_a_velocity_stamped_beyond_input_timeout_is_refused_and_never_applied():
+    sup, heard, k = engaged_supervisor(velocity_timeout=0.05)
+    assert sup.on_desired_velocity((0.0, 0.01, 0.0, 0.0, 0.0, 0.0), 'tool', k * DT)
+    step(sup, k * DT)
+    baseline = sup.ctl.state.v_command_time
+    far = 1.0e9  # a wall-clock stamp on a sim-time graph, say
+    assert not sup.on_desired_velocity((0.0, 0.02, 0.0, 0.0, 0.0, 0.0), 'tool', far)
+    assert not sup.on_desired_velocity((0.0, 0.02, 0.0, 0.0, 0.0, 0.0), 'tool', (k + 12) * DT)
+    assert sup.rejected == {'desired_velocity_stamp': 2}
+    assert 'at most input_timeout = 0.01 s ahead' in heard[0][1]
+    for i in range(k + 1, k + 20):
+        step(sup, i * DT)
+    assert sup.ctl.state.v_command[1] == 0.01  # the refused ones never took effect
+    assert sup.ctl.state.v_command_time == baseline  # nor moved the deadman's baseline
+
+
+def test_the_deadman_counts_from_a_scheduled_stamp_and_still_stops_the_slide():
+    sup, _, k = engaged_supervisor(velocity_timeout=0.05)
+    stamp = (k + 9) * DT  # 10 ms ahead of the latest step: the bound itself
+    assert sup.on_desired_velocity((0.0, 0.01, 0.0, 0.0, 0.0, 0.0), 'tool', stamp)
+    stopping = None
+    peak = 0.0
+    for i in range(k, k + 100):
+        step(sup, i * DT)
+        peak = max(peak, reference_y(sup))
+        if stopping is None and peak > 0.0 and reference_y(sup) < peak:
+            stopping = i * DT
+    assert peak == 0.01
+    # not refreshed: the slide stops velocity_timeout after the stamp, not after the arrival
+    assert stopping == pytest.approx(stamp + 0.05 + DT)
+    assert reference_y(sup) == 0.0
+
+
+def test_sim_time_going_back_drops_the_scheduled_velocities():
+    sup, _, k = engaged_supervisor()
+    assert sup.on_desired_velocity((0.0, 0.01, 0.0, 0.0, 0.0, 0.0), 'tool', (k + 5) * DT)
+    for i in range(3):  # a reset: sim time starts again from 0
+        step(sup, i * DT)
+    for i in range(3, 40):
+        step(sup, i * DT)
+    assert sup.ctl.state.v_command[1] == 0.0 and not sup.scheduled
