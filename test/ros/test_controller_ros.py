@@ -25,8 +25,10 @@ from pathlib import Path
 
 from geometry_msgs.msg import TwistStamped, WrenchStamped
 import numpy as np
+from phri_controller.control.params import ControllerParams
 from phri_controller.description import topics
 from phri_controller.description.robot import load_robot
+from phri_controller.ros_common.messages import fill_stamp, stamp_to_sec
 import pytest
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
@@ -48,6 +50,8 @@ JOINT_NAMES = load_robot('baxter').joints  # the robot these tests drive
 # sliding, not about that recovery.
 SIM_COMMAND_TIMEOUT = 'command_timeout:=1.0'
 QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+MAX_TANGENTIAL_ACCEL = ControllerParams().max_tangential_accel  # m/s^2, the default
+CONTROL_PERIOD = 0.001  # s: plane_friction's sim step, one joint state and one control step
 
 
 class Probe:
@@ -89,6 +93,13 @@ class Probe:
             JointState,
             topics.JOINT_STATES,
             lambda m: setattr(self, 'qdot', np.array(m.velocity)),
+            QOS,
+        )
+        self.reference: list[tuple[float, float]] = []  # (stamp, twist_reference linear.y)
+        node.create_subscription(
+            TwistStamped,
+            topics.TWIST_REFERENCE,
+            lambda m: self.reference.append((stamp_to_sec(m.header.stamp), m.twist.linear.y)),
             QOS,
         )
         self.force = node.create_publisher(Float64, topics.DESIRED_FORCE, 10)
@@ -134,6 +145,19 @@ class Probe:
         return tail
 
 
+def reference_onset(reference: list[tuple[float, float]], before: float) -> float | None:
+    """
+    Return the sim time of the first control step whose twist reference left ``before`` (m/s).
+
+    The telemetry is decimated; the reference is rate-limited (``max_tangential_accel``, 2 m/s^2,
+    one step of 1 ms moves it 2 mm/s), so the step is found back from the first changed sample.
+    """
+    for t, y in reference:
+        if abs(y - before) > 1e-9:
+            return t - abs(y - before) / MAX_TANGENTIAL_ACCEL + CONTROL_PERIOD
+    return None
+
+
 @pytest.mark.parametrize(
     'joints', [JOINT_NAMES, tuple(reversed(JOINT_NAMES))], ids=['default_order', 'reversed_order']
 )
@@ -176,6 +200,21 @@ def test_engage_press_slide_and_disengage_over_ros(ros_process, ros_client, join
     assert tail, f'no {topics.TOOL_TWIST_TRUTH} in the last 0.5 s'
     assert np.mean(tail) == pytest.approx(0.015, abs=0.003)
     assert -probe.contact == pytest.approx(10.0, abs=0.5)
+
+    # a stop stamped 6 ms ahead (input_timeout 10 ms) takes effect at its stamp, not on arrival
+    # (a few ms of sim time after it was sent, in lockstep)
+    stamp = probe.t + 0.006
+    stop = TwistStamped()
+    stop.header.frame_id = 'tool'
+    fill_stamp(stop.header.stamp, round(stamp * 1e9))
+    before = probe.reference[-1][1]  # the slide's reference
+    assert before == pytest.approx(0.015, abs=1e-3)
+    probe.reference.clear()
+    probe.velocity.publish(stop)
+    probe.run_for(0.1)
+    onset = reference_onset(probe.reference, before)
+    assert onset is not None, f'the stop never reached twist_reference: {probe.reference[:5]}'
+    assert onset >= stamp - 1e-6, f'the stop took effect {1e3 * (stamp - onset):.1f} ms early'
 
     refused = ros_client.call(probe.zero_ft, Trigger.Request())
     assert (

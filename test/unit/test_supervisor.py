@@ -195,7 +195,7 @@ def engaged_supervisor(**params) -> tuple[InputSupervisor, list[tuple[str, str]]
 
 
 def reference_y(sup: InputSupervisor) -> float:
-    """The controller's desired tangential velocity along tool y (twist_reference), m/s."""
+    """Return the desired tangential velocity along tool y (twist_reference), m/s."""
     return float(sup.ctl.telemetry.v_d[1])
 
 
