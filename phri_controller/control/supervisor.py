@@ -19,8 +19,9 @@ One :class:`InputSupervisor` per controller validates every input with the pure 
 :mod:`.safety`, judges the age of ``/joint_states`` and ``/wrist_ft`` with an
 :class:`~.safety.InputWatchdog` (on sim time, and on the wall clock when the caller has one),
 faults the :class:`~.controller.HybridController` into its passive safe state when an input goes
-stale, refuses ``engage`` and ``zero_ft`` when they would be unsafe, counts what it rejected, and
-says the controller's state as a diagnostic status. ``controller_node`` calls it from its ROS
+stale, refuses ``engage`` and ``zero_ft`` when they would be unsafe, applies a desired velocity
+stamped a little ahead at the control step of its stamp, counts what it rejected, and says the
+controller's state as a diagnostic status. ``controller_node`` calls it from its ROS
 callbacks; the headless runner calls it with the simulator's data (``wall=None``), so the
 fault-injection suite tests the very code the node runs. No ROS here.
 """
