@@ -27,6 +27,7 @@ import subprocess
 import sys
 
 import numpy as np
+from phri_controller.apps.live_view import shipped_layout_topics
 from phri_controller.description import graph, topics
 import pytest
 from rosbags.rosbag2 import Reader
@@ -162,6 +163,9 @@ def test_phri_demo_records_the_run_and_writes_its_report(ros_env, tmp_path):
     assert 'report:' in done.stdout
     _check_bag_reads_back(out)
     counts = _bag_topics(out)
+    # the shipped Foxglove layout shows nothing this bag lacks (its 3D view, plots and mode)
+    missing = [t for t in shipped_layout_topics() + ['/tf', '/tf_static'] if not counts.get(t)]
+    assert not missing, (missing, sorted(counts))
     # every node's topics made it into the bag, the sim's at 1 kHz for at least the 3 s
     for topic in RECORDED_TOPICS + DERIVED_TOPICS:
         if topic not in ('/phri_controller/desired_force',):

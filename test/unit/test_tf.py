@@ -247,19 +247,29 @@ def test_every_topic_of_the_layout_is_in_the_bag_with_the_type_it_needs(headless
     plots = [
         p['value'] for key, c in panels.items() if key.startswith('Plot!') for p in c['paths']
     ]
+    states = [
+        p['value']
+        for key, c in panels.items()
+        if key.startswith('StateTransitions!')
+        for p in c['paths']
+    ]
     three_d = [t for key, c in panels.items() if key.startswith('3D!') for t in c['topics']]
-    assert plots and three_d
+    assert plots and states and three_d
     assert set(three_d) | {'/tf', '/tf_static'} <= set(THREE_D_TYPES)
     with Reader(headless_bag) as reader:
         types = {c.topic: c.msgtype for c in reader.connections}
     for topic in set(three_d) | {'/tf', '/tf_static'}:
         assert types.get(topic) == THREE_D_TYPES[topic], topic
-    plotted = sorted({v.split('.')[0] for v in plots})
+    plotted = sorted({v.split('.')[0] for v in plots + states})
     msgs = _decoded(headless_bag, plotted)
     for value in plots:  # every plotted field is a number in the bag's messages
         topic, *field = value.split('.')
         assert msgs[topic], f'{topic} has no messages'
         assert isinstance(_resolve(msgs[topic][-1], field), float), value
+    for value in states:  # every state panel's field is a string (the mode)
+        topic, *field = value.split('.')
+        assert msgs[topic], f'{topic} has no messages'
+        assert isinstance(_resolve(msgs[topic][-1], field), str), value
     markers = _decoded(headless_bag, ['/sim/surface_markers'])['/sim/surface_markers']
     assert len(markers) == 1 and markers[0].markers[0].header.frame_id == 'base'
 
