@@ -9,7 +9,7 @@
   namespaced pair remaps /clock to its own, docs/architecture.md).
   Every enclave also has what any rclpy node needs: /rosout, /parameter_events and its own
   parameter services. Use it on a real ROS 2 Jazzy install with Fast DDS built with security
-  (README "Secure deployment"); the PyPI wheels used by `make test` cannot enforce it.
+  (docs/running.md, "Secure deployment"); the PyPI wheels used by `make test` cannot enforce it.
   test/packaging/test_sros2_policy.py holds it equal to the contract.
 -->
 <policy version="0.2.0">

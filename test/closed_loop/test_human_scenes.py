@@ -19,7 +19,7 @@ Headless, deterministic, lockstep, 14 s of each 24 s timeline: the alignment, th
 and half the second (the rest retraces the path). Judged from ground truth against the user's
 command (judged_run.py). The paper has no numbers for these scenes: the bounds are this
 package's targets for assistive wiping (5 N, 1.5-2 cm/s), set above what the runs measure
-(printed with pytest -s; the full runs' numbers are in the README).
+(printed with pytest -s; the full runs' numbers are in docs/studies.md).
 """
 
 from judged_run import judge_run

@@ -19,7 +19,7 @@ Sec. IV-C (frictionless plane) and Sec. V-C (frictional plane with joint frictio
 and model errors), with Table I's gains and the paper's timeline: 0-5 s align, 5-20 s +1.5
 cm/s along tool y, 20-35 s -1.5 cm/s, 35-40 s stop. Judged from ground truth against the
 user's command (judged_run.py); bounds are the paper's claims; the numbers we reach are
-printed (pytest -s) and tabulated in the README.
+printed (pytest -s) and tabulated in docs/studies.md.
 """
 
 from judged_run import judge_run

@@ -19,8 +19,8 @@ Headless, deterministic, lockstep: the yoga ball (align and hold; align and slid
 tool x) and the mannequin back.
 
 Experimental laws (71)/(72), force command 10 N ramped as 10 (1 - e^{-0.2 t}) N. Judged from ground
-truth against the user's command (judged_run.py). Bounds are the paper's claims, as the README's
-"Results beside the paper" table lists them; where a claim is not met (Fig. 22 in the two seconds
+truth against the user's command (judged_run.py). Bounds are the paper's claims, as docs/results.md
+lists them; where a claim is not met (Fig. 22 in the two seconds
 after a velocity step) the band our run measures is pinned instead. Numbers: pytest -s.
 """
 
