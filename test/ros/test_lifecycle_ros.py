@@ -70,7 +70,7 @@ def test_waits_unconfigured_and_a_bad_profile_fails_configure_with_the_reason(
     ctl = ros_process('controller_node', '-p', f'robot:={bad}', '-p', 'autostart:=false')
     lifecycle = LifecycleClient(ros_client.node, _Loop(ros_client))
     assert lifecycle.state(START_TIMEOUT) == 'unconfigured', ctl.failure_report()
-    engage = ros_client.node.create_client(SetBool, topics.ENGAGE)
+    engage = ros_client.node.create_client(SetBool, topics.of_node(topics.ENGAGE))
     refused = ros_client.call(engage, SetBool.Request(data=True), timeout=START_TIMEOUT)
     assert not refused.success and 'not active: unconfigured' in refused.message
     assert 'configure failed' not in ctl.stderr()  # autostart false: no configure yet
@@ -123,9 +123,11 @@ class Graph:
         )
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
         latched.durability = 1  # transient local
-        node.create_subscription(String, topics.MODE, lambda m: self.modes.append(m.data), latched)
-        self.force = node.create_publisher(Float64, topics.DESIRED_FORCE, 10)
-        self.engage = node.create_client(SetBool, topics.ENGAGE)
+        node.create_subscription(
+            String, topics.of_node(topics.MODE), lambda m: self.modes.append(m.data), latched
+        )
+        self.force = node.create_publisher(Float64, topics.of_node(topics.DESIRED_FORCE), 10)
+        self.engage = node.create_client(SetBool, topics.of_node(topics.ENGAGE))
 
     def _on_clock(self, m: Clock) -> None:
         self.t = m.clock.sec + m.clock.nanosec * 1e-9
