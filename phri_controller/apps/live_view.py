@@ -43,7 +43,7 @@ TF_PERIOD = 0.01  # s of joint-state time between /tf messages: 100 Hz is plenty
 
 
 def layout_topics(layout: dict[str, Any]) -> list[str]:
-    """Return the topics a Foxglove layout reads: its plots' and state panels' paths, its 3D topics."""
+    """Return the topics a Foxglove layout reads: its plots' and state panels' paths, 3D topics."""
     out: list[str] = []
     for key, config in layout.get('configById', {}).items():
         if key.startswith(('Plot!', 'StateTransitions!')):
