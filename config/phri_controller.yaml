@@ -86,6 +86,10 @@ phri_controller:
     force_ramp_rate: 0.2
     # rate limit on the desired tangential velocity (keeps d(v_d)/dt of eq. 14 finite), m/s^2 [> 0]
     max_tangential_accel: 2.0
+    # tangential position correction k_p, not in the paper: v_d + k_p e_p with e_p = int (commanded v - v_d - k_p e_p), the travel the rate limit withheld, 1/s; 0 = the paper's law [>= 0 and <= 1000]
+    position_correction_gain: 20.0
+    # largest velocity the position correction adds per tangential axis (bounds e_p at this / position_correction_gain), m/s [> 0]
+    position_correction_max_speed: 0.005
     # largest accepted desired pressing force, N [> 0]
     max_desired_force: 40.0
     # largest accepted desired tangential speed, m/s [> 0]

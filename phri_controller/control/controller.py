@@ -161,7 +161,7 @@ class Telemetry:
     w_e: Vector = field(default_factory=lambda: np.zeros(3))  # tool frame
     v_d: Vector = field(
         default_factory=lambda: np.zeros(3)
-    )  # tool frame, after rate limit/deadman
+    )  # tool frame, after rate limit/deadman, with the position correction (v_ref)
     misalignment: Vector = field(
         default_factory=lambda: np.array([1.0, 0.0, 0.0, 0.0])
     )  # (w, x, y, z): q or e
@@ -196,6 +196,10 @@ class ControlState:
     v_command_time: float = -math.inf  # when it was last refreshed (the deadman)
     f_ramped: float = 0.0  # the ramped desired force before the tank's scale, N
     v_d: Vector = field(default_factory=lambda: np.zeros(3))  # rate-limited desired velocity
+    # the tangential position error e_p = int (command - v_ref) since contact
+    # (law.position_error_step) and the reference the law tracks, v_ref = v_d + k_p e_p
+    position_error: Vector = field(default_factory=lambda: np.zeros(3))
+    v_ref: Vector = field(default_factory=lambda: np.zeros(3))
     s_integral: Vector = field(
         default_factory=lambda: np.zeros(0)
     )  # (n,) the integral in eq. (18)
@@ -366,7 +370,7 @@ class HybridController:
             w_e=tm.w_e,
             v_b=np.zeros(3),
             w_b=np.zeros(3),
-            v_d=s.v_d,
+            v_d=s.v_ref,
             vd_dot=np.zeros(3),
             wrench=tm.wrench,
             surface_turn=self._turn,
@@ -814,7 +818,25 @@ class HybridController:
         v_d_new = rate_limited_step(s.v_d, target, p.max_tangential_accel, dt)
         vd_dot = (v_d_new - s.v_d) / dt if dt > 0.0 else np.zeros(3)
         s.v_d[:] = v_d_new
-        tm.v_d[:] = v_d_new
+        # the tangential position correction (not in the paper): e_p integrates the command
+        # before the rate limit against the reference the law tracks (eq. 23's K_d term
+        # brings the tool to that reference's travel); forgotten without a command (the
+        # deadman), out of contact and while retracting, so it never moves the tool where the
+        # user did not ask; scaled by the tank like the command
+        if p.position_correction_gain > 0.0 and tm.in_contact and not stale and not retracting:
+            s.position_error[:] = law.position_error_step(
+                s.position_error,
+                target,
+                s.v_ref,
+                dt,
+                p.position_correction_max_speed / p.position_correction_gain,
+            )
+        else:
+            s.position_error[:] = 0.0
+        s.v_ref[:] = v_d_new + scale * law.position_correction(
+            s.position_error, p.position_correction_gain
+        )
+        tm.v_d[:] = s.v_ref
 
         self._surface_turn(dt)  # into the record's surface_turn
 
@@ -835,7 +857,7 @@ class HybridController:
         ).copy()
 
         # passivity bookkeeping (Theorems 5 and 9), from measured quantities
-        excess = power - law.essential_dissipation_power(s.v_d, p.environment_damping)
+        excess = power - law.essential_dissipation_power(s.v_ref, p.environment_damping)
         tm.work += power * dt
         tm.excess_work += excess * dt
         tm.tank = self._tank.update(excess, dt)
@@ -887,6 +909,8 @@ class HybridController:
         s.q_rest[:] = q
         s.f_ramped = f_start
         s.v_d[:] = 0.0
+        s.position_error[:] = 0.0
+        s.v_ref[:] = 0.0
         s.approach_travel = 0.0
         s.contact_time = math.inf
         s.retract_left = 0.0

@@ -240,6 +240,35 @@ def curvature_feedforward(curvature: float, v_t: Vector, a_t: Vector) -> tuple[V
     return w_ff, w_ff_dot
 
 
+def position_error_step(
+    e_p: Vector, v_command: Vector, v_ref: Vector, dt: float, bound: float
+) -> Vector:
+    """
+    Return the tangential position error e_p advanced by one step: int (v_command - v_ref) dt.
+
+    Not in the paper (docs/controller.md, departures). The user's command before the rate
+    limit against the velocity reference the law tracks (v_d plus the correction), tool x and
+    y only (z is force-controlled): the travel the rate limit withheld from the command. The
+    measured error int (v_command - v_e) is this plus -int e_v, the part eq. (23)'s K_d term
+    already corrects; feeding that back again integrates it twice (it overshoots). Each
+    component clamped to ``bound`` (m).
+    """
+    out = e_p + (v_command - v_ref) * dt
+    out[2] = 0.0
+    return np.clip(out, -bound, bound)
+
+
+def position_correction(e_p: Vector, gain: float) -> Vector:
+    """
+    Return the velocity the tangential reference adds for the position error: k_p e_p, m/s.
+
+    The correction of :func:`position_error_step`'s error (not in the paper, whose law tracks
+    the rate-limited velocity only); bounded by ``gain`` times e_p's bound. ``gain`` 0: the
+    paper's law.
+    """
+    return gain * e_p
+
+
 def joint_acceleration_reference(
     J_pinv: Matrix,
     a_x: Vector,

@@ -210,6 +210,20 @@ class ControllerParams(Parameters):
         'rate limit on the desired tangential velocity (keeps d(v_d)/dt of eq. 14 finite), m/s^2',
         positive=True,
     )
+    position_correction_gain: float = param(
+        20.0,
+        'tangential position correction k_p, not in the paper: v_d + k_p e_p with e_p = '
+        'int (commanded v - v_d - k_p e_p), the travel the rate limit withheld, 1/s; '
+        "0 = the paper's law",
+        nonnegative=True,
+        maximum=1000.0,
+    )
+    position_correction_max_speed: float = param(
+        0.005,
+        'largest velocity the position correction adds per tangential axis (bounds e_p at '
+        'this / position_correction_gain), m/s',
+        positive=True,
+    )
     max_desired_force: float = param(
         40.0, 'largest accepted desired pressing force, N', positive=True
     )
