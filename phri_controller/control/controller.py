@@ -827,7 +827,8 @@ class HybridController:
             s.position_error[:] = law.position_error_step(
                 s.position_error,
                 target,
-                s.v_ref,
+                v_d_new,
+                scale * p.position_correction_gain,
                 dt,
                 p.position_correction_max_speed / p.position_correction_gain,
             )

@@ -241,19 +241,19 @@ def curvature_feedforward(curvature: float, v_t: Vector, a_t: Vector) -> tuple[V
 
 
 def position_error_step(
-    e_p: Vector, v_command: Vector, v_ref: Vector, dt: float, bound: float
+    e_p: Vector, v_command: Vector, v_d: Vector, gain: float, dt: float, bound: float
 ) -> Vector:
     """
-    Return the tangential position error e_p advanced by one step: int (v_command - v_ref) dt.
+    Return the tangential position error e_p advanced by one step: int (v_c - v_d') dt.
 
-    Not in the paper (docs/controller.md, departures). The user's command before the rate
-    limit against the velocity reference the law tracks (v_d plus the correction), tool x and
-    y only (z is force-controlled): the travel the rate limit withheld from the command. The
-    measured error int (v_command - v_e) is this plus -int e_v, the part eq. (23)'s K_d term
-    already corrects; feeding that back again integrates it twice (it overshoots). Each
-    component clamped to ``bound`` (m).
+    Not in the paper (docs/controller.md, departures). v_c: the user's command before the rate
+    limit; v_d' = v_d + ``gain`` e_p: the reference the law tracks this step (v_d rate-limited,
+    :func:`position_correction`); tool x and y only (z is force-controlled). e_p is the travel
+    the rate limit withheld from the command. The measured error int (v_c - v_e) is this plus
+    -int e_v, the part eq. (23)'s K_d term already corrects; feeding that back again
+    integrates it twice (it overshoots). Each component clamped to ``bound`` (m).
     """
-    out = e_p + (v_command - v_ref) * dt
+    out = e_p + (v_command - v_d - gain * e_p) * dt
     out[2] = 0.0
     return np.clip(out, -bound, bound)
 

@@ -259,3 +259,29 @@ def test_curvature_feedforward_is_zero_on_a_plane_and_before_any_slide():
         np.array([0.0, 0.0, 0.5]), np.array([0.0, 0.0, 0.02])
     )
     assert (numerator, denominator) == (0.0, 0.0)
+
+
+def test_position_correction_returns_the_travel_the_rate_limit_withholds():
+    """A rate-limited step leaves |dv|^2 / (2 a) behind; v_d + k_p e_p travels it back."""
+    from phri_controller.control.filters import rate_limited_step
+
+    dt, a, gain, bound = 1e-3, 2.0, 20.0, 0.005 / 20.0
+    command = np.array([0.0, 0.03, 0.0])
+    for k_p in (0.0, gain):
+        v_d, e_p, travel = np.zeros(3), np.zeros(3), 0.0
+        for _ in range(1000):
+            v_d = rate_limited_step(v_d, command, a, dt)
+            e_p = law.position_error_step(e_p, command, v_d, k_p, dt, bound)
+            v_ref = v_d + law.position_correction(e_p, k_p)
+            travel += v_ref[1] * dt
+        withheld = 1000 * dt * command[1] - travel
+        if k_p == 0.0:
+            # v^2 / (2 a), less the half step of the discrete ramp
+            assert withheld == pytest.approx(0.03**2 / (2 * a) - 0.03 * dt / 2, rel=1e-6)
+        else:
+            assert abs(withheld) < 1e-6
+    # z is force-controlled; each component is clamped
+    e_p = law.position_error_step(
+        np.zeros(3), np.array([1.0, -1.0, 1.0]), np.zeros(3), 0.0, 1.0, 0.1
+    )
+    assert e_p == pytest.approx([0.1, -0.1, 0.0])
