@@ -161,7 +161,7 @@ class Telemetry:
     w_e: Vector = field(default_factory=lambda: np.zeros(3))  # tool frame
     v_d: Vector = field(
         default_factory=lambda: np.zeros(3)
-    )  # tool frame, after rate limit/deadman, with the position correction (v_ref)
+    )  # tool frame, after rate limit/deadman (without the position correction)
     misalignment: Vector = field(
         default_factory=lambda: np.array([1.0, 0.0, 0.0, 0.0])
     )  # (w, x, y, z): q or e
@@ -837,7 +837,7 @@ class HybridController:
         s.v_ref[:] = v_d_new + scale * law.position_correction(
             s.position_error, p.position_correction_gain
         )
-        tm.v_d[:] = s.v_ref
+        tm.v_d[:] = v_d_new  # what the user's command became; the law tracks v_ref
 
         self._surface_turn(dt)  # into the record's surface_turn
 
