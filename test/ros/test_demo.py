@@ -96,14 +96,16 @@ def _check_bag_reads_back(bag: Path) -> None:
     assert decoded == sum(expected.values())
 
 
-def _tf_tool_errors(bag: Path, gap_ns: int = 1_000_000) -> tuple[int, float, float]:
+def _tf_tool_errors(bag: Path, gap_ns: int = 2_500_000) -> tuple[int, float, float]:
     """
     Compose the recorder's /tf_static + /tf base -> tool at each /tf stamp, as a viewer does.
 
-    Compared with the /phri_controller/tool_pose nearest in stamp, at most ``gap_ns`` apart (the
-    recorder's /tf is on 5 ms slots of the joint states, the controller's telemetry every 5th
-    state: 1 ms apart, about 0.1 mm of motion at the slide speed), decoded by Foxglove's decoder
-    (mcap_ros2). Returns (poses compared, max position error m, max angle error deg).
+    Compared with the /phri_controller/tool_pose nearest in stamp, at most ``gap_ns`` apart,
+    decoded by Foxglove's decoder (mcap_ros2). The recorder's /tf is on 5 ms slots of the joint
+    states' stamps and the controller's telemetry every 5th answered state, in a phase the run
+    sets, so the nearest pair is up to 2.5 ms apart: at most 0.04 mm of motion at the slide's
+    1.5 cm/s, far inside the bound. Returns (poses compared, max position error m, max angle
+    error deg).
     """
     from mcap.reader import make_reader
     from mcap_ros2.decoder import DecoderFactory
